@@ -1,0 +1,28 @@
+"""The Robobarista dataset: the in-memory model and the folder format."""
+
+from robobarista_core.dataset.format import read_dataset, write_dataset
+from robobarista_core.dataset.model import (
+    Dataset,
+    Demonstration,
+    Manual,
+    ManualStep,
+    ObjectRecord,
+    Part,
+    PointCloud,
+    Task,
+    TaskKey,
+)
+
+__all__ = [
+    "Dataset",
+    "Demonstration",
+    "Manual",
+    "ManualStep",
+    "ObjectRecord",
+    "Part",
+    "PointCloud",
+    "Task",
+    "TaskKey",
+    "read_dataset",
+    "write_dataset",
+]

@@ -1,0 +1,478 @@
+"""Read and write the Robobarista dataset folder format.
+
+::
+
+    DATASET/folds.json                 {"obj001": 1, ...}  (optional)
+    DATASET/objNNN/info.yaml           parts: [part_1, ...]; optional part_labels: {part_1: lever}
+    DATASET/objNNN/manual_NNN.yaml     steps: [[part_1, "Push down on the lever"], ...]
+    DATASET/objNNN/pointcloud_objNNN_part_K   x,y,z[,r,g,b] one point a line
+    DATASET/objNNN/user_input/*.yaml   entries: {0: {part: part_1, uuid: FILE, ...}}
+    DATASET/objNNN/user_input/FILE     a trajectory (robobarista_core.trajectory_format)
+    DATASET/objNNN/expert/...          the same layout, for expert demonstrations
+
+Missing optional files are absent features. A malformed file raises
+:class:`DatasetFormatError` naming the file and line. Writing goes to a temporary
+folder that is renamed into place at the end, so a failure leaves nothing behind.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import re
+import shutil
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from robobarista_core.dataset.model import (
+    Dataset,
+    Demonstration,
+    DemonstrationSource,
+    Manual,
+    ManualStep,
+    ObjectRecord,
+    Part,
+    PointCloud,
+)
+from robobarista_core.errors import DatasetFormatError, RobobaristaError
+from robobarista_core.trajectory_format import format_trajectory, read_trajectory
+
+_SAFE_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.\-]*$")
+_ENTRY_KEYS = {"part", "uuid", "worker", "manual", "step"}
+_DEMO_DIRS: dict[DemonstrationSource, str] = {"crowd": "user_input", "expert": "expert"}
+
+ProgressCallback = Callable[[str], None]
+
+
+# -- YAML with line numbers ------------------------------------------------------------
+class _LineDict(dict):  # type: ignore[type-arg]
+    line: int = 0
+
+
+class _LineList(list):  # type: ignore[type-arg]
+    line: int = 0
+
+
+class _LineLoader(getattr(yaml, "CSafeLoader", yaml.SafeLoader)):  # type: ignore[misc]
+    """A safe YAML loader whose mappings and sequences know their 1-based line."""
+
+
+def _construct_mapping(loader: yaml.SafeLoader, node: yaml.MappingNode) -> _LineDict:
+    out = _LineDict(loader.construct_mapping(node, deep=True))
+    out.line = node.start_mark.line + 1
+    return out
+
+
+def _construct_sequence(loader: yaml.SafeLoader, node: yaml.SequenceNode) -> _LineList:
+    out = _LineList(loader.construct_sequence(node, deep=True))
+    out.line = node.start_mark.line + 1
+    return out
+
+
+_LineLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+_LineLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_SEQUENCE_TAG, _construct_sequence)
+
+
+def _line(value: object) -> int | None:
+    return getattr(value, "line", None)
+
+
+def _load_yaml(path: Path) -> Any:
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise DatasetFormatError(path, "not a UTF-8 text file") from None
+    try:
+        return yaml.load(text, Loader=_LineLoader)
+    except yaml.MarkedYAMLError as error:
+        mark = error.problem_mark or error.context_mark
+        line = mark.line + 1 if mark is not None else None
+        raise DatasetFormatError(path, f"invalid YAML: {error.problem}", line=line) from None
+    except yaml.YAMLError as error:
+        raise DatasetFormatError(path, f"invalid YAML: {error}") from None
+
+
+def _require_mapping(path: Path, data: Any, key: str) -> Any:
+    if not isinstance(data, dict) or key not in data:
+        raise DatasetFormatError(path, f"expected a mapping with a '{key}' key", line=_line(data))
+    return data[key]
+
+
+def _check_name(path: Path, name: object, what: str, line: int | None) -> str:
+    if not isinstance(name, str) or not _SAFE_NAME.match(name) or ".." in name:
+        raise DatasetFormatError(
+            path,
+            f"{what} {name!r} must be a plain name (letters, digits, '_', '-', '.')",
+            line=line,
+        )
+    return name
+
+
+# -- point clouds -----------------------------------------------------------------------
+def read_point_cloud(path: Path) -> PointCloud:
+    """A part point cloud: ``x,y,z`` or ``x,y,z,r,g,b`` a line, colours 0..255."""
+    try:
+        data = np.loadtxt(path, delimiter=",", dtype=np.float64, ndmin=2)
+    except (ValueError, UnicodeDecodeError):
+        _raise_point_cloud_error(path)
+        raise  # unreachable: the helper always raises
+    if data.size == 0:
+        raise DatasetFormatError(path, "empty point cloud: a part needs at least one point")
+    if data.shape[1] not in (3, 6):
+        raise DatasetFormatError(
+            path, f"each line holds x,y,z or x,y,z,r,g,b; found {data.shape[1]} values", line=1
+        )
+    bad_rows = np.flatnonzero(~np.all(np.isfinite(data), axis=1))
+    if bad_rows.size:
+        raise DatasetFormatError(path, "non-finite value", line=_data_line(path, int(bad_rows[0])))
+    rgb = None
+    if data.shape[1] == 6:
+        colours = data[:, 3:]
+        bad = np.flatnonzero(np.any((colours < 0) | (colours > 255) | (colours % 1 != 0), axis=1))
+        if bad.size:
+            raise DatasetFormatError(
+                path,
+                "colours r,g,b must be whole numbers 0..255",
+                line=_data_line(path, int(bad[0])),
+            )
+        rgb = colours.astype(np.uint8)
+    return PointCloud.make(data[:, :3], rgb)
+
+
+def _data_line(path: Path, row: int) -> int:
+    """1-based file line of data row ``row`` (blank lines are skipped by loadtxt)."""
+    seen = -1
+    with path.open(encoding="utf-8") as handle:
+        for number, raw in enumerate(handle, start=1):
+            if raw.strip() and not raw.lstrip().startswith("#"):
+                seen += 1
+                if seen == row:
+                    return number
+    return row + 1
+
+
+def _raise_point_cloud_error(path: Path) -> None:
+    width: int | None = None
+    try:
+        handle = path.open(encoding="utf-8")
+        lines = list(handle)
+        handle.close()
+    except UnicodeDecodeError:
+        raise DatasetFormatError(path, "not a UTF-8 text file") from None
+    for number, raw in enumerate(lines, start=1):
+        line = raw.strip()
+        if not line or line.startswith("#"):
+            continue
+        fields = line.split(",")
+        try:
+            [float(f) for f in fields]
+        except ValueError:
+            raise DatasetFormatError(
+                path, f"expected comma-separated numbers, got {line[:80]!r}", line=number
+            ) from None
+        if width is None:
+            width = len(fields)
+        elif len(fields) != width:
+            raise DatasetFormatError(
+                path, f"{len(fields)} values where earlier lines have {width}", line=number
+            )
+    raise DatasetFormatError(path, "unreadable point cloud")
+
+
+def format_point_cloud(cloud: PointCloud) -> str:
+    """Five decimals (as the dataset's files) where exact, else full precision."""
+    columns = [cloud.xyz] if cloud.rgb is None else [cloud.xyz, cloud.rgb.astype(np.float64)]
+    data = np.concatenate(columns, axis=1)
+    fmt_xyz = "%.5f"
+    buffer = io.StringIO()
+    np.savetxt(buffer, cloud.xyz, fmt=fmt_xyz, delimiter=",")
+    exact = np.array_equal(
+        np.loadtxt(io.StringIO(buffer.getvalue()), delimiter=",", ndmin=2), cloud.xyz
+    )
+    if not exact:
+        fmt_xyz = "%r"
+    fmt = [fmt_xyz] * 3 + ["%d"] * (data.shape[1] - 3)
+    buffer = io.StringIO()
+    if fmt_xyz == "%r":
+        rows = [
+            ",".join([repr(float(v)) for v in row[:3]] + [str(int(v)) for v in row[3:]])
+            for row in data.tolist()
+        ]
+        return "\n".join(rows) + "\n"
+    np.savetxt(buffer, data, fmt=fmt, delimiter=",")
+    return buffer.getvalue()
+
+
+# -- reading ------------------------------------------------------------------------------
+def _read_demonstrations(
+    folder: Path, obj: ObjectRecord, source: DemonstrationSource
+) -> list[Demonstration]:
+    demos: list[Demonstration] = []
+    if not folder.is_dir():
+        return demos
+    for entries_path in sorted(folder.glob("*.yaml")):
+        data = _load_yaml(entries_path)
+        if data is None:
+            continue
+        entries = _require_mapping(entries_path, data, "entries")
+        if entries is None:
+            continue
+        if not isinstance(entries, dict):
+            raise DatasetFormatError(
+                entries_path, "'entries' must map numbers to {part, uuid}", line=_line(data)
+            )
+        for key, entry in entries.items():
+            line = _line(entry) or _line(entries)
+            if not isinstance(entry, dict) or "part" not in entry or "uuid" not in entry:
+                raise DatasetFormatError(
+                    entries_path, f"entry {key!r} needs 'part' and 'uuid'", line=line
+                )
+            part = _check_name(entries_path, entry["part"], "part", line)
+            if part not in obj.parts:
+                raise DatasetFormatError(
+                    entries_path,
+                    f"entry {key!r} names part {part!r}, which info.yaml does not "
+                    f"list ({', '.join(obj.parts)})",
+                    line=line,
+                )
+            uuid = _check_name(entries_path, str(entry["uuid"]), "uuid", line)
+            trajectory_path = folder / uuid
+            if not trajectory_path.is_file():
+                raise DatasetFormatError(
+                    entries_path, f"entry {key!r}: trajectory file {uuid!r} is missing", line=line
+                )
+            manual_id = entry.get("manual")
+            step = entry.get("step")
+            if (manual_id is None) != (step is None):
+                raise DatasetFormatError(
+                    entries_path, f"entry {key!r}: 'manual' and 'step' go together", line=line
+                )
+            if manual_id is not None:
+                if not isinstance(step, int) or isinstance(step, bool):
+                    raise DatasetFormatError(
+                        entries_path, f"entry {key!r}: 'step' must be a whole number", line=line
+                    )
+                try:
+                    manual_steps = obj.manual(str(manual_id)).steps
+                except KeyError:
+                    raise DatasetFormatError(
+                        entries_path,
+                        f"entry {key!r}: no manual {manual_id!r} in {obj.id}",
+                        line=line,
+                    ) from None
+                if not 0 <= step < len(manual_steps) or manual_steps[step].part_id != part:
+                    raise DatasetFormatError(
+                        entries_path,
+                        f"entry {key!r}: step {step} of {manual_id} is not an instruction for "
+                        f"{part}",
+                        line=line,
+                    )
+            worker = entry.get("worker")
+            demos.append(
+                Demonstration(
+                    uuid=uuid,
+                    object_id=obj.id,
+                    part_id=part,
+                    trajectory=read_trajectory(trajectory_path),
+                    source=source,
+                    worker_id=None if worker is None else str(worker),
+                    manual_id=None if manual_id is None else str(manual_id),
+                    step=step,
+                    extra={k: v for k, v in entry.items() if k not in _ENTRY_KEYS},
+                )
+            )
+    return demos
+
+
+def read_object(folder: Path) -> ObjectRecord:
+    """One ``objNNN`` folder."""
+    info_path = folder / "info.yaml"
+    info = _load_yaml(info_path)
+    part_ids = _require_mapping(info_path, info, "parts")
+    if not isinstance(part_ids, list) or not part_ids:
+        raise DatasetFormatError(info_path, "'parts' must be a non-empty list", line=_line(info))
+    labels = info.get("part_labels") or {}
+    if not isinstance(labels, dict):
+        raise DatasetFormatError(
+            info_path, "'part_labels' must map parts to labels", line=_line(info)
+        )
+    parts: dict[str, Part] = {}
+    for part_id in part_ids:
+        name = _check_name(info_path, part_id, "part", _line(part_ids))
+        if name in parts:
+            raise DatasetFormatError(info_path, f"part {name!r} listed twice", line=_line(part_ids))
+        cloud_path = folder / f"pointcloud_{folder.name}_{name}"
+        if not cloud_path.is_file():
+            raise DatasetFormatError(
+                info_path,
+                f"part {name!r} has no point cloud file {cloud_path.name}",
+                line=_line(part_ids),
+            )
+        label = labels.get(name)
+        parts[name] = Part(
+            name, read_point_cloud(cloud_path), None if label is None else str(label)
+        )
+    for labelled in labels:
+        if labelled not in parts:
+            raise DatasetFormatError(
+                info_path, f"'part_labels' names unknown part {labelled!r}", line=_line(labels)
+            )
+    obj = ObjectRecord(
+        id=folder.name,
+        parts=parts,
+        info={k: v for k, v in info.items() if k not in ("parts", "part_labels")},
+    )
+    for manual_path in sorted(folder.glob("manual_*.yaml")):
+        data = _load_yaml(manual_path)
+        steps = _require_mapping(manual_path, data, "steps")
+        if not isinstance(steps, list) or not steps:
+            raise DatasetFormatError(
+                manual_path, "'steps' must be a non-empty list", line=_line(data)
+            )
+        parsed: list[ManualStep] = []
+        for step in steps:
+            line = _line(step) or _line(steps)
+            if (
+                not isinstance(step, list)
+                or len(step) != 2
+                or not all(isinstance(s, str) for s in step)
+            ):
+                raise DatasetFormatError(manual_path, 'a step is [part, "instruction"]', line=line)
+            if step[0] not in parts:
+                raise DatasetFormatError(
+                    manual_path, f"step names unknown part {step[0]!r}", line=line
+                )
+            if not step[1].strip():
+                raise DatasetFormatError(manual_path, "empty instruction", line=line)
+            parsed.append(ManualStep(step[0], step[1]))
+        obj.manuals.append(Manual(manual_path.stem, parsed))
+    obj.crowd = _read_demonstrations(folder / _DEMO_DIRS["crowd"], obj, "crowd")
+    obj.expert = _read_demonstrations(folder / _DEMO_DIRS["expert"], obj, "expert")
+    return obj
+
+
+def read_dataset(root: str | Path, *, progress: ProgressCallback | None = None) -> Dataset:
+    """Read a Robobarista-format dataset folder."""
+    root = Path(root)
+    if not root.is_dir():
+        raise DatasetFormatError(root, "no such dataset folder")
+    folds: dict[str, int] = {}
+    folds_path = root / "folds.json"
+    if folds_path.is_file():
+        try:
+            raw = json.loads(folds_path.read_text(encoding="utf-8"))
+        except json.JSONDecodeError as error:
+            raise DatasetFormatError(
+                folds_path, f"invalid JSON: {error.msg}", line=error.lineno
+            ) from None
+        if not isinstance(raw, dict):
+            raise DatasetFormatError(folds_path, 'expected {"objNNN": fold, ...}', line=1)
+        for oid, fold in raw.items():
+            if not isinstance(fold, int) or isinstance(fold, bool) or fold < 1:
+                raise DatasetFormatError(
+                    folds_path, f"fold of {oid!r} must be a whole number >= 1, got {fold!r}"
+                )
+            folds[str(oid)] = fold
+    objects: dict[str, ObjectRecord] = {}
+    folders = sorted(p for p in root.iterdir() if p.is_dir() and (p / "info.yaml").is_file())
+    for folder in folders:
+        if progress:
+            progress(folder.name)
+        objects[folder.name] = read_object(folder)
+    for oid in folds:
+        if oid not in objects:
+            raise DatasetFormatError(folds_path, f"folds.json names {oid!r}, which has no folder")
+    return Dataset(objects=objects, folds=folds)
+
+
+# -- writing ------------------------------------------------------------------------------
+def _yaml_string(text: str) -> str:
+    return json.dumps(text, ensure_ascii=False)
+
+
+def _format_entries(demos: list[Demonstration]) -> str:
+    lines = ["entries:"]
+    for k, demo in enumerate(demos):
+        entry: dict[str, Any] = {"part": demo.part_id, "uuid": demo.uuid}
+        if demo.worker_id is not None:
+            entry["worker"] = demo.worker_id
+        if demo.manual_id is not None:
+            entry["manual"] = demo.manual_id
+            entry["step"] = demo.step
+        entry.update(demo.extra)
+        body = yaml.safe_dump(entry, default_flow_style=True, width=10_000, sort_keys=False)
+        lines.append(f"  {k}: {body.strip()}")
+    return "\n".join(lines) + "\n"
+
+
+def _write_object(folder: Path, obj: ObjectRecord) -> None:
+    folder.mkdir()
+    info: dict[str, Any] = {"parts": list(obj.parts)}
+    labels = {pid: p.label for pid, p in obj.parts.items() if p.label is not None}
+    if labels:
+        info["part_labels"] = labels
+    info.update(obj.info)
+    (folder / "info.yaml").write_text(yaml.safe_dump(info, sort_keys=False), encoding="utf-8")
+    for manual in obj.manuals:
+        lines = ["steps:"] + [
+            f"- [{step.part_id}, {_yaml_string(step.instruction)}]" for step in manual.steps
+        ]
+        (folder / f"{manual.id}.yaml").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    for part_id, part in obj.parts.items():
+        (folder / f"pointcloud_{obj.id}_{part_id}").write_text(
+            format_point_cloud(part.points), encoding="utf-8"
+        )
+    for source, demos in (("crowd", obj.crowd), ("expert", obj.expert)):
+        if not demos:
+            continue
+        sub = folder / _DEMO_DIRS[source]  # type: ignore[index]
+        sub.mkdir()
+        seen: set[str] = set()
+        for demo in demos:
+            if demo.uuid in seen:
+                raise RobobaristaError(f"{obj.id}: two {source} demonstrations named {demo.uuid}")
+            seen.add(demo.uuid)
+            (sub / demo.uuid).write_text(format_trajectory(demo.trajectory), encoding="utf-8")
+        (sub / "entries.yaml").write_text(_format_entries(demos), encoding="utf-8")
+
+
+def write_dataset(
+    dataset: Dataset,
+    root: str | Path,
+    *,
+    overwrite: bool = False,
+    progress: ProgressCallback | None = None,
+) -> Path:
+    """Write ``dataset`` to the folder ``root`` atomically (all or nothing)."""
+    root = Path(root)
+    if root.exists() and (not root.is_dir() or any(root.iterdir())) and not overwrite:
+        raise RobobaristaError(f"{root} exists and is not empty; choose another folder")
+    for oid, obj in dataset.objects.items():
+        if oid != obj.id or not _SAFE_NAME.match(oid):
+            raise RobobaristaError(f"object id {oid!r} is not a plain folder name")
+    root.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".{root.name}.", dir=root.parent))
+    try:
+        for oid, obj in dataset.objects.items():
+            if progress:
+                progress(oid)
+            _write_object(staging / oid, obj)
+        if dataset.folds:
+            (staging / "folds.json").write_text(json.dumps(dataset.folds) + "\n", encoding="utf-8")
+        if root.exists():
+            trash = root.with_name(f".{root.name}.old-{os.getpid()}")
+            root.rename(trash)
+            staging.rename(root)
+            shutil.rmtree(trash)
+        else:
+            staging.rename(root)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+    return root

@@ -1,0 +1,243 @@
+"""The in-memory Robobarista dataset: objects, parts, manuals, demonstrations, folds.
+
+Everything geometric is in the part frame: part point clouds and trajectories.
+A *task* is one (part, instruction) pair — one step of one manual.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from robobarista_core.errors import RobobaristaError
+from robobarista_core.trajectory import Trajectory
+
+DemonstrationSource = Literal["crowd", "expert"]
+
+
+@dataclass(frozen=True, eq=False)
+class PointCloud:
+    """``xyz`` (N, 3) float64 metres; ``rgb`` (N, 3) uint8 or None when colours are absent."""
+
+    xyz: NDArray[np.float64]
+    rgb: NDArray[np.uint8] | None = None
+
+    @classmethod
+    def make(cls, xyz: ArrayLike, rgb: ArrayLike | None = None) -> PointCloud:
+        points = np.array(xyz, dtype=np.float64, copy=True).reshape(-1, 3)
+        colours = None if rgb is None else np.array(rgb, dtype=np.uint8, copy=True).reshape(-1, 3)
+        if colours is not None and len(colours) != len(points):
+            raise RobobaristaError(f"{len(points)} points but {len(colours)} colours")
+        if not np.all(np.isfinite(points)):
+            raise RobobaristaError("point cloud contains NaN or infinite coordinates")
+        points.setflags(write=False)
+        if colours is not None:
+            colours.setflags(write=False)
+        return cls(points, colours)
+
+    def __len__(self) -> int:
+        return int(self.xyz.shape[0])
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, PointCloud):
+            return NotImplemented
+        if (self.rgb is None) != (other.rgb is None):
+            return False
+        return bool(
+            np.array_equal(self.xyz, other.xyz)
+            and (self.rgb is None or np.array_equal(self.rgb, other.rgb))
+        )
+
+    __hash__ = None  # type: ignore[assignment]
+
+
+@dataclass(eq=True)
+class Part:
+    """An object part: ``id`` such as ``part_1``, its part-frame points, an optional label."""
+
+    id: str
+    points: PointCloud
+    label: str | None = None
+
+
+@dataclass(frozen=True)
+class ManualStep:
+    part_id: str
+    instruction: str
+
+
+@dataclass(eq=True)
+class Manual:
+    """A manual (``manual_001``): ordered steps, each a part and an instruction."""
+
+    id: str
+    steps: list[ManualStep]
+
+
+@dataclass(frozen=True)
+class TaskKey:
+    """One (part, instruction): step ``step`` (0-based) of manual ``manual_id`` of an object."""
+
+    object_id: str
+    manual_id: str
+    step: int
+
+    def __str__(self) -> str:
+        return f"{self.object_id}/{self.manual_id}#{self.step}"
+
+
+@dataclass(eq=True)
+class Demonstration:
+    """A trajectory in the part frame that operates ``part_id`` of ``object_id``.
+
+    ``manual_id`` and ``step`` name the instruction where the part has several; when
+    they are None the demonstration pairs with the part's first instruction.
+    ``extra`` keeps any other keys of the entry, so that files round-trip.
+    """
+
+    uuid: str
+    object_id: str
+    part_id: str
+    trajectory: Trajectory
+    source: DemonstrationSource = "crowd"
+    worker_id: str | None = None
+    manual_id: str | None = None
+    step: int | None = None
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(eq=True)
+class ObjectRecord:
+    """One appliance: its parts, manuals and demonstrations.
+
+    ``info`` keeps the keys of ``info.yaml`` other than ``parts`` and ``part_labels``.
+    """
+
+    id: str
+    parts: dict[str, Part]
+    manuals: list[Manual] = field(default_factory=list)
+    crowd: list[Demonstration] = field(default_factory=list)
+    expert: list[Demonstration] = field(default_factory=list)
+    info: dict[str, Any] = field(default_factory=dict)
+
+    def manual(self, manual_id: str) -> Manual:
+        for manual in self.manuals:
+            if manual.id == manual_id:
+                return manual
+        raise KeyError(f"{self.id} has no manual {manual_id!r}")
+
+    def tasks(self) -> Iterator[tuple[TaskKey, ManualStep]]:
+        for manual in self.manuals:
+            for k, step in enumerate(manual.steps):
+                yield TaskKey(self.id, manual.id, k), step
+
+    def task_of(self, demo: Demonstration) -> TaskKey:
+        """The (part, instruction) a demonstration of this object belongs to."""
+        if demo.manual_id is not None and demo.step is not None:
+            key = TaskKey(self.id, demo.manual_id, demo.step)
+            step = self.manual(demo.manual_id).steps[demo.step]
+            if step.part_id != demo.part_id:
+                raise RobobaristaError(
+                    f"demonstration {demo.uuid} is for {demo.part_id} but step {demo.step} of "
+                    f"{demo.manual_id} operates {step.part_id}"
+                )
+            return key
+        for key, step in self.tasks():
+            if step.part_id == demo.part_id:
+                return key
+        raise RobobaristaError(
+            f"demonstration {demo.uuid}: no manual step of {self.id} uses {demo.part_id}"
+        )
+
+
+@dataclass(frozen=True)
+class Task:
+    """A (part, instruction) with its demonstrations, as the learning code sees it."""
+
+    key: TaskKey
+    part: Part
+    instruction: str
+    crowd: tuple[Demonstration, ...]
+    expert: tuple[Demonstration, ...]
+
+
+@dataclass(eq=True)
+class Dataset:
+    """Objects by id, and the fold (1..5) of each object where folds are known."""
+
+    objects: dict[str, ObjectRecord]
+    folds: dict[str, int] = field(default_factory=dict)
+
+    # -- views ----------------------------------------------------------------------
+    def tasks(self) -> list[Task]:
+        """Every (part, instruction), in object then manual order, with its demonstrations."""
+        out: list[Task] = []
+        for obj in self.objects.values():
+            crowd: dict[TaskKey, list[Demonstration]] = {}
+            expert: dict[TaskKey, list[Demonstration]] = {}
+            for bucket, demos in ((crowd, obj.crowd), (expert, obj.expert)):
+                for demo in demos:
+                    bucket.setdefault(obj.task_of(demo), []).append(demo)
+            for key, step in obj.tasks():
+                out.append(
+                    Task(
+                        key=key,
+                        part=obj.parts[step.part_id],
+                        instruction=step.instruction,
+                        crowd=tuple(crowd.get(key, ())),
+                        expert=tuple(expert.get(key, ())),
+                    )
+                )
+        return out
+
+    def demonstrations(self, source: DemonstrationSource = "crowd") -> list[Demonstration]:
+        return [
+            d
+            for obj in self.objects.values()
+            for d in (obj.crowd if source == "crowd" else obj.expert)
+        ]
+
+    @property
+    def fold_ids(self) -> list[int]:
+        return sorted(set(self.folds.values()))
+
+    def objects_in_fold(self, fold: int) -> list[str]:
+        return [oid for oid in self.objects if self.folds.get(oid) == fold]
+
+    def subset(self, object_ids: list[str] | set[str]) -> Dataset:
+        """A dataset of only these objects (shared, not copied)."""
+        keep = set(object_ids)
+        return Dataset(
+            objects={oid: obj for oid, obj in self.objects.items() if oid in keep},
+            folds={oid: f for oid, f in self.folds.items() if oid in keep},
+        )
+
+    def split(self, test_fold: int) -> tuple[Dataset, Dataset]:
+        """(train, test): the objects outside and inside ``test_fold``."""
+        test = set(self.objects_in_fold(test_fold))
+        if not test:
+            raise RobobaristaError(f"fold {test_fold} holds no object")
+        return self.subset(set(self.objects) - test), self.subset(test)
+
+    def summary(self) -> dict[str, Any]:
+        """Counts, as ``robobarista dataset-info`` prints them."""
+        objs = self.objects.values()
+        crowd = [d for o in objs for d in o.crowd]
+        folds: dict[str, int] = {}
+        for fold in self.fold_ids:
+            folds[str(fold)] = len(self.objects_in_fold(fold))
+        return {
+            "objects": len(self.objects),
+            "parts": sum(len(o.parts) for o in objs),
+            "instructions": sum(len(m.steps) for o in objs for m in o.manuals),
+            "manuals": sum(len(o.manuals) for o in objs),
+            "crowd_demonstrations": len(crowd),
+            "expert_demonstrations": sum(len(o.expert) for o in objs),
+            "workers": len({d.worker_id for d in crowd if d.worker_id is not None}),
+            "labelled_parts": sum(1 for o in objs for p in o.parts.values() if p.label),
+            "folds": folds,
+        }
