@@ -55,9 +55,11 @@ def _cmd_synth(args: argparse.Namespace) -> int:
     config = SynthConfig(**sizes)
     dataset = generate(config, progress=True)
     with tqdm(total=len(dataset.objects), desc="writing", unit="object", file=sys.stderr) as bar:
-        write_dataset(
-            dataset, args.out_dir, overwrite=args.overwrite, progress=lambda _name: bar.update()
-        )
+
+        def advance(_object_id: str) -> None:
+            bar.update()
+
+        write_dataset(dataset, args.out_dir, overwrite=args.overwrite, progress=advance)
     print(json.dumps(dataset.summary()))
     return 0
 

@@ -35,7 +35,11 @@ class PartFrame:
         R = np.asarray(rotation, dtype=np.float64).reshape(3, 3)
         if not np.allclose(R.T @ R, np.eye(3), atol=1e-6) or np.linalg.det(R) < 0:
             raise RobobaristaError("a part frame rotation must be a proper orthonormal matrix")
-        return cls(tuple(o.tolist()), tuple(tuple(row) for row in R.tolist()))  # type: ignore[arg-type]
+        rows = R.tolist()
+        return cls(
+            (o[0].item(), o[1].item(), o[2].item()),
+            tuple((row[0], row[1], row[2]) for row in rows),
+        )
 
     @classmethod
     def identity(cls) -> PartFrame:

@@ -162,8 +162,9 @@ class Trajectory:
                     f"to {after} while the pose moves; a gripper "
                     "change holds the pose (repeat the previous pose in the new state)"
                 )
-        for array in (g8, t, q):
-            array.setflags(write=False)
+        g8.setflags(write=False)
+        t.setflags(write=False)
+        q.setflags(write=False)
         object.__setattr__(self, "gripper", g8)
         object.__setattr__(self, "translations", t)
         object.__setattr__(self, "rotations", q)
@@ -226,7 +227,7 @@ class Trajectory:
             if i > 0 and self.gripper[i] != self.gripper[i - 1]:
                 out.append(GripperState(int(self.gripper[i])))
                 continue
-            out.append(tuple(pose))  # type: ignore[arg-type]
+            out.append((pose[0], pose[1], pose[2], pose[3], pose[4], pose[5], pose[6]))
         return out
 
     # -- views -----------------------------------------------------------------------

@@ -71,7 +71,8 @@ def parse_trajectory(text: str, *, source: str | Path = "<trajectory>") -> Traje
                     "quaternion",
                     line=number,
                 )
-            entries.append(values)  # type: ignore[arg-type]
+            x, y, z, qx, qy, qz, qw = values
+            entries.append((x, y, z, qx, qy, qz, qw))
         else:
             word = line.strip('"').strip("'")
             try:

@@ -51,11 +51,11 @@ ProgressCallback = Callable[[str], None]
 
 
 # -- YAML with line numbers ------------------------------------------------------------
-class _LineDict(dict):  # type: ignore[type-arg]
+class _LineDict(dict[Any, Any]):
     line: int = 0
 
 
-class _LineList(list):  # type: ignore[type-arg]
+class _LineList(list[Any]):
     line: int = 0
 
 
@@ -118,71 +118,61 @@ def _check_name(path: Path, name: object, what: str, line: int | None) -> str:
 def read_point_cloud(path: Path) -> PointCloud:
     """A part point cloud: ``x,y,z`` or ``x,y,z,r,g,b`` a line, colours 0..255."""
     try:
-        data = np.loadtxt(path, delimiter=",", dtype=np.float64, ndmin=2)
-    except (ValueError, UnicodeDecodeError):
-        _raise_point_cloud_error(path)
-        raise  # unreachable: the helper always raises
-    if data.size == 0:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise DatasetFormatError(path, "not a UTF-8 text file") from None
+    lines = text.splitlines()
+    rows = [n for n, raw in enumerate(lines, start=1) if raw.strip()]
+    if not rows:
         raise DatasetFormatError(path, "empty point cloud: a part needs at least one point")
+    try:
+        data = np.loadtxt(
+            io.StringIO(text), delimiter=",", dtype=np.float64, ndmin=2, comments=None
+        )
+    except ValueError:
+        raise _point_cloud_error(path, lines) from None
     if data.shape[1] not in (3, 6):
         raise DatasetFormatError(
-            path, f"each line holds x,y,z or x,y,z,r,g,b; found {data.shape[1]} values", line=1
+            path,
+            f"each line holds x,y,z or x,y,z,r,g,b; found {data.shape[1]} values",
+            line=rows[0],
         )
     bad_rows = np.flatnonzero(~np.all(np.isfinite(data), axis=1))
     if bad_rows.size:
-        raise DatasetFormatError(path, "non-finite value", line=_data_line(path, int(bad_rows[0])))
+        raise DatasetFormatError(path, "non-finite value", line=rows[int(bad_rows[0])])
     rgb = None
     if data.shape[1] == 6:
         colours = data[:, 3:]
         bad = np.flatnonzero(np.any((colours < 0) | (colours > 255) | (colours % 1 != 0), axis=1))
         if bad.size:
             raise DatasetFormatError(
-                path,
-                "colours r,g,b must be whole numbers 0..255",
-                line=_data_line(path, int(bad[0])),
+                path, "colours r,g,b must be whole numbers 0..255", line=rows[int(bad[0])]
             )
         rgb = colours.astype(np.uint8)
     return PointCloud.make(data[:, :3], rgb)
 
 
-def _data_line(path: Path, row: int) -> int:
-    """1-based file line of data row ``row`` (blank lines are skipped by loadtxt)."""
-    seen = -1
-    with path.open(encoding="utf-8") as handle:
-        for number, raw in enumerate(handle, start=1):
-            if raw.strip() and not raw.lstrip().startswith("#"):
-                seen += 1
-                if seen == row:
-                    return number
-    return row + 1
-
-
-def _raise_point_cloud_error(path: Path) -> None:
+def _point_cloud_error(path: Path, lines: list[str]) -> DatasetFormatError:
+    """The first line numpy could not read, found by a slow second pass."""
     width: int | None = None
-    try:
-        handle = path.open(encoding="utf-8")
-        lines = list(handle)
-        handle.close()
-    except UnicodeDecodeError:
-        raise DatasetFormatError(path, "not a UTF-8 text file") from None
     for number, raw in enumerate(lines, start=1):
         line = raw.strip()
-        if not line or line.startswith("#"):
+        if not line:
             continue
         fields = line.split(",")
         try:
             [float(f) for f in fields]
         except ValueError:
-            raise DatasetFormatError(
+            return DatasetFormatError(
                 path, f"expected comma-separated numbers, got {line[:80]!r}", line=number
-            ) from None
+            )
         if width is None:
             width = len(fields)
         elif len(fields) != width:
-            raise DatasetFormatError(
+            return DatasetFormatError(
                 path, f"{len(fields)} values where earlier lines have {width}", line=number
             )
-    raise DatasetFormatError(path, "unreadable point cloud")
+    return DatasetFormatError(path, "unreadable point cloud")
 
 
 def format_point_cloud(cloud: PointCloud) -> str:

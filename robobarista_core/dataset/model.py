@@ -47,10 +47,9 @@ class PointCloud:
             return NotImplemented
         if (self.rgb is None) != (other.rgb is None):
             return False
-        return bool(
-            np.array_equal(self.xyz, other.xyz)
-            and (self.rgb is None or np.array_equal(self.rgb, other.rgb))
-        )
+        if not np.array_equal(self.xyz, other.xyz):
+            return False
+        return self.rgb is None or other.rgb is None or np.array_equal(self.rgb, other.rgb)
 
     __hash__ = None  # type: ignore[assignment]
 
