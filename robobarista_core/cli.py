@@ -45,6 +45,7 @@ def _cmd_synth(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from robobarista_core.dataset import write_dataset
+    from robobarista_core.dataset.format import check_writable
     from robobarista_core.synth import SynthConfig, generate
 
     sizes = {
@@ -53,6 +54,7 @@ def _cmd_synth(args: argparse.Namespace) -> int:
         if getattr(args, f.name, None) is not None
     }
     config = SynthConfig(**sizes)
+    check_writable(args.out_dir, overwrite=args.overwrite)
     dataset = generate(config, progress=True)
     with tqdm(total=len(dataset.objects), desc="writing", unit="object", file=sys.stderr) as bar:
 

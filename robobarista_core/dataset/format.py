@@ -432,6 +432,16 @@ def _write_object(folder: Path, obj: ObjectRecord) -> None:
         (sub / "entries.yaml").write_text(_format_entries(demos), encoding="utf-8")
 
 
+def check_writable(root: Path, *, overwrite: bool = False) -> None:
+    """Raise unless ``root`` can receive a dataset: absent, empty, or ``overwrite``."""
+    if root.exists() and not root.is_dir():
+        raise RobobaristaError(f"{root} is a file; choose a folder")
+    if root.exists() and any(root.iterdir()) and not overwrite:
+        raise RobobaristaError(
+            f"{root} exists and is not empty; choose another folder (or pass --overwrite)"
+        )
+
+
 def write_dataset(
     dataset: Dataset,
     root: str | Path,
@@ -441,8 +451,7 @@ def write_dataset(
 ) -> Path:
     """Write ``dataset`` to the folder ``root`` atomically (all or nothing)."""
     root = Path(root)
-    if root.exists() and (not root.is_dir() or any(root.iterdir())) and not overwrite:
-        raise RobobaristaError(f"{root} exists and is not empty; choose another folder")
+    check_writable(root, overwrite=overwrite)
     for oid, obj in dataset.objects.items():
         if oid != obj.id or not _SAFE_NAME.match(oid):
             raise RobobaristaError(f"object id {oid!r} is not a plain folder name")

@@ -60,3 +60,21 @@ def test_unknown_command_is_a_usage_error(capsys):
         main(["brew-coffee"])
     assert info.value.code == 2
     assert "invalid choice" in capsys.readouterr().err
+
+
+def test_synth_writes_a_readable_dataset_and_prints_its_summary(tmp_path, capsys):
+    out = tmp_path / "synth"
+    assert main(["synth", str(out), "--seed", "4", "--objects", "8"]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    assert printed["objects"] == 8
+    assert main(["dataset-info", str(out)]) == 0
+    assert json.loads(capsys.readouterr().out) == printed
+
+
+def test_synth_refuses_non_empty_folder_without_overwrite(tmp_path, capsys):
+    out = tmp_path / "synth"
+    out.mkdir()
+    (out / "precious.txt").write_text("keep me")
+    assert main(["synth", str(out), "--objects", "6"]) == 2
+    assert "not empty" in capsys.readouterr().err
+    assert (out / "precious.txt").read_text() == "keep me"
