@@ -1,0 +1,262 @@
+"""Paper-faithful evaluation: 5-fold cross-validation by object.
+
+For every test (part, instruction), the model's trajectory is compared with the
+ground truth by DTW-MT: the expert demonstration where one exists, else the
+crowd consensus τ* of the test task's own demonstrations (which the model never
+sees). Metrics per fold: mean per-instruction DTW-MT, mean per-manual DTW-MT
+(each manual's mean over its instructions), and accuracy, the percentage of
+instructions with DTW-MT below the threshold (10); each is then reported as
+mean ± std over folds.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import multiprocessing
+import os
+import sys
+from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict, dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+from tqdm import tqdm
+
+from robobarista_core.config import DTWConfig
+from robobarista_core.dataset.model import Dataset, Task
+from robobarista_core.dtw import consensus_index, dtw_mt_cross, dtw_mt_matrix, pack
+from robobarista_core.errors import RobobaristaError
+from robobarista_core.learning.base import create, model_class
+from robobarista_core.learning.training_data import InsufficientDataError
+from robobarista_core.trajectory import Trajectory
+
+GroundTruthKind = Literal["expert", "consensus"]
+#: Thresholds at which accuracy curves are drawn.
+CURVE_THRESHOLDS = tuple(float(x) for x in np.arange(0.0, 30.5, 0.5))
+
+
+@dataclass(frozen=True)
+class TaskResult:
+    task: str
+    manual: str
+    dtw: float
+    ground_truth: GroundTruthKind
+
+
+@dataclass
+class FoldResult:
+    model: str
+    fold: int
+    tasks: list[TaskResult]
+    train_seconds: float
+    predict_seconds: float
+
+    def per_instruction(self) -> float:
+        return float(np.mean([t.dtw for t in self.tasks]))
+
+    def per_manual(self) -> float:
+        manuals: dict[str, list[float]] = {}
+        for t in self.tasks:
+            manuals.setdefault(t.manual, []).append(t.dtw)
+        return float(np.mean([np.mean(v) for v in manuals.values()]))
+
+    def accuracy(self, threshold: float) -> float:
+        return 100.0 * float(np.mean([t.dtw < threshold for t in self.tasks]))
+
+
+@dataclass
+class ModelSummary:
+    per_manual_dtw: dict[str, float]
+    per_instruction_dtw: dict[str, float]
+    accuracy: dict[str, float]
+    folds: list[dict[str, float]]
+    accuracy_curve: list[float]
+    train_seconds_per_fold: float
+
+
+@dataclass
+class EvaluationResult:
+    ground_truth: str
+    params: dict[str, Any]
+    models: dict[str, ModelSummary] = field(default_factory=dict)
+    skipped: dict[str, str] = field(default_factory=dict)
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "ground_truth": self.ground_truth,
+            "params": self.params,
+            "models": {name: asdict(summary) for name, summary in self.models.items()},
+            "skipped": self.skipped,
+        }
+
+
+def assign_folds(dataset: Dataset, n_folds: int = 5) -> dict[str, int]:
+    """Folds by object: those of ``folds.json`` where present, else a deterministic
+    round-robin over objects ordered by a hash of their id."""
+    if dataset.folds and all(oid in dataset.folds for oid in dataset.objects):
+        return dict(dataset.folds)
+    order = sorted(dataset.objects, key=lambda oid: hashlib.sha256(oid.encode()).hexdigest())
+    return {oid: 1 + k % n_folds for k, oid in enumerate(order)}
+
+
+def ground_truth(task: Task, config: DTWConfig) -> tuple[Trajectory, GroundTruthKind] | None:
+    """The expert demonstration, else the consensus of the task's crowd set, else None."""
+    if task.expert:
+        return task.expert[0].trajectory, "expert"
+    if task.crowd:
+        trajectories = [d.trajectory for d in task.crowd]
+        return trajectories[consensus_index(dtw_mt_matrix(trajectories, config))], "consensus"
+    return None
+
+
+def evaluate_fold(
+    dataset: Dataset, model_names: Sequence[str], fold: int, config: DTWConfig
+) -> tuple[list[FoldResult], dict[str, str]]:
+    """Train every model on the other folds and score it on ``fold``."""
+    import time
+
+    train, test = dataset.split(fold)
+    targets = []
+    for task in test.tasks():
+        truth = ground_truth(task, config)
+        if truth is not None:
+            targets.append((task, truth[0], truth[1]))
+    if not targets:
+        raise RobobaristaError(f"fold {fold} has no task with a demonstration to test against")
+    packed_truth = pack([t[1] for t in targets], config)
+    results: list[FoldResult] = []
+    skipped: dict[str, str] = {}
+    for name in model_names:
+        model = create(name)
+        start = time.perf_counter()
+        try:
+            model.fit(train)
+        except InsufficientDataError as error:
+            skipped[name] = str(error)
+            continue
+        trained = time.perf_counter()
+        predictions = [model.predict(task.part.points, task.instruction) for task, _, _ in targets]
+        predicted = time.perf_counter()
+        distances = np.diag(dtw_mt_cross(pack(predictions, config), packed_truth, config))
+        results.append(
+            FoldResult(
+                model=name,
+                fold=fold,
+                tasks=[
+                    TaskResult(
+                        str(task.key), f"{task.key.object_id}/{task.key.manual_id}", float(d), kind
+                    )
+                    for (task, _, kind), d in zip(targets, distances, strict=True)
+                ],
+                train_seconds=trained - start,
+                predict_seconds=(predicted - trained) / len(targets),
+            )
+        )
+    return results, skipped
+
+
+def _fold_worker(
+    args: tuple[Dataset, list[str], int, DTWConfig],
+) -> tuple[list[FoldResult], dict[str, str]]:
+    """One fold in a worker process, on one thread so that folds run side by side."""
+    import numba
+    import torch
+
+    torch.set_num_threads(1)
+    numba.set_num_threads(1)
+    dataset, names, fold, config = args
+    return evaluate_fold(dataset, names, fold, config)
+
+
+def _summarise(name: str, folds: list[FoldResult], threshold: float) -> ModelSummary:
+    def stats(values: list[float]) -> dict[str, float]:
+        return {"mean": float(np.mean(values)), "std": float(np.std(values))}
+
+    all_tasks = [t for f in folds for t in f.tasks]
+    dtws = np.array([t.dtw for t in all_tasks])
+    return ModelSummary(
+        per_manual_dtw=stats([f.per_manual() for f in folds]),
+        per_instruction_dtw=stats([f.per_instruction() for f in folds]),
+        accuracy=stats([f.accuracy(threshold) for f in folds]),
+        folds=[
+            {
+                "fold": f.fold,
+                "per_manual_dtw": f.per_manual(),
+                "per_instruction_dtw": f.per_instruction(),
+                "accuracy": f.accuracy(threshold),
+                "train_seconds": f.train_seconds,
+                "predict_ms": 1000.0 * f.predict_seconds,
+            }
+            for f in folds
+        ],
+        accuracy_curve=[100.0 * float(np.mean(dtws < x)) for x in CURVE_THRESHOLDS],
+        train_seconds_per_fold=float(np.mean([f.train_seconds for f in folds])),
+    )
+
+
+def cross_validate(
+    dataset: Dataset,
+    model_names: Sequence[str],
+    *,
+    dtw_config: DTWConfig | None = None,
+    n_folds: int = 5,
+    jobs: int | None = None,
+    progress: bool = False,
+    params: dict[str, Any] | None = None,
+) -> EvaluationResult:
+    """Cross-validate ``model_names`` by object; folds run in ``jobs`` processes."""
+    config = dtw_config or DTWConfig()
+    for name in model_names:
+        model_class(name)  # unknown names fail before any work
+    folded = Dataset(objects=dataset.objects, folds=assign_folds(dataset, n_folds))
+    fold_ids = folded.fold_ids
+    if len(fold_ids) < 2:
+        raise RobobaristaError("cross-validation needs objects in at least two folds")
+    jobs = jobs if jobs is not None else min(len(fold_ids), os.cpu_count() or 1)
+    names = list(model_names)
+    outcomes: list[tuple[list[FoldResult], dict[str, str]]] = []
+    bar = tqdm(
+        total=len(fold_ids),
+        desc="cross-validation",
+        unit="fold",
+        file=sys.stderr,
+        disable=not progress,
+    )
+    if jobs <= 1:
+        for fold in fold_ids:
+            outcomes.append(evaluate_fold(folded, names, fold, config))
+            bar.update()
+    else:
+        context = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
+            futures = [
+                pool.submit(_fold_worker, (folded, names, fold, config)) for fold in fold_ids
+            ]
+            for future in futures:
+                outcomes.append(future.result())
+                bar.update()
+    bar.close()
+    by_model: dict[str, list[FoldResult]] = {}
+    skipped: dict[str, str] = {}
+    for results, skips in outcomes:
+        for r in results:
+            by_model.setdefault(r.model, []).append(r)
+        skipped.update(skips)
+    kinds = {t.ground_truth for rs in by_model.values() for r in rs for t in r.tasks}
+    truth = "expert" if kinds == {"expert"} else "consensus" if kinds == {"consensus"} else "mixed"
+    result = EvaluationResult(
+        ground_truth=truth,
+        params={
+            "dtw": config.as_dict(),
+            "folds": {str(f): len(folded.objects_in_fold(f)) for f in fold_ids},
+            "accuracy_threshold": config.accuracy_threshold,
+            **(params or {}),
+        },
+        skipped={name: reason for name, reason in skipped.items() if name not in by_model},
+    )
+    for name in names:
+        if name in by_model:
+            folds = sorted(by_model[name], key=lambda r: r.fold)
+            result.models[name] = _summarise(name, folds, config.accuracy_threshold)
+    return result
