@@ -13,6 +13,21 @@ orientations, d_G = 1 where the gripper states differ. Ties prefer the diagonal,
 then (i−1, j), then (i, j−1); the path length follows the chosen predecessors.
 
 The kernels are compiled with numba; the all-pairs matrix runs on every core.
+Per row of the DP the local costs are computed first, in a branch-free loop over a
+structure-of-arrays layout that LLVM vectorises; the rotation angle there is a
+polynomial asin (~1 ulp, exactly 0 for equal rotations) instead of the atan2 of
+:func:`robobarista_core.rotations.angle_between` (a library call, not vectorisable).
+Only FMA contraction is allowed (deterministic for identical inputs on one machine).
+
+Ties. Candidates of different path lengths are often equal in exact arithmetic
+(a pose held twice at one trajectory's gripper change while the other is in a third
+state), and exact float comparison would let rounding pick the winner, so that two
+correct implementations whose costs differ by one ulp follow paths a step apart (a
+few per cent of the value; 0.05 % of the default set's pairs). So a candidate counts
+as tied when it is within a relative :data:`TIE_TOLERANCE` of the other: the diagonal
+wins over (i−1, j) when ``diag <= up·(1 + tol)``, and the better of the two wins over
+(i, j−1) when ``best <= left·(1 + tol)``. DTW-MT is symmetric except at such ties,
+where swapping A and B swaps the (i−1, j) and (i, j−1) preferences.
 """
 
 from __future__ import annotations
@@ -30,6 +45,10 @@ from robobarista_core.interpolation import smooth
 from robobarista_core.trajectory import Trajectory
 
 FloatArray = NDArray[np.float64]
+
+#: Relative gap below which two DP candidates count as tied (see the module notes).
+TIE_TOLERANCE = 1e-10
+TIE_SCALE = 1.0 + TIE_TOLERANCE
 
 
 @dataclass(frozen=True)
@@ -74,107 +93,194 @@ def pack(trajectories: Sequence[Trajectory], config: DTWConfig | None = None) ->
     return PackedTrajectories(translations, quaternions, gripper, weights, offsets)
 
 
-@numba.njit(cache=True, nogil=True, fastmath=False)
+#: Rows of the structure-of-arrays layout the kernels read (see :func:`_columns`).
+_TX, _TY, _TZ, _QX, _QY, _QZ, _QW, _W, _G = range(9)
+_N_COLUMNS = 9
+#: The cost loop runs over whole blocks of this many waypoints (the SIMD width times
+#: LLVM's interleave), so that no scalar remainder iterations are left; the columns
+#: carry this many padding waypoints at the end for the last trajectory's block.
+_BLOCK = 8
+
+
+def _columns(packed: PackedTrajectories) -> FloatArray:
+    """``packed`` as one (9, M) float64 array, a row per quantity, for vectorised loops.
+
+    Rows: tx, ty, tz (m), qx, qy, qz, qw (unit), weight exp(−γ‖t‖), gripper state.
+    """
+    size = int(packed.offsets[-1])
+    columns = np.zeros((_N_COLUMNS, size + _BLOCK))
+    columns[_TX : _TZ + 1, :size] = packed.translations.T
+    columns[_QX : _QW + 1, :size] = packed.quaternions.T
+    columns[_QW, size:] = 1.0
+    columns[_W, :size] = packed.weights
+    columns[_G, :size] = packed.gripper
+    return columns
+
+
+@numba.njit(cache=True, nogil=True, inline="always", fastmath={"contract"})
+def _asin_times_4(e2: float) -> float:  # pragma: no cover - compiled
+    """Rotation angle 4·asin(‖a − b‖ / 2) of unit quaternions with a·b >= 0, e2 = ‖a − b‖².
+
+    asin(x) = x + x·z·Q(z), z = x² ∈ [0, 1/2] (a·b >= 0 keeps x <= sin(π/4)), with Q a
+    degree-18 Chebyshev fit of (asin(x)/x − 1)/z (mpmath ``chebyfit``, 60 digits).
+    Max error ~1 ulp over the whole range; exactly 0 for e2 = 0; branch-free, so
+    the cost loop vectorises (acos/atan2 are library calls that block it).
+    """
+    z = 0.25 * e2
+    p = 0.8387674099544927
+    p = p * z - 3.0948547605199717
+    p = p * z + 5.436384462318588
+    p = p * z - 5.883233416999023
+    p = p * z + 4.3847119392409954
+    p = p * z - 2.3535297860232123
+    p = p * z + 0.952265420570822
+    p = p * z - 0.2809947932275328
+    p = p * z + 0.07377343868679113
+    p = p * z - 0.0032941927380090922
+    p = p * z + 0.011310924828955462
+    p = p * z + 0.01139924601483468
+    p = p * z + 0.013975730180211136
+    p = p * z + 0.017352221539201188
+    p = p * z + 0.0223721770065477
+    p = p * z + 0.030381944084994415
+    p = p * z + 0.04464285714665563
+    p = p * z + 0.07499999999998412
+    p = p * z + 0.16666666666666669
+    x = 0.5 * np.sqrt(e2)
+    return 4.0 * (x + (x * z) * p)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy", boundscheck=False, fastmath={"contract"})
+def _cost_row(
+    ax: float,
+    ay: float,
+    az: float,
+    qx: float,
+    qy: float,
+    qz: float,
+    qw: float,
+    wi: float,
+    gi: float,
+    b: FloatArray,
+    start: int,
+    n: int,
+    inv_alpha_t: float,
+    inv_alpha_r: float,
+    mismatch: float,
+    cost: FloatArray,
+) -> None:  # pragma: no cover - compiled
+    """``cost[j]`` = c(a, b_j) for j < n: one waypoint a against trajectory b (vectorised).
+
+    Runs on to a whole number of blocks: ``cost[n:]`` holds the costs of whatever
+    waypoints follow (the next trajectory, or padding), never read by the recursion.
+    """
+    stop = (n + _BLOCK - 1) // _BLOCK * _BLOCK
+    bx = b[_TX, start : start + stop]
+    by = b[_TY, start : start + stop]
+    bz = b[_TZ, start : start + stop]
+    bqx = b[_QX, start : start + stop]
+    bqy = b[_QY, start : start + stop]
+    bqz = b[_QZ, start : start + stop]
+    bqw = b[_QW, start : start + stop]
+    bw = b[_W, start : start + stop]
+    bg = b[_G, start : start + stop]
+    for j in range(stop):
+        dx = ax - bx[j]
+        dy = ay - by[j]
+        dz = az - bz[j]
+        d_t = np.sqrt(dx * dx + dy * dy + dz * dz)
+        # q and −q are one rotation: flip b so that a·b >= 0 (a select, not a branch).
+        dot = qx * bqx[j] + qy * bqy[j] + qz * bqz[j] + qw * bqw[j]
+        sign = -1.0 if dot < 0.0 else 1.0
+        ex = qx - sign * bqx[j]
+        ey = qy - sign * bqy[j]
+        ez = qz - sign * bqz[j]
+        ew = qw - sign * bqw[j]
+        d_r = _asin_times_4(ex * ex + ey * ey + ez * ez + ew * ew)
+        factor = mismatch if gi != bg[j] else 1.0
+        cost[j] = wi * bw[j] * (d_t * inv_alpha_t + d_r * inv_alpha_r) * factor
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy", boundscheck=False)
 def _dtw_kernel(
-    ta: FloatArray,
-    qa: FloatArray,
-    ga: NDArray[np.int8],
-    wa: FloatArray,
-    tb: FloatArray,
-    qb: FloatArray,
-    gb: NDArray[np.int8],
-    wb: FloatArray,
+    a: FloatArray,
+    a_start: int,
+    m: int,
+    b: FloatArray,
+    b_start: int,
+    n: int,
     inv_alpha_t: float,
     inv_alpha_r: float,
     beta: float,
+    cost: FloatArray,
     d_prev: FloatArray,
     d_cur: FloatArray,
     l_prev: NDArray[np.int64],
     l_cur: NDArray[np.int64],
 ) -> float:  # pragma: no cover - compiled
-    m = ta.shape[0]
-    n = tb.shape[0]
+    """DTW-MT of rows ``a_start:a_start+m`` of ``a`` and ``b_start:b_start+n`` of ``b``.
+
+    ``a``, ``b``: (9, M) from :func:`_columns`; ``cost`` is scratch of >= n + _BLOCK,
+    the others of >= n.
+    Per row of the DP: the n local costs first (a vectorised loop), then the recursion.
+    """
+    mismatch = 1.0 + beta
     for i in range(m):
-        ax = ta[i, 0]
-        ay = ta[i, 1]
-        az = ta[i, 2]
-        qx = qa[i, 0]
-        qy = qa[i, 1]
-        qz = qa[i, 2]
-        qw = qa[i, 3]
-        wi = wa[i]
-        gi = ga[i]
-        for j in range(n):
-            dx = ax - tb[j, 0]
-            dy = ay - tb[j, 1]
-            dz = az - tb[j, 2]
-            d_t = np.sqrt(dx * dx + dy * dy + dz * dz)
-            # Rotation angle 4·atan2(‖a − b‖, ‖a + b‖), b's sign chosen so a·b >= 0:
-            # exact 0 for equal rotations and accurate at small angles (unlike acos).
-            bx = qb[j, 0]
-            by = qb[j, 1]
-            bz = qb[j, 2]
-            bw = qb[j, 3]
-            if qx * bx + qy * by + qz * bz + qw * bw < 0.0:
-                bx = -bx
-                by = -by
-                bz = -bz
-                bw = -bw
-            ex = qx - bx
-            ey = qy - by
-            ez = qz - bz
-            ew = qw - bw
-            sx = qx + bx
-            sy = qy + by
-            sz = qz + bz
-            sw = qw + bw
-            d_r = 4.0 * np.arctan2(
-                np.sqrt(ex * ex + ey * ey + ez * ez + ew * ew),
-                np.sqrt(sx * sx + sy * sy + sz * sz + sw * sw),
-            )
-            cost = wi * wb[j] * (d_t * inv_alpha_t + d_r * inv_alpha_r)
-            if gi != gb[j]:
-                cost *= 1.0 + beta
-            if i == 0:
-                if j == 0:
-                    d_cur[0] = cost
-                    l_cur[0] = 1
-                else:
-                    d_cur[j] = d_cur[j - 1] + cost
-                    l_cur[j] = l_cur[j - 1] + 1
-            elif j == 0:
-                d_cur[0] = d_prev[0] + cost
-                l_cur[0] = l_prev[0] + 1
-            else:
+        k = a_start + i
+        _cost_row(
+            a[_TX, k],
+            a[_TY, k],
+            a[_TZ, k],
+            a[_QX, k],
+            a[_QY, k],
+            a[_QZ, k],
+            a[_QW, k],
+            a[_W, k],
+            a[_G, k],
+            b,
+            b_start,
+            n,
+            inv_alpha_t,
+            inv_alpha_r,
+            mismatch,
+            cost,
+        )
+        if i == 0:
+            total = 0.0
+            for j in range(n):
+                total += cost[j]
+                d_cur[j] = total
+                l_cur[j] = j + 1
+        else:
+            left = d_prev[0] + cost[0]
+            l_left = l_prev[0] + 1
+            d_cur[0] = left
+            l_cur[0] = l_left
+            for j in range(1, n):
                 diag = d_prev[j - 1]
                 up = d_prev[j]
-                left = d_cur[j - 1]
-                if diag <= up and diag <= left:
-                    d_cur[j] = diag + cost
-                    l_cur[j] = l_prev[j - 1] + 1
-                elif up <= left:
-                    d_cur[j] = up + cost
-                    l_cur[j] = l_prev[j] + 1
-                else:
-                    d_cur[j] = left + cost
-                    l_cur[j] = l_cur[j - 1] + 1
-        for j in range(n):
-            d_prev[j] = d_cur[j]
-            l_prev[j] = l_cur[j]
+                # Ties: the diagonal, then (i−1, j), then (i, j−1). The better of diag
+                # and up (diag on a tie) wins over left when <= left: the same choice
+                # as "diag if diag <= up and diag <= left, elif up <= left up, else
+                # left". Selects, not branches: the choices are hard to predict.
+                take_diag = diag <= up * TIE_SCALE
+                best = diag if take_diag else up
+                l_best = l_prev[j - 1] if take_diag else l_prev[j]
+                take_best = best <= left * TIE_SCALE
+                left = (best if take_best else left) + cost[j]
+                l_left = (l_best if take_best else l_left) + 1
+                d_cur[j] = left
+                l_cur[j] = l_left
+        d_prev, d_cur = d_cur, d_prev
+        l_prev, l_cur = l_cur, l_prev
     return d_prev[n - 1] / l_prev[n - 1]
 
 
 @numba.njit(cache=True, parallel=True, nogil=True)
 def _dtw_pairs_kernel(
-    ta: FloatArray,
-    qa: FloatArray,
-    ga: NDArray[np.int8],
-    wa: FloatArray,
+    a: FloatArray,
     oa: NDArray[np.int64],
-    tb: FloatArray,
-    qb: FloatArray,
-    gb: NDArray[np.int8],
-    wb: FloatArray,
+    b: FloatArray,
     ob: NDArray[np.int64],
     pairs: NDArray[np.int64],
     inv_alpha_t: float,
@@ -187,25 +293,25 @@ def _dtw_pairs_kernel(
     out = np.empty(n_pairs)
     per_chunk = (n_pairs + n_chunks - 1) // n_chunks
     for c in numba.prange(n_chunks):
+        cost = np.empty(max_len + _BLOCK)
         d_prev = np.empty(max_len)
         d_cur = np.empty(max_len)
         l_prev = np.empty(max_len, dtype=np.int64)
         l_cur = np.empty(max_len, dtype=np.int64)
         for k in range(c * per_chunk, min(n_pairs, (c + 1) * per_chunk)):
-            a = pairs[k, 0]
-            b = pairs[k, 1]
+            i = pairs[k, 0]
+            j = pairs[k, 1]
             out[k] = _dtw_kernel(
-                ta[oa[a] : oa[a + 1]],
-                qa[oa[a] : oa[a + 1]],
-                ga[oa[a] : oa[a + 1]],
-                wa[oa[a] : oa[a + 1]],
-                tb[ob[b] : ob[b + 1]],
-                qb[ob[b] : ob[b + 1]],
-                gb[ob[b] : ob[b + 1]],
-                wb[ob[b] : ob[b + 1]],
+                a,
+                oa[i],
+                oa[i + 1] - oa[i],
+                b,
+                ob[j],
+                ob[j + 1] - ob[j],
                 inv_alpha_t,
                 inv_alpha_r,
                 beta,
+                cost,
                 d_prev,
                 d_cur,
                 l_prev,
@@ -220,17 +326,13 @@ def _dtw_pairs(
     if len(pairs) == 0:
         return np.zeros(0)
     max_len = int(max(b.lengths.max(initial=1), 1))
+    columns_a = _columns(a)
+    columns_b = columns_a if b is a else _columns(b)
     return np.asarray(
         _dtw_pairs_kernel(
-            a.translations,
-            a.quaternions,
-            a.gripper,
-            a.weights,
+            columns_a,
             a.offsets,
-            b.translations,
-            b.quaternions,
-            b.gripper,
-            b.weights,
+            columns_b,
             b.offsets,
             np.ascontiguousarray(pairs, dtype=np.int64),
             1.0 / config.alpha_t_m,

@@ -14,7 +14,7 @@ quaternion_parts = st.floats(min_value=-1.0, max_value=1.0, allow_nan=False, wid
 @st.composite
 def unit_quaternions(draw: st.DrawFn) -> tuple[float, float, float, float]:
     q = np.array([draw(quaternion_parts) for _ in range(4)])
-    norm = np.linalg.norm(q)
+    norm = float(np.linalg.norm(q))
     if norm < 1e-3:
         q, norm = np.array([0.0, 0.0, 0.0, 1.0]), 1.0
     q = q / norm

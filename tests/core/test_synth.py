@@ -231,7 +231,7 @@ def _motion(dataset: Dataset, task: Task) -> tuple[np.ndarray, np.ndarray, np.nd
     relative = rotations.multiply(traj.rotations[-2], rotations.conjugate(traj.rotations[1]))
     angle = float(rotations.angle_between(traj.rotations[-2], traj.rotations[1]))
     axis = relative[:3] * (1 if relative[3] >= 0 else -1)
-    omega = axis / max(np.linalg.norm(axis), 1e-12) * angle
+    omega = axis / max(float(np.linalg.norm(axis)), 1e-12) * angle
     pose = dataset.objects[task.key.object_id].info["part_poses"][task.part.id]
     sensor = -np.asarray(pose["origin"]) @ np.asarray(pose["rotation"])
     toward = np.array([sensor[0], sensor[1], 0.0])

@@ -90,7 +90,7 @@ def test_trajectory_is_immutable():
     with pytest.raises(ValueError):
         traj.translations[0, 0] = 1.0
     with pytest.raises(AttributeError):
-        traj.gripper = np.zeros(3)  # type: ignore[misc]
+        traj.gripper = np.zeros(3, dtype=np.int8)
 
 
 def test_from_waypoints_inserts_held_pose_at_gripper_change():

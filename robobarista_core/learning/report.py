@@ -1,0 +1,109 @@
+"""Results of a cross-validation as the paper shows them: a table and plots.
+
+:func:`markdown_table` is pure; :func:`write_report` writes ``results.json``,
+``results.md`` and the PNG plots into a folder.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+from robobarista_core.learning.base import model_class
+from robobarista_core.learning.evaluation import CURVE_THRESHOLDS, EvaluationResult
+
+GROUND_TRUTH_WORDS = {
+    "expert": "the expert demonstration of each test instruction",
+    "consensus": "the crowd consensus τ* of each test instruction (no expert demonstrations)",
+    "mixed": "the expert demonstration where one exists, else the crowd consensus τ*",
+}
+
+
+def _cell(stats: dict[str, float]) -> str:
+    return f"{stats['mean']:.1f} (±{stats['std']:.1f})"
+
+
+def _title(name: str) -> str:
+    try:
+        return f"{model_class(name).title} (`{name}`)"
+    except Exception:  # an unregistered name in an old results file
+        return f"`{name}`"
+
+
+def markdown_table(result: EvaluationResult | dict[str, Any]) -> str:
+    """The paper's results table: per-manual and per-instruction DTW-MT, accuracy (%)."""
+    data = result.to_json() if isinstance(result, EvaluationResult) else result
+    threshold = data["params"].get("accuracy_threshold", 10.0)
+    lines = [
+        "| Model | per manual DTW-MT | per instruction DTW-MT | Accuracy (%) |",
+        "| --- | ---: | ---: | ---: |",
+    ]
+    for name, summary in data["models"].items():
+        lines.append(
+            f"| {_title(name)} | {_cell(summary['per_manual_dtw'])} | "
+            f"{_cell(summary['per_instruction_dtw'])} | {_cell(summary['accuracy'])} |"
+        )
+    folds = data["params"].get("folds", {})
+    notes = [
+        "",
+        f"Mean (± std) over {len(folds)} folds by object. Ground truth: "
+        f"{GROUND_TRUTH_WORDS.get(data['ground_truth'], data['ground_truth'])}. "
+        f"Accuracy: DTW-MT < {threshold:g}.",
+    ]
+    for name, reason in data.get("skipped", {}).items():
+        notes.append(f"Skipped `{name}`: {reason}")
+    return "\n".join(lines + notes) + "\n"
+
+
+def write_report(result: EvaluationResult, out_dir: str | Path) -> list[Path]:
+    """Write results.json, results.md, accuracy_curves.png and fold_accuracy.png."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    written = [out / "results.json", out / "results.md"]
+    written[0].write_text(json.dumps(result.to_json(), indent=1) + "\n", encoding="utf-8")
+    written[1].write_text(markdown_table(result), encoding="utf-8")
+    if not result.models:
+        return written
+
+    fig, ax = plt.subplots(figsize=(7, 4.5), dpi=120)
+    for name, summary in result.models.items():
+        ax.plot(CURVE_THRESHOLDS, summary.accuracy_curve, label=name, linewidth=1.6)
+    threshold = result.params.get("accuracy_threshold", 10.0)
+    ax.axvline(threshold, color="grey", linestyle=":", linewidth=1)
+    ax.set_xlabel("DTW-MT threshold")
+    ax.set_ylabel("accuracy (% of test instructions below threshold)")
+    ax.set_title("Accuracy against DTW-MT threshold")
+    ax.set_xlim(0, max(CURVE_THRESHOLDS))
+    ax.set_ylim(0, 100)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="lower right")
+    fig.tight_layout()
+    written.append(out / "accuracy_curves.png")
+    fig.savefig(written[-1])
+    plt.close(fig)
+
+    names = list(result.models)
+    fold_ids = [f["fold"] for f in result.models[names[0]].folds]
+    width = 0.8 / max(len(names), 1)
+    fig, ax = plt.subplots(figsize=(max(7, 1.2 * len(fold_ids) + 2), 4.5), dpi=120)
+    for k, name in enumerate(names):
+        values = {f["fold"]: f["accuracy"] for f in result.models[name].folds}
+        xs = [i + (k - (len(names) - 1) / 2) * width for i in range(len(fold_ids))]
+        ax.bar(xs, [values.get(f, 0.0) for f in fold_ids], width=width, label=name)
+    ax.set_xticks(range(len(fold_ids)), [f"fold {f}" for f in fold_ids])
+    ax.set_ylabel(f"accuracy (%, DTW-MT < {threshold:g})")
+    ax.set_title("Accuracy per fold")
+    ax.set_ylim(0, 100)
+    ax.grid(axis="y", alpha=0.3)
+    ax.legend(fontsize=8, ncols=2)
+    fig.tight_layout()
+    written.append(out / "fold_accuracy.png")
+    fig.savefig(written[-1])
+    plt.close(fig)
+    return written
