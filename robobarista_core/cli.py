@@ -66,6 +66,76 @@ def _cmd_synth(args: argparse.Namespace) -> int:
     return 0
 
 
+def _read_query_points(path: Path) -> Any:
+    """A point cloud file: the dataset's ``x,y,z[,r,g,b]`` text, or PLY / PCD (open3d)."""
+    from robobarista_core.dataset import PointCloud
+    from robobarista_core.dataset.format import read_point_cloud
+
+    if path.suffix.lower() not in (".ply", ".pcd"):
+        return read_point_cloud(path)
+    import numpy as np
+    import open3d as o3d
+
+    if not path.is_file():
+        raise FileNotFoundError(2, "no such file", str(path))
+    cloud = o3d.io.read_point_cloud(path)
+    xyz = np.asarray(cloud.points)
+    if len(xyz) == 0:
+        raise RobobaristaError(f"{path}: no points could be read")
+    rgb = (np.asarray(cloud.colors) * 255).round() if cloud.has_colors() else None
+    return PointCloud.make(xyz, rgb)
+
+
+def _cmd_train(args: argparse.Namespace) -> int:
+    from robobarista_core.dataset import read_dataset
+    from robobarista_core.learning import create
+
+    dataset = read_dataset(args.dataset)
+    model = create(args.model)
+    model.fit(dataset)
+    model.save(args.out)
+    print(json.dumps({"model": args.model, "out": str(args.out), **dataset.summary()}))
+    return 0
+
+
+def _cmd_predict(args: argparse.Namespace) -> int:
+    from robobarista_core.dataset import PointCloud
+    from robobarista_core.learning import load
+    from robobarista_core.part_frame import part_frame_from_points
+    from robobarista_core.trajectory_format import format_trajectory
+
+    model = load(args.model_dir)
+    points = _read_query_points(args.point_cloud)
+    if not args.instruction.strip():
+        raise RobobaristaError("the instruction is empty")
+    if args.world_frame:
+        frame = part_frame_from_points(points.xyz)
+        local = PointCloud.make(frame.points_to_part(points.xyz), points.rgb)
+        trajectory = frame.trajectory_to_world(model.predict(local, args.instruction))
+    else:
+        trajectory = model.predict(points, args.instruction)
+    sys.stdout.write(format_trajectory(trajectory))
+    return 0
+
+
+def _cmd_evaluate(args: argparse.Namespace) -> int:
+    from robobarista_core.dataset import read_dataset
+    from robobarista_core.learning import model_names
+    from robobarista_core.learning.evaluation import cross_validate
+    from robobarista_core.learning.report import markdown_table, write_report
+
+    dataset = read_dataset(args.dataset)
+    names = [n.strip() for n in args.models.split(",") if n.strip()] if args.models else None
+    result = cross_validate(
+        dataset, names or model_names(), jobs=args.jobs, progress=True, n_folds=args.folds
+    )
+    written = write_report(result, args.out)
+    sys.stdout.write(markdown_table(result))
+    for path in written:
+        print(f"wrote {path}", file=sys.stderr)
+    return 0
+
+
 def _add_synth_options(parser: argparse.ArgumentParser) -> None:
     """One option per field of :class:`SynthConfig`, so sizes are never listed twice."""
     from robobarista_core.synth import SynthConfig
@@ -138,6 +208,52 @@ def build_parser() -> argparse.ArgumentParser:
     synth.add_argument("--overwrite", action="store_true", help="replace the folder if it exists")
     _add_synth_options(synth)
     synth.set_defaults(handler=_cmd_synth)
+
+    train = sub.add_parser("train", help="fit a transfer model on a dataset and save it")
+    train.add_argument("dataset", type=Path, help="a Robobarista-format dataset folder")
+    train.add_argument("--model", required=True, help="registry name, e.g. ours, dme, chance")
+    train.add_argument("--out", type=Path, required=True, help="folder to save the model in")
+    train.set_defaults(handler=_cmd_train)
+
+    predict = sub.add_parser(
+        "predict", help="print the trajectory for a part and an instruction (text format)"
+    )
+    predict.add_argument("model_dir", type=Path, help="a folder written by `robobarista train`")
+    predict.add_argument(
+        "--point-cloud",
+        type=Path,
+        required=True,
+        help="the part's points: x,y,z[,r,g,b] lines, or a .ply / .pcd file",
+    )
+    predict.add_argument("--instruction", required=True, help='e.g. "Pull the lever down"')
+    predict.add_argument(
+        "--world-frame",
+        action="store_true",
+        help="the points are in the world frame (z up, sensor at the origin); the trajectory "
+        "comes back in it",
+    )
+    predict.set_defaults(handler=_cmd_predict)
+
+    evaluate = sub.add_parser(
+        "evaluate", help="5-fold cross-validation by object: results.json, table and plots"
+    )
+    evaluate.add_argument("dataset", type=Path, help="a Robobarista-format dataset folder")
+    evaluate.add_argument(
+        "--models", default="", help="comma-separated registry names (default: all)"
+    )
+    evaluate.add_argument(
+        "--out",
+        type=Path,
+        default=Path("evaluation"),
+        help="folder for results.json, results.md and plots",
+    )
+    evaluate.add_argument(
+        "--jobs", type=int, default=None, help="folds run in parallel (default: one per core)"
+    )
+    evaluate.add_argument(
+        "--folds", type=int, default=5, help="folds by object when the dataset has no folds.json"
+    )
+    evaluate.set_defaults(handler=_cmd_evaluate)
     return parser
 
 

@@ -46,6 +46,10 @@ from robobarista_core.trajectory import Trajectory
 
 FloatArray = NDArray[np.float64]
 
+# OpenMP first: the TBB layer, where an old libtbb is installed, warns and is disabled,
+# and the workqueue layer is not safe for calls from several threads at once.
+numba.config.THREADING_LAYER_PRIORITY = ["omp", "tbb", "workqueue"]
+
 #: Relative gap below which two DP candidates count as tied (see the module notes).
 TIE_TOLERANCE = 1e-10
 TIE_SCALE = 1.0 + TIE_TOLERANCE
@@ -408,6 +412,23 @@ def dtw_mt_cross(
     rows, cols = np.meshgrid(np.arange(len(pa)), np.arange(len(pb)), indexing="ij")
     pairs = np.column_stack([rows.ravel(), cols.ravel()]).astype(np.int64)
     return _run_in_chunks(pa, pb, pairs, config, progress).reshape(len(pa), len(pb))
+
+
+def dtw_mt_paired(
+    a: Sequence[Trajectory] | PackedTrajectories,
+    b: Sequence[Trajectory] | PackedTrajectories,
+    config: DTWConfig | None = None,
+) -> FloatArray:
+    """DTW-MT of ``a[k]`` and ``b[k]`` for every k: (K,). The two must be as long."""
+    config = config or DTWConfig()
+    pa = a if isinstance(a, PackedTrajectories) else pack(a, config)
+    pb = b if isinstance(b, PackedTrajectories) else pack(b, config)
+    if len(pa) != len(pb):
+        raise ValueError(
+            f"paired DTW-MT needs as many trajectories in a ({len(pa)}) as in b ({len(pb)})"
+        )
+    index = np.arange(len(pa), dtype=np.int64)
+    return _run_in_chunks(pa, pb, np.column_stack([index, index]), config, False)
 
 
 def consensus_index(distances: FloatArray) -> int:

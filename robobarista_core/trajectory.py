@@ -172,6 +172,9 @@ class Trajectory:
     def __setattr__(self, name: str, value: object) -> None:
         raise AttributeError("Trajectory is immutable")
 
+    def __reduce__(self) -> tuple[type[Trajectory], tuple[object, ...]]:
+        return (Trajectory, (self.gripper, self.translations, self.rotations))
+
     # -- construction --------------------------------------------------------------
     @classmethod
     def from_waypoints(cls, waypoints: Iterable[Waypoint]) -> Trajectory:

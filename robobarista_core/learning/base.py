@@ -57,6 +57,12 @@ class ModelConfig:
 
     seed: int = 0
 
+    @classmethod
+    def quick(cls) -> ModelConfig:
+        """A configuration that trains in seconds (for demos and smoke runs); models with
+        long training override it with smaller budgets."""
+        return cls()
+
     def to_json(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
 

@@ -15,7 +15,7 @@ import hashlib
 import multiprocessing
 import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field
 from typing import Any, Literal
@@ -25,9 +25,9 @@ from tqdm import tqdm
 
 from robobarista_core.config import DTWConfig
 from robobarista_core.dataset.model import Dataset, Task
-from robobarista_core.dtw import consensus_index, dtw_mt_cross, dtw_mt_matrix, pack
+from robobarista_core.dtw import consensus_index, dtw_mt_matrix, dtw_mt_paired, pack
 from robobarista_core.errors import RobobaristaError
-from robobarista_core.learning.base import create, model_class
+from robobarista_core.learning.base import ModelConfig, create, model_class
 from robobarista_core.learning.training_data import InsufficientDataError
 from robobarista_core.trajectory import Trajectory
 
@@ -111,7 +111,11 @@ def ground_truth(task: Task, config: DTWConfig) -> tuple[Trajectory, GroundTruth
 
 
 def evaluate_fold(
-    dataset: Dataset, model_names: Sequence[str], fold: int, config: DTWConfig
+    dataset: Dataset,
+    model_names: Sequence[str],
+    fold: int,
+    config: DTWConfig,
+    model_configs: Mapping[str, ModelConfig] | None = None,
 ) -> tuple[list[FoldResult], dict[str, str]]:
     """Train every model on the other folds and score it on ``fold``."""
     import time
@@ -128,7 +132,7 @@ def evaluate_fold(
     results: list[FoldResult] = []
     skipped: dict[str, str] = {}
     for name in model_names:
-        model = create(name)
+        model = create(name, (model_configs or {}).get(name))
         start = time.perf_counter()
         try:
             model.fit(train)
@@ -138,7 +142,7 @@ def evaluate_fold(
         trained = time.perf_counter()
         predictions = [model.predict(task.part.points, task.instruction) for task, _, _ in targets]
         predicted = time.perf_counter()
-        distances = np.diag(dtw_mt_cross(pack(predictions, config), packed_truth, config))
+        distances = dtw_mt_paired(pack(predictions, config), packed_truth, config)
         results.append(
             FoldResult(
                 model=name,
@@ -157,7 +161,7 @@ def evaluate_fold(
 
 
 def _fold_worker(
-    args: tuple[Dataset, list[str], int, DTWConfig],
+    args: tuple[Dataset, list[str], int, DTWConfig, dict[str, ModelConfig]],
 ) -> tuple[list[FoldResult], dict[str, str]]:
     """One fold in a worker process, on one thread so that folds run side by side."""
     import numba
@@ -165,8 +169,7 @@ def _fold_worker(
 
     torch.set_num_threads(1)
     numba.set_num_threads(1)
-    dataset, names, fold, config = args
-    return evaluate_fold(dataset, names, fold, config)
+    return evaluate_fold(*args)
 
 
 def _summarise(name: str, folds: list[FoldResult], threshold: float) -> ModelSummary:
@@ -204,11 +207,17 @@ def cross_validate(
     jobs: int | None = None,
     progress: bool = False,
     params: dict[str, Any] | None = None,
+    model_configs: Mapping[str, ModelConfig] | None = None,
 ) -> EvaluationResult:
-    """Cross-validate ``model_names`` by object; folds run in ``jobs`` processes."""
+    """Cross-validate ``model_names`` by object; folds run in ``jobs`` processes.
+
+    Each model is built with its ``model_configs`` entry, else its default configuration.
+    """
     config = dtw_config or DTWConfig()
-    for name in model_names:
-        model_class(name)  # unknown names fail before any work
+    configs = {
+        name: (model_configs or {}).get(name) or model_class(name).config_class()
+        for name in model_names  # unknown names fail here, before any work
+    }
     folded = Dataset(objects=dataset.objects, folds=assign_folds(dataset, n_folds))
     fold_ids = folded.fold_ids
     if len(fold_ids) < 2:
@@ -225,13 +234,14 @@ def cross_validate(
     )
     if jobs <= 1:
         for fold in fold_ids:
-            outcomes.append(evaluate_fold(folded, names, fold, config))
+            outcomes.append(evaluate_fold(folded, names, fold, config, configs))
             bar.update()
     else:
         context = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
             futures = [
-                pool.submit(_fold_worker, (folded, names, fold, config)) for fold in fold_ids
+                pool.submit(_fold_worker, (folded, names, fold, config, configs))
+                for fold in fold_ids
             ]
             for future in futures:
                 outcomes.append(future.result())
@@ -251,6 +261,7 @@ def cross_validate(
             "dtw": config.as_dict(),
             "folds": {str(f): len(folded.objects_in_fold(f)) for f in fold_ids},
             "accuracy_threshold": config.accuracy_threshold,
+            "models": {name: configs[name].to_json() for name in names},
             **(params or {}),
         },
         skipped={name: reason for name, reason in skipped.items() if name not in by_model},

@@ -17,6 +17,7 @@ from robobarista_core.dtw import (
     dtw_mt,
     dtw_mt_cross,
     dtw_mt_matrix,
+    dtw_mt_paired,
     pack,
 )
 from robobarista_core.interpolation import smooth
@@ -228,3 +229,15 @@ def test_dtw_mt_matrix_with_progress_on_many_pairs() -> None:
     trajs = [_random_trajectory(rng, max_waypoints=2) for _ in range(330)]
     matrix = dtw_mt_matrix(trajs, progress="test")
     assert matrix[3, 200] == dtw_mt(trajs[3], trajs[200])
+
+
+def test_dtw_mt_paired_matches_pairwise_calls() -> None:
+    rng = np.random.default_rng(11)
+    a = [_random_trajectory(rng) for _ in range(5)]
+    b = [_random_trajectory(rng) for _ in range(5)]
+    paired = dtw_mt_paired(a, b)
+    assert paired.shape == (5,)
+    for k in range(5):
+        assert paired[k] == dtw_mt(a[k], b[k])
+    with pytest.raises(ValueError, match="as many trajectories"):
+        dtw_mt_paired(a, b[:2])

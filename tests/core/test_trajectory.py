@@ -124,3 +124,12 @@ def test_allclose_treats_q_and_minus_q_as_equal():
     b = a.with_poses(a.translations, -a.rotations)
     assert a != b
     assert a.allclose(b)
+
+
+def test_trajectory_pickles_for_worker_processes():
+    import pickle
+
+    traj = _line(4)
+    back = pickle.loads(pickle.dumps(traj))
+    assert back == traj
+    assert not back.translations.flags.writeable

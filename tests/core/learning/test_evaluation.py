@@ -1,0 +1,100 @@
+import json
+import os
+from pathlib import Path
+
+import pytest
+
+from robobarista_core.dataset import Dataset
+from robobarista_core.errors import RobobaristaError
+from robobarista_core.learning.evaluation import (
+    EvaluationResult,
+    ModelSummary,
+    assign_folds,
+    cross_validate,
+    ground_truth,
+)
+from robobarista_core.learning.report import markdown_table, write_report
+from robobarista_core.synth import SynthConfig, generate
+
+GOLDEN = Path(__file__).parent / "golden" / "results_table.md"
+TIMING_KEYS = {"train_seconds", "predict_ms", "train_seconds_per_fold"}
+
+
+def _without_timings(value):
+    if isinstance(value, dict):
+        return {k: _without_timings(v) for k, v in value.items() if k not in TIMING_KEYS}
+    if isinstance(value, list):
+        return [_without_timings(v) for v in value]
+    return value
+
+
+def _summary(acc: float, dtw: float) -> ModelSummary:
+    return ModelSummary(
+        per_manual_dtw={"mean": dtw + 0.5, "std": 1.25},
+        per_instruction_dtw={"mean": dtw, "std": 0.75},
+        accuracy={"mean": acc, "std": 2.0},
+        folds=[],
+        accuracy_curve=[],
+        train_seconds_per_fold=0.0,
+    )
+
+
+def test_markdown_table_matches_golden_file():
+    """Regenerate with ROBOBARISTA_REGENERATE_GOLDEN=1 pytest tests/core/learning/test_evaluation.py
+    after an intended change of the table's layout, and review the diff."""
+    result = EvaluationResult(
+        ground_truth="expert",
+        params={"accuracy_threshold": 10.0, "folds": {str(k): 23 for k in range(1, 6)}},
+        models={"chance": _summary(11.2, 27.8), "ours": _summary(60.04, 12.2)},
+        skipped={"part-classifier": "part-classifier needs part labels; the data has none"},
+    )
+    table = markdown_table(result)
+    if os.environ.get("ROBOBARISTA_REGENERATE_GOLDEN"):
+        GOLDEN.write_text(table)
+    assert table == GOLDEN.read_text()
+
+
+def test_cross_validation_is_reproducible_and_folds_by_object(small_dataset, tmp_path):
+    first = cross_validate(small_dataset, ["chance"], jobs=1)
+    second = cross_validate(small_dataset, ["chance"], jobs=2)
+    assert _without_timings(first.to_json()) == _without_timings(second.to_json())
+    summary = first.models["chance"]
+    assert len(summary.folds) == 5
+    assert first.ground_truth == "expert"
+    assert 0.0 <= summary.accuracy["mean"] <= 100.0
+    assert first.params["dtw"]["alpha_t_m"] == 0.0075
+    assert "chance" in first.params["models"]
+    files = write_report(first, tmp_path / "out")
+    assert {p.name for p in files} == {
+        "results.json",
+        "results.md",
+        "accuracy_curves.png",
+        "fold_accuracy.png",
+    }
+    saved = json.loads((tmp_path / "out" / "results.json").read_text())
+    assert set(saved["models"]["chance"]) >= {"per_manual_dtw", "per_instruction_dtw", "accuracy"}
+    assert (tmp_path / "out" / "accuracy_curves.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_ground_truth_is_consensus_without_experts():
+    dataset = generate(SynthConfig(objects=10, seed=3, with_experts=False))
+    result = cross_validate(dataset, ["chance"], jobs=1)
+    assert result.ground_truth == "consensus"
+    task = next(t for t in dataset.tasks() if t.crowd)
+    truth = ground_truth(task, __import__("robobarista_core").DTWConfig())
+    assert truth is not None and truth[1] == "consensus"
+    assert truth[0] in [d.trajectory for d in task.crowd]
+
+
+def test_assign_folds_keeps_folds_json_and_otherwise_is_deterministic(small_dataset):
+    assert assign_folds(small_dataset) == small_dataset.folds
+    unfolded = Dataset(objects=small_dataset.objects, folds={})
+    folds = assign_folds(unfolded)
+    assert folds == assign_folds(unfolded)
+    assert sorted(set(folds.values())) == [1, 2, 3, 4, 5]
+    assert set(folds) == set(small_dataset.objects)
+
+
+def test_unknown_model_fails_before_any_work(small_dataset):
+    with pytest.raises(RobobaristaError, match="unknown model 'nope'"):
+        cross_validate(small_dataset, ["chance", "nope"])

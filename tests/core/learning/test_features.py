@@ -1,0 +1,76 @@
+import numpy as np
+import pytest
+
+from robobarista_core.dataset import PointCloud
+from robobarista_core.errors import ConfigError
+from robobarista_core.learning.features import (
+    FeatureConfig,
+    Vocabulary,
+    occupancy_grid,
+    point_cloud_features,
+    tokenize,
+    trajectory_features,
+)
+from robobarista_core.trajectory import Trajectory, Waypoint
+
+
+def test_tokenize_lowercases_and_drops_stop_words_but_keeps_directions():
+    assert tokenize("Please PULL the lever down, to the left!") == ["pull", "lever", "down", "left"]
+
+
+def test_vocabulary_encodes_counts_and_ignores_unknown_words():
+    vocab = Vocabulary.fit(["Push the button", "Push the lever down"])
+    assert vocab.words == ("button", "down", "lever", "push")
+    np.testing.assert_array_equal(vocab.encode("push push the knob"), [0, 0, 0, 2])
+    assert vocab.unknown_words("push the knob") == ["knob"]
+    np.testing.assert_array_equal(vocab.encode("zyzzyva"), [0, 0, 0, 0])
+
+
+def test_vocabulary_min_count_drops_rare_words():
+    vocab = Vocabulary.fit(["push lever", "push button"], min_count=2)
+    assert vocab.words == ("push",)
+
+
+def test_occupancy_grid_cells_and_bounds():
+    points = np.array([[0.0, 0.0, 0.0], [0.004, 0.0, 0.0], [-0.049, 0.049, 0.0], [0.2, 0, 0]])
+    grid = occupancy_grid(points, 10, 0.01).reshape(10, 10, 10)
+    assert grid.sum() == 2  # the outside point is dropped, two points share a cell
+    assert grid[5, 5, 5] == 1
+    assert grid[0, 9, 5] == 1
+
+
+def test_point_cloud_features_has_fine_and_coarse_grids():
+    config = FeatureConfig()
+    cloud = PointCloud.make([[0.0, 0.0, 0.0], [0.1, 0.0, 0.0]])
+    features = point_cloud_features(cloud, config)
+    assert features.shape == (config.point_cloud_dim,)
+    fine, coarse = features[:1000], features[1000:]
+    assert fine.sum() == 1  # 10 cm is outside the 10 cm cube
+    assert coarse.sum() == 2  # but inside the 25 cm one
+
+
+def test_trajectory_features_layout():
+    traj = Trajectory.from_waypoints(
+        [Waypoint.make("open", [0, 0, 0.1]), Waypoint.make("close", [0, 0, 0])]
+    )
+    config = FeatureConfig(trajectory_length=6)
+    features = trajectory_features(traj, config).reshape(6, 10)
+    np.testing.assert_array_equal(features[0, :3], [1, 0, 0])
+    np.testing.assert_array_equal(features[-1, :3], [0, 1, 0])
+    np.testing.assert_allclose(features[0, 3:6], [0, 0, 0.1])
+    np.testing.assert_allclose(features[:, 9], 1.0)  # w >= 0
+
+
+def test_trajectory_features_handle_more_gripper_changes_than_waypoints():
+    states = ["open", "close"] * 6
+    traj = Trajectory.from_waypoints(
+        [Waypoint.make(s, [0.01 * k, 0, 0]) for k, s in enumerate(states)]
+    )
+    features = trajectory_features(traj, FeatureConfig(trajectory_length=5))
+    assert features.shape == (50,)
+    assert np.all(np.isfinite(features))
+
+
+def test_feature_config_rejects_bad_sizes():
+    with pytest.raises(ConfigError, match="trajectory_length"):
+        FeatureConfig(trajectory_length=1)

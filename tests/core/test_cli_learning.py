@@ -1,0 +1,139 @@
+"""``robobarista train``, ``predict`` and ``evaluate`` end to end, on a small dataset."""
+
+import json
+
+import numpy as np
+import pytest
+
+from robobarista_core.cli import main
+from robobarista_core.dataset import read_dataset, write_dataset
+from robobarista_core.dataset.format import format_point_cloud
+from robobarista_core.part_frame import part_frame_from_points
+from robobarista_core.synth import SynthConfig, generate
+from robobarista_core.trajectory_format import parse_trajectory
+
+
+@pytest.fixture(scope="module")
+def dataset_dir(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("cli") / "dataset"
+    write_dataset(generate(SynthConfig(objects=10, seed=8)), folder)
+    return folder
+
+
+@pytest.fixture(scope="module")
+def model_dir(dataset_dir, tmp_path_factory):
+    out = tmp_path_factory.mktemp("cli") / "chance-model"
+    assert main(["train", str(dataset_dir), "--model", "chance", "--out", str(out)]) == 0
+    return out
+
+
+def test_train_saves_a_model_folder(model_dir, capsys):
+    assert (model_dir / "model.json").is_file()
+    assert json.loads((model_dir / "model.json").read_text())["model"] == "chance"
+
+
+def test_predict_prints_a_training_trajectory(dataset_dir, model_dir, tmp_path, capsys):
+    dataset = read_dataset(dataset_dir)
+    task = dataset.tasks()[0]
+    cloud = tmp_path / "part.txt"
+    cloud.write_text(format_point_cloud(task.part.points))
+    capsys.readouterr()
+    assert (
+        main(
+            [
+                "predict",
+                str(model_dir),
+                "--point-cloud",
+                str(cloud),
+                "--instruction",
+                task.instruction,
+            ]
+        )
+        == 0
+    )
+    trajectory = parse_trajectory(capsys.readouterr().out)
+    pool = [d.trajectory for d in dataset.demonstrations("crowd")]
+    assert trajectory in pool
+
+
+def test_predict_world_frame_returns_the_trajectory_in_the_world(
+    dataset_dir, model_dir, tmp_path, capsys
+):
+    dataset = read_dataset(dataset_dir)
+    task = dataset.tasks()[1]
+    world = task.part.points.xyz @ np.array([[0, -1, 0], [1, 0, 0], [0, 0, 1.0]]).T + [
+        0.2,
+        1.0,
+        0.7,
+    ]
+    cloud = tmp_path / "world.txt"
+    cloud.write_text("\n".join(",".join(f"{v:.6f}" for v in p) for p in world) + "\n")
+    args = [
+        "predict",
+        str(model_dir),
+        "--point-cloud",
+        str(cloud),
+        "--instruction",
+        task.instruction,
+    ]
+    capsys.readouterr()
+    assert main([*args, "--world-frame"]) == 0
+    in_world = parse_trajectory(capsys.readouterr().out)
+    frame = part_frame_from_points(np.loadtxt(cloud, delimiter=","))
+    in_part = frame.trajectory_to_part(in_world)
+    pool = [d.trajectory for d in dataset.demonstrations("crowd")]
+    assert any(in_part.allclose(p, atol=1e-6) for p in pool)
+
+
+def test_evaluate_writes_results_table_and_plots(dataset_dir, tmp_path, capsys):
+    out = tmp_path / "evaluation"
+    assert (
+        main(["evaluate", str(dataset_dir), "--models", "chance", "--out", str(out), "--jobs", "1"])
+        == 0
+    )
+    table = capsys.readouterr().out
+    assert table.startswith("| Model | per manual DTW-MT | per instruction DTW-MT |")
+    results = json.loads((out / "results.json").read_text())
+    assert results["ground_truth"] == "expert"
+    assert set(results["models"]) == {"chance"}
+    for name in ("results.md", "accuracy_curves.png", "fold_accuracy.png"):
+        assert (out / name).is_file()
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["train", "{data}", "--model", "espresso", "--out", "{tmp}/m"], "unknown model"),
+        (
+            ["predict", "{tmp}/none", "--point-cloud", "{tmp}/p", "--instruction", "x"],
+            "not a saved model",
+        ),
+        (
+            ["predict", "{model}", "--point-cloud", "{tmp}/missing.txt", "--instruction", "x"],
+            "no such file",
+        ),
+        (
+            ["predict", "{model}", "--point-cloud", "{bad}", "--instruction", "x"],
+            "bad.txt:2: expected comma-separated numbers",
+        ),
+        (
+            ["predict", "{model}", "--point-cloud", "{good}", "--instruction", "  "],
+            "instruction is empty",
+        ),
+        (["evaluate", "{data}", "--models", "chance,nope", "--out", "{tmp}/e"], "unknown model"),
+    ],
+)
+def test_learning_commands_report_bad_input_with_exit_2(
+    args, message, dataset_dir, model_dir, tmp_path, capsys
+):
+    bad = tmp_path / "bad.txt"
+    bad.write_text("0.1,0.2,0.3\n0.1,zero,0.3\n")
+    good = tmp_path / "good.txt"
+    good.write_text("0.1,0.2,0.3\n")
+    filled = [
+        a.format(data=dataset_dir, tmp=tmp_path, model=model_dir, bad=bad, good=good) for a in args
+    ]
+    assert main(filled) == 2
+    captured = capsys.readouterr()
+    assert message in captured.err
+    assert captured.out == ""
