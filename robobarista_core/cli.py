@@ -15,19 +15,25 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+from robobarista_core.config import DTWConfig
 from robobarista_core.errors import RobobaristaError
 
 Handler = Callable[[argparse.Namespace], int]
 
+#: The options of ``compare-trajectories``: flag, DTWConfig field, meaning.
+DTW_OPTIONS = (
+    ("--alpha-t", "alpha_t_m", "α_T in metres"),
+    ("--alpha-r", "alpha_r_deg", "α_R in degrees"),
+    ("--beta", "beta", "β, the gripper-mismatch factor"),
+    ("--gamma", "gamma", "γ of the weights exp(−γ‖t‖)"),
+)
+
 
 def _cmd_compare_trajectories(args: argparse.Namespace) -> int:
-    from robobarista_core.config import DTWConfig
     from robobarista_core.dtw import dtw_mt
     from robobarista_core.trajectory_format import read_trajectory
 
-    config = DTWConfig(
-        alpha_t_m=args.alpha_t, alpha_r_deg=args.alpha_r, beta=args.beta, gamma=args.gamma
-    )
+    config = DTWConfig(**{field: getattr(args, field) for _flag, field, _help in DTW_OPTIONS})
     value = dtw_mt(read_trajectory(args.a), read_trajectory(args.b), config)
     print(f"{value:.6f}")
     return 0
@@ -170,33 +176,15 @@ def build_parser() -> argparse.ArgumentParser:
     compare = sub.add_parser("compare-trajectories", help="print the DTW-MT of two trajectories")
     compare.add_argument("a", type=Path, help="trajectory file (Robobarista text format)")
     compare.add_argument("b", type=Path, help="trajectory file (Robobarista text format)")
-    from robobarista_core.config import DTWConfig
-
     published = DTWConfig()
-    compare.add_argument(
-        "--alpha-t",
-        type=float,
-        default=published.alpha_t_m,
-        help="α_T in metres (default: %(default)s)",
-    )
-    compare.add_argument(
-        "--alpha-r",
-        type=float,
-        default=published.alpha_r_deg,
-        help="α_R in degrees (default: %(default)s)",
-    )
-    compare.add_argument(
-        "--beta",
-        type=float,
-        default=published.beta,
-        help="β, the gripper-mismatch factor (default: %(default)s)",
-    )
-    compare.add_argument(
-        "--gamma",
-        type=float,
-        default=published.gamma,
-        help="γ of the weights exp(−γ‖t‖) (default: %(default)s)",
-    )
+    for flag, field, meaning in DTW_OPTIONS:
+        compare.add_argument(
+            flag,
+            dest=field,
+            type=float,
+            default=getattr(published, field),
+            help=f"{meaning} (default: %(default)s)",
+        )
     compare.set_defaults(handler=_cmd_compare_trajectories)
 
     info = sub.add_parser("dataset-info", help="print the counts of a dataset as one JSON object")

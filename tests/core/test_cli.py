@@ -7,8 +7,8 @@ from pathlib import Path
 import pytest
 
 from robobarista_core.cli import main
+from tests.core.examples import EXAMPLE_DATASET as EXAMPLE
 
-EXAMPLE = Path(__file__).parents[2].parent / "shared" / "robobarista-format-example"
 EXPECTED_KEYS = {
     "objects",
     "parts",
@@ -28,18 +28,19 @@ def test_dataset_info_prints_one_json_object_of_counts(capsys):
     summary = json.loads(out)
     assert set(summary) >= EXPECTED_KEYS
     assert summary["objects"] == 2
-    assert summary["crowd_demonstrations"] == 6
-    assert summary["folds"] == {"2": 1, "5": 1}
+    assert summary["crowd_demonstrations"] == 5
+    assert summary["workers"] == 2
+    assert summary["folds"] == {"1": 1, "4": 1}
 
 
 def test_dataset_info_on_malformed_dataset_exits_2_naming_file_and_line(tmp_path, capsys):
     root = tmp_path / "d"
     shutil.copytree(EXAMPLE, root)
-    (root / "obj007" / "manual_001.yaml").write_text('steps:\n- [part_3, "x"]\n')
+    (root / "obj005" / "manual_001.yaml").write_text('steps:\n- [part_3, "x"]\n')
     assert main(["dataset-info", str(root)]) == 2
     captured = capsys.readouterr()
     assert captured.out == ""
-    assert "obj007/manual_001.yaml:2: step names unknown part 'part_3'" in captured.err
+    assert "obj005/manual_001.yaml:2: step names unknown part 'part_3'" in captured.err
 
 
 def test_dataset_info_on_missing_folder_exits_2(tmp_path, capsys):

@@ -12,31 +12,14 @@ import pytest
 from robobarista_core.cli import main
 from robobarista_core.dtw import dtw_mt
 from robobarista_core.trajectory_format import read_trajectory
-
-EXAMPLE = Path("/work/shared/robobarista-format-example/obj007/user_input")
-
-TRAJ_A = """"open"
-[0.000000, -0.120000, 0.020000, 0.000000, 0.000000, 0.000000, 1.000000]
-[0.002956, -0.085395, 0.020756, 0.000000, 0.000000, 0.099833, 0.995004]
-"close"
-[-0.002028, -0.043948, 0.015393, 0.000000, 0.000000, 0.198669, 0.980067]
-[-0.009927, -0.002760, 0.022256, 0.000000, 0.000000, 0.295520, 0.955336]
-"open"
-"""
-TRAJ_B = """"open"
-[0.000000, -0.120000, 0.020000, 0.000000, 0.000000, 0.000000, 1.000000]
-[0.001846, -0.075073, 0.016295, 0.000000, 0.000000, 0.099833, 0.995004]
-"hold"
-[0.003538, -0.034037, 0.012022, 0.000000, 0.000000, 0.198669, 0.980067]
-[0.008382, 0.011811, 0.009163, 0.000000, 0.000000, 0.295520, 0.955336]
-"""
+from tests.core.examples import EXAMPLE_TRAJECTORY, OTHER_TRAJECTORY
 
 
 @pytest.fixture
 def files(tmp_path: Path) -> tuple[Path, Path]:
     a, b = tmp_path / "a_1", tmp_path / "b_1"
-    a.write_text(TRAJ_A, encoding="utf-8")
-    b.write_text(TRAJ_B, encoding="utf-8")
+    shutil.copy(EXAMPLE_TRAJECTORY, a)
+    shutil.copy(OTHER_TRAJECTORY, b)
     return a, b
 
 
@@ -53,14 +36,6 @@ def test_compare_trajectories_prints_only_the_value(
     assert out.count("\n") == 1
     assert float(out) == pytest.approx(_expected(a, b), abs=5e-7)
     assert _expected(a, b) > 0
-
-
-def test_compare_trajectories_dataset_example_files(capsys: pytest.CaptureFixture[str]) -> None:
-    if not EXAMPLE.is_dir():
-        pytest.skip(f"{EXAMPLE} is not on this machine")
-    a, b = EXAMPLE / "0144e4b623590f55_1", EXAMPLE / "02bba9680a0bf372_1"
-    assert main(["compare-trajectories", str(a), str(b)]) == 0
-    assert float(capsys.readouterr().out) == pytest.approx(_expected(a, b), abs=5e-7)
 
 
 def test_compare_trajectories_same_file_is_zero(

@@ -1,5 +1,3 @@
-from pathlib import Path
-
 import pytest
 from hypothesis import given
 
@@ -12,18 +10,11 @@ from robobarista_core.trajectory_format import (
     read_trajectory,
     write_trajectory,
 )
+from tests.core.examples import EXAMPLE_DATASET as EXAMPLE
+from tests.core.examples import EXAMPLE_TRAJECTORY
 from tests.core.strategies import trajectories
 
-EXAMPLE = Path(__file__).parents[2].parent / "shared" / "robobarista-format-example"
-EXAMPLE_TEXT = """\
-"open"
-[0.000000, -0.120000, 0.020000, 0.000000, 0.000000, 0.000000, 1.000000]
-[0.002956, -0.085395, 0.020756, 0.000000, 0.000000, 0.099833, 0.995004]
-"close"
-[-0.002028, -0.043948, 0.015393, 0.000000, 0.000000, 0.198669, 0.980067]
-[-0.009927, -0.002760, 0.022256, 0.000000, 0.000000, 0.295520, 0.955336]
-"open"
-"""
+EXAMPLE_TEXT = EXAMPLE_TRAJECTORY.read_text()
 
 
 def test_parse_holds_pose_at_each_state_line():
@@ -38,7 +29,7 @@ def test_text_roundtrip_is_exact_on_dataset_style_file():
     assert format_trajectory(parse_trajectory(EXAMPLE_TEXT)) == EXAMPLE_TEXT
 
 
-def test_text_roundtrip_is_exact_on_shipped_example_files():
+def test_text_roundtrip_is_exact_on_example_dataset_files():
     files = sorted(EXAMPLE.glob("obj*/user_input/*_*"))
     assert files, f"example dataset missing at {EXAMPLE}"
     for path in files:

@@ -18,8 +18,8 @@ from robobarista_core.dataset import (
 )
 from robobarista_core.errors import DatasetFormatError, RobobaristaError
 from robobarista_core.trajectory_format import parse_trajectory
+from tests.core.examples import EXAMPLE_DATASET as EXAMPLE
 
-EXAMPLE = Path(__file__).parents[3].parent / "shared" / "robobarista-format-example"
 TRAJ = parse_trajectory(
     '"open"\n[0.0, -0.1, 0.02, 0, 0, 0, 1]\n"close"\n[0.0, 0.0, 0.02, 0, 0, 0, 1]\n'
 )
@@ -71,10 +71,12 @@ def test_read_example_dataset_counts():
     assert summary["objects"] == 2
     assert summary["parts"] == 3
     assert summary["instructions"] == 3
-    assert summary["crowd_demonstrations"] == 6
+    assert summary["crowd_demonstrations"] == 5
+    assert summary["workers"] == 2
     assert summary["expert_demonstrations"] == 0
-    assert summary["folds"] == {"2": 1, "5": 1}
-    assert dataset.objects["obj003"].parts["part_1"].points.rgb is not None
+    assert summary["folds"] == {"1": 1, "4": 1}
+    assert dataset.objects["obj002"].parts["part_1"].points.rgb is not None
+    assert dataset.objects["obj005"].parts["part_1"].points.rgb is None
 
 
 def test_example_dataset_write_read_is_equal_and_files_identical(tmp_path):
@@ -112,20 +114,20 @@ def test_missing_optional_files_are_absent_features(tmp_path):
     root = tmp_path / "d"
     shutil.copytree(EXAMPLE, root)
     (root / "folds.json").unlink()
-    shutil.rmtree(root / "obj007" / "user_input")
+    shutil.rmtree(root / "obj005" / "user_input")
     dataset = read_dataset(root)
     assert dataset.folds == {}
-    assert dataset.objects["obj007"].crowd == []
-    assert dataset.summary()["crowd_demonstrations"] == 4
+    assert dataset.objects["obj005"].crowd == []
+    assert dataset.summary()["crowd_demonstrations"] == 3
 
 
 def test_split_by_fold_is_disjoint():
     dataset = read_dataset(EXAMPLE)
-    train, test = dataset.split(2)
-    assert set(test.objects) == {"obj003"}
-    assert set(train.objects) == {"obj007"}
-    with pytest.raises(RobobaristaError, match="fold 4 holds no object"):
-        dataset.split(4)
+    train, test = dataset.split(1)
+    assert set(test.objects) == {"obj002"}
+    assert set(train.objects) == {"obj005"}
+    with pytest.raises(RobobaristaError, match="fold 3 holds no object"):
+        dataset.split(3)
 
 
 def _copy(tmp_path: Path) -> Path:
@@ -137,73 +139,73 @@ def _copy(tmp_path: Path) -> Path:
 @pytest.mark.parametrize(
     ("relative", "content", "line", "message"),
     [
-        ("obj003/info.yaml", "parts: [part_1,\n  : x\n", None, "invalid YAML"),
-        ("obj003/info.yaml", "name: x\n", 1, "'parts' key"),
-        ("obj003/info.yaml", "parts: []\n", 1, "non-empty list"),
-        ("obj003/info.yaml", "parts: [part_1, part_9]\n", 1, "no point cloud file"),
-        ("obj003/info.yaml", "parts: [../etc]\n", 1, "plain name"),
+        ("obj002/info.yaml", "parts: [part_1,\n  : x\n", None, "invalid YAML"),
+        ("obj002/info.yaml", "name: x\n", 1, "'parts' key"),
+        ("obj002/info.yaml", "parts: []\n", 1, "non-empty list"),
+        ("obj002/info.yaml", "parts: [part_1, part_9]\n", 1, "no point cloud file"),
+        ("obj002/info.yaml", "parts: [../etc]\n", 1, "plain name"),
         (
-            "obj003/pointcloud_obj003_part_1",
+            "obj002/pointcloud_obj002_part_1",
             "0.1,0.2,0.3,1,2,3\n0.1,oops,0.3,1,2,3\n",
             2,
             "comma-separated numbers",
         ),
         (
-            "obj003/pointcloud_obj003_part_1",
+            "obj002/pointcloud_obj002_part_1",
             "0.1,0.2,0.3,1,2,3\n0.1,0.2,0.3\n",
             2,
             "3 values where earlier lines have 6",
         ),
         (
-            "obj003/pointcloud_obj003_part_1",
+            "obj002/pointcloud_obj002_part_1",
             "0.1,0.2,0.3,1,2,3\n0.1,0.2,0.3,1,2,300\n",
             2,
             "0..255",
         ),
-        ("obj003/pointcloud_obj003_part_1", "0.1,0.2\n", 1, "x,y,z or x,y,z,r,g,b"),
-        ("obj003/pointcloud_obj003_part_1", "", None, "empty point cloud"),
+        ("obj002/pointcloud_obj002_part_1", "0.1,0.2\n", 1, "x,y,z or x,y,z,r,g,b"),
+        ("obj002/pointcloud_obj002_part_1", "", None, "empty point cloud"),
         (
-            "obj003/manual_001.yaml",
+            "obj002/manual_001.yaml",
             'steps:\n- [part_1, "ok"]\n- [part_5, "no"]\n',
             3,
             "unknown part 'part_5'",
         ),
-        ("obj003/manual_001.yaml", "steps:\n- [part_1]\n", 2, "a step is"),
+        ("obj002/manual_001.yaml", "steps:\n- [part_1]\n", 2, "a step is"),
         (
-            "obj003/user_input/entries.yaml",
+            "obj002/user_input/entries.yaml",
             "entries:\n  0: {part: part_1, uuid: nofile_1}\n",
             2,
             "'nofile_1' is missing",
         ),
         (
-            "obj003/user_input/entries.yaml",
+            "obj002/user_input/entries.yaml",
             "entries:\n  0: {part: part_1, uuid: ../../x}\n",
             2,
             "plain name",
         ),
         (
-            "obj003/user_input/entries.yaml",
-            "entries:\n  0: {part: part_7, uuid: 0b49ea1a636508b9_1}\n",
+            "obj002/user_input/entries.yaml",
+            "entries:\n  0: {part: part_7, uuid: 3f1c09a2b7d64e15_1}\n",
             2,
             "info.yaml does not list",
         ),
         (
-            "obj003/user_input/entries.yaml",
-            "entries:\n  0: {uuid: 0b49ea1a636508b9_1}\n",
+            "obj002/user_input/entries.yaml",
+            "entries:\n  0: {uuid: 3f1c09a2b7d64e15_1}\n",
             2,
             "needs 'part' and 'uuid'",
         ),
         (
-            "obj003/user_input/entries.yaml",
-            "entries:\n  0: {part: part_1, uuid: 0b49ea1a636508b9_1,"
+            "obj002/user_input/entries.yaml",
+            "entries:\n  0: {part: part_1, uuid: 3f1c09a2b7d64e15_1,"
             " manual: manual_001, step: 1}\n",
             2,
             "not an instruction for part_1",
         ),
-        ("obj003/user_input/0b49ea1a636508b9_1", '"open"\n[0, 0, 0, 0, 0, 0]\n', 2, "7 numbers"),
-        ("folds.json", '{"obj003": 2,\n "obj007": "five"}', None, "whole number"),
-        ("folds.json", '{"obj003": 2,', 1, "invalid JSON"),
-        ("folds.json", '{"obj003": 2, "obj007": 5, "obj999": 1}', None, "'obj999', which has"),
+        ("obj002/user_input/3f1c09a2b7d64e15_1", '"open"\n[0, 0, 0, 0, 0, 0]\n', 2, "7 numbers"),
+        ("folds.json", '{"obj002": 1,\n "obj005": "four"}', None, "whole number"),
+        ("folds.json", '{"obj002": 1,', 1, "invalid JSON"),
+        ("folds.json", '{"obj002": 1, "obj005": 4, "obj999": 1}', None, "'obj999', which has"),
     ],
 )
 def test_malformed_files_name_file_and_line(tmp_path, relative, content, line, message):
