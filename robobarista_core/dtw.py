@@ -48,7 +48,7 @@ FloatArray = NDArray[np.float64]
 
 # OpenMP first: the TBB layer, where an old libtbb is installed, warns and is disabled,
 # and the workqueue layer is not safe for calls from several threads at once.
-numba.config.THREADING_LAYER_PRIORITY = ["omp", "tbb", "workqueue"]
+numba.config.THREADING_LAYER_PRIORITY = ["omp", "tbb", "workqueue"]  # type: ignore[attr-defined]
 
 #: Relative gap below which two DP candidates count as tied (see the module notes).
 TIE_TOLERANCE = 1e-10
