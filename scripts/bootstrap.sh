@@ -6,8 +6,9 @@ set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 VENV="$ROOT/.venv"
 
-# Debian packages: libusb for open3d's import.
-APT_PACKAGES=(libusb-1.0-0)
+# Debian packages: libusb for open3d's import; PostgreSQL for the server tests (each test
+# session starts its own throw-away cluster).
+APT_PACKAGES=(libusb-1.0-0 postgresql)
 
 install_debian_packages() {
     local missing=()

@@ -1,0 +1,74 @@
+"""Shared dependencies: one DB session per request, the settings, the caller."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from typing import Annotated
+
+from fastapi import Depends, HTTPException, Path, Request, status
+from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
+from sqlalchemy.orm import Session
+
+from server import models
+from server.blobstore import BlobStore
+from server.config import Settings
+from server.security import read_admin_token, read_worker_token
+
+bearer = HTTPBearer(auto_error=False, description="a worker or admin token")
+
+
+def get_settings(request: Request) -> Settings:
+    return request.app.state.settings
+
+
+def get_blobs(request: Request) -> BlobStore:
+    return request.app.state.blobs
+
+
+def get_db(request: Request) -> Iterator[Session]:
+    session: Session = request.app.state.session_factory()
+    try:
+        yield session
+    finally:
+        session.close()
+
+
+#: A row id in a path: a positive 32-bit integer (larger ones would overflow the database).
+RowId = Annotated[int, Path(ge=1, le=2_147_483_647)]
+
+SettingsDep = Annotated[Settings, Depends(get_settings)]
+SessionDep = Annotated[Session, Depends(get_db)]
+BlobsDep = Annotated[BlobStore, Depends(get_blobs)]
+Credentials = Annotated[HTTPAuthorizationCredentials | None, Depends(bearer)]
+
+
+def _unauthorized(message: str) -> HTTPException:
+    return HTTPException(
+        status_code=status.HTTP_401_UNAUTHORIZED,
+        detail=message,
+        headers={"WWW-Authenticate": "Bearer"},
+    )
+
+
+def get_current_worker(db: SessionDep, settings: SettingsDep, creds: Credentials) -> models.Worker:
+    if creds is None:
+        raise _unauthorized("missing worker token (Authorization: Bearer <token>)")
+    worker_id = read_worker_token(settings=settings, token=creds.credentials)
+    worker = None if worker_id is None else db.get(models.Worker, worker_id)
+    if worker is None:
+        raise _unauthorized("invalid or expired worker token; open the entry link again")
+    return worker
+
+
+def get_admin(db: SessionDep, settings: SettingsDep, creds: Credentials) -> models.Admin:
+    if creds is None:
+        raise _unauthorized("missing admin token (Authorization: Bearer <token>)")
+    admin_id = read_admin_token(settings=settings, token=creds.credentials)
+    admin = None if admin_id is None else db.get(models.Admin, admin_id)
+    if admin is None or not admin.active:
+        raise HTTPException(status_code=status.HTTP_403_FORBIDDEN, detail="admins only")
+    return admin
+
+
+CurrentWorker = Annotated[models.Worker, Depends(get_current_worker)]
+AdminUser = Annotated[models.Admin, Depends(get_admin)]

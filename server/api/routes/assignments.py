@@ -1,0 +1,85 @@
+from typing import Annotated
+
+from fastapi import APIRouter, Query, Response, status
+
+from server import schemas
+from server.api.deps import BlobsDep, CurrentWorker, RowId, SessionDep, SettingsDep
+from server.services import demonstrations, payloads
+
+router = APIRouter(prefix="/assignments", tags=["assignments"])
+
+
+@router.get("/{assignment_id}")
+def read_assignment(
+    assignment_id: RowId,
+    db: SessionDep,
+    blobs: BlobsDep,
+    settings: SettingsDep,
+    worker: CurrentWorker,
+) -> schemas.AssignmentPayload:
+    """The scene link, target part, manual, joint and seeded trajectory of an assignment."""
+    assignment = payloads.get_assignment(db=db, worker_id=worker.id, assignment_id=assignment_id)
+    return payloads.assignment_payload(db=db, blobs=blobs, settings=settings, assignment=assignment)
+
+
+@router.get(
+    "/{assignment_id}/scene.ply",
+    response_class=Response,
+    responses={
+        200: {
+            "content": {"application/octet-stream": {}},
+            "description": "binary little-endian PLY, Content-Encoding: gzip",
+        }
+    },
+)
+def read_scene(
+    assignment_id: RowId,
+    db: SessionDep,
+    blobs: BlobsDep,
+    settings: SettingsDep,
+    worker: CurrentWorker,
+    lod: Annotated[int, Query(ge=0, le=10)] = 0,
+) -> Response:
+    assignment = payloads.get_assignment(db=db, worker_id=worker.id, assignment_id=assignment_id)
+    body = payloads.scene_ply_gz(
+        blobs=blobs, settings=settings, scene=assignment.step.manual.object.scene, lod=lod
+    )
+    return Response(
+        content=body,
+        media_type="application/octet-stream",
+        headers={"Content-Encoding": "gzip", "Cache-Control": "private, max-age=3600"},
+    )
+
+
+@router.post(
+    "/{assignment_id}/demonstration",
+    status_code=status.HTTP_201_CREATED,
+    responses={200: {"model": schemas.DemonstrationPublic, "description": "a retry: stored"}},
+)
+def submit(
+    assignment_id: RowId,
+    body: schemas.DemonstrationCreate,
+    response: Response,
+    db: SessionDep,
+    settings: SettingsDep,
+    worker: CurrentWorker,
+) -> schemas.DemonstrationPublic:
+    """Submit the demonstration (part frame). A retry with the same key answers 200."""
+    done = demonstrations.submit_demonstration(
+        db=db,
+        settings=settings,
+        worker_id=worker.id,
+        assignment_id=assignment_id,
+        idempotency_key=body.idempotency_key,
+        waypoints=body.waypoints,
+        stats=body.stats,
+    )
+    if not done.created:
+        response.status_code = status.HTTP_200_OK
+    demo = done.demonstration
+    return schemas.DemonstrationPublic(
+        id=demo.id,
+        uuid=demo.uuid,
+        assignment_id=assignment_id,
+        waypoints=payloads.waypoints_public(demo.waypoints),
+    )

@@ -1,0 +1,73 @@
+import datetime as dt
+import io
+import tempfile
+import zipfile
+from pathlib import Path
+from typing import Annotated, Literal
+
+from fastapi import APIRouter, Query, Response
+
+from robobarista_core.dataset.format import write_dataset
+from server import schemas
+from server.api.deps import AdminUser, BlobsDep, SessionDep
+from server.services import catalog
+from server.services.datasets import export_dataset
+
+router = APIRouter(prefix="/admin/export", tags=["export"])
+
+ObjectName = Annotated[str, Query(min_length=1, max_length=100, pattern=r"^[A-Za-z0-9_.\-]+$")]
+
+
+@router.get("/demonstrations")
+def export_demonstrations(
+    db: SessionDep,
+    _admin: AdminUser,
+    source: Literal["crowd", "expert"] = "crowd",
+    fold: Annotated[int | None, Query(ge=1, le=1000)] = None,
+    object: ObjectName | None = None,
+    since: dt.datetime | None = None,
+    until: dt.datetime | None = None,
+    skip: Annotated[int, Query(ge=0, le=10_000_000)] = 0,
+    limit: Annotated[int, Query(ge=1, le=1000)] = 100,
+) -> schemas.DemonstrationsPublic:
+    """Demonstrations as JSON (part frame), oldest first; filter by fold, object, date."""
+    data, count = catalog.list_demonstrations(
+        db=db,
+        source=source,
+        fold=fold,
+        object_name=object,
+        since=since,
+        until=until,
+        skip=skip,
+        limit=limit,
+    )
+    return schemas.DemonstrationsPublic(data=data, count=count)
+
+
+@router.get(
+    "/robobarista.zip",
+    response_class=Response,
+    responses={
+        200: {
+            "content": {"application/zip": {}},
+            "description": "the whole dataset in the Robobarista folder format",
+        }
+    },
+)
+def export_zip(db: SessionDep, blobs: BlobsDep, _admin: AdminUser) -> Response:
+    dataset = export_dataset(db=db, blobs=blobs)
+    buffer = io.BytesIO()
+    with tempfile.TemporaryDirectory(prefix="robobarista-export-") as tmp:
+        root = write_dataset(dataset, Path(tmp) / "robobarista")
+        with zipfile.ZipFile(buffer, "w", compression=zipfile.ZIP_DEFLATED) as archive:
+            for path in sorted(p for p in root.rglob("*") if p.is_file()):
+                info = zipfile.ZipInfo(
+                    f"robobarista/{path.relative_to(root)}", (1980, 1, 1, 0, 0, 0)
+                )
+                info.compress_type = zipfile.ZIP_DEFLATED
+                archive.writestr(info, path.read_bytes())
+    return Response(
+        content=buffer.getvalue(),
+        media_type="application/zip",
+        headers={"Content-Disposition": 'attachment; filename="robobarista.zip"'},
+    )

@@ -1,0 +1,171 @@
+"""Command line of the server: ``python -m server.cli COMMAND`` (or ``robobarista-server``).
+
+    db upgrade                  migrate the database to the newest schema
+    db import DATASET_DIR       load a Robobarista-format dataset
+    db export OUT_DIR           write the database back as a Robobarista-format dataset
+    invite STUDY                print the code of a plain invite link for STUDY
+    serve [--demo]              upgrade, create the first admin, (import the demo data,)
+                                print the URL and run uvicorn
+
+Settings come from ``ROBOBARISTA_*`` variables (see ``server/config.py``); the
+defaults are a SQLite file and a blob folder under ``./data``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from contextlib import AbstractContextManager
+from pathlib import Path
+
+from sqlalchemy import Engine
+from sqlalchemy.orm import Session
+
+from robobarista_core.errors import RobobaristaError
+from server.config import Settings
+from server.errors import ServiceError
+
+
+def _alembic_upgrade(settings: Settings) -> None:
+    from alembic import command
+    from alembic.config import Config
+
+    root = Path(__file__).resolve().parents[1]
+    config = Config(str(root / "alembic.ini"))
+    config.set_main_option("script_location", str(root / "migrations"))
+    config.attributes["settings"] = settings
+    command.upgrade(config, "head")
+
+
+def _session(settings: Settings) -> tuple[Engine, AbstractContextManager[Session]]:
+    from server.db import make_engine, make_session_factory, session_scope
+
+    engine = make_engine(settings.sqlalchemy_url)
+    return engine, session_scope(make_session_factory(engine))
+
+
+def cmd_db_import(settings: Settings, dataset_dir: Path) -> dict[str, int]:
+    from robobarista_core.dataset.format import read_dataset
+    from server.blobstore import BlobStore
+    from server.services.datasets import import_dataset
+
+    dataset = read_dataset(dataset_dir)
+    _alembic_upgrade(settings)
+    engine, scope = _session(settings)
+    try:
+        with scope as db:
+            summary = import_dataset(db=db, blobs=BlobStore(settings.blob_path), dataset=dataset)
+    finally:
+        engine.dispose()
+    return dict(summary.__dict__)
+
+
+def cmd_db_export(settings: Settings, out_dir: Path, *, overwrite: bool) -> dict[str, object]:
+    from robobarista_core.dataset.format import check_writable, write_dataset
+    from server.blobstore import BlobStore
+    from server.services.datasets import export_dataset
+
+    check_writable(out_dir, overwrite=overwrite)
+    engine, scope = _session(settings)
+    try:
+        with scope as db:
+            dataset = export_dataset(db=db, blobs=BlobStore(settings.blob_path))
+    finally:
+        engine.dispose()
+    write_dataset(dataset, out_dir, overwrite=overwrite)
+    return dataset.summary()
+
+
+def _import_demo_if_empty(settings: Settings) -> bool:
+    from sqlalchemy import func, select
+
+    from robobarista_core.synth import SynthConfig, generate
+    from server import models
+    from server.blobstore import BlobStore
+    from server.services.datasets import import_dataset
+
+    engine, scope = _session(settings)
+    try:
+        with scope as db:
+            if db.scalar(select(func.count()).select_from(models.Object)):
+                return False
+            print("importing the default synthetic dataset...", file=sys.stderr)
+            dataset = generate(SynthConfig())
+            import_dataset(db=db, blobs=BlobStore(settings.blob_path), dataset=dataset)
+            return True
+    finally:
+        engine.dispose()
+
+
+def cmd_serve(settings: Settings, *, host: str, port: int, demo: bool) -> None:
+    import uvicorn
+
+    from server.main import create_app
+    from server.security import make_invite
+    from server.services.admins import ensure_first_admin
+
+    _alembic_upgrade(settings)
+    engine, scope = _session(settings)
+    try:
+        with scope as db:
+            ensure_first_admin(db=db, settings=settings)
+    finally:
+        engine.dispose()
+    if demo:
+        _import_demo_if_empty(settings)
+    invite = make_invite(settings=settings, study="demo")
+    print(f"Robobarista at http://{host}:{port}/docs (API http://{host}:{port}/api/v1)")
+    print(f"demo invite code: {invite}")
+    uvicorn.run(create_app(settings), host=host, port=port, log_level="info")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="robobarista-server", description=__doc__.split("\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    db = sub.add_parser("db", help="database commands").add_subparsers(
+        dest="db_command", required=True, metavar="DB_COMMAND"
+    )
+    db.add_parser("upgrade", help="migrate the database to the newest schema")
+    imp = db.add_parser("import", help="load a Robobarista-format dataset")
+    imp.add_argument("dataset_dir", type=Path)
+    exp = db.add_parser("export", help="write the database as a Robobarista-format dataset")
+    exp.add_argument("out_dir", type=Path)
+    exp.add_argument("--overwrite", action="store_true")
+    invite = sub.add_parser("invite", help="print the code of a plain invite link")
+    invite.add_argument("study")
+    serve = sub.add_parser("serve", help="run the platform under uvicorn")
+    serve.add_argument("--host", default="127.0.0.1")
+    serve.add_argument("--port", type=int, default=8000)
+    serve.add_argument("--demo", action="store_true", help="import the synthetic set if empty")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        settings = Settings()
+        if args.command == "db" and args.db_command == "upgrade":
+            _alembic_upgrade(settings)
+        elif args.command == "db" and args.db_command == "import":
+            print(json.dumps(cmd_db_import(settings, args.dataset_dir)))
+        elif args.command == "db" and args.db_command == "export":
+            print(json.dumps(cmd_db_export(settings, args.out_dir, overwrite=args.overwrite)))
+        elif args.command == "invite":
+            from server.security import make_invite
+
+            print(make_invite(settings=settings, study=args.study))
+        elif args.command == "serve":
+            cmd_serve(settings, host=args.host, port=args.port, demo=args.demo)
+    except (RobobaristaError, ValueError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    except ServiceError as error:  # e.g. objects already imported
+        print(f"error: {error.message}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

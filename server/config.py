@@ -1,0 +1,94 @@
+"""The one configuration object of the server, read from ``ROBOBARISTA_*`` variables.
+
+Nothing else in the server reads ``os.environ``. Alembic's ``env.py`` uses it too.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+from typing import Literal
+
+from pydantic import Field, SecretStr, model_validator
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+#: Secrets that ship in the code; refused unless ``environment == "development"``.
+DEFAULT_SECRET = "changethis"
+
+
+class Settings(BaseSettings):
+    """Server settings. Every field can be set as ``ROBOBARISTA_<NAME>`` (upper case)."""
+
+    model_config = SettingsConfigDict(env_prefix="ROBOBARISTA_", extra="ignore")
+
+    environment: Literal["development", "test", "production"] = "development"
+    data_dir: Path = Field(default=Path("data"), description="holds the SQLite file and blobs")
+    database_url: str | None = Field(
+        default=None, description="SQLAlchemy URL; default: a SQLite file (WAL) in data_dir"
+    )
+    blob_dir: Path | None = Field(default=None, description="default: data_dir/blobs")
+    secret_key: SecretStr = SecretStr(DEFAULT_SECRET)
+    first_admin_username: str = "admin"
+    first_admin_password: SecretStr = SecretStr(DEFAULT_SECRET)
+    cors_origins: list[str] = Field(default_factory=list)
+
+    # -- tokens ------------------------------------------------------------------------
+    worker_token_max_age_s: int = Field(default=7 * 24 * 3600, ge=60)
+    admin_token_max_age_s: int = Field(default=12 * 3600, ge=60)
+
+    # -- sessions ------------------------------------------------------------------------
+    assignments_per_session: int = Field(default=10, ge=1, le=100)
+    target_demonstrations_per_task: int = Field(default=10, ge=1)
+    assignment_ttl_s: int = Field(default=2 * 3600, ge=60)
+
+    # -- payloads --------------------------------------------------------------------------
+    #: Point budget of the scene PLY at each level of detail, coarse to fine.
+    scene_lod_points: list[int] = Field(default_factory=lambda: [4_000, 16_000, 64_000])
+    part_max_points: int = Field(default=4_000, ge=1)
+
+    # -- demonstration limits ----------------------------------------------------------------
+    max_waypoints: int = Field(default=200, ge=2)
+    #: A waypoint may lie at most this far (metres) from the part frame origin, per axis.
+    workspace_half_extent_m: float = Field(default=1.5, gt=0)
+    max_duration_s: float = Field(default=4 * 3600, gt=0)
+    max_request_bytes: int = Field(default=1_000_000, ge=1_000)
+    #: Requests per minute per caller (bearer token, else client address); 0: no limit.
+    rate_limit_per_minute: int = Field(default=1_200, ge=0)
+
+    # -- marketplaces ------------------------------------------------------------------------
+    mturk_submit_hosts: list[str] = Field(
+        default_factory=lambda: ["https://www.mturk.com", "https://workersandbox.mturk.com"]
+    )
+    prolific_completion_url: str = "https://app.prolific.com/submissions/complete"
+    prolific_completion_code: str = "ROBOBARISTA"
+
+    @model_validator(mode="after")
+    def _refuse_default_secrets(self) -> Settings:
+        if self.environment == "development":
+            return self
+        for name in ("secret_key", "first_admin_password"):
+            if getattr(self, name).get_secret_value() == DEFAULT_SECRET:
+                raise ValueError(
+                    f"{name} is the default {DEFAULT_SECRET!r}; set ROBOBARISTA_{name.upper()} "
+                    f"to a secret value (allowed only when environment is 'development', "
+                    f"not {self.environment!r})"
+                )
+        if len(self.secret_key.get_secret_value()) < 16:
+            raise ValueError("ROBOBARISTA_SECRET_KEY must be at least 16 characters")
+        return self
+
+    @property
+    def sqlalchemy_url(self) -> str:
+        if self.database_url:
+            return self.database_url
+        return f"sqlite:///{(self.data_dir / 'robobarista.sqlite3').resolve()}"
+
+    @property
+    def blob_path(self) -> Path:
+        return self.blob_dir if self.blob_dir is not None else self.data_dir / "blobs"
+
+
+@lru_cache
+def get_settings() -> Settings:
+    """The settings of the environment (cached); tests build their own ``Settings``."""
+    return Settings()

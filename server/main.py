@@ -1,0 +1,156 @@
+"""``create_app(settings)``: the FastAPI application."""
+
+from __future__ import annotations
+
+import time
+from collections import defaultdict, deque
+
+from fastapi import FastAPI, Request
+from fastapi.encoders import jsonable_encoder
+from fastapi.exceptions import RequestValidationError
+from fastapi.middleware.cors import CORSMiddleware
+from fastapi.responses import JSONResponse
+from sqlalchemy.exc import DataError
+from starlette.types import ASGIApp, Message, Receive, Scope, Send
+
+from server.api.main import api_router
+from server.blobstore import BlobNotFoundError, BlobStore
+from server.config import Settings, get_settings
+from server.db import make_engine, make_session_factory
+from server.errors import InvalidInputError, ServiceError
+
+API_PREFIX = "/api/v1"
+
+
+class BodyLimit:
+    """Refuse request bodies over ``limit`` bytes with 413, before they are read whole."""
+
+    def __init__(self, app: ASGIApp, limit: int) -> None:
+        self.app = app
+        self.limit = limit
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        declared = dict(scope.get("headers", [])).get(b"content-length")
+        if declared is not None and (not declared.isdigit() or int(declared) > self.limit):
+            await _too_large(self.limit)(scope, receive, send)
+            return
+        seen = 0
+
+        async def limited() -> Message:
+            nonlocal seen
+            message = await receive()
+            seen += len(message.get("body", b""))
+            if seen > self.limit:
+                raise _BodyTooLargeError
+            return message
+
+        try:
+            await self.app(scope, limited, send)
+        except _BodyTooLargeError:
+            await _too_large(self.limit)(scope, receive, send)
+
+
+class RateLimit:
+    """At most ``per_minute`` requests per caller in any sliding minute, else 429.
+
+    The caller is the bearer token when there is one (workers behind one address
+    stay apart), else the client address. In-process: one limiter per app process.
+    """
+
+    def __init__(self, app: ASGIApp, per_minute: int) -> None:
+        self.app = app
+        self.per_minute = per_minute
+        self.window = 60.0
+        self.calls: dict[bytes, deque[float]] = defaultdict(deque)
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http" or self.per_minute == 0:
+            await self.app(scope, receive, send)
+            return
+        headers = dict(scope.get("headers", []))
+        client = scope.get("client") or ("?", 0)
+        key = headers.get(b"authorization") or str(client[0]).encode()
+        now = time.monotonic()
+        calls = self.calls[key]
+        while calls and calls[0] <= now - self.window:
+            calls.popleft()
+        if len(calls) >= self.per_minute:
+            retry = max(1, int(calls[0] + self.window - now) + 1)
+            response = JSONResponse(
+                {"detail": f"too many requests: at most {self.per_minute} a minute"},
+                status_code=429,
+                headers={"Retry-After": str(retry)},
+            )
+            await response(scope, receive, send)
+            return
+        calls.append(now)
+        if len(self.calls) > 100_000:  # forget idle callers
+            for stale in [k for k, v in self.calls.items() if not v or v[-1] <= now - self.window]:
+                del self.calls[stale]
+        await self.app(scope, receive, send)
+
+
+class _BodyTooLargeError(Exception):
+    pass
+
+
+def _too_large(limit: int) -> JSONResponse:
+    return JSONResponse({"detail": f"request body over {limit} bytes"}, status_code=413)
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    settings = settings or get_settings()
+    app = FastAPI(
+        title="Robobarista",
+        summary="Crowd-sourced manipulation demonstrations for household object parts",
+        openapi_url=f"{API_PREFIX}/openapi.json",
+        docs_url="/docs",
+    )
+    engine = make_engine(settings.sqlalchemy_url)
+    app.state.settings = settings
+    app.state.engine = engine
+    app.state.session_factory = make_session_factory(engine)
+    app.state.blobs = BlobStore(settings.blob_path)
+
+    @app.exception_handler(InvalidInputError)
+    async def _invalid(_request: Request, error: InvalidInputError) -> JSONResponse:
+        detail = [{"loc": list(e.loc), "msg": e.msg, "type": "value_error"} for e in error.errors]
+        return JSONResponse({"detail": jsonable_encoder(detail)}, status_code=422)
+
+    @app.exception_handler(RequestValidationError)
+    async def _schema(_request: Request, error: RequestValidationError) -> JSONResponse:
+        # Only loc, msg and type: the offending input may be NaN, which JSON cannot carry.
+        detail = [
+            {"loc": list(e.get("loc", ())), "msg": str(e.get("msg", "")), "type": e.get("type")}
+            for e in error.errors()
+        ]
+        return JSONResponse({"detail": jsonable_encoder(detail)}, status_code=422)
+
+    @app.exception_handler(ServiceError)
+    async def _service(_request: Request, error: ServiceError) -> JSONResponse:
+        return JSONResponse({"detail": error.message}, status_code=error.status_code)
+
+    @app.exception_handler(DataError)
+    async def _data(_request: Request, error: DataError) -> JSONResponse:
+        # The database refused a value that validation let through (a safety net).
+        reason = str(error.orig).splitlines()[0] if error.orig else "invalid value"
+        return JSONResponse({"detail": f"a value cannot be stored: {reason}"}, status_code=422)
+
+    @app.exception_handler(BlobNotFoundError)
+    async def _blob(_request: Request, error: BlobNotFoundError) -> JSONResponse:
+        return JSONResponse({"detail": f"stored data missing: {error}"}, status_code=404)
+
+    if settings.cors_origins:
+        app.add_middleware(
+            CORSMiddleware,
+            allow_origins=settings.cors_origins,
+            allow_methods=["*"],
+            allow_headers=["*"],
+        )
+    app.add_middleware(BodyLimit, limit=settings.max_request_bytes)
+    app.add_middleware(RateLimit, per_minute=settings.rate_limit_per_minute)
+    app.include_router(api_router, prefix=API_PREFIX)
+    return app

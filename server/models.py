@@ -1,0 +1,303 @@
+"""The database tables (SQLAlchemy 2, typed ``Mapped[...]``).
+
+Geometry lives in the blob store, addressed by SHA-256: a scene's world-frame points
+(``.npy`` float64 (N, 3)) and colours (uint8 (N, 3)); a part's indices into its scene
+(int64 (K,)) and its exact part-frame points, so that an export gives back the imported
+dataset bit for bit. Trajectories are JSON lists of ``[g, tx, ty, tz, qx, qy, qz, qw]``
+rows in the part frame (metres, unit quaternions; g: 0 open, 1 closed, 2 holding).
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+from typing import Any, ClassVar
+
+from sqlalchemy import (
+    JSON,
+    Boolean,
+    DateTime,
+    Float,
+    ForeignKey,
+    Index,
+    Integer,
+    MetaData,
+    String,
+    Text,
+    UniqueConstraint,
+    func,
+)
+from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
+
+NAMING = {
+    "ix": "ix_%(column_0_label)s",
+    "uq": "uq_%(table_name)s_%(column_0_N_name)s",
+    "ck": "ck_%(table_name)s_%(constraint_name)s",
+    "fk": "fk_%(table_name)s_%(column_0_name)s_%(referred_table_name)s",
+    "pk": "pk_%(table_name)s",
+}
+
+Hash = String(64)
+
+
+def utcnow() -> dt.datetime:
+    return dt.datetime.now(dt.UTC)
+
+
+class Base(DeclarativeBase):
+    metadata = MetaData(naming_convention=NAMING)
+    type_annotation_map: ClassVar[dict[Any, Any]] = {dict[str, Any]: JSON, list[Any]: JSON}
+
+
+class Timestamped:
+    created_at: Mapped[dt.datetime] = mapped_column(
+        DateTime(timezone=True), default=utcnow, server_default=func.now()
+    )
+
+
+class Fold(Base):
+    """A cross-validation fold (1..5); objects of one fold never seed another's."""
+
+    __tablename__ = "folds"
+    id: Mapped[int] = mapped_column(Integer, primary_key=True, autoincrement=False)
+
+
+class Scene(Timestamped, Base):
+    """A world-frame point cloud: ``points_hash`` (N, 3) float64, ``colours_hash`` or None."""
+
+    __tablename__ = "scenes"
+    id: Mapped[int] = mapped_column(primary_key=True)
+    points_hash: Mapped[str] = mapped_column(Hash)
+    colours_hash: Mapped[str | None] = mapped_column(Hash)
+    n_points: Mapped[int]
+
+
+class Object(Timestamped, Base):
+    """An appliance (``obj001``). ``info`` keeps info.yaml's other keys verbatim."""
+
+    __tablename__ = "objects"
+    id: Mapped[int] = mapped_column(primary_key=True)
+    name: Mapped[str] = mapped_column(String(100), unique=True)
+    position: Mapped[int] = mapped_column(default=0)
+    fold_id: Mapped[int | None] = mapped_column(ForeignKey("folds.id"), index=True)
+    #: Where the object stood in folds.json, so that an export writes it back in order.
+    fold_position: Mapped[int | None]
+    scene_id: Mapped[int] = mapped_column(ForeignKey("scenes.id"))
+    kind: Mapped[str | None] = mapped_column(String(100))
+    info: Mapped[dict[str, Any]] = mapped_column(default=dict)
+
+    scene: Mapped[Scene] = relationship()
+    parts: Mapped[list[Part]] = relationship(back_populates="object", order_by="Part.position")
+    manuals: Mapped[list[Manual]] = relationship(
+        back_populates="object", order_by="Manual.position"
+    )
+
+
+class Part(Base):
+    """A part: its points in the scene (indices) and in its part frame, label, frame.
+
+    ``frame_origin`` (3,) metres and ``frame_rotation`` (3, 3) (columns = the frame's
+    axes in the world) map part-frame points to the world.
+    """
+
+    __tablename__ = "parts"
+    __table_args__ = (UniqueConstraint("object_id", "name"),)
+    id: Mapped[int] = mapped_column(primary_key=True)
+    object_id: Mapped[int] = mapped_column(ForeignKey("objects.id", ondelete="CASCADE"))
+    name: Mapped[str] = mapped_column(String(100))
+    position: Mapped[int] = mapped_column(default=0)
+    label: Mapped[str | None] = mapped_column(String(100))
+    indices_hash: Mapped[str] = mapped_column(Hash)
+    points_hash: Mapped[str] = mapped_column(Hash)
+    colours_hash: Mapped[str | None] = mapped_column(Hash)
+    n_points: Mapped[int]
+    frame_origin: Mapped[list[Any]]
+    frame_rotation: Mapped[list[Any]]
+    #: Joint of the part's CAD proxy in the part frame: {type, axis, origin, range|travel}.
+    joint: Mapped[dict[str, Any] | None] = mapped_column(JSON)
+
+    object: Mapped[Object] = relationship(back_populates="parts")
+
+
+class Manual(Base):
+    __tablename__ = "manuals"
+    __table_args__ = (UniqueConstraint("object_id", "name"),)
+    id: Mapped[int] = mapped_column(primary_key=True)
+    object_id: Mapped[int] = mapped_column(ForeignKey("objects.id", ondelete="CASCADE"))
+    name: Mapped[str] = mapped_column(String(100))
+    position: Mapped[int] = mapped_column(default=0)
+
+    object: Mapped[Object] = relationship(back_populates="manuals")
+    steps: Mapped[list[ManualStep]] = relationship(
+        back_populates="manual", order_by="ManualStep.position"
+    )
+
+
+class ManualStep(Base):
+    """One (part, instruction): the unit of crowd work."""
+
+    __tablename__ = "manual_steps"
+    __table_args__ = (UniqueConstraint("manual_id", "position"),)
+    id: Mapped[int] = mapped_column(primary_key=True)
+    manual_id: Mapped[int] = mapped_column(ForeignKey("manuals.id", ondelete="CASCADE"))
+    position: Mapped[int]
+    part_id: Mapped[int] = mapped_column(ForeignKey("parts.id"), index=True)
+    instruction: Mapped[str] = mapped_column(Text)
+
+    manual: Mapped[Manual] = relationship(back_populates="steps")
+    part: Mapped[Part] = relationship()
+
+
+class Worker(Timestamped, Base):
+    """A marketplace identity: (``marketplace``, ``external_id``) is unique.
+
+    ``public_name`` is the pseudonym written to exports (``worker:`` in entries).
+    """
+
+    __tablename__ = "workers"
+    __table_args__ = (UniqueConstraint("marketplace", "external_id"),)
+    id: Mapped[int] = mapped_column(primary_key=True)
+    marketplace: Mapped[str] = mapped_column(String(20))
+    external_id: Mapped[str] = mapped_column(String(200))
+    public_name: Mapped[str] = mapped_column(String(100), unique=True)
+
+
+class Admin(Timestamped, Base):
+    __tablename__ = "admins"
+    id: Mapped[int] = mapped_column(primary_key=True)
+    username: Mapped[str] = mapped_column(String(100), unique=True)
+    password_hash: Mapped[str] = mapped_column(String(200))
+    active: Mapped[bool] = mapped_column(Boolean, default=True)
+
+
+class WorkSession(Timestamped, Base):
+    """A worker's session: the tutorial (first session only), then N assignments.
+
+    ``external_session`` is the marketplace's id of this visit (MTurk assignmentId,
+    Prolific SESSION_ID), so that a reloaded entry link resumes the same session.
+    """
+
+    __tablename__ = "sessions"
+    __table_args__ = (UniqueConstraint("worker_id", "external_session"),)
+    id: Mapped[int] = mapped_column(primary_key=True)
+    worker_id: Mapped[int] = mapped_column(ForeignKey("workers.id"), index=True)
+    marketplace: Mapped[str] = mapped_column(String(20))
+    external_session: Mapped[str | None] = mapped_column(String(200))
+    study: Mapped[str | None] = mapped_column(String(200))
+    #: Where MTurk wants the completion form (validated against settings), or None.
+    submit_to: Mapped[str | None] = mapped_column(String(300))
+    status: Mapped[str] = mapped_column(String(20), default="open")
+    completion_code: Mapped[str] = mapped_column(String(64))
+    completed_at: Mapped[dt.datetime | None] = mapped_column(DateTime(timezone=True))
+
+    worker: Mapped[Worker] = relationship()
+    assignments: Mapped[list[Assignment]] = relationship(
+        back_populates="session", order_by="Assignment.position"
+    )
+
+
+class Assignment(Timestamped, Base):
+    """One (part, instruction) served to one worker. A worker never gets a step twice.
+
+    ``seed_case`` says where the initial trajectory came from (see
+    :func:`server.services.seeding.seed_trajectory_for`); ``seed_trajectory`` is a copy.
+    """
+
+    __tablename__ = "assignments"
+    __table_args__ = (UniqueConstraint("worker_id", "step_id"),)
+    id: Mapped[int] = mapped_column(primary_key=True)
+    session_id: Mapped[int] = mapped_column(ForeignKey("sessions.id", ondelete="CASCADE"))
+    worker_id: Mapped[int] = mapped_column(ForeignKey("workers.id"), index=True)
+    step_id: Mapped[int] = mapped_column(ForeignKey("manual_steps.id"), index=True)
+    position: Mapped[int]
+    kind: Mapped[str] = mapped_column(String(20))  # "tutorial" | "task"
+    status: Mapped[str] = mapped_column(String(20), default="open")  # open | submitted
+    expires_at: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True))
+    seed_case: Mapped[str] = mapped_column(String(40))
+    seed_source: Mapped[str | None] = mapped_column(String(20))
+    seed_demonstration_id: Mapped[int | None]
+    seed_trajectory: Mapped[list[Any]]
+
+    session: Mapped[WorkSession] = relationship(back_populates="assignments")
+    step: Mapped[ManualStep] = relationship()
+
+
+class CrowdDemonstration(Timestamped, Base):
+    """A crowd trajectory in the part frame, imported or submitted.
+
+    ``names_step``: the dataset entry named its manual and step (else it pairs with
+    the part's first instruction). ``step_id`` is None only for a part that no manual
+    step uses. Submissions carry an ``idempotency_key`` (unique) and statistics.
+    """
+
+    __tablename__ = "crowd_demonstrations"
+    __table_args__ = (
+        UniqueConstraint("object_id", "uuid"),
+        Index("ix_crowd_demonstrations_step_id", "step_id"),
+    )
+    id: Mapped[int] = mapped_column(primary_key=True)
+    uuid: Mapped[str] = mapped_column(String(100))
+    object_id: Mapped[int] = mapped_column(ForeignKey("objects.id", ondelete="CASCADE"))
+    part_id: Mapped[int] = mapped_column(ForeignKey("parts.id"))
+    step_id: Mapped[int | None] = mapped_column(ForeignKey("manual_steps.id"))
+    names_step: Mapped[bool] = mapped_column(Boolean, default=True)
+    position: Mapped[int] = mapped_column(default=0)
+    worker_id: Mapped[int | None] = mapped_column(ForeignKey("workers.id"), index=True)
+    assignment_id: Mapped[int | None] = mapped_column(ForeignKey("assignments.id"), unique=True)
+    idempotency_key: Mapped[str | None] = mapped_column(String(100), unique=True)
+    waypoints: Mapped[list[Any]]
+    duration_s: Mapped[float | None] = mapped_column(Float)
+    edit_count: Mapped[int | None]
+    stats: Mapped[dict[str, Any]] = mapped_column(default=dict)
+    extra: Mapped[dict[str, Any]] = mapped_column(default=dict)
+
+    object: Mapped[Object] = relationship()
+    part: Mapped[Part] = relationship()
+    step: Mapped[ManualStep | None] = relationship()
+    worker: Mapped[Worker | None] = relationship()
+
+
+class ExpertDemonstration(Timestamped, Base):
+    __tablename__ = "expert_demonstrations"
+    __table_args__ = (UniqueConstraint("object_id", "uuid"),)
+    id: Mapped[int] = mapped_column(primary_key=True)
+    uuid: Mapped[str] = mapped_column(String(100))
+    object_id: Mapped[int] = mapped_column(ForeignKey("objects.id", ondelete="CASCADE"))
+    part_id: Mapped[int] = mapped_column(ForeignKey("parts.id"))
+    step_id: Mapped[int | None] = mapped_column(ForeignKey("manual_steps.id"), index=True)
+    names_step: Mapped[bool] = mapped_column(Boolean, default=True)
+    position: Mapped[int] = mapped_column(default=0)
+    expert_name: Mapped[str | None] = mapped_column(String(100))
+    waypoints: Mapped[list[Any]]
+    extra: Mapped[dict[str, Any]] = mapped_column(default=dict)
+
+    object: Mapped[Object] = relationship()
+    part: Mapped[Part] = relationship()
+    step: Mapped[ManualStep | None] = relationship()
+
+
+class ModelVersion(Timestamped, Base):
+    """A trained transfer model: ``status`` candidate | serving | retired."""
+
+    __tablename__ = "model_versions"
+    id: Mapped[int] = mapped_column(primary_key=True)
+    model_name: Mapped[str] = mapped_column(String(100))
+    status: Mapped[str] = mapped_column(String(20), default="candidate", index=True)
+    artifact_hash: Mapped[str | None] = mapped_column(Hash)
+    metrics: Mapped[dict[str, Any]] = mapped_column(default=dict)
+    config: Mapped[dict[str, Any]] = mapped_column(default=dict)
+    job_id: Mapped[int | None] = mapped_column(ForeignKey("jobs.id"))
+
+
+class Job(Timestamped, Base):
+    """A background job (retraining...): queued → running → succeeded | failed."""
+
+    __tablename__ = "jobs"
+    id: Mapped[int] = mapped_column(primary_key=True)
+    kind: Mapped[str] = mapped_column(String(40))
+    status: Mapped[str] = mapped_column(String(20), default="queued", index=True)
+    payload: Mapped[dict[str, Any]] = mapped_column(default=dict)
+    result: Mapped[dict[str, Any] | None] = mapped_column(JSON)
+    error: Mapped[str | None] = mapped_column(Text)
+    claimed_by: Mapped[str | None] = mapped_column(String(200))
+    claimed_at: Mapped[dt.datetime | None] = mapped_column(DateTime(timezone=True))
+    finished_at: Mapped[dt.datetime | None] = mapped_column(DateTime(timezone=True))

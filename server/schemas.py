@@ -1,0 +1,298 @@
+"""Request and response bodies (pydantic), kept apart from the tables.
+
+Families per resource: ``XCreate`` (request), ``XPublic`` (response). Geometry is
+in the part frame unless a name says world: metres, unit quaternions (x, y, z, w).
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+#: A marketplace id: letters, digits, '_', '-', '.', ':' (no slashes, no spaces).
+ExternalId = Annotated[str, Field(min_length=1, max_length=100, pattern=r"^[A-Za-z0-9_.:\-]+$")]
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+GripperName = Literal["open", "closed", "holding"]
+SeedCase = Literal["other_object_same_fold", "expert_same_object", "crowd_same_object", "default"]
+
+
+class Strict(BaseModel):
+    """A request body: unknown fields refused, no NUL characters (PostgreSQL refuses them)."""
+
+    model_config = ConfigDict(extra="forbid", populate_by_name=True)
+
+    @field_validator("*", mode="after")
+    @classmethod
+    def _no_nul(cls, value: Any) -> Any:
+        if isinstance(value, str) and "\x00" in value:
+            raise ValueError("must not contain NUL characters")
+        return value
+
+
+# -- entry -------------------------------------------------------------------------------
+class InviteEntryCreate(Strict):
+    """A plain invite link ``?invite=CODE[&participant=ID]``; ends with a completion code."""
+
+    marketplace: Literal["invite"]
+    invite: str = Field(min_length=1, max_length=500)
+    participant: ExternalId | None = None
+
+
+class MTurkEntryCreate(Strict):
+    """MTurk ExternalQuestion parameters; ``ASSIGNMENT_ID_NOT_AVAILABLE`` is preview."""
+
+    marketplace: Literal["mturk"]
+    assignment_id: ExternalId = Field(alias="assignmentId")
+    hit_id: ExternalId = Field(alias="hitId")
+    worker_id: ExternalId | None = Field(default=None, alias="workerId")
+    turk_submit_to: str | None = Field(default=None, alias="turkSubmitTo", max_length=300)
+
+
+class ProlificEntryCreate(Strict):
+    """Prolific URL parameters; the session ends with the completion-code redirect."""
+
+    marketplace: Literal["prolific"]
+    prolific_pid: ExternalId = Field(alias="PROLIFIC_PID")
+    study_id: ExternalId = Field(alias="STUDY_ID")
+    session_id: ExternalId = Field(alias="SESSION_ID")
+
+
+EntryCreate = Annotated[
+    InviteEntryCreate | MTurkEntryCreate | ProlificEntryCreate, Field(discriminator="marketplace")
+]
+
+
+class AssignmentSummary(BaseModel):
+    id: int
+    kind: Literal["tutorial", "task"]
+    position: int
+    status: Literal["open", "submitted"]
+
+
+class SessionPublic(BaseModel):
+    id: int
+    marketplace: str
+    status: Literal["open", "completed"]
+    assignments: list[AssignmentSummary]
+    remaining: int
+
+
+class EntryPublic(BaseModel):
+    """``mode`` "preview": MTurk preview, nothing stored; else a worker token and session."""
+
+    mode: Literal["preview", "session"]
+    token: str | None = None
+    session: SessionPublic | None = None
+    message: str
+
+
+class SubmitForm(BaseModel):
+    """An HTML form the browser posts to finish (MTurk ``externalSubmit``)."""
+
+    action: str
+    method: Literal["POST"] = "POST"
+    fields: dict[str, str]
+
+
+class CompletionPublic(BaseModel):
+    completion_code: str
+    redirect_url: str | None = None
+    submit_form: SubmitForm | None = None
+
+
+# -- assignments ----------------------------------------------------------------------------
+class WaypointIn(Strict):
+    gripper: GripperName
+    translation: Annotated[list[Finite], Field(min_length=3, max_length=3)]
+    rotation: Annotated[list[Finite], Field(min_length=4, max_length=4)]
+
+
+class WaypointPublic(BaseModel):
+    gripper: GripperName
+    translation: list[float]
+    rotation: list[float]
+
+
+class PartFramePublic(BaseModel):
+    """``origin`` (3,) metres; ``rotation`` (3, 3), columns = the frame's axes in the world."""
+
+    origin: list[float]
+    rotation: list[list[float]]
+
+
+class PartPayload(BaseModel):
+    name: str
+    label: str | None
+    frame: PartFramePublic
+    points: list[list[float]] = Field(description="(K, 3) part-frame points, downsampled")
+    joint: dict[str, Any] | None = Field(
+        description="CAD-proxy joint in the part frame: type, axis, origin, range or travel"
+    )
+
+
+class ManualStepPublic(BaseModel):
+    part: str
+    instruction: str
+
+
+class ManualPublic(BaseModel):
+    name: str
+    steps: list[ManualStepPublic]
+    step: int = Field(description="index of this assignment's step")
+
+
+class SceneRef(BaseModel):
+    url: str = Field(description="gzip-compressed binary little-endian PLY, world frame")
+    levels_of_detail: list[int]
+    n_points: int
+
+
+class SeedPublic(BaseModel):
+    case: SeedCase
+    source: Literal["crowd", "expert"] | None
+    waypoints: list[WaypointPublic]
+
+
+class LimitsPublic(BaseModel):
+    max_waypoints: int
+    workspace_half_extent_m: float
+
+
+class AssignmentPayload(BaseModel):
+    id: int
+    session_id: int
+    kind: Literal["tutorial", "task"]
+    position: int
+    status: Literal["open", "submitted"]
+    instruction: str
+    scene: SceneRef
+    part: PartPayload
+    manual: ManualPublic
+    seed: SeedPublic
+    limits: LimitsPublic
+
+
+class DemonstrationStats(Strict):
+    duration_s: Finite = Field(ge=0, description="time from opening to submitting, seconds")
+    edit_count: int = Field(ge=0, le=1_000_000, description="number of edits made")
+    waypoints_added: int = Field(default=0, ge=0, le=1_000_000)
+    waypoints_removed: int = Field(default=0, ge=0, le=1_000_000)
+
+
+class DemonstrationCreate(Strict):
+    idempotency_key: str = Field(
+        min_length=8,
+        max_length=100,
+        pattern=r"^[A-Za-z0-9_\-]+$",
+        description="the same key on a retry returns the stored demonstration",
+    )
+    waypoints: list[WaypointIn] = Field(min_length=1)
+    stats: DemonstrationStats
+
+
+class DemonstrationPublic(BaseModel):
+    id: int
+    uuid: str
+    assignment_id: int
+    waypoints: list[WaypointPublic]
+
+
+# -- admin ------------------------------------------------------------------------------------
+class AdminLogin(Strict):
+    username: str = Field(min_length=1, max_length=100)
+    password: str = Field(min_length=1, max_length=200)
+
+
+class Token(BaseModel):
+    access_token: str
+    token_type: Literal["bearer"] = "bearer"
+
+
+class TaskProgress(BaseModel):
+    object: str
+    manual: str
+    step: int
+    part: str
+    fold: int | None
+    crowd_demonstrations: int
+    open_assignments: int
+
+
+class ProgressPublic(BaseModel):
+    data: list[TaskProgress]
+    count: int
+
+
+class Message(BaseModel):
+    message: str
+
+
+# -- admin dashboard and export -------------------------------------------------------------
+class FoldPublic(BaseModel):
+    id: int
+    objects: int
+
+
+class FoldsPublic(BaseModel):
+    data: list[FoldPublic]
+    count: int
+
+
+class ObjectPublic(BaseModel):
+    id: int
+    name: str
+    fold: int | None
+    kind: str | None
+    scene_id: int
+    parts: int
+    manuals: int
+
+
+class ObjectsPublic(BaseModel):
+    data: list[ObjectPublic]
+    count: int
+
+
+class PartPublic(BaseModel):
+    id: int
+    name: str
+    label: str | None
+    n_points: int
+    frame: PartFramePublic
+    joint: dict[str, Any] | None
+
+
+class ManualDetail(BaseModel):
+    id: int
+    name: str
+    steps: list[ManualStepPublic]
+
+
+class ObjectDetail(ObjectPublic):
+    part_list: list[PartPublic]
+    manual_list: list[ManualDetail]
+
+
+class DemonstrationRecord(BaseModel):
+    """One demonstration as the JSON export gives it (part frame)."""
+
+    id: int
+    source: Literal["crowd", "expert"]
+    uuid: str
+    object: str
+    fold: int | None
+    part: str
+    manual: str | None
+    step: int | None
+    worker: str | None
+    created_at: dt.datetime
+    waypoints: list[WaypointPublic]
+    duration_s: float | None = None
+    edit_count: int | None = None
+
+
+class DemonstrationsPublic(BaseModel):
+    data: list[DemonstrationRecord]
+    count: int = Field(description="matching demonstrations in all (not only this page)")

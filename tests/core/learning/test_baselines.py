@@ -1,0 +1,178 @@
+"""The paper's baselines: part classifier, SSVM, LSSVM + kinematics, similarity models."""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+
+import numpy as np
+import pytest
+
+from robobarista_core import rotations
+from robobarista_core.dataset import Dataset
+from robobarista_core.dtw import consensus_index, dtw_mt_matrix
+from robobarista_core.learning import create, load, model_class
+from robobarista_core.learning.base import PoolModel, TransferModel
+from robobarista_core.learning.models.lssvm import (
+    LSSVMKinematicModel,
+    fit_joint,
+)
+from robobarista_core.learning.models.part_classifier import PartClassifierModel
+from robobarista_core.learning.models.shape_features import DESCRIPTOR_DIM, shape_descriptor
+from robobarista_core.learning.training_data import InsufficientDataError
+from robobarista_core.synth import SynthConfig, generate
+from robobarista_core.trajectory import Trajectory
+
+BASELINES = [
+    "part-classifier",
+    "ssvm",
+    "lssvm-kinematic",
+    "similarity-random",
+    "similarity-weights",
+]
+
+
+def _quick(name: str, seed: int = 0) -> TransferModel:
+    config = model_class(name).config_class.quick()
+    return create(name, type(config).from_json({**config.to_json(), "seed": seed}))
+
+
+@pytest.fixture(scope="module")
+def fitted(small_split: tuple[Dataset, Dataset]) -> dict[str, TransferModel]:
+    train, _ = small_split
+    return {name: _quick(name).fit(train) for name in BASELINES}
+
+
+def _ranking(model: TransferModel, test: Dataset, k: int = 5) -> list[list[tuple[str, float]]]:
+    return [
+        [(c.source, c.score) for c in model.rank(t.part.points, t.instruction, k=k)]
+        for t in test.tasks()[:4]
+    ]
+
+
+@pytest.mark.parametrize("name", BASELINES)
+def test_predict_returns_a_pool_trajectory(name, fitted, small_split):
+    model = fitted[name]
+    assert isinstance(model, PoolModel)
+    _, test = small_split
+    task = test.tasks()[0]
+    best = model.rank(task.part.points, task.instruction, k=3)
+    index = model.pool_sources_.index(best[0].source)
+    assert best[0].trajectory == model.pool_[index]
+    assert model.predict(task.part.points, task.instruction) == best[0].trajectory
+    assert best[0].score >= best[1].score >= best[2].score
+
+
+@pytest.mark.parametrize("name", BASELINES)
+def test_save_load_gives_identical_rankings(name, fitted, small_split, tmp_path):
+    _, test = small_split
+    model = fitted[name]
+    loaded = load(model.save(tmp_path / name))
+    assert _ranking(loaded, test) == _ranking(model, test)
+
+
+@pytest.mark.parametrize("name", BASELINES)
+def test_fit_is_deterministic_for_a_seed(name, fitted, small_split):
+    train, test = small_split
+    again = _quick(name).fit(train)
+    assert _ranking(again, test) == _ranking(fitted[name], test)
+
+
+@pytest.mark.parametrize("name", BASELINES)
+def test_unknown_words_at_predict_time(name, fitted, small_split):
+    _, test = small_split
+    points = test.tasks()[0].part.points
+    for text in ("Frobnicate the zorblax quux", "", "turn the flibbertigibbet"):
+        assert isinstance(fitted[name].predict(points, text), Trajectory)
+
+
+def test_part_classifier_refuses_data_without_labels():
+    train, _ = generate(SynthConfig(objects=20, seed=1, with_labels=False)).split(1)
+    with pytest.raises(InsufficientDataError, match="part labels"):
+        create("part-classifier").fit(train)
+
+
+def test_part_classifier_beats_the_majority_class_on_held_out_objects(small_dataset):
+    correct = total = majority_correct = 0
+    for fold in (1, 2, 3):
+        train, test = small_dataset.split(fold)
+        model = _quick("part-classifier").fit(train)
+        assert isinstance(model, PartClassifierModel)
+        majority = Counter(t.part.label for t in train.tasks()).most_common(1)[0][0]
+        for task in test.tasks():
+            correct += model.predict_label(task.part.points) == task.part.label
+            majority_correct += task.part.label == majority
+            total += 1
+    assert correct / total > majority_correct / total
+
+
+def test_similarity_weights_returns_the_consensus_of_an_identical_task(fitted, small_split):
+    train, _ = small_split
+    tasks = [t for t in train.tasks() if t.crowd]
+    counts = Counter(t.instruction for t in tasks)
+    task = next(t for t in tasks if counts[t.instruction] == 1 and len(t.crowd) >= 3)
+    crowd = [d.trajectory for d in task.crowd]
+    consensus = crowd[consensus_index(dtw_mt_matrix(crowd))]
+    assert fitted["similarity-weights"].predict(task.part.points, task.instruction) == consensus
+    # similarity-random picks one of that task's demonstrations.
+    pick = fitted["similarity-random"].predict(task.part.points, task.instruction)
+    assert any(pick == t for t in crowd)
+
+
+def test_shape_descriptor_is_finite_and_fixed_size(small_dataset):
+    for task in small_dataset.tasks()[:5]:
+        d = shape_descriptor(task.part.points)
+        assert d.shape == (DESCRIPTOR_DIM,)
+        assert np.all(np.isfinite(d))
+
+
+# -- latent joints --------------------------------------------------------------------
+def _arc(radius: float = 0.05, sweep_deg: float = 80.0) -> Trajectory:
+    """Grasp a handle 5 cm from a vertical hinge at the origin and swing it."""
+    angles = np.radians(np.linspace(0.0, sweep_deg, 9))
+    hold = np.column_stack([radius * np.cos(angles), radius * np.sin(angles), np.zeros(9)])
+    grip = rotations.from_axis_angle(np.array([0.0, 0.0, 1.0]), angles)
+    t = np.vstack([hold[0] + [0.1, 0.0, 0.0], hold[0], hold, hold[-1], hold[-1] + [0, 0, 0.1]])
+    q = np.vstack([grip[0], grip[0], grip, grip[-1], grip[-1]])
+    gripper = np.array([0, 0] + [2] * 9 + [0, 0], dtype=np.int8)
+    return Trajectory(gripper, t, q)
+
+
+def _push() -> Trajectory:
+    """Approach a button along −y and push it in 2 cm, orientation fixed."""
+    y = np.array([0.12, 0.02, 0.01, 0.0, -0.01, -0.02, 0.1])
+    t = np.column_stack([np.zeros(7), y, np.zeros(7)])
+    q = np.tile(rotations.from_axis_angle(np.array([1.0, 0.0, 0.0]), 0.3), (7, 1))
+    return Trajectory(np.ones(7, dtype=np.int8), t, q)
+
+
+def test_latent_joint_of_an_arc_is_revolute_and_of_a_push_prismatic():
+    arc = fit_joint(_arc())
+    assert arc.type == "revolute"
+    assert abs(arc.axis[2]) > 0.99
+    assert np.linalg.norm(np.array(arc.centre)[:2]) < 0.005
+    push = fit_joint(_push())
+    assert push.type == "prismatic"
+    assert abs(push.axis[1]) > 0.99
+    still = Trajectory(np.ones(3, dtype=np.int8), np.zeros((3, 3)), np.tile([0, 0, 0, 1.0], (3, 1)))
+    assert fit_joint(still).type == "fixed"
+
+
+def test_learned_latent_joint_agrees_on_clear_cases(fitted, small_split):
+    _, test = small_split
+    model = fitted["lssvm-kinematic"]
+    assert isinstance(model, LSSVMKinematicModel)
+    points = test.tasks()[0].part.points
+    turned = model.infer_joint(points, "swing the door open", _arc(sweep_deg=90.0))
+    assert turned.type == "revolute"
+    pushed = model.infer_joint(points, "push the button", _push())
+    assert pushed.type == "prismatic"
+
+
+def test_arc_fit_without_rotation_uses_the_circle():
+    # Positions on an arc but the gripper orientation held fixed (a sliding grasp).
+    arc = _arc()
+    still = np.tile(arc.rotations[0], (len(arc), 1))
+    joint = fit_joint(Trajectory(arc.gripper, arc.translations, still))
+    assert joint.type == "revolute"
+    assert math.isclose(abs(joint.axis[2]), 1.0, abs_tol=1e-6)

@@ -1,0 +1,202 @@
+"""The deep models: ``ours`` and its ablations, and ``dme`` (tiny budgets, small data)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from robobarista_core.dataset import Dataset
+from robobarista_core.errors import ConfigError
+from robobarista_core.learning import load
+from robobarista_core.learning.base import PoolModel, TransferModel, model_class
+from robobarista_core.learning.models.deep import AutoencoderConfig, DeepConfig
+from robobarista_core.learning.models.dme import DMEConfig
+from robobarista_core.learning.training_data import InsufficientDataError, NoiseConfig, prepare
+from robobarista_core.synth import SynthConfig, generate
+from robobarista_core.trajectory import Trajectory
+
+DEEP = ["ours", "ours-no-multimodal", "ours-no-noise", "ours-experts", "dme"]
+
+
+def _tiny(name: str, **changes: object) -> TransferModel:
+    if name == "dme":
+        options: dict[str, object] = {"epochs": 6, "patience": 3, **changes}
+        return model_class(name)(DMEConfig(**options))  # type: ignore[arg-type]
+    options = {
+        "epochs": 4,
+        "patience": 2,
+        "ensemble": 1,
+        "pretrain": AutoencoderConfig(epochs=1),
+        **changes,
+    }
+    return model_class(name)(DeepConfig(**options))  # type: ignore[arg-type]
+
+
+@pytest.fixture(scope="module")
+def fitted(small_split: tuple[Dataset, Dataset]) -> dict[str, TransferModel]:
+    train, _ = small_split
+    return {name: _tiny(name).fit(train) for name in DEEP}
+
+
+@pytest.mark.parametrize("name", DEEP)
+def test_predict_returns_a_pool_trajectory(name, fitted, small_split):
+    model = fitted[name]
+    assert isinstance(model, PoolModel)
+    pool = {hash(t) for t in model.pool_}
+    for task in small_split[1].tasks()[:3]:
+        trajectory = model.predict(task.part.points, task.instruction)
+        assert isinstance(trajectory, Trajectory)
+        assert hash(trajectory) in pool
+        scores = model.score_pool(task.part.points, task.instruction)
+        assert scores.shape == (len(model.pool_),)
+        assert np.all(np.isfinite(scores))
+
+
+def test_experts_pool_is_the_expert_demonstrations(fitted, small_split):
+    experts = {hash(d.trajectory) for d in small_split[0].demonstrations("expert")}
+    assert {hash(t) for t in fitted["ours-experts"].pool_} == experts
+
+
+@pytest.mark.parametrize("name", DEEP)
+def test_save_load_gives_identical_rankings(name, fitted, small_split, tmp_path):
+    model = fitted[name]
+    folder = model.save(tmp_path / name)
+    assert (folder / "weights.pt").is_file()
+    json.loads((folder / "model.json").read_text())  # JSON-serialisable state and config
+    loaded = load(folder)
+    assert type(loaded) is type(model)
+    assert loaded.config == model.config
+    for task in small_split[1].tasks()[:3]:
+        before = model.rank(task.part.points, task.instruction, k=10)
+        after = loaded.rank(task.part.points, task.instruction, k=10)
+        assert [c.trajectory for c in after] == [c.trajectory for c in before]
+        np.testing.assert_allclose([c.score for c in after], [c.score for c in before])
+
+
+@pytest.mark.parametrize("name", ["ours", "ours-no-multimodal", "dme"])
+def test_seeded_fits_are_deterministic(name, fitted, small_split):
+    again = _tiny(name).fit(small_split[0])
+    assert isinstance(again, PoolModel)
+    first = fitted[name]
+    assert isinstance(first, PoolModel)
+    for task in small_split[1].tasks()[:3]:
+        np.testing.assert_array_equal(
+            first.score_pool(task.part.points, task.instruction),
+            again.score_pool(task.part.points, task.instruction),
+        )
+
+
+def test_fit_leaves_the_global_torch_generator_alone(small_split):
+    torch.manual_seed(123)
+    expected = torch.rand(3)
+    torch.manual_seed(123)
+    _tiny("ours").fit(small_split[0])
+    np.testing.assert_array_equal(torch.rand(3).numpy(), expected.numpy())
+
+
+def test_ours_experts_needs_experts():
+    data = generate(SynthConfig(objects=8, seed=2, with_experts=False))
+    with pytest.raises(InsufficientDataError, match="expert"):
+        _tiny("ours-experts").fit(data.split(1)[0])
+
+
+@pytest.mark.parametrize("name", DEEP)
+def test_unknown_words_at_predict_time(name, fitted, small_split):
+    task = small_split[1].tasks()[0]
+    for text in ("Frobnicate the zyzzyva quux", ""):
+        assert isinstance(fitted[name].predict(task.part.points, text), Trajectory)
+
+
+def test_configs_are_validated_and_round_trip_json():
+    with pytest.raises(ConfigError, match="dropout"):
+        DeepConfig(dropout=1.5)
+    with pytest.raises(ConfigError, match="h2"):
+        DeepConfig(h2=0)
+    with pytest.raises(ConfigError, match="margin"):
+        DMEConfig(margin=-1.0)
+    with pytest.raises(ConfigError, match="corruption"):
+        AutoencoderConfig(corruption=1.0)
+    config = DeepConfig(noise=NoiseConfig(5.0, 15.0), pretrain=AutoencoderConfig(epochs=2))
+    assert DeepConfig.from_json(json.loads(json.dumps(config.to_json()))) == config
+    dme = DMEConfig(hard_k=7)
+    assert DMEConfig.from_json(json.loads(json.dumps(dme.to_json()))) == dme
+
+
+@pytest.mark.parametrize("name", ["ours", "dme"])
+def test_ranks_own_consensus_above_a_random_negative(name, small_split):
+    """A learning sanity check: on training tasks, the task's own consensus scores above a
+    random negative (DTW-MT to the consensus above t_w) most of the time."""
+    train = small_split[0]
+    model = _tiny(name, epochs=12, validation_fraction=0.0)
+    model.fit(train)
+    assert isinstance(model, PoolModel)
+    data = prepare(train)
+    labels = data.labels(NoiseConfig(8.0, 16.0))
+    rng = np.random.default_rng(0)
+    wins = []
+    for t, task in enumerate(data.tasks):
+        negatives = np.flatnonzero(labels[t] == 0)
+        if not len(negatives):
+            continue
+        scores = model.score_pool(task.part.points, task.instruction)
+        wins.append(scores[data.consensus[t]] > scores[rng.choice(negatives)])
+    assert np.mean(wins) > 0.75
+
+
+@pytest.mark.parametrize("name", ["ours", "dme"])
+def test_trusted_candidates_are_positives_of_some_training_task(name, small_split):
+    """``candidates="trusted"``: the pool keeps only trajectories within t_g of some
+    training task's consensus (the training noise model applied at inference)."""
+    train = small_split[0]
+    model = _tiny(name, candidates="trusted")
+    model.fit(train)
+    assert isinstance(model, PoolModel)
+    data = prepare(train)
+    trusted = (data.labels(model.config.noise) == 1).any(axis=0)  # type: ignore[attr-defined]
+    expected = [e.trajectory for e, keep in zip(data.pool, trusted, strict=True) if keep]
+    assert model.pool_ == expected
+    assert 0 < len(model.pool_) < len(data.pool)
+    assert len(model.pool_features_) == len(model.pool_)  # type: ignore[attr-defined]
+
+
+def test_ours_no_noise_ignores_the_trusted_candidate_set(small_split):
+    """The ablation without noise handling has none at inference either."""
+    model = _tiny("ours-no-noise", candidates="trusted").fit(small_split[0])
+    assert isinstance(model, PoolModel)
+    assert len(model.pool_) == len(prepare(small_split[0]).pool)
+
+
+def test_ensemble_averages_members_and_round_trips(small_split, tmp_path):
+    train, test = small_split
+    model = _tiny("ours", ensemble=2, refit=False).fit(train)
+    assert isinstance(model, PoolModel)
+    assert len(model.history_["epochs"]) == 2  # type: ignore[attr-defined]
+    net = model.net_  # type: ignore[attr-defined]
+    task = test.tasks()[0]
+    xp, xl = model.query_features(task.part.points, task.instruction)  # type: ignore[attr-defined]
+    xt = torch.from_numpy(model.pool_features_)  # type: ignore[attr-defined]
+    with torch.no_grad():
+        members = [m.score_queries(xp, xl, m.pool_cache(xt))[0] for m in net.members]
+    np.testing.assert_allclose(
+        model.score_pool(task.part.points, task.instruction),
+        torch.stack(members).mean(dim=0).double().numpy(),
+        rtol=1e-5,
+        atol=1e-5,
+    )
+    loaded = load(model.save(tmp_path / "ensemble"))
+    np.testing.assert_allclose(
+        loaded.rank(task.part.points, task.instruction, k=5)[0].score,
+        model.rank(task.part.points, task.instruction, k=5)[0].score,
+    )
+
+
+def test_candidate_and_ensemble_options_are_validated():
+    with pytest.raises(ConfigError, match="candidates"):
+        DeepConfig(candidates="some")
+    with pytest.raises(ConfigError, match="candidates"):
+        DMEConfig(candidates="none")
+    with pytest.raises(ConfigError, match="ensemble"):
+        DeepConfig(ensemble=0)

@@ -1,0 +1,89 @@
+"""Shared test helpers: counting rows, walking a session through HTTP."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import sqlalchemy as sa
+from fastapi.testclient import TestClient
+
+from server import models
+from server.config import Settings
+from server.security import make_invite
+
+COUNTED = (
+    models.Worker,
+    models.WorkSession,
+    models.Assignment,
+    models.CrowdDemonstration,
+)
+
+
+def row_counts(engine: sa.Engine) -> dict[str, int]:
+    with engine.connect() as connection:
+        return {
+            m.__tablename__: connection.execute(
+                sa.select(sa.func.count()).select_from(m)
+            ).scalar_one()
+            for m in COUNTED
+        }
+
+
+def good_waypoints() -> list[dict[str, Any]]:
+    """A valid part-frame demonstration: approach, grasp (pose held), push, release."""
+    q = [0.0, 0.0, 0.0, 1.0]
+    return [
+        {"gripper": "open", "translation": [0.0, 0.0, 0.10], "rotation": q},
+        {"gripper": "open", "translation": [0.0, 0.0, 0.02], "rotation": q},
+        {"gripper": "closed", "translation": [0.0, 0.0, 0.02], "rotation": q},
+        {"gripper": "closed", "translation": [0.02, 0.0, 0.0], "rotation": q},
+        {"gripper": "open", "translation": [0.02, 0.0, 0.0], "rotation": q},
+    ]
+
+
+def demonstration_body(key: str, **changes: Any) -> dict[str, Any]:
+    body: dict[str, Any] = {
+        "idempotency_key": key,
+        "waypoints": good_waypoints(),
+        "stats": {"duration_s": 42.5, "edit_count": 7},
+    }
+    body.update(changes)
+    return body
+
+
+def invite_entry(settings: Settings, participant: str | None = None) -> dict[str, Any]:
+    body: dict[str, Any] = {
+        "marketplace": "invite",
+        "invite": make_invite(settings=settings, study="pilot"),
+    }
+    if participant:
+        body["participant"] = participant
+    return body
+
+
+def mturk_entry(worker: str = "A1WORKER", assignment: str = "ASSIGN1") -> dict[str, Any]:
+    return {
+        "marketplace": "mturk",
+        "assignmentId": assignment,
+        "hitId": "HIT1",
+        "workerId": worker,
+        "turkSubmitTo": "https://workersandbox.mturk.com",
+    }
+
+
+def prolific_entry(pid: str = "5f0prolific", session: str = "SESS1") -> dict[str, Any]:
+    return {
+        "marketplace": "prolific",
+        "PROLIFIC_PID": pid,
+        "STUDY_ID": "STUDY1",
+        "SESSION_ID": session,
+    }
+
+
+def enter(client: TestClient, entry: dict[str, Any]) -> tuple[dict[str, str], dict[str, Any]]:
+    """(auth headers, session) after opening the entry link."""
+    response = client.post("/api/v1/sessions", json=entry)
+    assert response.status_code == 200, response.text
+    data = response.json()
+    assert data["mode"] == "session"
+    return {"Authorization": f"Bearer {data['token']}"}, data["session"]

@@ -1,0 +1,60 @@
+"""schemathesis against the OpenAPI schema: generated requests never answer 5xx.
+
+Requests carry a worker token (a session is opened first) so that they reach the
+validation of bodies and ids, not only the 401 of a missing token. schemathesis's
+pytest plugin is not used (it does not load with this pytest); each operation's
+hypothesis strategy is driven directly.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from typing import Any
+
+import schemathesis
+from fastapi.testclient import TestClient
+from hypothesis import HealthCheck, given
+from hypothesis import settings as hypothesis_settings
+from schemathesis.core.result import Ok
+
+from server.config import Settings
+from server.main import create_app
+from tests.server.helpers import enter, invite_entry
+
+EXAMPLES_PER_OPERATION = 10
+
+
+def test_api_never_answers_5xx(settings: Settings) -> None:
+    app = create_app(settings)
+    with TestClient(app) as client:
+        headers, _ = enter(client, invite_entry(settings))
+    schema = schemathesis.openapi.from_asgi("/api/v1/openapi.json", app)
+    failures: list[tuple[str, str, int, str]] = []
+    statuses: Counter[int] = Counter()
+    operations = []
+    for result in schema.get_all_operations():
+        assert isinstance(result, Ok), f"schemathesis cannot read an operation: {result}"
+        operations.append(result.ok())
+    assert len(operations) >= 10
+    for operation in operations:
+
+        @given(case=operation.as_strategy())
+        @hypothesis_settings(
+            max_examples=EXAMPLES_PER_OPERATION,
+            deadline=None,
+            database=None,
+            suppress_health_check=list(HealthCheck),
+        )
+        def check(case: Any) -> None:
+            response = case.call(headers=headers)
+            statuses[response.status_code] += 1
+            if response.status_code >= 500:
+                failures.append(
+                    (case.method, case.formatted_path, response.status_code, response.text[:200])
+                )
+
+        check()
+    app.state.engine.dispose()
+    assert not failures, failures[:5]
+    # The generated requests got past authentication to validation and to success.
+    assert statuses[200] and statuses[422] and sum(statuses.values()) > 100, statuses
