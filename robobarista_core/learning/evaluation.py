@@ -14,8 +14,9 @@ from __future__ import annotations
 import hashlib
 import multiprocessing
 import os
+import queue
 import sys
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field
 from typing import Any, Literal
@@ -116,8 +117,12 @@ def evaluate_fold(
     fold: int,
     config: DTWConfig,
     model_configs: Mapping[str, ModelConfig] | None = None,
+    on_model_done: Callable[[str], None] | None = None,
 ) -> tuple[list[FoldResult], dict[str, str]]:
-    """Train every model on the other folds and score it on ``fold``."""
+    """Train every model on the other folds and score it on ``fold``.
+
+    ``on_model_done(name)`` is called after each model, for progress reports.
+    """
     import time
 
     train, test = dataset.split(fold)
@@ -138,6 +143,8 @@ def evaluate_fold(
             model.fit(train)
         except InsufficientDataError as error:
             skipped[name] = str(error)
+            if on_model_done:
+                on_model_done(name)
             continue
         trained = time.perf_counter()
         predictions = [model.predict(task.part.points, task.instruction) for task, _, _ in targets]
@@ -157,11 +164,13 @@ def evaluate_fold(
                 predict_seconds=(predicted - trained) / len(targets),
             )
         )
+        if on_model_done:
+            on_model_done(name)
     return results, skipped
 
 
 def _fold_worker(
-    args: tuple[Dataset, list[str], int, DTWConfig, dict[str, ModelConfig]],
+    args: tuple[Dataset, list[str], int, DTWConfig, dict[str, ModelConfig], Any],
 ) -> tuple[list[FoldResult], dict[str, str]]:
     """One fold in a worker process, on one thread so that folds run side by side."""
     import numba
@@ -169,7 +178,8 @@ def _fold_worker(
 
     torch.set_num_threads(1)
     numba.set_num_threads(1)
-    return evaluate_fold(*args)
+    dataset, names, fold, config, configs, done = args
+    return evaluate_fold(dataset, names, fold, config, configs, on_model_done=done.put)
 
 
 def _summarise(name: str, folds: list[FoldResult], threshold: float) -> ModelSummary:
@@ -225,27 +235,42 @@ def cross_validate(
     jobs = jobs if jobs is not None else min(len(fold_ids), os.cpu_count() or 1)
     names = list(model_names)
     outcomes: list[tuple[list[FoldResult], dict[str, str]]] = []
+    steps = len(fold_ids) * len(names)
     bar = tqdm(
-        total=len(fold_ids),
+        total=steps,
         desc="cross-validation",
-        unit="fold",
+        unit="model-fold",
         file=sys.stderr,
         disable=not progress,
     )
+
+    def tick(name: str) -> None:
+        bar.set_postfix_str(name, refresh=False)
+        bar.update()
+
     if jobs <= 1:
         for fold in fold_ids:
-            outcomes.append(evaluate_fold(folded, names, fold, config, configs))
-            bar.update()
+            outcomes.append(evaluate_fold(folded, names, fold, config, configs, tick))
     else:
         context = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
+        with (
+            context.Manager() as manager,
+            ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool,
+        ):
+            done = manager.Queue()
             futures = [
-                pool.submit(_fold_worker, (folded, names, fold, config, configs))
+                pool.submit(_fold_worker, (folded, names, fold, config, configs, done))
                 for fold in fold_ids
             ]
-            for future in futures:
-                outcomes.append(future.result())
-                bar.update()
+            reported = 0
+            while reported < steps:
+                try:
+                    tick(done.get(timeout=0.5))
+                    reported += 1
+                except queue.Empty:
+                    if all(f.done() for f in futures):
+                        break
+            outcomes = [future.result() for future in futures]
     bar.close()
     by_model: dict[str, list[FoldResult]] = {}
     skipped: dict[str, str] = {}
