@@ -599,7 +599,77 @@ class PairSampler:
         return tasks[order], pool[order], y[order]
 
 
-class DeepModelBase(PoolModel):
+class TorchPoolModel(PoolModel):
+    """A pool model with a torch network over standardised trajectory features.
+
+    Holds what ``ours*`` and ``dme`` save alike: vocabulary, input sizes, training
+    history, the trajectory standardiser, the pool's features and the weights.
+    Subclasses build the network (:meth:`make_net`) and whatever they precompute
+    over the pool for fast scoring (:meth:`_build_cache`).
+    """
+
+    def __init__(self, config: ModelConfig | None = None) -> None:
+        super().__init__(config)
+        self.net_: nn.Module | None = None
+        self.vocabulary_ = Vocabulary(())
+        self.standardizer_: Standardizer | None = None
+        self.pool_features_ = np.zeros((0, 0), dtype=np.float32)
+        self.dims_: tuple[int, int, int] = (0, 0, 0)
+        self.history_: dict[str, Any] = {}
+
+    def make_net(self) -> nn.Module:
+        """A fresh, untrained network for ``self.dims_`` and the configuration."""
+        raise NotImplementedError
+
+    def _build_cache(self) -> None:
+        """Precompute the pool's share of the scores after fitting or loading."""
+        raise NotImplementedError
+
+    # -- persistence -------------------------------------------------------------------
+    def get_state(self) -> tuple[dict[str, Any], dict[str, NDArray[Any]]]:
+        state, arrays = super().get_state()
+        assert self.standardizer_ is not None
+        state["vocabulary"] = list(self.vocabulary_.words)
+        state["dims"] = list(self.dims_)
+        state["history"] = self.history_
+        arrays["trajectory_mean"] = self.standardizer_.mean
+        arrays["trajectory_scale"] = self.standardizer_.scale
+        arrays["pool_features"] = self.pool_features_
+        return state, arrays
+
+    def set_state(self, state: dict[str, Any], arrays: dict[str, NDArray[Any]]) -> None:
+        super().set_state(state, arrays)
+        try:
+            self.vocabulary_ = Vocabulary(tuple(str(w) for w in state["vocabulary"]))
+            dims = [int(d) for d in state["dims"]]
+            self.dims_ = (dims[0], dims[1], dims[2])
+            self.history_ = dict(state.get("history", {}))
+            self.standardizer_ = Standardizer(
+                arrays["trajectory_mean"].astype(np.float32),
+                arrays["trajectory_scale"].astype(np.float32),
+            )
+            self.pool_features_ = arrays["pool_features"].astype(np.float32)
+        except (KeyError, IndexError, TypeError) as error:
+            raise ModelFileError(f"{self.name}: saved state is incomplete ({error})") from None
+
+    def save_weights(self, directory: Path) -> None:
+        assert self.net_ is not None
+        torch.save(self.net_.state_dict(), directory / "weights.pt")
+
+    def load_weights(self, directory: Path) -> None:
+        path = directory / "weights.pt"
+        if not path.is_file():
+            raise ModelFileError(f"{directory} has no weights.pt")
+        try:
+            net = self.make_net()
+            net.load_state_dict(torch.load(path, weights_only=True))
+        except (RuntimeError, OSError, KeyError) as error:
+            raise ModelFileError(f"{path}: cannot load weights ({error})") from None
+        self.net_ = net
+        self._build_cache()
+
+
+class DeepModelBase(TorchPoolModel):
     """Shared training and inference of the four ``ours*`` models."""
 
     config_class: ClassVar[type[ModelConfig]] = DeepConfig
@@ -610,12 +680,7 @@ class DeepModelBase(PoolModel):
     def __init__(self, config: ModelConfig | None = None) -> None:
         super().__init__(config)
         self.net_: PairNet | None = None
-        self.vocabulary_ = Vocabulary(())
-        self.standardizer_: Standardizer | None = None
-        self.pool_features_ = np.zeros((0, 0), dtype=np.float32)
-        self.dims_: tuple[int, int, int] = (0, 0, 0)
         self.cache_: list[Tensor] = []
-        self.history_: dict[str, Any] = {}
 
     @property
     def cfg(self) -> DeepConfig:
@@ -836,50 +901,6 @@ class DeepModelBase(PoolModel):
         xp, xl = self.query_features(points, instruction)
         with torch.no_grad():
             return self.net_.score_queries(xp, xl, self.cache_)[0].double().numpy()
-
-    # -- persistence -------------------------------------------------------------------
-    def get_state(self) -> tuple[dict[str, Any], dict[str, NDArray[Any]]]:
-        state, arrays = super().get_state()
-        assert self.standardizer_ is not None
-        state["vocabulary"] = list(self.vocabulary_.words)
-        state["dims"] = list(self.dims_)
-        state["history"] = self.history_
-        arrays["trajectory_mean"] = self.standardizer_.mean
-        arrays["trajectory_scale"] = self.standardizer_.scale
-        arrays["pool_features"] = self.pool_features_
-        return state, arrays
-
-    def set_state(self, state: dict[str, Any], arrays: dict[str, NDArray[Any]]) -> None:
-        super().set_state(state, arrays)
-        try:
-            self.vocabulary_ = Vocabulary(tuple(str(w) for w in state["vocabulary"]))
-            dims = [int(d) for d in state["dims"]]
-            self.dims_ = (dims[0], dims[1], dims[2])
-            self.history_ = dict(state.get("history", {}))
-            self.standardizer_ = Standardizer(
-                arrays["trajectory_mean"].astype(np.float32),
-                arrays["trajectory_scale"].astype(np.float32),
-            )
-            self.pool_features_ = arrays["pool_features"].astype(np.float32)
-        except (KeyError, IndexError, TypeError) as error:
-            raise ModelFileError(f"{self.name}: saved state is incomplete ({error})") from None
-
-    def save_weights(self, directory: Path) -> None:
-        assert self.net_ is not None
-        torch.save(self.net_.state_dict(), directory / "weights.pt")
-
-    def load_weights(self, directory: Path) -> None:
-        path = directory / "weights.pt"
-        if not path.is_file():
-            raise ModelFileError(f"{directory} has no weights.pt")
-        try:
-            weights = torch.load(path, weights_only=True)
-            net = self.make_net()
-            net.load_state_dict(weights)
-        except (RuntimeError, OSError, KeyError) as error:
-            raise ModelFileError(f"{path}: cannot load weights ({error})") from None
-        self.net_ = net
-        self._build_cache()
 
 
 @register

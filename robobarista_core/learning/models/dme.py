@@ -25,7 +25,6 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
@@ -35,13 +34,14 @@ from torch import nn
 from tqdm import tqdm
 
 from robobarista_core.dataset.model import Dataset, PointCloud
-from robobarista_core.learning.base import ModelConfig, ModelFileError, PoolModel, register
-from robobarista_core.learning.features import FeatureConfig, Vocabulary
+from robobarista_core.learning.base import ModelConfig, register
+from robobarista_core.learning.features import FeatureConfig
 from robobarista_core.learning.models.deep import (
     AutoencoderConfig,
     IntArray,
     Joint,
     Standardizer,
+    TorchPoolModel,
     _check,
     check_candidates,
     check_positive_int,
@@ -158,7 +158,7 @@ class EmbeddingNet(nn.Module):
 
 
 @register
-class DMEModel(PoolModel):
+class DMEModel(TorchPoolModel):
     name = "dme"
     title = "Deep multimodal embedding (Sung et al. 2017)"
     config_class: ClassVar[type[ModelConfig]] = DMEConfig
@@ -166,17 +166,15 @@ class DMEModel(PoolModel):
     def __init__(self, config: ModelConfig | None = None) -> None:
         super().__init__(config)
         self.net_: EmbeddingNet | None = None
-        self.vocabulary_ = Vocabulary(())
-        self.standardizer_: Standardizer | None = None
-        self.pool_features_ = np.zeros((0, 0), dtype=np.float32)
-        self.dims_: tuple[int, int, int] = (0, 0, 0)
         self.pool_embedding_ = torch.zeros(0, 0)
-        self.history_: dict[str, Any] = {}
 
     @property
     def cfg(self) -> DMEConfig:
         assert isinstance(self.config, DMEConfig)
         return self.config
+
+    def make_net(self) -> EmbeddingNet:
+        return EmbeddingNet(self.dims_, self.cfg)
 
     def fit(self, train: Dataset) -> DMEModel:
         cfg = self.cfg
@@ -240,7 +238,7 @@ class DMEModel(PoolModel):
         cfg = self.cfg
         xp, xl, xt = arrays
         rng = np.random.default_rng([cfg.seed, 2])
-        net = EmbeddingNet(self.dims_, cfg)
+        net = self.make_net()
         t_idx = torch.from_numpy(tasks)
         p_idx = torch.from_numpy(pool)
         pretrain_layer(net.p1, [xp[t_idx]], [True], cfg.pretrain, cfg.max_norm, rng)
@@ -342,46 +340,3 @@ class DMEModel(PoolModel):
         self.check_fitted()
         with torch.no_grad():
             return (self.embed(points, instruction) @ self.pool_embedding_.T)[0].double().numpy()
-
-    # -- persistence -------------------------------------------------------------------
-    def get_state(self) -> tuple[dict[str, Any], dict[str, NDArray[Any]]]:
-        state, arrays = super().get_state()
-        assert self.standardizer_ is not None
-        state["vocabulary"] = list(self.vocabulary_.words)
-        state["dims"] = list(self.dims_)
-        state["history"] = self.history_
-        arrays["trajectory_mean"] = self.standardizer_.mean
-        arrays["trajectory_scale"] = self.standardizer_.scale
-        arrays["pool_features"] = self.pool_features_
-        return state, arrays
-
-    def set_state(self, state: dict[str, Any], arrays: dict[str, NDArray[Any]]) -> None:
-        super().set_state(state, arrays)
-        try:
-            self.vocabulary_ = Vocabulary(tuple(str(w) for w in state["vocabulary"]))
-            dims = [int(d) for d in state["dims"]]
-            self.dims_ = (dims[0], dims[1], dims[2])
-            self.history_ = dict(state.get("history", {}))
-            self.standardizer_ = Standardizer(
-                arrays["trajectory_mean"].astype(np.float32),
-                arrays["trajectory_scale"].astype(np.float32),
-            )
-            self.pool_features_ = arrays["pool_features"].astype(np.float32)
-        except (KeyError, IndexError, TypeError) as error:
-            raise ModelFileError(f"{self.name}: saved state is incomplete ({error})") from None
-
-    def save_weights(self, directory: Path) -> None:
-        assert self.net_ is not None
-        torch.save(self.net_.state_dict(), directory / "weights.pt")
-
-    def load_weights(self, directory: Path) -> None:
-        path = directory / "weights.pt"
-        if not path.is_file():
-            raise ModelFileError(f"{directory} has no weights.pt")
-        try:
-            net = EmbeddingNet(self.dims_, self.cfg)
-            net.load_state_dict(torch.load(path, weights_only=True))
-        except (RuntimeError, OSError, KeyError) as error:
-            raise ModelFileError(f"{path}: cannot load weights ({error})") from None
-        self.net_ = net
-        self._build_cache()
