@@ -51,6 +51,18 @@ def markdown_table(result: EvaluationResult | dict[str, Any]) -> str:
         f"{GROUND_TRUTH_WORDS.get(data['ground_truth'], data['ground_truth'])}. "
         f"Accuracy: DTW-MT < {threshold:g}.",
     ]
+    thresholds = [
+        f"`{name}` positives < {cfg['noise']['positive_below']:g}, "
+        f"negatives > {cfg['noise']['negative_above']:g}"
+        for name, cfg in data["params"].get("models", {}).items()
+        if isinstance(cfg, dict) and isinstance(cfg.get("noise"), dict)
+    ]
+    if thresholds:
+        notes.append(
+            "Noise handling (DTW-MT to the training task's crowd consensus): "
+            + "; ".join(thresholds)
+            + "."
+        )
     for name, reason in data.get("skipped", {}).items():
         notes.append(f"Skipped `{name}`: {reason}")
     return "\n".join(lines + notes) + "\n"

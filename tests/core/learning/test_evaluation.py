@@ -98,3 +98,27 @@ def test_assign_folds_keeps_folds_json_and_otherwise_is_deterministic(small_data
 def test_unknown_model_fails_before_any_work(small_dataset):
     with pytest.raises(RobobaristaError, match="unknown model 'nope'"):
         cross_validate(small_dataset, ["chance", "nope"])
+
+
+def test_markdown_table_reports_noise_thresholds_of_each_model():
+    result = {
+        "ground_truth": "consensus",
+        "params": {
+            "accuracy_threshold": 10.0,
+            "folds": {"1": 3, "2": 3},
+            "models": {
+                "ours": {"seed": 0, "noise": {"positive_below": 8.0, "negative_above": 16.0}},
+                "chance": {"seed": 0},
+            },
+        },
+        "models": {
+            "ours": {
+                key: {"mean": 50.0, "std": 1.0}
+                for key in ("per_manual_dtw", "per_instruction_dtw", "accuracy")
+            }
+        },
+    }
+    table = markdown_table(result)
+    assert "`ours` positives < 8, negatives > 16." in table
+    assert "`chance` positives" not in table
+    assert "crowd consensus τ* of each test instruction" in table
