@@ -83,6 +83,16 @@ class EvaluationResult:
     models: dict[str, ModelSummary] = field(default_factory=dict)
     skipped: dict[str, str] = field(default_factory=dict)
 
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> EvaluationResult:
+        """The inverse of :meth:`to_json` (e.g. to redraw the plots of a results.json)."""
+        return cls(
+            ground_truth=data["ground_truth"],
+            params=data["params"],
+            models={name: ModelSummary(**m) for name, m in data["models"].items()},
+            skipped=data.get("skipped", {}),
+        )
+
     def to_json(self) -> dict[str, Any]:
         return {
             "ground_truth": self.ground_truth,

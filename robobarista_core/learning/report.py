@@ -31,6 +31,14 @@ def _title(name: str) -> str:
         return f"`{name}`"
 
 
+def _handles_noise(name: str) -> bool:
+    """False for the ablation that trusts every crowd trajectory (its thresholds are unused)."""
+    try:
+        return bool(getattr(model_class(name), "noise_handling", True))
+    except Exception:  # an unregistered name in an old results file
+        return True
+
+
 def markdown_table(result: EvaluationResult | dict[str, Any]) -> str:
     """The paper's results table: per-manual and per-instruction DTW-MT, accuracy (%)."""
     data = result.to_json() if isinstance(result, EvaluationResult) else result
@@ -55,7 +63,7 @@ def markdown_table(result: EvaluationResult | dict[str, Any]) -> str:
         f"`{name}` positives < {cfg['noise']['positive_below']:g}, "
         f"negatives > {cfg['noise']['negative_above']:g}"
         for name, cfg in data["params"].get("models", {}).items()
-        if isinstance(cfg, dict) and isinstance(cfg.get("noise"), dict)
+        if isinstance(cfg, dict) and isinstance(cfg.get("noise"), dict) and _handles_noise(name)
     ]
     if thresholds:
         notes.append(
@@ -83,9 +91,17 @@ def write_report(result: EvaluationResult, out_dir: str | Path) -> list[Path]:
     if not result.models:
         return written
 
+    palette = [plt.get_cmap("tab20")(k) for k in range(20)]
+    colour = {name: palette[(2 * k) % 20 + (2 * k) // 20] for k, name in enumerate(result.models)}
     fig, ax = plt.subplots(figsize=(7, 4.5), dpi=120)
     for name, summary in result.models.items():
-        ax.plot(CURVE_THRESHOLDS, summary.accuracy_curve, label=name, linewidth=1.6)
+        ax.plot(
+            CURVE_THRESHOLDS,
+            summary.accuracy_curve,
+            label=name,
+            color=colour[name],
+            linewidth=2.6 if name == "ours" else 1.4,
+        )
     threshold = result.params.get("accuracy_threshold", 10.0)
     ax.axvline(threshold, color="grey", linestyle=":", linewidth=1)
     ax.set_xlabel("DTW-MT threshold")
@@ -107,7 +123,9 @@ def write_report(result: EvaluationResult, out_dir: str | Path) -> list[Path]:
     for k, name in enumerate(names):
         values = {f["fold"]: f["accuracy"] for f in result.models[name].folds}
         xs = [i + (k - (len(names) - 1) / 2) * width for i in range(len(fold_ids))]
-        ax.bar(xs, [values.get(f, 0.0) for f in fold_ids], width=width, label=name)
+        ax.bar(
+            xs, [values.get(f, 0.0) for f in fold_ids], width=width, label=name, color=colour[name]
+        )
     ax.set_xticks(range(len(fold_ids)), [f"fold {f}" for f in fold_ids])
     ax.set_ylabel(f"accuracy (%, DTW-MT < {threshold:g})")
     ax.set_title("Accuracy per fold")

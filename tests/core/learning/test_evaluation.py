@@ -74,6 +74,7 @@ def test_cross_validation_is_reproducible_and_folds_by_object(small_dataset, tmp
     saved = json.loads((tmp_path / "out" / "results.json").read_text())
     assert set(saved["models"]["chance"]) >= {"per_manual_dtw", "per_instruction_dtw", "accuracy"}
     assert (tmp_path / "out" / "accuracy_curves.png").read_bytes()[:4] == b"\x89PNG"
+    assert EvaluationResult.from_json(saved).to_json() == first.to_json()
 
 
 def test_ground_truth_is_consensus_without_experts():
