@@ -599,6 +599,46 @@ class PairSampler:
         return tasks[order], pool[order], y[order]
 
 
+class EarlyStopping:
+    """Keeps the weights of the epoch with the least validation error, and says when
+    ``patience`` epochs have passed without improvement. Without validation the net
+    trains for all ``epochs`` and keeps its last weights."""
+
+    def __init__(self, net: nn.Module, patience: int, epochs: int) -> None:
+        self.net = net
+        self.patience = patience
+        self.curve: list[float] = []
+        self.best_error = math.inf
+        self.best_epoch = epochs
+        self.since_best = 0
+        self.best_state: dict[str, Tensor] | None = None
+
+    def _keep(self, error: float, epochs_done: int) -> None:
+        self.best_error, self.best_epoch, self.since_best = error, epochs_done, 0
+        self.best_state = {k: v.clone() for k, v in self.net.state_dict().items()}
+
+    def start(self, error: float) -> None:
+        """The validation error before the first epoch."""
+        self.curve.append(error)
+        self._keep(error, 0)
+
+    def update(self, epoch: int, error: float) -> bool:
+        """Record the error after ``epoch`` (0-based); True when training should stop."""
+        self.curve.append(error)
+        if error < self.best_error - 1e-9:
+            self._keep(error, epoch + 1)
+            return False
+        self.since_best += 1
+        return self.since_best >= self.patience
+
+    def finish(self) -> tuple[int, list[float]]:
+        """Restore the best weights; (epochs to train for on all data, validation curve)."""
+        if self.best_state is not None:
+            self.net.load_state_dict(self.best_state)
+        self.net.eval()
+        return max(self.best_epoch, 1), self.curve
+
+
 class TorchPoolModel(PoolModel):
     """A pool model with a torch network over standardised trajectory features.
 
@@ -810,14 +850,9 @@ class DeepModelBase(TorchPoolModel):
         optimiser = torch.optim.Adam(
             net.parameters(), lr=cfg.learning_rate, weight_decay=cfg.weight_decay
         )
-        curve: list[float] = []
-        best_state: dict[str, Tensor] | None = None
-        best_error, best_epoch, since_best = math.inf, epochs, 0
+        stopper = EarlyStopping(net, cfg.patience, epochs)
         if validation is not None:
-            best_error = self._validate(net, arrays, validation)
-            best_state = {k: v.clone() for k, v in net.state_dict().items()}
-            best_epoch = 0
-            curve.append(best_error)
+            stopper.start(self._validate(net, arrays, validation))
         bar = tqdm(range(epochs), desc=f"{self.name} fine-tuning", disable=not cfg.progress)
         for epoch in bar:
             net.train()
@@ -837,20 +872,12 @@ class DeepModelBase(TorchPoolModel):
                 sampler.mine(self._scores(net, arrays, sampler.tasks, sampler.pool))
             if validation is not None:
                 error = self._validate(net, arrays, validation)
-                curve.append(error)
                 bar.set_postfix(validation=f"{error:.2f}")
-                if error < best_error - 1e-9:
-                    best_error, best_epoch, since_best = error, epoch + 1, 0
-                    best_state = {k: v.clone() for k, v in net.state_dict().items()}
-                else:
-                    since_best += 1
-                    if since_best >= cfg.patience:
-                        break
+                if stopper.update(epoch, error):
+                    break
         bar.close()
-        if best_state is not None:
-            net.load_state_dict(best_state)
-        net.eval()
-        return net, max(best_epoch, 1), curve
+        epochs_used, curve = stopper.finish()
+        return net, epochs_used, curve
 
     @staticmethod
     @torch.no_grad()

@@ -23,7 +23,6 @@ whose embeddings are computed once; a query is one small matrix-vector product.
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
@@ -38,6 +37,7 @@ from robobarista_core.learning.base import ModelConfig, register
 from robobarista_core.learning.features import FeatureConfig
 from robobarista_core.learning.models.deep import (
     AutoencoderConfig,
+    EarlyStopping,
     IntArray,
     Joint,
     Standardizer,
@@ -257,14 +257,9 @@ class DMEModel(TorchPoolModel):
         optimiser = torch.optim.Adam(
             net.parameters(), lr=cfg.learning_rate, weight_decay=cfg.weight_decay
         )
-        curve: list[float] = []
-        best_state: dict[str, Tensor] | None = None
-        best_error, best_epoch, since_best = math.inf, epochs, 0
+        stopper = EarlyStopping(net, cfg.patience, epochs)
         if split is not None:
-            best_error = self._validate(net, arrays, data, split)
-            best_state = {k: v.clone() for k, v in net.state_dict().items()}
-            best_epoch = 0
-            curve.append(best_error)
+            stopper.start(self._validate(net, arrays, data, split))
         rows = np.flatnonzero(usable)
         k = min(cfg.hard_k, len(pool))
         xt_pool = xt[p_idx]
@@ -288,20 +283,12 @@ class DMEModel(TorchPoolModel):
                 net.max_norm_(cfg.max_norm)
             if split is not None:
                 error = self._validate(net, arrays, data, split)
-                curve.append(error)
                 bar.set_postfix(validation=f"{error:.2f}")
-                if error < best_error - 1e-9:
-                    best_error, best_epoch, since_best = error, epoch + 1, 0
-                    best_state = {k: v.clone() for k, v in net.state_dict().items()}
-                else:
-                    since_best += 1
-                    if since_best >= cfg.patience:
-                        break
+                if stopper.update(epoch, error):
+                    break
         bar.close()
-        if best_state is not None:
-            net.load_state_dict(best_state)
-        net.eval()
-        return net, max(best_epoch, 1), curve
+        epochs_used, curve = stopper.finish()
+        return net, epochs_used, curve
 
     @staticmethod
     @torch.no_grad()
