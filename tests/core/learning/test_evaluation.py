@@ -123,3 +123,11 @@ def test_markdown_table_reports_noise_thresholds_of_each_model():
     assert "`ours` positives < 8, negatives > 16." in table
     assert "`chance` positives" not in table
     assert "crowd consensus τ* of each test instruction" in table
+
+
+def test_models_that_need_missing_labels_are_skipped_not_faked():
+    dataset = generate(SynthConfig(objects=10, seed=4, with_labels=False))
+    result = cross_validate(dataset, ["chance", "part-classifier"], jobs=1)
+    assert set(result.models) == {"chance"}
+    assert "label" in result.skipped["part-classifier"]
+    assert "Skipped `part-classifier`" in markdown_table(result)
