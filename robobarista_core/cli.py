@@ -12,6 +12,7 @@ import dataclasses
 import json
 import sys
 from collections.abc import Callable, Sequence
+from importlib.metadata import entry_points
 from pathlib import Path
 from typing import Any
 
@@ -19,6 +20,11 @@ from robobarista_core.config import DTWConfig
 from robobarista_core.errors import RobobaristaError
 
 Handler = Callable[[argparse.Namespace], int]
+
+#: Entry-point group of packages that add commands (the server adds ``serve``,
+#: ``db``, ``invite``, ``openapi``): each entry is ``register(subparsers)``, adding
+#: parsers whose ``handler`` default runs them. The core never imports them.
+COMMANDS_GROUP = "robobarista.commands"
 
 #: The options of ``compare-trajectories``: flag, DTWConfig field, meaning.
 DTW_OPTIONS = (
@@ -242,6 +248,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--folds", type=int, default=5, help="folds by object when the dataset has no folds.json"
     )
     evaluate.set_defaults(handler=_cmd_evaluate)
+    for plugin in entry_points(group=COMMANDS_GROUP):
+        plugin.load()(sub)
     return parser
 
 

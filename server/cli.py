@@ -1,9 +1,10 @@
-"""Command line of the server: ``python -m server.cli COMMAND`` (or ``robobarista-server``).
+"""Command line of the server: ``robobarista COMMAND`` (or ``python -m server.cli COMMAND``).
 
     db upgrade                  migrate the database to the newest schema
     db import DATASET_DIR       load a Robobarista-format dataset
     db export OUT_DIR           write the database back as a Robobarista-format dataset
     invite STUDY                print the code of a plain invite link for STUDY
+    openapi [OUT]               write the OpenAPI schema as JSON (stdout by default)
     serve [--demo]              upgrade, create the first admin, (import the demo data,)
                                 print the URL and run uvicorn
 
@@ -99,6 +100,17 @@ def _import_demo_if_empty(settings: Settings) -> bool:
         engine.dispose()
 
 
+def cmd_openapi(out: Path | None) -> None:
+    from server.main import create_app
+
+    text = json.dumps(create_app(Settings()).openapi(), indent=2, sort_keys=True) + "\n"
+    if out is None:
+        sys.stdout.write(text)
+    else:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(text)
+
+
 def cmd_serve(settings: Settings, *, host: str, port: int, demo: bool) -> None:
     import uvicorn
 
@@ -116,34 +128,16 @@ def cmd_serve(settings: Settings, *, host: str, port: int, demo: bool) -> None:
     if demo:
         _import_demo_if_empty(settings)
     invite = make_invite(settings=settings, study="demo")
-    print(f"Robobarista at http://{host}:{port}/docs (API http://{host}:{port}/api/v1)")
-    print(f"demo invite code: {invite}")
+    base = f"http://{host}:{port}"
+    print(f"Robobarista at {base}/?invite={invite}")
+    print(f"  the worker's entry link above (a plain invite; study 'demo'); API docs {base}/docs")
+    if not (settings.webapp_dir / "index.html").is_file():
+        print(f"  the editor is not built ({settings.webapp_dir}): run ./scripts/start")
     uvicorn.run(create_app(settings), host=host, port=port, log_level="info")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="robobarista-server", description=__doc__.split("\n")[0])
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    db = sub.add_parser("db", help="database commands").add_subparsers(
-        dest="db_command", required=True, metavar="DB_COMMAND"
-    )
-    db.add_parser("upgrade", help="migrate the database to the newest schema")
-    imp = db.add_parser("import", help="load a Robobarista-format dataset")
-    imp.add_argument("dataset_dir", type=Path)
-    exp = db.add_parser("export", help="write the database as a Robobarista-format dataset")
-    exp.add_argument("out_dir", type=Path)
-    exp.add_argument("--overwrite", action="store_true")
-    invite = sub.add_parser("invite", help="print the code of a plain invite link")
-    invite.add_argument("study")
-    serve = sub.add_parser("serve", help="run the platform under uvicorn")
-    serve.add_argument("--host", default="127.0.0.1")
-    serve.add_argument("--port", type=int, default=8000)
-    serve.add_argument("--demo", action="store_true", help="import the synthetic set if empty")
-    return parser
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+def _handle(args: argparse.Namespace) -> int:
+    """Run one server command; a domain or settings error prints and exits with 2."""
     try:
         settings = Settings()
         if args.command == "db" and args.db_command == "upgrade":
@@ -156,15 +150,57 @@ def main(argv: Sequence[str] | None = None) -> int:
             from server.security import make_invite
 
             print(make_invite(settings=settings, study=args.study))
+        elif args.command == "openapi":
+            cmd_openapi(args.out)
         elif args.command == "serve":
             cmd_serve(settings, host=args.host, port=args.port, demo=args.demo)
     except (RobobaristaError, ValueError) as error:
-        print(f"error: {error}", file=sys.stderr)
+        print(f"robobarista: error: {error}", file=sys.stderr)
         return 2
     except ServiceError as error:  # e.g. objects already imported
-        print(f"error: {error.message}", file=sys.stderr)
+        print(f"robobarista: error: {error.message}", file=sys.stderr)
         return 2
     return 0
+
+
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Add the server's commands to a sub-parser set.
+
+    The ``robobarista`` command (``robobarista_core.cli``) finds this through the
+    ``robobarista.commands`` entry point, so ``robobarista serve`` works while the
+    core never imports the server.
+    """
+    db = sub.add_parser("db", help="database commands: upgrade, import, export")
+    db.set_defaults(handler=_handle)
+    db_sub = db.add_subparsers(dest="db_command", required=True, metavar="DB_COMMAND")
+    db_sub.add_parser("upgrade", help="migrate the database to the newest schema")
+    imp = db_sub.add_parser("import", help="load a Robobarista-format dataset")
+    imp.add_argument("dataset_dir", type=Path)
+    exp = db_sub.add_parser("export", help="write the database as a Robobarista-format dataset")
+    exp.add_argument("out_dir", type=Path)
+    exp.add_argument("--overwrite", action="store_true")
+    invite = sub.add_parser("invite", help="print the code of a plain invite link")
+    invite.add_argument("study")
+    invite.set_defaults(handler=_handle)
+    openapi = sub.add_parser("openapi", help="write the OpenAPI schema as JSON")
+    openapi.add_argument("out", type=Path, nargs="?", help="file to write (default: stdout)")
+    openapi.set_defaults(handler=_handle)
+    serve = sub.add_parser("serve", help="run the platform under uvicorn")
+    serve.add_argument("--host", default="127.0.0.1")
+    serve.add_argument("--port", type=int, default=8000)
+    serve.add_argument("--demo", action="store_true", help="import the synthetic set if empty")
+    serve.set_defaults(handler=_handle)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="robobarista-server", description=__doc__.split("\n")[0])
+    register(parser.add_subparsers(dest="command", required=True, metavar="COMMAND"))
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    return _handle(args)
 
 
 if __name__ == "__main__":

@@ -31,6 +31,10 @@ class Settings(BaseSettings):
     first_admin_username: str = "admin"
     first_admin_password: SecretStr = SecretStr(DEFAULT_SECRET)
     cors_origins: list[str] = Field(default_factory=list)
+    webapp_dir: Path = Field(
+        default=Path(__file__).resolve().parents[1] / "webapp" / "dist",
+        description="the built editor (npm run build), served at /",
+    )
 
     # -- tokens ------------------------------------------------------------------------
     worker_token_max_age_s: int = Field(default=7 * 24 * 3600, ge=60)

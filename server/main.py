@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import time
 from collections import defaultdict, deque
+from pathlib import Path
 
 from fastapi import FastAPI, Request
 from fastapi.encoders import jsonable_encoder
 from fastapi.exceptions import RequestValidationError
 from fastapi.middleware.cors import CORSMiddleware
-from fastapi.responses import JSONResponse
+from fastapi.responses import HTMLResponse, JSONResponse
+from fastapi.staticfiles import StaticFiles
 from sqlalchemy.exc import DataError
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
@@ -153,4 +155,24 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.add_middleware(BodyLimit, limit=settings.max_request_bytes)
     app.add_middleware(RateLimit, per_minute=settings.rate_limit_per_minute)
     app.include_router(api_router, prefix=API_PREFIX)
+    _serve_webapp(app, settings.webapp_dir)
     return app
+
+
+def _serve_webapp(app: FastAPI, webapp_dir: Path) -> None:
+    """The built editor at ``/`` (after the API routes, which take precedence).
+
+    Without a build, ``/`` answers 503 with the command that builds it.
+    """
+    if (webapp_dir / "index.html").is_file():
+        app.mount("/", StaticFiles(directory=webapp_dir, html=True), name="webapp")
+        return
+
+    @app.get("/", include_in_schema=False)
+    async def _unbuilt() -> HTMLResponse:
+        return HTMLResponse(
+            "<h1>Robobarista</h1><p>The editor is not built: run <code>./scripts/start</code> "
+            f"(or <code>npm ci && npm run build</code> in <code>webapp/</code>); expected "
+            f"<code>{webapp_dir}/index.html</code>. The API is at <a href='/docs'>/docs</a>.</p>",
+            status_code=503,
+        )

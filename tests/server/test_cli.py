@@ -49,3 +49,33 @@ def test_cli_refuses_default_secret_in_production(
     monkeypatch.setenv("ROBOBARISTA_ENVIRONMENT", "production")
     assert main(["invite", "pilot"]) == 2
     assert "ROBOBARISTA_SECRET_KEY" in capsys.readouterr().err
+
+
+def test_robobarista_command_runs_the_server_commands(
+    data_dir: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``robobarista db import`` (the core CLI) reaches the server through its entry point."""
+    from robobarista_core.cli import main as robobarista
+
+    assert robobarista(["db", "import", str(EXAMPLE)]) == 0
+    assert json.loads(capsys.readouterr().out)["objects"] == len(read_dataset(EXAMPLE).objects)
+    assert robobarista(["db", "export", str(tmp_path / "out")]) == 0
+    assert read_dataset(tmp_path / "out") == read_dataset(EXAMPLE)
+    assert robobarista(["db", "import", str(EXAMPLE)]) == 2
+    assert "robobarista: error: " in capsys.readouterr().err
+
+
+def test_robobarista_help_lists_serve(capsys: pytest.CaptureFixture[str]) -> None:
+    from robobarista_core.cli import main as robobarista
+
+    with pytest.raises(SystemExit) as exit_info:
+        robobarista(["serve", "--help"])
+    assert exit_info.value.code == 0
+    assert "--demo" in capsys.readouterr().out
+
+
+def test_cli_openapi_writes_the_schema(data_dir: Path, tmp_path: Path) -> None:
+    out = tmp_path / "schema" / "openapi.json"
+    assert main(["openapi", str(out)]) == 0
+    schema = json.loads(out.read_text())
+    assert "/api/v1/assignments/{assignment_id}/demonstration" in schema["paths"]
