@@ -57,6 +57,10 @@ describe("DraftStore", () => {
     expect(store.load(1)).toBeNull();
     expect(store.load(2)).toBeNull();
     expect(store.load(3)).toBeNull();
+    storage.setItem("rb:draft:4", JSON.stringify({ ...new EditBarModel(seed, LIMITS).toDraft(), waypoints: [null], undo: 5 }));
+    storage.setItem("rb:draft:5", JSON.stringify({ ...new EditBarModel(seed, LIMITS).toDraft(), seed: "x" }));
+    expect(store.load(4)).toBeNull();
+    expect(store.load(5)).toBeNull();
     expect(isDraft(new EditBarModel(seed, LIMITS).toDraft())).toBe(true);
   });
 

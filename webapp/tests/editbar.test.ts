@@ -339,6 +339,8 @@ describe("EditBarModel: drafts and the submission body", () => {
       { ...good, waypoints: [] },
       { ...good, stats: { ...good.stats, edit_count: -1 } },
       { ...good, undo: [[wp("open", 0, 0, 0, [0, 0, 0, 0])]] },
+      { ...good, waypoints: [null] },
+      { ...good, seed: "not a list" },
     ];
     for (const d of broken) {
       expect(() => EditBarModel.fromDraft(d as never, LIMITS)).toThrow(EditError);

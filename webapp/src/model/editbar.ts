@@ -274,21 +274,12 @@ export class EditBarModel {
 
   /** Undo the last edit (ending an open gesture first). False if there is nothing to undo. */
   undo(): boolean {
-    this.finishGesture();
-    const previous = this.undoStack.pop();
-    if (!previous) return false;
-    this.push(this.redoStack, this.snapshot());
-    this.restore(previous);
-    return true;
+    return this.travel(this.undoStack, this.redoStack);
   }
 
+  /** Redo the last undone edit. False if there is nothing to redo. */
   redo(): boolean {
-    this.finishGesture();
-    const next = this.redoStack.pop();
-    if (!next) return false;
-    this.push(this.undoStack, this.snapshot());
-    this.restore(next);
-    return true;
+    return this.travel(this.redoStack, this.undoStack);
   }
 
   /** Back to the seeded trajectory, as one undoable edit. */
@@ -409,10 +400,16 @@ export class EditBarModel {
     this.changed();
   }
 
-  private restore(s: Snapshot): void {
+  /** Undo or redo: the top of ``from`` becomes the document, the document goes onto ``to``. */
+  private travel(from: Snapshot[], to: Snapshot[]): boolean {
+    this.finishGesture();
+    const s = from.pop();
+    if (!s) return false;
+    this.push(to, this.snapshot());
     this.current = s.waypoints;
     this._selected = s.selected !== null && s.selected < s.waypoints.length ? s.selected : null;
     this.changed();
+    return true;
   }
 
   private changed(): void {

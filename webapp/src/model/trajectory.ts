@@ -66,6 +66,7 @@ function quaternionNorm(q: readonly number[]): number {
  */
 export function checkWaypoint(w: Waypoint, index?: number): Waypoint {
   const where = index === undefined ? "waypoint" : `waypoint ${index}`;
+  if (typeof w !== "object" || w === null) throw new TrajectoryError(`${where} is not a waypoint: ${String(w)}`);
   if (!GRIPPERS.includes(w.gripper)) {
     throw new TrajectoryError(
       `${where}: unknown gripper state '${String(w.gripper)}'; expected one of ${GRIPPERS.join(", ")}`,
@@ -94,6 +95,7 @@ export function checkWaypoint(w: Waypoint, index?: number): Waypoint {
 
 /** Every waypoint checked ({@link checkWaypoint}); at least one. */
 export function checkWaypoints(w: readonly Waypoint[]): Waypoint[] {
+  if (!Array.isArray(w)) throw new TrajectoryError("a trajectory is a list of waypoints");
   if (w.length === 0) throw new TrajectoryError("a trajectory needs at least one waypoint");
   return w.map((wp, i) => checkWaypoint(wp, i));
 }
