@@ -1,0 +1,463 @@
+/**
+ * The editor of one assignment: binds the EditBarModel to the 3D task scene and the edit
+ * bar, and turns pointer and keyboard input into model commands. The model holds the rules.
+ */
+import type { AssignmentPayload } from "../api/client";
+import { smooth, type TimelineSample } from "../model/interpolation";
+import { EditError, type EditBarModel } from "../model/editbar";
+import type { TutorialChecklist, TutorialMove } from "../model/tutorial";
+import type { Quat, Vec3, Waypoint } from "../model/trajectory";
+import { parseJoint } from "../view/jointDrive";
+import { TaskScene } from "../view/taskScene";
+import type { GizmoAxis, GizmoMode } from "../view/gizmo";
+import type { ScreenPoint, Viewer } from "../view/viewer";
+import * as THREE from "three";
+import { EditBar, type EditBarState } from "./editBar";
+import type { Toast } from "./banners";
+import { bindShortcuts, type ShortcutAction } from "./shortcuts";
+
+export interface SubmitState {
+  enabled: boolean;
+  label: string;
+  hint: string;
+}
+
+export interface EditorOptions {
+  viewer: Viewer;
+  payload: AssignmentPayload;
+  ply: ArrayBuffer;
+  model: EditBarModel;
+  readOnly: boolean;
+  tutorial: TutorialChecklist | null;
+  toast: Toast;
+  pointSizeMm: number;
+  submitState(): SubmitState;
+  onSubmit(): void;
+  onHelp(): boolean; // toggles help; true if handled
+  onEscape(): boolean; // closes an overlay; true if handled
+}
+
+const EPS = 1e-6;
+
+export class Editor {
+  readonly scene: TaskScene;
+  readonly bar: EditBar;
+  private readonly model: EditBarModel;
+  private samples: TimelineSample[] = [];
+  private smoothPoses: Waypoint[] = [];
+  private drawn: { waypoints: readonly Waypoint[] | null; selected: number | null } = { waypoints: null, selected: null };
+  private playing = false;
+  private lastFrame = 0;
+  private hoverTime: number | null = null;
+  private gestureStart: readonly Waypoint[] | null = null;
+  private readonly cleanups: (() => void)[] = [];
+  private readonly playStep = (now: number): boolean => this.advance(now);
+  private editBarOpen = true;
+
+  constructor(private readonly o: EditorOptions) {
+    this.model = o.model;
+    const p = o.payload;
+    this.scene = new TaskScene(o.viewer, o.ply, p.part.frame, p.part.points, parseJoint(p.part.joint), {
+      begin: () => {
+        this.gestureStart = this.model.waypoints;
+        this.model.beginGesture();
+      },
+      change: (position, quaternion) => this.setPose(position, quaternion),
+      end: () => {
+        this.model.endGesture();
+        if (this.gestureStart !== this.model.waypoints) this.mark("drag");
+        this.gestureStart = null;
+      },
+    });
+    this.scene.setPointSize(o.pointSizeMm);
+    if (o.readOnly) this.scene.gizmo.setEnabled(false);
+
+    this.bar = new EditBar({
+      play: () => this.togglePlay(),
+      scrub: (time, sample, phase) => this.scrub(time, sample, phase),
+      hover: (time) => {
+        this.hoverTime = time;
+        this.sync();
+      },
+      select: (i) => this.selectWaypoint(i),
+      add: () => this.add(),
+      remove: () => this.remove(),
+      toggleGripper: () => this.toggleGripper(),
+      undo: () => this.undo(),
+      redo: () => this.redo(),
+      toggleMode: () => this.setMode(this.scene.gizmo.mode === "translate" ? "rotate" : "translate"),
+      submit: () => o.onSubmit(),
+    });
+
+    this.cleanups.push(this.model.subscribe(() => this.sync()));
+    this.cleanups.push(bindShortcuts(document, (a) => this.shortcut(a)));
+    this.bindPointer();
+    this.bindOrbit();
+    if (this.model.selected !== null) this.model.setPlayhead(this.keyTime(this.model.selected));
+    this.sync();
+  }
+
+  // -- commands ---------------------------------------------------------------------------
+  selectWaypoint(i: number | null): void {
+    this.stop();
+    this.model.select(i);
+    if (i !== null) {
+      this.model.setPlayhead(this.keyTime(i));
+      this.mark("select");
+    }
+  }
+
+  add(): void {
+    if (this.o.readOnly) return;
+    const w = this.model.waypoints;
+    const near = this.bar.nearest(this.model.playhead);
+    this.attempt(() => {
+      let index: number;
+      if (near && near.key === null && Math.abs(near.time - this.model.playhead) < EPS) {
+        index = this.model.insertAt(near.segment, near.u);
+      } else {
+        const at = near?.key ?? this.model.selected ?? 0;
+        if (w.length < 2) throw new EditError("add a waypoint between two waypoints: there is only one");
+        index = this.model.insertAt(Math.min(at, w.length - 2), 0.5);
+      }
+      this.model.select(index);
+      this.model.setPlayhead(this.keyTime(index));
+      this.mark("add");
+    });
+  }
+
+  remove(): void {
+    if (this.o.readOnly) return;
+    const i = this.model.selected ?? this.keyAtPlayhead();
+    if (i === null) {
+      this.o.toast.show("Select a waypoint to remove first.");
+      return;
+    }
+    this.attempt(() => {
+      this.model.remove(i);
+      const s = this.model.selected;
+      if (s !== null) this.model.setPlayhead(this.keyTime(s));
+      this.mark("remove");
+    });
+  }
+
+  toggleGripper(): void {
+    if (this.o.readOnly) return;
+    let i = this.model.selected ?? this.keyAtPlayhead();
+    if (i === null) {
+      i = this.nearestKey(this.model.playhead);
+      this.model.select(i);
+      this.model.setPlayhead(this.keyTime(i));
+    }
+    const target = i;
+    this.attempt(() => {
+      this.model.toggleGripper(target);
+      this.mark("toggle");
+    });
+  }
+
+  undo(): void {
+    if (this.o.readOnly) return;
+    this.stop();
+    if (this.model.undo()) this.followSelection();
+  }
+
+  redo(): void {
+    if (this.o.readOnly) return;
+    this.stop();
+    if (this.model.redo()) this.followSelection();
+  }
+
+  setMode(mode: GizmoMode): void {
+    if (this.o.readOnly) return;
+    this.scene.gizmo.setMode(mode);
+    this.sync();
+  }
+
+  togglePlay(): void {
+    if (this.playing) {
+      this.stop();
+      return;
+    }
+    this.playing = true;
+    this.mark("play");
+    this.model.select(null);
+    if (this.model.playhead >= 1 - EPS) this.model.setPlayhead(0);
+    this.lastFrame = 0;
+    this.o.viewer.animate(this.playStep);
+    this.sync();
+  }
+
+  /** Show or hide the edit bar (a manual step other than the assignment's is context only). */
+  setEditBarOpen(open: boolean): void {
+    this.editBarOpen = open;
+    this.bar.el.hidden = !open;
+    this.scene.proxy.object.visible = open;
+    this.scene.trail.object.visible = open;
+    this.scene.gripper.object.visible = open;
+    this.sync();
+  }
+
+  refresh(): void {
+    this.sync();
+  }
+
+  setPointSize(mm: number): void {
+    this.scene.setPointSize(mm);
+  }
+
+  /** Test hook: where to point the mouse, in page CSS pixels. */
+  screenOf(kind: string, i?: number): ScreenPoint | null {
+    if (kind === "waypoint") {
+      const index = i ?? this.model.selected;
+      const w = index === null || index === undefined ? undefined : this.model.waypoints[index];
+      if (!w) return null;
+      const world = new THREE.Vector3(...w.translation).applyMatrix4(this.scene.partGroup.matrixWorld);
+      return this.o.viewer.screenOf(world);
+    }
+    if (kind === "gripper") return this.scene.gripperScreenPoint();
+    const axis = kind.replace("gizmo-", "") as GizmoAxis;
+    if (axis === "x" || axis === "y" || axis === "z") return this.scene.gizmo.screenOfAxis(axis);
+    return null;
+  }
+
+  dispose(): void {
+    this.stop();
+    for (const c of this.cleanups.splice(0)) c();
+    this.scene.dispose();
+    this.bar.el.remove();
+  }
+
+  // -- internals --------------------------------------------------------------------------
+  private attempt(fn: () => void): void {
+    try {
+      fn();
+    } catch (error) {
+      if (error instanceof EditError) this.o.toast.show(error.message);
+      else throw error;
+    }
+  }
+
+  private mark(move: TutorialMove): void {
+    this.o.tutorial?.mark(move);
+  }
+
+  private setPose(position: THREE.Vector3, quaternion: THREE.Quaternion): void {
+    const i = this.model.selected;
+    if (i === null || this.o.readOnly) return;
+    const t: Vec3 = [position.x, position.y, position.z];
+    const q: Quat = [quaternion.x, quaternion.y, quaternion.z, quaternion.w];
+    this.attempt(() => this.model.setPose(i, t, q));
+  }
+
+  private timeline(): TimelineSample[] {
+    return this.model.timeline();
+  }
+
+  private keyTime(i: number): number {
+    return this.timeline().find((s) => s.key === i)?.time ?? 0;
+  }
+
+  private keyAtPlayhead(): number | null {
+    const t = this.model.playhead;
+    return this.timeline().find((s) => s.key !== null && Math.abs(s.time - t) < EPS)?.key ?? null;
+  }
+
+  private nearestKey(time: number): number {
+    let best = 0;
+    let d = Infinity;
+    for (const s of this.timeline()) {
+      if (s.key !== null && Math.abs(s.time - time) < d) {
+        d = Math.abs(s.time - time);
+        best = s.key;
+      }
+    }
+    return best;
+  }
+
+  private followSelection(): void {
+    const s = this.model.selected;
+    if (s !== null) this.model.setPlayhead(this.keyTime(s));
+  }
+
+  private scrub(time: number, sample: TimelineSample | null, phase: "start" | "move" | "end"): void {
+    if (phase === "start") this.stop();
+    this.model.setPlayhead(sample?.time ?? time);
+    const key = sample?.key ?? null;
+    this.model.select(key);
+    if (key !== null && phase === "start") this.mark("select");
+  }
+
+  private stop(): void {
+    if (!this.playing) return;
+    this.playing = false;
+    this.o.viewer.stopAnimation(this.playStep);
+    this.sync();
+  }
+
+  private advance(now: number): boolean {
+    if (!this.playing) return false;
+    const duration = Math.min(10_000, Math.max(2_500, this.samples.length * 45));
+    const dt = this.lastFrame === 0 ? 0 : Math.min(100, now - this.lastFrame);
+    this.lastFrame = now;
+    const t = Math.min(1, this.model.playhead + dt / duration);
+    this.model.setPlayhead(t);
+    if (t >= 1) {
+      this.playing = false;
+      this.sync();
+      return false;
+    }
+    return true;
+  }
+
+  private shortcut(action: ShortcutAction): boolean {
+    switch (action) {
+      case "help":
+        return this.o.onHelp();
+      case "escape":
+        if (this.o.onEscape()) return true;
+        this.selectWaypoint(null);
+        return true;
+      case "resetView":
+        this.o.viewer.resetView();
+        return true;
+      case "play":
+        this.togglePlay();
+        return true;
+      default:
+        break;
+    }
+    if (!this.editBarOpen) return false;
+    switch (action) {
+      case "prev":
+      case "next": {
+        const t = this.model.playhead;
+        const keys = this.timeline().filter((s) => s.key !== null);
+        const pick = action === "prev" ? [...keys].reverse().find((s) => s.time < t - EPS) : keys.find((s) => s.time > t + EPS);
+        const target = pick ?? (action === "prev" ? keys[0] : keys[keys.length - 1]);
+        if (target?.key !== null && target?.key !== undefined) this.selectWaypoint(target.key);
+        return true;
+      }
+      case "add":
+        this.add();
+        return true;
+      case "remove":
+        this.remove();
+        return true;
+      case "toggle":
+        this.toggleGripper();
+        return true;
+      case "undo":
+        this.undo();
+        return true;
+      case "redo":
+        this.redo();
+        return true;
+      case "translate":
+        this.setMode("translate");
+        return true;
+      case "rotate":
+        this.setMode("rotate");
+        return true;
+      default:
+        return false;
+    }
+  }
+
+  private bindPointer(): void {
+    const canvas = this.o.viewer.renderer.domElement;
+    let down: { x: number; y: number; onGizmo: boolean } | null = null;
+    const onDown = (e: PointerEvent): void => {
+      if (e.button !== 0) return;
+      down = { x: e.clientX, y: e.clientY, onGizmo: this.scene.gizmo.hovered || this.scene.gizmo.dragging };
+    };
+    const onUp = (e: PointerEvent): void => {
+      const d = down;
+      down = null;
+      if (!d || d.onGizmo || !this.editBarOpen || Math.hypot(e.clientX - d.x, e.clientY - d.y) > 5) return;
+      const hit = this.scene.pick(e);
+      if (hit?.kind === "waypoint") this.selectWaypoint(hit.index);
+      else if (hit?.kind === "gripper") this.toggleGripper();
+    };
+    const onMove = (e: PointerEvent): void => {
+      if (down || e.buttons !== 0) return;
+      const hit = this.scene.pick(e);
+      canvas.style.cursor = hit && !this.scene.gizmo.hovered ? "pointer" : "";
+    };
+    canvas.addEventListener("pointerdown", onDown);
+    canvas.addEventListener("pointerup", onUp);
+    canvas.addEventListener("pointermove", onMove);
+    this.cleanups.push(() => {
+      canvas.removeEventListener("pointerdown", onDown);
+      canvas.removeEventListener("pointerup", onUp);
+      canvas.removeEventListener("pointermove", onMove);
+      canvas.style.cursor = "";
+    });
+  }
+
+  private bindOrbit(): void {
+    const orbit = this.o.viewer.orbit;
+    let active = false;
+    const start = (): void => {
+      active = true;
+    };
+    const change = (): void => {
+      if (active) this.mark("orbit");
+    };
+    const end = (): void => {
+      active = false;
+    };
+    orbit.addEventListener("start", start);
+    orbit.addEventListener("change", change);
+    orbit.addEventListener("end", end);
+    this.cleanups.push(() => {
+      orbit.removeEventListener("start", start);
+      orbit.removeEventListener("change", change);
+      orbit.removeEventListener("end", end);
+    });
+  }
+
+  /** Bring the 3D view and the edit bar up to date with the model. */
+  private sync(): void {
+    const m = this.model;
+    const w = m.waypoints;
+    if (w !== this.drawn.waypoints) {
+      this.samples = this.timeline();
+      this.smoothPoses = smooth(w);
+    }
+    if (w !== this.drawn.waypoints || m.selected !== this.drawn.selected) {
+      this.scene.setTrajectory(this.smoothPoses, w, m.selected);
+      this.drawn = { waypoints: w, selected: m.selected };
+    }
+    const selected = m.selected;
+    const gizmoOn = selected !== null && !this.playing && !this.o.readOnly && this.editBarOpen;
+    const sw = selected === null ? undefined : w[selected];
+    if (gizmoOn && sw) {
+      this.scene.gizmo.show(
+        selected,
+        new THREE.Vector3(...sw.translation),
+        new THREE.Quaternion(sw.rotation[0], sw.rotation[1], sw.rotation[2], sw.rotation[3]),
+      );
+    } else {
+      this.scene.gizmo.show(null);
+    }
+    const t = this.playing ? m.playhead : (this.hoverTime ?? m.playhead);
+    this.scene.showAt(m.poseAt(t), t, true);
+
+    const state: EditBarState = {
+      samples: this.samples,
+      selected,
+      playhead: m.playhead,
+      playing: this.playing,
+      canUndo: m.canUndo,
+      canRedo: m.canRedo,
+      canAdd: w.length < m.limits.maxWaypoints && w.length >= 2,
+      canRemove: selected !== null && w.length > 1,
+      mode: this.scene.gizmo.mode,
+      readOnly: this.o.readOnly,
+      submit: this.o.submitState(),
+      selectedGripper: sw?.gripper ?? null,
+    };
+    this.bar.render(state);
+  }
+}

@@ -1,0 +1,135 @@
+/**
+ * The waypoint gizmo: three.js TransformControls on a stand-in object in the part frame.
+ * Arrows move the waypoint (world axes), rings turn it (about the gripper's own axes).
+ */
+import * as THREE from "three";
+import { TransformControls } from "three/examples/jsm/controls/TransformControls.js";
+import type { ScreenPoint, Viewer } from "./viewer";
+
+export type GizmoMode = "translate" | "rotate";
+export type GizmoAxis = "x" | "y" | "z";
+
+export interface GizmoEvents {
+  begin(): void;
+  change(position: THREE.Vector3, quaternion: THREE.Quaternion): void;
+  end(): void;
+}
+
+const SIZE = 0.9;
+/** Where along a translate arrow (in gizmo units, the arrow ends at 0.5) to aim. */
+const AIM_ALONG = 0.3;
+const AXES: Record<GizmoAxis, THREE.Vector3> = {
+  x: new THREE.Vector3(1, 0, 0),
+  y: new THREE.Vector3(0, 1, 0),
+  z: new THREE.Vector3(0, 0, 1),
+};
+
+export class WaypointGizmo {
+  readonly controls: TransformControls;
+  readonly target = new THREE.Object3D();
+  private attachedTo: number | null = null;
+  private disabled = false;
+
+  constructor(
+    private readonly viewer: Viewer,
+    parent: THREE.Object3D,
+    events: GizmoEvents,
+  ) {
+    parent.add(this.target);
+    this.controls = new TransformControls(viewer.camera, viewer.renderer.domElement);
+    this.controls.setSize(SIZE);
+    this.controls.setSpace("world");
+    viewer.scene.add(this.controls.getHelper());
+    this.controls.addEventListener("dragging-changed", (e) => {
+      viewer.orbit.enabled = !e.value;
+    });
+    this.controls.addEventListener("mouseDown", () => events.begin());
+    this.controls.addEventListener("objectChange", () => {
+      events.change(this.target.position.clone(), this.target.quaternion.clone());
+    });
+    this.controls.addEventListener("mouseUp", () => events.end());
+    this.controls.addEventListener("change", () => viewer.requestRender());
+  }
+
+  get mode(): GizmoMode {
+    return this.controls.mode === "rotate" ? "rotate" : "translate";
+  }
+
+  get dragging(): boolean {
+    return this.controls.dragging;
+  }
+
+  /** True while the pointer is over a handle (a press there drags the gizmo). */
+  get hovered(): boolean {
+    return this.controls.axis !== null;
+  }
+
+  get index(): number | null {
+    return this.attachedTo;
+  }
+
+  setMode(mode: GizmoMode): void {
+    this.controls.setMode(mode);
+    this.controls.setSpace(mode === "rotate" ? "local" : "world");
+    this.viewer.requestRender();
+  }
+
+  setEnabled(enabled: boolean): void {
+    this.disabled = !enabled;
+    this.controls.enabled = enabled;
+    if (!enabled) this.detach();
+  }
+
+  /** Show the gizmo on waypoint `index` at its pose (part frame); null hides it. */
+  show(index: number | null, position?: THREE.Vector3, quaternion?: THREE.Quaternion): void {
+    if (index === null || this.disabled || !position || !quaternion) {
+      this.detach();
+      return;
+    }
+    if (!this.controls.dragging) {
+      this.target.position.copy(position);
+      this.target.quaternion.copy(quaternion);
+      this.target.updateMatrixWorld();
+    }
+    if (this.attachedTo !== index || this.controls.object !== this.target) this.controls.attach(this.target);
+    this.attachedTo = index;
+    this.viewer.requestRender();
+  }
+
+  /** A point ~60 % along the translate arrow of `axis`, in page CSS pixels. */
+  screenOfAxis(axis: GizmoAxis): ScreenPoint | null {
+    if (this.attachedTo === null || this.controls.mode !== "translate") return null;
+    const camera = this.viewer.camera;
+    const origin = this.target.getWorldPosition(new THREE.Vector3());
+    const eye = camera.position.clone().sub(origin).normalize();
+    const dir = AXES[axis];
+    if (Math.abs(dir.dot(eye)) > 0.99) return null; // the control hides it
+    const factor =
+      origin.distanceTo(camera.position) *
+      Math.min((1.9 * Math.tan((Math.PI * camera.fov) / 360)) / camera.zoom, 7);
+    const scale = (factor * SIZE) / 4;
+    return this.viewer.screenOf(origin.addScaledVector(dir, AIM_ALONG * scale));
+  }
+
+  /** The gizmo's screen centre and reach (px), to keep clicks meant for the gripper clear. */
+  screenFootprint(): { centre: ScreenPoint; radius: number } | null {
+    if (this.attachedTo === null) return null;
+    const origin = this.target.getWorldPosition(new THREE.Vector3());
+    const centre = this.viewer.screenOf(origin);
+    const camera = this.viewer.camera;
+    const factor =
+      origin.distanceTo(camera.position) *
+      Math.min((1.9 * Math.tan((Math.PI * camera.fov) / 360)) / camera.zoom, 7);
+    const reach = (factor * SIZE) / 4 * 0.7;
+    const up = camera.up.clone().normalize();
+    const side = this.viewer.screenOf(origin.clone().addScaledVector(up.cross(camera.getWorldDirection(new THREE.Vector3())).normalize(), reach));
+    if (!centre || !side) return null;
+    return { centre, radius: Math.hypot(side.x - centre.x, side.y - centre.y) };
+  }
+
+  private detach(): void {
+    if (this.controls.object) this.controls.detach();
+    this.attachedTo = null;
+    this.viewer.requestRender();
+  }
+}

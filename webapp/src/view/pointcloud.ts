@@ -1,0 +1,138 @@
+/** The scene point cloud: PLY bytes → coloured points, with the target part's region apart. */
+import * as THREE from "three";
+import { PLYLoader } from "three/examples/jsm/loaders/PLYLoader.js";
+
+export const DEFAULT_POINT_SIZE_MM = 4;
+
+/** Positions (Float32) and colours (Uint8, normalized) of a binary PLY. */
+export function parsePly(buffer: ArrayBuffer): THREE.BufferGeometry {
+  const parsed = new PLYLoader().parse(buffer);
+  const geometry = new THREE.BufferGeometry();
+  geometry.setAttribute("position", parsed.getAttribute("position"));
+  const colour = parsed.getAttribute("color") as THREE.BufferAttribute | undefined;
+  const n = parsed.getAttribute("position").count;
+  if (colour && colour.array instanceof Uint8Array && colour.normalized) {
+    geometry.setAttribute("color", colour); // PLYLoader keeps uchar colours as they are
+  } else {
+    const rgb = new Uint8Array(n * 3);
+    if (colour) {
+      const src = colour.array;
+      for (let i = 0; i < rgb.length; i++) rgb[i] = Math.round(Math.min(1, Math.max(0, src[i] ?? 0)) * 255);
+    } else {
+      rgb.fill(200);
+    }
+    geometry.setAttribute("color", new THREE.BufferAttribute(rgb, 3, true));
+  }
+  return geometry;
+}
+
+let disc: THREE.Texture | null = null;
+
+/** A round sprite, so that points read as dots rather than squares. */
+export function discTexture(): THREE.Texture {
+  if (disc) return disc;
+  const size = 64;
+  const canvas = document.createElement("canvas");
+  canvas.width = canvas.height = size;
+  const ctx = canvas.getContext("2d");
+  if (ctx) {
+    ctx.fillStyle = "#fff";
+    ctx.beginPath();
+    ctx.arc(size / 2, size / 2, size / 2 - 1, 0, Math.PI * 2);
+    ctx.fill();
+  }
+  disc = new THREE.CanvasTexture(canvas);
+  disc.colorSpace = THREE.SRGBColorSpace;
+  return disc;
+}
+
+/**
+ * The scene as two draws over one reordered buffer: everything else, and the points inside
+ * `region` (the target part at rest), which can be dimmed while the part proxy moves away.
+ */
+export class SceneCloud {
+  readonly object = new THREE.Group();
+  readonly material: THREE.PointsMaterial;
+  private readonly regionMaterial: THREE.PointsMaterial;
+  private readonly rest: THREE.Points;
+  private readonly region: THREE.Points;
+  readonly bounds = new THREE.Box3();
+
+  constructor(geometry: THREE.BufferGeometry, inRegion: (p: THREE.Vector3) => boolean) {
+    const pos = geometry.getAttribute("position") as THREE.BufferAttribute;
+    const col = geometry.getAttribute("color") as THREE.BufferAttribute;
+    const n = pos.count;
+    const order = new Uint32Array(n);
+    const p = new THREE.Vector3();
+    let head = 0;
+    let tail = n - 1;
+    for (let i = 0; i < n; i++) {
+      p.fromBufferAttribute(pos, i);
+      if (inRegion(p)) order[tail--] = i;
+      else order[head++] = i;
+    }
+    const xyz = new Float32Array(n * 3);
+    const rgb = new Uint8Array(n * 3);
+    const srcXyz = pos.array;
+    const srcRgb = col.array;
+    for (let k = 0; k < n; k++) {
+      const i = order[k]! * 3;
+      xyz[k * 3] = srcXyz[i]!;
+      xyz[k * 3 + 1] = srcXyz[i + 1]!;
+      xyz[k * 3 + 2] = srcXyz[i + 2]!;
+      rgb[k * 3] = srcRgb[i]!;
+      rgb[k * 3 + 1] = srcRgb[i + 1]!;
+      rgb[k * 3 + 2] = srcRgb[i + 2]!;
+    }
+    const position = new THREE.BufferAttribute(xyz, 3);
+    const colour = new THREE.BufferAttribute(rgb, 3, true);
+    const restGeometry = new THREE.BufferGeometry();
+    restGeometry.setAttribute("position", position);
+    restGeometry.setAttribute("color", colour);
+    restGeometry.setDrawRange(0, head);
+    restGeometry.computeBoundingBox();
+    restGeometry.computeBoundingSphere();
+    const regionGeometry = new THREE.BufferGeometry();
+    regionGeometry.setAttribute("position", position);
+    regionGeometry.setAttribute("color", colour);
+    regionGeometry.setDrawRange(head, n - head);
+    regionGeometry.computeBoundingSphere();
+    geometry.dispose();
+
+    this.material = new THREE.PointsMaterial({
+      size: DEFAULT_POINT_SIZE_MM / 1000,
+      sizeAttenuation: true,
+      vertexColors: true,
+      map: discTexture(),
+      alphaTest: 0.5,
+    });
+    this.regionMaterial = this.material.clone();
+    this.regionMaterial.transparent = true;
+    this.rest = new THREE.Points(restGeometry, this.material);
+    this.region = new THREE.Points(regionGeometry, this.regionMaterial);
+    this.object.add(this.rest, this.region);
+    this.bounds.setFromBufferAttribute(position);
+  }
+
+  get pointCount(): number {
+    return (this.rest.geometry.getAttribute("position") as THREE.BufferAttribute).count;
+  }
+
+  setPointSize(mm: number): void {
+    this.material.size = mm / 1000;
+    this.regionMaterial.size = mm / 1000;
+  }
+
+  /** 1: the part's rest-pose points as captured; lower while the proxy has moved away. */
+  setRegionOpacity(opacity: number): void {
+    this.regionMaterial.opacity = opacity;
+    this.region.visible = opacity > 0.02;
+  }
+
+  dispose(): void {
+    this.rest.geometry.dispose();
+    this.region.geometry.dispose();
+    this.material.dispose();
+    this.regionMaterial.dispose();
+  }
+}

@@ -1,0 +1,169 @@
+/**
+ * One assignment in 3D: the scene cloud (world frame) and, in the part frame, the part proxy,
+ * the ghost trail, the gripper and the gizmo. Takes plain poses; knows nothing of editing.
+ */
+import * as THREE from "three";
+import { driveJoint, valueAt, type DriveSample, type JointSpec } from "./jointDrive";
+import { GripperModel } from "./gripper";
+import { WaypointGizmo, type GizmoEvents } from "./gizmo";
+import { PartProxy } from "./partProxy";
+import { SceneCloud, parsePly } from "./pointcloud";
+import { GhostTrail, type TrailPoint } from "./trail";
+import type { GripperState } from "./palette";
+import type { Viewer } from "./viewer";
+
+export interface Pose {
+  gripper: GripperState;
+  translation: readonly number[];
+  rotation: readonly number[]; // x, y, z, w
+}
+
+export interface PartFrame {
+  origin: readonly number[];
+  rotation: readonly (readonly number[])[]; // columns = part axes in the world
+}
+
+/** Inflation (metres) of the part box when picking its rest-pose points out of the scene. */
+const REGION_MARGIN_M = 0.006;
+
+export function toTrailPoint(p: Pose): TrailPoint {
+  const [x = 0, y = 0, z = 0] = p.translation;
+  const [qx = 0, qy = 0, qz = 0, qw = 1] = p.rotation;
+  return {
+    position: new THREE.Vector3(x, y, z),
+    quaternion: new THREE.Quaternion(qx, qy, qz, qw),
+    gripper: p.gripper,
+  };
+}
+
+export function frameMatrix(frame: PartFrame): THREE.Matrix4 {
+  const R = frame.rotation;
+  const o = frame.origin;
+  const r = (i: number, j: number): number => R[i]?.[j] ?? (i === j ? 1 : 0);
+  return new THREE.Matrix4().set(
+    r(0, 0), r(0, 1), r(0, 2), o[0] ?? 0,
+    r(1, 0), r(1, 1), r(1, 2), o[1] ?? 0,
+    r(2, 0), r(2, 1), r(2, 2), o[2] ?? 0,
+    0, 0, 0, 1,
+  );
+}
+
+export class TaskScene {
+  readonly partGroup = new THREE.Group();
+  readonly cloud: SceneCloud;
+  readonly proxy: PartProxy;
+  readonly trail = new GhostTrail();
+  readonly gripper = new GripperModel();
+  readonly gizmo: WaypointGizmo;
+  private jointTimes: number[] = [];
+  private jointValues: Float64Array = new Float64Array(0);
+  private readonly tween = (now: number): boolean => this.gripper.tick(now);
+
+  constructor(
+    private readonly viewer: Viewer,
+    ply: ArrayBuffer,
+    frame: PartFrame,
+    partPoints: readonly (readonly number[])[],
+    joint: JointSpec | null,
+    gizmoEvents: GizmoEvents,
+  ) {
+    this.partGroup.matrixAutoUpdate = false;
+    this.partGroup.matrix.copy(frameMatrix(frame));
+    this.partGroup.updateMatrixWorld(true);
+
+    this.proxy = new PartProxy(partPoints, joint);
+    const toPart = this.partGroup.matrix.clone().invert();
+    const region = this.proxy.box.clone().expandByScalar(REGION_MARGIN_M);
+    const local = new THREE.Vector3();
+    this.cloud = new SceneCloud(parsePly(ply), (p) => region.containsPoint(local.copy(p).applyMatrix4(toPart)));
+
+    viewer.scene.add(this.cloud.object, this.partGroup);
+    this.partGroup.add(this.proxy.object, this.trail.object, this.gripper.object);
+    this.gizmo = new WaypointGizmo(viewer, this.partGroup, gizmoEvents);
+    this.frameView();
+  }
+
+  /** Home view: from the sensor's side (the world origin), looking at the part. */
+  frameView(): void {
+    const centre = this.proxy.box.getCenter(new THREE.Vector3()).applyMatrix4(this.partGroup.matrix);
+    const toSensor = centre.clone().negate();
+    toSensor.z = Math.max(toSensor.z, 0);
+    if (toSensor.lengthSq() < 1e-6) toSensor.set(0, -1, 0.4);
+    toSensor.normalize();
+    // Slightly above and to the side of the sensor's line of sight, so depth reads well.
+    const side = new THREE.Vector3(0, 0, 1).cross(toSensor).normalize();
+    const dir = toSensor.multiplyScalar(1).addScaledVector(side, 0.35).add(new THREE.Vector3(0, 0, 0.45)).normalize();
+    const size = Math.max(0.35, this.cloud.bounds.getSize(new THREE.Vector3()).length() * 0.9);
+    this.viewer.setHome(centre, centre.clone().addScaledVector(dir, size));
+  }
+
+  /** Redraw the trail and recompute how the trajectory drives the joint. */
+  setTrajectory(smooth: readonly Pose[], keys: readonly Pose[], selected: number | null): void {
+    const samples = smooth.map(toTrailPoint);
+    this.trail.update(samples, keys.map(toTrailPoint), selected);
+    const joint = this.proxy.joint;
+    const n = samples.length;
+    this.jointTimes = samples.map((_, j) => (n > 1 ? j / (n - 1) : 0));
+    this.jointValues = joint ? driveJoint(joint, this.proxy.box, samples as DriveSample[]) : new Float64Array(n);
+    this.viewer.requestRender();
+  }
+
+  /** Put the gripper at `pose` and the part at its joint value for `time`. */
+  showAt(pose: Pose, time: number, animateFingers = true): void {
+    const p = toTrailPoint(pose);
+    this.gripper.setPose(p.position, p.quaternion);
+    if (this.gripper.state !== pose.gripper) {
+      this.gripper.setState(pose.gripper, !animateFingers);
+      if (animateFingers) this.viewer.animate(this.tween);
+    }
+    this.proxy.setJointValue(valueAt(this.jointTimes, this.jointValues, time));
+    this.cloud.setRegionOpacity(1 - 0.85 * Math.min(1, this.proxy.travelled * 4));
+    this.viewer.requestRender();
+  }
+
+  setPointSize(mm: number): void {
+    this.cloud.setPointSize(mm);
+    this.proxy.setPointSize(mm);
+    this.viewer.requestRender();
+  }
+
+  /** The waypoint marker or gripper under a pointer event. */
+  pick(event: { clientX: number; clientY: number }): { kind: "waypoint"; index: number } | { kind: "gripper" } | null {
+    const ray = this.viewer.rayAt(event);
+    const hits = ray.intersectObjects([...this.trail.markers, ...this.gripper.pickables], false);
+    const first = hits[0];
+    if (!first) return null;
+    const index = first.object.userData.waypoint;
+    if (typeof index === "number") return { kind: "waypoint", index };
+    return { kind: "gripper" };
+  }
+
+  /** A point on the gripper body in page CSS pixels, away from the gizmo's handles. */
+  gripperScreenPoint(): { x: number; y: number } | null {
+    const foot = this.gizmo.screenFootprint();
+    let best: { x: number; y: number } | null = null;
+    let bestScore = -Infinity;
+    this.gripper.object.updateMatrixWorld(true);
+    for (const local of GripperModel.aimPoints) {
+      const world = local.clone().applyMatrix4(this.gripper.object.matrixWorld);
+      const s = this.viewer.screenOf(world);
+      if (!s) continue;
+      const hit = this.pick({ clientX: s.x, clientY: s.y });
+      if (hit?.kind !== "gripper") continue;
+      const score = foot ? Math.hypot(s.x - foot.centre.x, s.y - foot.centre.y) - foot.radius : 0;
+      if (score > bestScore) {
+        best = s;
+        bestScore = score;
+      }
+    }
+    return best;
+  }
+
+  dispose(): void {
+    this.viewer.stopAnimation(this.tween);
+    this.gizmo.controls.detach();
+    this.gizmo.controls.dispose();
+    this.viewer.scene.remove(this.gizmo.controls.getHelper(), this.cloud.object, this.partGroup);
+    this.cloud.dispose();
+  }
+}

@@ -1,0 +1,133 @@
+/** The three.js stage: renderer, camera, orbit controls and on-demand rendering. */
+import * as THREE from "three";
+import { OrbitControls } from "three/examples/jsm/controls/OrbitControls.js";
+import { BACKGROUND } from "./palette";
+
+export interface ScreenPoint {
+  x: number;
+  y: number;
+}
+
+export class Viewer {
+  readonly renderer: THREE.WebGLRenderer;
+  readonly scene = new THREE.Scene();
+  readonly camera = new THREE.PerspectiveCamera(45, 1, 0.01, 100);
+  readonly orbit: OrbitControls;
+  framesRendered = 0;
+  private frameRequested = false;
+  private readonly animators = new Set<(now: number) => boolean>();
+  private readonly afterRender: Array<() => void> = [];
+  private home = { target: new THREE.Vector3(), position: new THREE.Vector3(0, -1, 0.5) };
+  private readonly resizeObserver: ResizeObserver;
+
+  constructor(readonly container: HTMLElement) {
+    this.renderer = new THREE.WebGLRenderer({ antialias: true, powerPreference: "high-performance" });
+    this.renderer.setPixelRatio(Math.min(window.devicePixelRatio, 2));
+    this.renderer.setClearColor(BACKGROUND);
+    this.renderer.domElement.setAttribute("aria-label", "3D view of the appliance and the gripper");
+    this.renderer.domElement.tabIndex = 0;
+    container.appendChild(this.renderer.domElement);
+
+    this.camera.up.set(0, 0, 1); // the world frame is z up
+    this.scene.add(new THREE.HemisphereLight(0xffffff, 0x445066, 2.2));
+    const sun = new THREE.DirectionalLight(0xffffff, 1.6);
+    sun.position.set(-1, -2, 3);
+    this.scene.add(sun);
+
+    this.orbit = new OrbitControls(this.camera, this.renderer.domElement);
+    this.orbit.zoomToCursor = true;
+    this.orbit.screenSpacePanning = true;
+    this.orbit.addEventListener("change", () => this.requestRender());
+
+    this.resizeObserver = new ResizeObserver(() => this.resize());
+    this.resizeObserver.observe(container);
+    this.resize();
+  }
+
+  /** Render once on the next animation frame (coalesced). */
+  requestRender(): void {
+    if (this.frameRequested) return;
+    this.frameRequested = true;
+    requestAnimationFrame((now) => this.frame(now));
+  }
+
+  /** Run `step` every frame until it returns false (playback, tweens). */
+  animate(step: (now: number) => boolean): void {
+    this.animators.add(step);
+    this.requestRender();
+  }
+
+  stopAnimation(step: (now: number) => boolean): void {
+    this.animators.delete(step);
+  }
+
+  /** Called after every rendered frame (e.g. to move DOM overlays). */
+  onAfterRender(fn: () => void): void {
+    this.afterRender.push(fn);
+  }
+
+  setHome(target: THREE.Vector3, position: THREE.Vector3): void {
+    this.home = { target: target.clone(), position: position.clone() };
+    this.resetView();
+  }
+
+  resetView(): void {
+    this.camera.position.copy(this.home.position);
+    this.orbit.target.copy(this.home.target);
+    this.camera.near = Math.max(0.005, this.home.position.distanceTo(this.home.target) / 200);
+    this.camera.updateProjectionMatrix();
+    this.orbit.update();
+    this.requestRender();
+  }
+
+  /** A world point in CSS pixels of the page's viewport, or null when behind the camera. */
+  screenOf(world: THREE.Vector3): ScreenPoint | null {
+    this.camera.updateMatrixWorld();
+    const ndc = world.clone().project(this.camera);
+    if (ndc.z < -1 || ndc.z > 1) return null;
+    const rect = this.renderer.domElement.getBoundingClientRect();
+    return { x: rect.left + ((ndc.x + 1) / 2) * rect.width, y: rect.top + ((1 - ndc.y) / 2) * rect.height };
+  }
+
+  /** A ray from the camera through a pointer event's position. */
+  rayAt(event: { clientX: number; clientY: number }): THREE.Raycaster {
+    const rect = this.renderer.domElement.getBoundingClientRect();
+    const ndc = new THREE.Vector2(
+      ((event.clientX - rect.left) / rect.width) * 2 - 1,
+      -((event.clientY - rect.top) / rect.height) * 2 + 1,
+    );
+    const raycaster = new THREE.Raycaster();
+    raycaster.setFromCamera(ndc, this.camera);
+    return raycaster;
+  }
+
+  dispose(): void {
+    this.resizeObserver.disconnect();
+    this.animators.clear();
+    this.orbit.dispose();
+    this.renderer.dispose();
+    this.renderer.domElement.remove();
+  }
+
+  private resize(): void {
+    const { clientWidth: w, clientHeight: h } = this.container;
+    if (w === 0 || h === 0) return;
+    this.renderer.setSize(w, h, false);
+    this.renderer.domElement.style.width = "100%";
+    this.renderer.domElement.style.height = "100%";
+    this.camera.aspect = w / h;
+    this.camera.updateProjectionMatrix();
+    this.requestRender();
+  }
+
+  private frame(now: number): void {
+    this.frameRequested = false;
+    for (const step of [...this.animators]) {
+      if (!step(now)) this.animators.delete(step);
+    }
+    this.renderer.render(this.scene, this.camera);
+    this.framesRendered += 1;
+    for (const fn of this.afterRender) fn();
+    if (this.animators.size > 0) this.requestRender();
+  }
+}
