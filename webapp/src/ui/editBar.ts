@@ -37,10 +37,13 @@ export interface EditBarState {
   selectedGripper: Gripper | null;
 }
 
+const keepFocus = (e: Event): void => e.preventDefault();
+
 function toolButton(testid: string, label: string, iconName: string, text: string | null, onclick: () => void): HTMLButtonElement {
   return h(
     "button",
-    { type: "button", class: "tool", "data-testid": testid, "aria-label": label, title: label, onclick },
+    // A click does not take the focus, so Space keeps playing instead of pressing it again.
+    { type: "button", class: "tool", "data-testid": testid, "aria-label": label, title: label, onclick, onmousedown: keepFocus },
     icon(iconName),
     text ? h("span", { class: "tool-text" }, text) : null,
   );
@@ -76,7 +79,7 @@ export class EditBar {
     this.submitHint = h("span", { class: "submit-hint" });
     this.submitButton = h(
       "button",
-      { type: "button", class: "submit", "data-testid": "submit", onclick: () => actions.submit() },
+      { type: "button", class: "submit", "data-testid": "submit", onclick: () => actions.submit(), onmousedown: keepFocus },
       "Submit",
     );
 
@@ -85,7 +88,7 @@ export class EditBar {
     this.hoverLine = h("div", { class: "hover-line", "aria-hidden": "true" });
     this.addChip = h(
       "button",
-      { type: "button", class: "add-chip", "aria-label": "Add a waypoint here", title: "Add a waypoint here", onclick: () => actions.add() },
+      { type: "button", class: "add-chip", "aria-label": "Add a waypoint here", title: "Add a waypoint here", onclick: () => actions.add(), onmousedown: keepFocus },
       icon("plus"),
     );
     this.track = h(
@@ -184,6 +187,7 @@ export class EditBar {
           style: `left:${left};--c:${cssColour(GRIPPER_COLOURS[g])}`,
           disabled: false,
           onpointerdown: (e: Event) => e.stopPropagation(),
+          onmousedown: keepFocus,
           onclick: () => this.actions.select(i),
         }),
       );

@@ -56,6 +56,8 @@ export class TaskScene {
   readonly gripper = new GripperModel();
   readonly gizmo: WaypointGizmo;
   private jointTimes: number[] = [];
+  private keyPositions: THREE.Vector3[] = [];
+  private framed = false;
   private jointValues: Float64Array = new Float64Array(0);
   private readonly tween = (now: number): boolean => this.gripper.tick(now);
 
@@ -80,26 +82,39 @@ export class TaskScene {
     viewer.scene.add(this.cloud.object, this.partGroup);
     this.partGroup.add(this.proxy.object, this.trail.object, this.gripper.object);
     this.gizmo = new WaypointGizmo(viewer, this.partGroup, gizmoEvents);
-    this.frameView();
   }
 
-  /** Home view: from the sensor's side (the world origin), looking at the part. */
+  /**
+   * Home view: from the sensor's side (the world origin), a little above and to the side so
+   * that depth reads, far enough to see the part and the whole trajectory.
+   */
   frameView(): void {
-    const centre = this.proxy.box.getCenter(new THREE.Vector3()).applyMatrix4(this.partGroup.matrix);
-    const toSensor = centre.clone().negate();
+    const m = this.partGroup.matrix;
+    const box = this.proxy.box.clone();
+    for (const p of this.keyPositions) box.expandByPoint(p);
+    const centre = box.getCenter(new THREE.Vector3());
+    // The gripper's body reaches about 16 cm behind its fingertips.
+    const radius = Math.max(0.12, box.getSize(new THREE.Vector3()).length() / 2) + 0.12;
+    const target = centre.clone().applyMatrix4(m);
+    const toSensor = target.clone().negate();
     toSensor.z = Math.max(toSensor.z, 0);
-    if (toSensor.lengthSq() < 1e-6) toSensor.set(0, -1, 0.4);
+    if (toSensor.lengthSq() < 1e-6) toSensor.set(0, -1, 0);
     toSensor.normalize();
-    // Slightly above and to the side of the sensor's line of sight, so depth reads well.
     const side = new THREE.Vector3(0, 0, 1).cross(toSensor).normalize();
-    const dir = toSensor.multiplyScalar(1).addScaledVector(side, 0.35).add(new THREE.Vector3(0, 0, 0.45)).normalize();
-    const size = Math.max(0.35, this.cloud.bounds.getSize(new THREE.Vector3()).length() * 0.9);
-    this.viewer.setHome(centre, centre.clone().addScaledVector(dir, size));
+    const dir = toSensor.addScaledVector(side, 0.8).add(new THREE.Vector3(0, 0, 0.6)).normalize();
+    const fov = (this.viewer.camera.fov * Math.PI) / 180;
+    const distance = radius / Math.sin(fov / 2);
+    this.viewer.setHome(target, target.clone().addScaledVector(dir, distance));
   }
 
   /** Redraw the trail and recompute how the trajectory drives the joint. */
   setTrajectory(smooth: readonly Pose[], keys: readonly Pose[], selected: number | null): void {
     const samples = smooth.map(toTrailPoint);
+    if (!this.framed) {
+      this.keyPositions = keys.map((k) => toTrailPoint(k).position);
+      this.framed = true;
+      this.frameView();
+    }
     this.trail.update(samples, keys.map(toTrailPoint), selected);
     const joint = this.proxy.joint;
     const n = samples.length;
