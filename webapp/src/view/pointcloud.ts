@@ -51,12 +51,12 @@ export function discTexture(): THREE.Texture {
  * `region` (the target part at rest), which can be dimmed while the part proxy moves away.
  */
 export class SceneCloud {
-  readonly object = new THREE.Group();
   readonly material: THREE.PointsMaterial;
   private readonly regionMaterial: THREE.PointsMaterial;
-  private readonly rest: THREE.Points;
-  private readonly region: THREE.Points;
-  readonly bounds = new THREE.Box3();
+  /** Everything but the part's region: static, for the viewer's static layer. */
+  readonly rest: THREE.Points;
+  /** The part's rest-pose points: dimmed while the proxy moves, so drawn every frame. */
+  readonly region: THREE.Points;
 
   constructor(geometry: THREE.BufferGeometry, inRegion: (p: THREE.Vector3) => boolean) {
     const pos = geometry.getAttribute("position") as THREE.BufferAttribute;
@@ -110,8 +110,6 @@ export class SceneCloud {
     this.regionMaterial.transparent = true;
     this.rest = new THREE.Points(restGeometry, this.material);
     this.region = new THREE.Points(regionGeometry, this.regionMaterial);
-    this.object.add(this.rest, this.region);
-    this.bounds.setFromBufferAttribute(position);
   }
 
   get pointCount(): number {

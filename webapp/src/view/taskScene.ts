@@ -79,7 +79,9 @@ export class TaskScene {
     const local = new THREE.Vector3();
     this.cloud = new SceneCloud(parsePly(ply), (p) => region.containsPoint(local.copy(p).applyMatrix4(toPart)));
 
-    viewer.scene.add(this.cloud.object, this.partGroup);
+    viewer.staticLayer.scene.add(this.cloud.rest);
+    viewer.staticLayer.invalidate();
+    viewer.scene.add(this.cloud.region, this.partGroup);
     this.partGroup.add(this.proxy.object, this.trail.object, this.gripper.object);
     this.gizmo = new WaypointGizmo(viewer, this.partGroup, gizmoEvents);
   }
@@ -138,6 +140,7 @@ export class TaskScene {
 
   setPointSize(mm: number): void {
     this.cloud.setPointSize(mm);
+    this.viewer.staticLayer.invalidate();
     this.proxy.setPointSize(mm);
     this.viewer.requestRender();
   }
@@ -178,7 +181,9 @@ export class TaskScene {
     this.viewer.stopAnimation(this.tween);
     this.gizmo.controls.detach();
     this.gizmo.controls.dispose();
-    this.viewer.scene.remove(this.gizmo.controls.getHelper(), this.cloud.object, this.partGroup);
+    this.viewer.scene.remove(this.gizmo.controls.getHelper(), this.cloud.region, this.partGroup);
+    this.viewer.staticLayer.scene.remove(this.cloud.rest);
+    this.viewer.staticLayer.invalidate();
     this.cloud.dispose();
   }
 }

@@ -2,6 +2,7 @@
 import * as THREE from "three";
 import { OrbitControls } from "three/examples/jsm/controls/OrbitControls.js";
 import { BACKGROUND } from "./palette";
+import { StaticLayer } from "./staticLayer";
 
 export interface ScreenPoint {
   x: number;
@@ -13,6 +14,8 @@ export class Viewer {
   readonly scene = new THREE.Scene();
   readonly camera = new THREE.PerspectiveCamera(45, 1, 0.01, 100);
   readonly orbit: OrbitControls;
+  /** What never moves (the scene cloud): cached while the camera stays put. */
+  readonly staticLayer = new StaticLayer();
   framesRendered = 0;
   private frameRequested = false;
   private readonly animators = new Set<(now: number) => boolean>();
@@ -105,6 +108,7 @@ export class Viewer {
     this.resizeObserver.disconnect();
     this.animators.clear();
     this.orbit.dispose();
+    this.staticLayer.dispose();
     this.renderer.dispose();
     this.renderer.domElement.remove();
   }
@@ -125,7 +129,7 @@ export class Viewer {
     for (const step of [...this.animators]) {
       if (!step(now)) this.animators.delete(step);
     }
-    this.renderer.render(this.scene, this.camera);
+    this.staticLayer.render(this.renderer, this.scene, this.camera);
     this.framesRendered += 1;
     for (const fn of this.afterRender) fn();
     if (this.animators.size > 0) this.requestRender();
