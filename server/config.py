@@ -27,6 +27,13 @@ class Settings(BaseSettings):
         default=None, description="SQLAlchemy URL; default: a SQLite file (WAL) in data_dir"
     )
     blob_dir: Path | None = Field(default=None, description="default: data_dir/blobs")
+    #: Database connections per process: at most pool + overflow requests use it at once
+    #: (uvicorn runs handlers in a pool of 40 threads).
+    db_pool_size: int = Field(default=20, ge=1)
+    db_max_overflow: int = Field(default=20, ge=0)
+    #: Requests inside the app at once (the rest queue); below the thread and
+    #: connection pools, see ``server.main.ConcurrencyLimit``.
+    max_concurrent_requests: int = Field(default=32, ge=1, le=39)
     secret_key: SecretStr = SecretStr(DEFAULT_SECRET)
     first_admin_username: str = "admin"
     first_admin_password: SecretStr = SecretStr(DEFAULT_SECRET)
@@ -65,6 +72,17 @@ class Settings(BaseSettings):
     )
     prolific_completion_url: str = "https://app.prolific.com/submissions/complete"
     prolific_completion_code: str = "ROBOBARISTA"
+
+    @model_validator(mode="after")
+    def _concurrency_below_connections(self) -> Settings:
+        connections = self.db_pool_size + self.db_max_overflow
+        if self.max_concurrent_requests > connections:
+            raise ValueError(
+                f"max_concurrent_requests ({self.max_concurrent_requests}) must not exceed "
+                f"db_pool_size + db_max_overflow ({connections}): each request holds a "
+                "connection"
+            )
+        return self
 
     @model_validator(mode="after")
     def _refuse_default_secrets(self) -> Settings:

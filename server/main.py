@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import asyncio
 import time
 from collections import defaultdict, deque
 from pathlib import Path
@@ -53,6 +54,29 @@ class BodyLimit:
             await self.app(scope, limited, send)
         except _BodyTooLargeError:
             await _too_large(self.limit)(scope, receive, send)
+
+
+class ConcurrencyLimit:
+    """At most ``limit`` requests inside the app at once; the others wait their turn.
+
+    A request holds a pooled database connection from its first query until its
+    session closes, and runs its handlers on uvicorn's 40 worker threads. With more
+    requests inside than threads or connections, each side can wait for the other
+    (connections held by requests waiting for a thread, threads waiting for a
+    connection). Keeping ``limit`` below both makes that impossible; the queue is on
+    the event loop, where waiting costs nothing.
+    """
+
+    def __init__(self, app: ASGIApp, limit: int) -> None:
+        self.app = app
+        self.slots = asyncio.Semaphore(limit)
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        async with self.slots:
+            await self.app(scope, receive, send)
 
 
 class RateLimit:
@@ -111,7 +135,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         openapi_url=f"{API_PREFIX}/openapi.json",
         docs_url="/docs",
     )
-    engine = make_engine(settings.sqlalchemy_url)
+    engine = make_engine(
+        settings.sqlalchemy_url,
+        pool_size=settings.db_pool_size,
+        max_overflow=settings.db_max_overflow,
+    )
     app.state.settings = settings
     app.state.engine = engine
     app.state.session_factory = make_session_factory(engine)
@@ -152,6 +180,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             allow_methods=["*"],
             allow_headers=["*"],
         )
+    app.add_middleware(ConcurrencyLimit, limit=settings.max_concurrent_requests)
     app.add_middleware(BodyLimit, limit=settings.max_request_bytes)
     app.add_middleware(RateLimit, per_minute=settings.rate_limit_per_minute)
     app.include_router(api_router, prefix=API_PREFIX)

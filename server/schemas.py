@@ -126,7 +126,9 @@ class PartPayload(BaseModel):
     name: str
     label: str | None
     frame: PartFramePublic
-    points: list[list[float]] = Field(description="(K, 3) part-frame points, downsampled")
+    points: list[list[float]] = Field(
+        description="(K, 3) part-frame points in metres, downsampled, rounded to 0.1 mm"
+    )
     joint: dict[str, Any] | None = Field(
         description="CAD-proxy joint in the part frame: type, axis, origin, range or travel"
     )

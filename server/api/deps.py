@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import AsyncIterator
 from typing import Annotated
 
 from fastapi import Depends, HTTPException, Path, Request, status
@@ -25,7 +25,13 @@ def get_blobs(request: Request) -> BlobStore:
     return request.app.state.blobs
 
 
-def get_db(request: Request) -> Iterator[Session]:
+async def get_db(request: Request) -> AsyncIterator[Session]:
+    """One session per request, closed (its connection back in the pool) on the event loop.
+
+    Async on purpose: a sync generator's clean-up would need a free worker thread, and
+    under load every worker thread can be waiting for a pooled connection that only
+    that clean-up gives back — a deadlock. Closing is quick (a rollback at most).
+    """
     session: Session = request.app.state.session_factory()
     try:
         yield session

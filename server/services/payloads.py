@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 from sqlalchemy.orm import Session
 
@@ -39,8 +41,6 @@ def assignment_payload(
     part = step.part
     manual = step.manual
     obj = manual.object
-    xyz = decode_array(blobs.get(part.points_hash))
-    keep = downsample_indices(len(xyz), settings.part_max_points)
     return schemas.AssignmentPayload(
         id=assignment.id,
         session_id=assignment.session_id,
@@ -57,7 +57,7 @@ def assignment_payload(
             name=part.name,
             label=part.label,
             frame=schemas.PartFramePublic(origin=part.frame_origin, rotation=part.frame_rotation),
-            points=np.asarray(xyz)[keep].tolist(),
+            points=part_points(blobs, part.points_hash, settings.part_max_points),
             joint=part.joint,
         ),
         manual=schemas.ManualPublic(
@@ -87,8 +87,25 @@ def scene_ply_gz(*, blobs: BlobStore, settings: Settings, scene: models.Scene, l
         raise InvalidInputError(
             [FieldError(("query", "lod"), f"level of detail is 0..{len(levels) - 1}")]
         )
-    xyz = np.asarray(decode_array(blobs.get(scene.points_hash)), dtype=np.float64)
-    rgb = None if scene.colours_hash is None else decode_array(blobs.get(scene.colours_hash))
-    keep = downsample_indices(len(xyz), levels[lod])
+    return _scene_ply_gz(blobs, scene.points_hash, scene.colours_hash, levels[lod])
+
+
+# Blobs are content-addressed, so what is derived from them is cached by hash and never
+# stale. Each entry is at most a scene's compressed PLY (about 1 MB at the finest level).
+@lru_cache(maxsize=128)
+def _scene_ply_gz(
+    blobs: BlobStore, points_hash: str, colours_hash: str | None, budget: int
+) -> bytes:
+    xyz = np.asarray(decode_array(blobs.get(points_hash)), dtype=np.float64)
+    rgb = None if colours_hash is None else decode_array(blobs.get(colours_hash))
+    keep = downsample_indices(len(xyz), budget)
     colours = None if rgb is None else np.asarray(rgb, dtype=np.uint8)[keep]
     return gzip_bytes(ply_bytes(xyz[keep], colours))
+
+
+@lru_cache(maxsize=1024)
+def part_points(blobs: BlobStore, points_hash: str, budget: int) -> list[list[float]]:
+    """At most ``budget`` of a part's points (part frame), rounded to 0.1 mm for the wire."""
+    xyz = np.asarray(decode_array(blobs.get(points_hash)), dtype=np.float64)
+    points: list[list[float]] = np.round(xyz[downsample_indices(len(xyz), budget)], 4).tolist()
+    return points

@@ -15,7 +15,7 @@ from urllib.parse import urlencode, urlsplit
 
 from sqlalchemy import func, select
 from sqlalchemy.exc import IntegrityError
-from sqlalchemy.orm import Session
+from sqlalchemy.orm import Session, selectinload
 
 from server import models
 from server.config import Settings
@@ -157,11 +157,22 @@ def select_steps(
             select(models.Assignment.step_id).where(models.Assignment.worker_id == worker_id)
         )
     )
-    steps = db.scalars(select(models.ManualStep).order_by(models.ManualStep.id)).all()
-    load = {s.id: demos.get(s.id, 0) + pending.get(s.id, 0) for s in steps}
-    eligible = [s for s in steps if s.id not in had and s.id not in exclude and load[s.id] < target]
-    eligible.sort(key=lambda s: (load[s.id], s.id))
-    return eligible[:count]
+    step_ids = db.scalars(select(models.ManualStep.id)).all()
+    load = {i: demos.get(i, 0) + pending.get(i, 0) for i in step_ids}
+    eligible = [i for i in step_ids if i not in had and i not in exclude and load[i] < target]
+    chosen = sorted(eligible, key=lambda i: (load[i], i))[:count]
+    by_id = {
+        step.id: step
+        for step in db.scalars(
+            select(models.ManualStep)
+            .where(models.ManualStep.id.in_(chosen))
+            .options(
+                selectinload(models.ManualStep.part),
+                selectinload(models.ManualStep.manual).selectinload(models.Manual.object),
+            )
+        )
+    }
+    return [by_id[i] for i in chosen]
 
 
 def _open_session(db: Session, worker: models.Worker, entry: Entry) -> models.WorkSession | None:

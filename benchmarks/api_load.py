@@ -1,0 +1,314 @@
+"""Load test of the crowd API: N simulated workers through whole sessions, under uvicorn.
+
+Starts the real platform (``robobarista serve --demo``: migrations, the default
+synthetic dataset, uvicorn on 127.0.0.1, one process) on a throw-away data folder,
+then runs ``--workers`` concurrent simulated workers, each through a whole session:
+enter with an invite link, then for the tutorial and every assignment fetch the
+payload and the scene, "edit" for a think time drawn from an exponential with mean
+``--think-s`` (a real worker edits for minutes; the mean is shortened so a run
+takes a minute), submit the seeded trajectory slightly moved, and finally complete
+the session. ``--retry-share`` of the submissions are sent twice with the same
+idempotency key, as a browser whose first answer was lost would.
+
+A probe requests the trivial endpoint (``/utils/health``) every 100 ms meanwhile,
+so each endpoint's latency is also given as a ratio to it on the same server
+under the same load.
+
+After the run the database is read directly: every acknowledged submission must
+be stored exactly once. The table goes to stdout; the LAST line is one JSON
+object (``workers``, ``p99_ms_fetch``, ``p99_ms_submit``, ``acknowledged``,
+``stored``, ``duplicates``, ``lost``, ...).
+
+    python benchmarks/api_load.py [--workers 200] [--think-s 2] [--retry-share 0.1]
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import os
+import random
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+import uuid
+from collections import defaultdict
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import httpx2 as httpx
+import numpy as np
+import sqlalchemy as sa
+
+ROOT = Path(__file__).resolve().parents[1]
+API = "/api/v1"
+
+
+@dataclass
+class Recorder:
+    """Latencies (seconds) per endpoint, and what the server acknowledged."""
+
+    latencies: dict[str, list[float]] = field(default_factory=lambda: defaultdict(list))
+    errors: dict[str, list[str]] = field(default_factory=lambda: defaultdict(list))
+    acknowledged: dict[str, str] = field(default_factory=dict)  # idempotency key -> uuid
+    retries_answered_same: int = 0
+    sessions_completed: int = 0
+
+    async def call(
+        self, client: httpx.AsyncClient, endpoint: str, method: str, url: str, **kwargs: Any
+    ) -> httpx.Response | None:
+        start = time.perf_counter()
+        try:
+            response = await client.request(method, url, **kwargs)
+        except httpx.HTTPError as error:
+            self.errors[endpoint].append(f"{type(error).__name__}: {error}")
+            return None
+        self.latencies[endpoint].append(time.perf_counter() - start)
+        if response.status_code >= 400:
+            self.errors[endpoint].append(f"{response.status_code}: {response.text[:200]}")
+            return None
+        return response
+
+
+def _moved(waypoints: list[dict[str, Any]], rng: random.Random) -> list[dict[str, Any]]:
+    """The seeded trajectory with every waypoint moved up to 1 cm, as a small edit."""
+    return [
+        {
+            "gripper": w["gripper"],
+            "translation": [x + rng.uniform(-0.01, 0.01) for x in w["translation"]],
+            "rotation": w["rotation"],
+        }
+        for w in waypoints
+    ]
+
+
+async def simulated_worker(
+    index: int,
+    client: httpx.AsyncClient,
+    invite: str,
+    recorder: Recorder,
+    think_s: float,
+    retry_share: float,
+    seed: int,
+) -> None:
+    rng = random.Random(seed * 100_003 + index)
+    await asyncio.sleep(rng.uniform(0, think_s))  # arrivals spread over one think time
+    entry = await recorder.call(
+        client,
+        "enter",
+        "POST",
+        f"{API}/sessions",
+        json={"marketplace": "invite", "invite": invite, "participant": f"load-{index}"},
+    )
+    if entry is None:
+        return
+    body = entry.json()
+    headers = {"Authorization": f"Bearer {body['token']}"}
+    session = body["session"]
+    for summary in session["assignments"]:
+        aid = summary["id"]
+        fetched = await recorder.call(
+            client, "fetch", "GET", f"{API}/assignments/{aid}", headers=headers
+        )
+        if fetched is None:
+            return
+        payload = fetched.json()
+        await recorder.call(
+            client, "scene", "GET", f"{API}/assignments/{aid}/scene.ply?lod=0", headers=headers
+        )
+        await asyncio.sleep(rng.expovariate(1 / think_s))
+        key = uuid.uuid4().hex
+        demo = {
+            "idempotency_key": key,
+            "waypoints": _moved(payload["seed"]["waypoints"], rng),
+            "stats": {"duration_s": think_s, "edit_count": 3},
+        }
+        url = f"{API}/assignments/{aid}/demonstration"
+        submitted = await recorder.call(client, "submit", "POST", url, json=demo, headers=headers)
+        if submitted is None:
+            return
+        recorder.acknowledged[key] = submitted.json()["uuid"]
+        if rng.random() < retry_share:  # the answer was "lost": the browser sends it again
+            again = await recorder.call(client, "submit", "POST", url, json=demo, headers=headers)
+            if again is not None and again.json()["uuid"] == recorder.acknowledged[key]:
+                recorder.retries_answered_same += 1
+    done = await recorder.call(
+        client, "complete", "POST", f"{API}/sessions/{session['id']}/complete", headers=headers
+    )
+    if done is not None and done.json().get("completion_code"):
+        recorder.sessions_completed += 1
+
+
+async def probe_trivial(client: httpx.AsyncClient, recorder: Recorder, stop: asyncio.Event) -> None:
+    while not stop.is_set():
+        await recorder.call(client, "trivial", "GET", f"{API}/utils/health")
+        await asyncio.sleep(0.1)
+
+
+async def run_load(base_url: str, invite: str, args: argparse.Namespace) -> tuple[Recorder, float]:
+    recorder = Recorder()
+    limits = httpx.Limits(max_connections=args.workers + 10, max_keepalive_connections=None)
+    async with httpx.AsyncClient(base_url=base_url, timeout=60.0, limits=limits) as client:
+        stop = asyncio.Event()
+        probe = asyncio.create_task(probe_trivial(client, recorder, stop))
+        start = time.perf_counter()
+        await asyncio.gather(
+            *(
+                simulated_worker(
+                    i, client, invite, recorder, args.think_s, args.retry_share, args.seed
+                )
+                for i in range(args.workers)
+            )
+        )
+        wall = time.perf_counter() - start
+        stop.set()
+        await probe
+    return recorder, wall
+
+
+def stored_submissions(database_url: str) -> dict[str, int]:
+    """Rows of crowd demonstrations made through assignments, per idempotency key."""
+    engine = sa.create_engine(database_url)
+    try:
+        with engine.connect() as connection:
+            rows = connection.execute(
+                sa.text(
+                    "SELECT idempotency_key, count(*) FROM crowd_demonstrations "
+                    "WHERE assignment_id IS NOT NULL GROUP BY idempotency_key"
+                )
+            ).all()
+    finally:
+        engine.dispose()
+    return {str(key): int(n) for key, n in rows}
+
+
+def _free_port() -> int:
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return int(sock.getsockname()[1])
+
+
+def _wait_healthy(base_url: str, server: subprocess.Popen[bytes], timeout_s: float) -> None:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if server.poll() is not None:
+            raise SystemExit(f"the server exited with {server.returncode} before it was healthy")
+        try:
+            if httpx.get(f"{base_url}{API}/utils/health", timeout=2).status_code == 200:
+                return
+        except httpx.HTTPError:
+            pass
+        time.sleep(0.3)
+    raise SystemExit(f"the server was not healthy within {timeout_s:.0f} s")
+
+
+def _percentiles_ms(values: list[float]) -> tuple[float, float]:
+    array = np.asarray(values) * 1000
+    return float(np.percentile(array, 50)), float(np.percentile(array, 99))
+
+
+def report(recorder: Recorder, wall: float, args: argparse.Namespace, database_url: str) -> int:
+    trivial_p50, trivial_p99 = _percentiles_ms(recorder.latencies["trivial"])
+    print(f"{args.workers} simulated workers, think time {args.think_s} s, wall {wall:.1f} s")
+    print(f"{'endpoint':10} {'requests':>8} {'req/s':>7} {'p50 ms':>8} {'p99 ms':>8} "
+          f"{'p50/trivial':>11} {'p99/trivial':>11}")  # fmt: skip
+    summary: dict[str, Any] = {"workers": args.workers, "think_s": args.think_s}
+    for endpoint in ("enter", "fetch", "scene", "submit", "complete", "trivial"):
+        values = recorder.latencies[endpoint]
+        if not values:
+            continue
+        p50, p99 = _percentiles_ms(values)
+        print(
+            f"{endpoint:10} {len(values):8d} {len(values) / wall:7.1f} {p50:8.1f} {p99:8.1f} "
+            f"{p50 / trivial_p50:11.2f} {p99 / trivial_p99:11.2f}"
+        )
+        summary[f"p50_ms_{endpoint}"] = round(p50, 2)
+        summary[f"p99_ms_{endpoint}"] = round(p99, 2)
+        summary[f"p99_ratio_{endpoint}"] = round(p99 / trivial_p99, 2)
+    requests = sum(len(v) for k, v in recorder.latencies.items() if k != "trivial")
+    summary["throughput_rps"] = round(requests / wall, 1)
+
+    per_key = stored_submissions(database_url)
+    acknowledged = recorder.acknowledged
+    stored = sum(1 for key in acknowledged if per_key.get(key, 0) >= 1)
+    lost = len(acknowledged) - stored
+    duplicates = sum(n - 1 for n in per_key.values() if n > 1)
+    # stored although the client saw no answer (it gave up waiting): not lost, not acked
+    unacknowledged = sum(1 for key in per_key if key not in acknowledged)
+    errors = {k: len(v) for k, v in recorder.errors.items() if v}
+    for endpoint, messages in recorder.errors.items():
+        if messages:
+            print(f"errors at {endpoint}: {len(messages)}, e.g. {messages[0]}", file=sys.stderr)
+    summary.update(
+        acknowledged=len(acknowledged),
+        stored=stored,
+        duplicates=duplicates,
+        lost=lost,
+        stored_unacknowledged=unacknowledged,
+        retries_answered_same=recorder.retries_answered_same,
+        sessions_completed=recorder.sessions_completed,
+        errors=errors,
+        wall_s=round(wall, 1),
+    )
+    print(
+        f"acknowledged {len(acknowledged)}, stored {stored}, "
+        f"duplicates {duplicates}, lost {lost}; {recorder.sessions_completed} sessions completed"
+    )
+    print(json.dumps(summary))
+    return 0 if duplicates == 0 and lost == 0 and not errors else 1
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--workers", type=int, default=200, help="concurrent simulated workers")
+    parser.add_argument("--think-s", type=float, default=2.0, help="mean editing time, seconds")
+    parser.add_argument("--retry-share", type=float, default=0.1, help="submissions sent twice")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--server-log", type=Path, help="keep the server's log in this file")
+    args = parser.parse_args(argv)
+
+    with tempfile.TemporaryDirectory(prefix="robobarista-load-") as tmp:
+        env = {
+            **os.environ,
+            "ROBOBARISTA_DATA_DIR": tmp,
+            "ROBOBARISTA_ENVIRONMENT": "development",
+            "ROBOBARISTA_WEBAPP_DIR": str(Path(tmp) / "no-webapp"),
+            # the demo set already holds ~5 crowd demonstrations per task: room for all
+            "ROBOBARISTA_TARGET_DEMONSTRATIONS_PER_TASK": "30",
+        }
+        database_url = f"sqlite:///{Path(tmp) / 'robobarista.sqlite3'}"
+        port = _free_port()
+        base_url = f"http://127.0.0.1:{port}"
+        command = [sys.executable, "-m", "server.cli"]
+        log_path = Path(args.server_log or Path(tmp) / "server.log")
+        log = log_path.open("wb")
+        server = subprocess.Popen(
+            [*command, "serve", "--demo", "--port", str(port)],
+            cwd=ROOT,
+            env=env,
+            stdout=log,
+            stderr=subprocess.STDOUT,
+        )
+        try:
+            _wait_healthy(base_url, server, timeout_s=180)
+            invite = subprocess.run(
+                [*command, "invite", "load"], cwd=ROOT, env=env, check=True,
+                capture_output=True, text=True,
+            ).stdout.strip()  # fmt: skip
+            recorder, wall = asyncio.run(run_load(base_url, invite, args))
+        finally:
+            server.terminate()
+            server.wait(timeout=30)
+            log.close()
+        if recorder.errors:
+            tail = log_path.read_text(errors="replace").splitlines()[-30:]
+            print("server log (last lines):", *tail, sep="\n", file=sys.stderr)
+        return report(recorder, wall, args, database_url)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
