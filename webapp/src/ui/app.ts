@@ -105,6 +105,7 @@ export class App {
       return;
     }
     this.mountShell();
+    this.shell.setLoading("Opening your session…");
     if (isPreview(entry)) {
       await this.runPreview();
       return;
