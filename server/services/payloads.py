@@ -5,7 +5,7 @@ from __future__ import annotations
 from functools import lru_cache
 
 import numpy as np
-from sqlalchemy.orm import Session
+from sqlalchemy.orm import Session, selectinload
 
 from server import models, schemas
 from server.blobstore import BlobStore
@@ -17,7 +17,19 @@ GRIPPER_NAMES: list[schemas.GripperName] = ["open", "closed", "holding"]
 
 
 def get_assignment(*, db: Session, worker_id: int, assignment_id: int) -> models.Assignment:
-    assignment = db.get(models.Assignment, assignment_id)
+    A, S, M = models.Assignment, models.ManualStep, models.Manual
+    assignment = db.get(
+        A,
+        assignment_id,
+        options=[  # what the payload reads, in four queries instead of one per row
+            selectinload(A.step).selectinload(S.part),
+            selectinload(A.step).selectinload(S.manual).selectinload(M.steps).selectinload(S.part),
+            selectinload(A.step)
+            .selectinload(S.manual)
+            .selectinload(M.object)
+            .selectinload(models.Object.scene),
+        ],
+    )
     if assignment is None:
         raise NotFoundError(f"no assignment {assignment_id}")
     if assignment.worker_id != worker_id:
