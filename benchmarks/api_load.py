@@ -27,12 +27,8 @@ from __future__ import annotations
 import argparse
 import asyncio
 import json
-import os
 import random
-import socket
-import subprocess
 import sys
-import tempfile
 import time
 import uuid
 from collections import defaultdict
@@ -44,7 +40,8 @@ import httpx2 as httpx
 import numpy as np
 import sqlalchemy as sa
 
-ROOT = Path(__file__).resolve().parents[1]
+from server.harness import LocalPlatform
+
 API = "/api/v1"
 
 
@@ -186,26 +183,6 @@ def stored_submissions(database_url: str) -> dict[str, int]:
     return {str(key): int(n) for key, n in rows}
 
 
-def _free_port() -> int:
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return int(sock.getsockname()[1])
-
-
-def _wait_healthy(base_url: str, server: subprocess.Popen[bytes], timeout_s: float) -> None:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if server.poll() is not None:
-            raise SystemExit(f"the server exited with {server.returncode} before it was healthy")
-        try:
-            if httpx.get(f"{base_url}{API}/utils/health", timeout=2).status_code == 200:
-                return
-        except httpx.HTTPError:
-            pass
-        time.sleep(0.3)
-    raise SystemExit(f"the server was not healthy within {timeout_s:.0f} s")
-
-
 def _percentiles_ms(values: list[float]) -> tuple[float, float]:
     array = np.asarray(values) * 1000
     return float(np.percentile(array, 50)), float(np.percentile(array, 99))
@@ -271,43 +248,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--server-log", type=Path, help="keep the server's log in this file")
     args = parser.parse_args(argv)
 
-    with tempfile.TemporaryDirectory(prefix="robobarista-load-") as tmp:
-        env = {
-            **os.environ,
-            "ROBOBARISTA_DATA_DIR": tmp,
-            "ROBOBARISTA_ENVIRONMENT": "development",
-            "ROBOBARISTA_WEBAPP_DIR": str(Path(tmp) / "no-webapp"),
-            # the demo set already holds ~5 crowd demonstrations per task: room for all
-            "ROBOBARISTA_TARGET_DEMONSTRATIONS_PER_TASK": "30",
-        }
-        database_url = f"sqlite:///{Path(tmp) / 'robobarista.sqlite3'}"
-        port = _free_port()
-        base_url = f"http://127.0.0.1:{port}"
-        command = [sys.executable, "-m", "server.cli"]
-        log_path = Path(args.server_log or Path(tmp) / "server.log")
-        log = log_path.open("wb")
-        server = subprocess.Popen(
-            [*command, "serve", "--demo", "--port", str(port)],
-            cwd=ROOT,
-            env=env,
-            stdout=log,
-            stderr=subprocess.STDOUT,
-        )
-        try:
-            _wait_healthy(base_url, server, timeout_s=180)
-            invite = subprocess.run(
-                [*command, "invite", "load"], cwd=ROOT, env=env, check=True,
-                capture_output=True, text=True,
-            ).stdout.strip()  # fmt: skip
-            recorder, wall = asyncio.run(run_load(base_url, invite, args))
-        finally:
-            server.terminate()
-            server.wait(timeout=30)
-            log.close()
+    settings = {
+        "ROBOBARISTA_WEBAPP_DIR": "/nonexistent",  # the API only
+        # the demo set already holds ~5 crowd demonstrations per task: room for all
+        "ROBOBARISTA_TARGET_DEMONSTRATIONS_PER_TASK": "30",
+    }
+    platform = LocalPlatform(demo=True, settings=settings, log_path=args.server_log)
+    with platform:
+        invite = platform.invite("load")
+        recorder, wall = asyncio.run(run_load(platform.base_url, invite, args))
         if recorder.errors:
-            tail = log_path.read_text(errors="replace").splitlines()[-30:]
-            print("server log (last lines):", *tail, sep="\n", file=sys.stderr)
-        return report(recorder, wall, args, database_url)
+            print("server log (last lines):", platform.log_tail(), sep="\n", file=sys.stderr)
+        return report(recorder, wall, args, platform.database_url)
 
 
 if __name__ == "__main__":

@@ -6,9 +6,12 @@ set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 VENV="$ROOT/.venv"
 
+WEBAPP="$ROOT/webapp"
+
 # Debian packages: libusb for open3d's import; PostgreSQL for the server tests (each test
-# session starts its own throw-away cluster).
+# session starts its own throw-away cluster); Chromium for the browser tests.
 APT_PACKAGES=(libusb-1.0-0 postgresql)
+TEST_APT_PACKAGES=(chromium chromium-driver)
 
 install_debian_packages() {
     local missing=()
@@ -49,4 +52,33 @@ install_python_env() {
     fi
     # shellcheck disable=SC1091
     source "$VENV/bin/activate"
+}
+
+# The editor's npm packages, exactly as webapp/package-lock.json pins them (Node.js 20+).
+install_node_packages() {
+    if ! command -v npm >/dev/null; then
+        echo "npm not found: the editor needs Node.js 20 or newer with npm" >&2
+        exit 1
+    fi
+    local stamp="$WEBAPP/node_modules/.installed"
+    local digest
+    digest="$(sha256sum "$WEBAPP/package-lock.json" | cut -d' ' -f1)"
+    if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$digest" ]; then
+        echo "==> installing the editor's npm packages"
+        (cd "$WEBAPP" && npm ci --no-audit --no-fund --loglevel=error)
+        echo "$digest" >"$stamp"
+    fi
+}
+
+# Builds the editor into webapp/dist (served by FastAPI at /) when its sources changed.
+build_webapp() {
+    local stamp="$WEBAPP/dist/.built"
+    local digest
+    digest="$(cd "$WEBAPP" && find index.html package-lock.json tsconfig.json vite.config.ts src \
+        -type f -print0 | sort -z | xargs -0 sha256sum | sha256sum | cut -d' ' -f1)"
+    if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$digest" ]; then
+        echo "==> building the editor (webapp/dist)"
+        (cd "$WEBAPP" && npm run --silent build >/dev/null)
+        echo "$digest" >"$stamp"
+    fi
 }

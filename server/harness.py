@@ -1,0 +1,155 @@
+"""The real platform in a child process, and Debian's Chromium to drive it.
+
+The shared harness of the end-to-end tests and the benchmarks: ``LocalPlatform``
+runs ``robobarista serve`` (uvicorn, one process) on a free 127.0.0.1 port with a
+throw-away data folder, after ``robobarista db import`` of a dataset folder or with
+``--demo``; ``launch_chromium`` starts /usr/bin/chromium headless through
+Playwright (never a downloaded browser).
+"""
+
+from __future__ import annotations
+
+import os
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+import urllib.error
+import urllib.request
+from collections.abc import Mapping
+from pathlib import Path
+from types import TracebackType
+from typing import IO, Any
+
+ROOT = Path(__file__).resolve().parents[1]
+CHROMIUM = Path("/usr/bin/chromium")
+#: Headless Chromium without a GPU (WebGL through SwiftShader), no network of its own.
+CHROMIUM_ARGS = (
+    "--no-sandbox",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--no-first-run",
+    "--use-angle=swiftshader",
+    "--enable-unsafe-swiftshader",
+)
+COMMAND = (sys.executable, "-m", "robobarista_core.cli")
+
+
+def free_port() -> int:
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return int(sock.getsockname()[1])
+
+
+class LocalPlatform:
+    """``robobarista serve`` on 127.0.0.1 in a child process, healthy on entry.
+
+    ``dataset``: a Robobarista-format folder to import first; else ``demo`` imports
+    the default synthetic set. ``settings``: more ``ROBOBARISTA_*`` variables.
+    The server's log goes to ``log_path`` (default: in the data folder).
+    """
+
+    def __init__(
+        self,
+        *,
+        dataset: Path | None = None,
+        demo: bool = False,
+        settings: Mapping[str, str] | None = None,
+        data_dir: Path | None = None,
+        log_path: Path | None = None,
+        startup_timeout_s: float = 180,
+    ) -> None:
+        self._tmp = None if data_dir else tempfile.TemporaryDirectory(prefix="robobarista-")
+        self.data_dir = data_dir or Path(self._tmp.name)  # type: ignore[union-attr]
+        self.database_url = f"sqlite:///{self.data_dir / 'robobarista.sqlite3'}"
+        self.env = {
+            **os.environ,
+            "ROBOBARISTA_DATA_DIR": str(self.data_dir),
+            "ROBOBARISTA_ENVIRONMENT": "development",
+            **(settings or {}),
+        }
+        self.dataset, self.demo = dataset, demo
+        self.log_path = log_path or self.data_dir / "server.log"
+        self.startup_timeout_s = startup_timeout_s
+        self.port = free_port()
+        self.base_url = f"http://127.0.0.1:{self.port}"
+        self._server: subprocess.Popen[bytes] | None = None
+        self._log: IO[bytes] | None = None
+
+    def run(self, *args: str) -> str:
+        """Run one ``robobarista`` command with this platform's settings; its stdout."""
+        done = subprocess.run(
+            [*COMMAND, *args], check=False, cwd=ROOT, env=self.env, capture_output=True, text=True
+        )
+        if done.returncode != 0:
+            raise RuntimeError(f"robobarista {' '.join(args)} failed: {done.stderr.strip()}")
+        return done.stdout.strip()
+
+    def invite(self, study: str) -> str:
+        return self.run("invite", study)
+
+    def __enter__(self) -> LocalPlatform:
+        if self.dataset is not None:
+            self.run("db", "import", str(self.dataset))
+        self._log = self.log_path.open("wb")
+        serve = ["serve", "--port", str(self.port), *(["--demo"] if self.demo else [])]
+        self._server = subprocess.Popen(
+            [*COMMAND, *serve], cwd=ROOT, env=self.env, stdout=self._log, stderr=subprocess.STDOUT
+        )
+        try:
+            self._wait_healthy()
+        except BaseException:
+            self.__exit__(None, None, None)
+            raise
+        return self
+
+    def _wait_healthy(self) -> None:
+        assert self._server is not None
+        deadline = time.monotonic() + self.startup_timeout_s
+        while time.monotonic() < deadline:
+            if self._server.poll() is not None:
+                raise RuntimeError(
+                    f"the server exited with {self._server.returncode}:\n{self.log_tail()}"
+                )
+            try:
+                with urllib.request.urlopen(f"{self.base_url}/api/v1/utils/health", timeout=2):
+                    return
+            except (urllib.error.URLError, OSError):
+                pass
+            time.sleep(0.2)
+        raise RuntimeError(f"not healthy within {self.startup_timeout_s:.0f} s:\n{self.log_tail()}")
+
+    def log_tail(self, lines: int = 30) -> str:
+        if not self.log_path.exists():
+            return ""
+        return "\n".join(self.log_path.read_text(errors="replace").splitlines()[-lines:])
+
+    def __exit__(
+        self,
+        _type: type[BaseException] | None,
+        _value: BaseException | None,
+        _traceback: TracebackType | None,
+    ) -> None:
+        if self._server is not None:
+            self._server.terminate()
+            try:
+                self._server.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                self._server.kill()
+                self._server.wait()
+            self._server = None
+        if self._log is not None:
+            self._log.close()
+            self._log = None
+        if self._tmp is not None:
+            self._tmp.cleanup()
+
+
+def launch_chromium(playwright: Any, **options: Any) -> Any:
+    """Debian's headless Chromium through Playwright's ``chromium.launch``."""
+    if not CHROMIUM.exists():
+        raise RuntimeError(f"{CHROMIUM} not found: install the Debian package 'chromium'")
+    return playwright.chromium.launch(
+        executable_path=str(CHROMIUM), headless=True, args=list(CHROMIUM_ARGS), **options
+    )
