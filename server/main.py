@@ -11,6 +11,7 @@ from fastapi import FastAPI, Request
 from fastapi.encoders import jsonable_encoder
 from fastapi.exceptions import RequestValidationError
 from fastapi.middleware.cors import CORSMiddleware
+from fastapi.middleware.gzip import GZipMiddleware
 from fastapi.responses import HTMLResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
 from sqlalchemy.exc import DataError
@@ -189,12 +190,13 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
 
 def _serve_webapp(app: FastAPI, webapp_dir: Path) -> None:
-    """The built editor at ``/`` (after the API routes, which take precedence).
+    """The built editor at ``/`` (after the API routes, which take precedence), gzipped.
 
     Without a build, ``/`` answers 503 with the command that builds it.
     """
     if (webapp_dir / "index.html").is_file():
-        app.mount("/", StaticFiles(directory=webapp_dir, html=True), name="webapp")
+        static = StaticFiles(directory=webapp_dir, html=True)
+        app.mount("/", GZipMiddleware(static, minimum_size=1024), name="webapp")
         return
 
     @app.get("/", include_in_schema=False)

@@ -33,6 +33,12 @@ def test_webapp_index_and_assets_are_served(settings: Settings, tmp_path: Path) 
         assert "<title>editor</title>" in index.text
         assert client.get("/assets/app.js").text == "console.log('editor')"
         assert client.get("/assets/missing.js").status_code == 404
+        bundle = "console.log('a large bundle');\n" * 200
+        (dist / "assets" / "bundle.js").write_text(bundle)
+        gzipped = client.get("/assets/bundle.js", headers={"Accept-Encoding": "gzip"})
+        assert gzipped.headers["content-encoding"] == "gzip"
+        assert gzipped.text == bundle  # the client decompresses
+        assert int(gzipped.headers["content-length"]) < len(bundle) / 10
         assert client.get("/api/v1/utils/health").json() == {"message": "ok"}
         assert client.get("/api/v1/openapi.json").status_code == 200
 
