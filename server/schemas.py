@@ -272,6 +272,17 @@ class ManualDetail(BaseModel):
     steps: list[ManualStepPublic]
 
 
+class SceneDetail(BaseModel):
+    """A world-frame point cloud; ``bounds`` (2, 3) metres: minimum and maximum corner."""
+
+    id: int
+    n_points: int
+    has_colours: bool
+    bounds: list[list[float]]
+    levels_of_detail: list[int] = Field(description="point budget of each level, coarse first")
+    objects: list[str]
+
+
 class ObjectDetail(ObjectPublic):
     part_list: list[PartPublic]
     manual_list: list[ManualDetail]

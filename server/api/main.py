@@ -1,6 +1,6 @@
 from fastapi import APIRouter
 
-from server.api.routes import admin, assignments, export, objects, sessions, utils
+from server.api.routes import admin, assignments, export, objects, scenes, sessions, utils
 
 api_router = APIRouter()
 api_router.include_router(utils.router)
@@ -8,4 +8,5 @@ api_router.include_router(sessions.router)
 api_router.include_router(assignments.router)
 api_router.include_router(admin.router)
 api_router.include_router(objects.router)
+api_router.include_router(scenes.router)
 api_router.include_router(export.router)

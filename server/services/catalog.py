@@ -1,15 +1,19 @@
-"""The dashboard's read views: folds, objects, demonstrations (paginated, filtered)."""
+"""The dashboard's read views: folds, objects, scenes, demonstrations (paginated, filtered)."""
 
 from __future__ import annotations
 
 import datetime as dt
 from typing import Literal
 
+import numpy as np
 from sqlalchemy import Select, func, select
 from sqlalchemy.orm import Session
 
 from server import models, schemas
+from server.blobstore import BlobStore
+from server.config import Settings
 from server.errors import NotFoundError
+from server.pointcloud import decode_array
 from server.services.payloads import waypoints_public
 
 
@@ -44,6 +48,33 @@ def list_objects(
     count = db.scalar(select(func.count()).select_from(query.subquery())) or 0
     rows = db.scalars(query.order_by(models.Object.position).offset(skip).limit(limit)).all()
     return [_object_public(o) for o in rows], count
+
+
+def get_scene(*, db: Session, scene_id: int) -> models.Scene:
+    scene = db.get(models.Scene, scene_id)
+    if scene is None:
+        raise NotFoundError(f"no scene {scene_id}")
+    return scene
+
+
+def scene_detail(
+    *, db: Session, blobs: BlobStore, settings: Settings, scene_id: int
+) -> schemas.SceneDetail:
+    scene = get_scene(db=db, scene_id=scene_id)
+    xyz = np.asarray(decode_array(blobs.get(scene.points_hash)), dtype=np.float64)
+    names = db.scalars(
+        select(models.Object.name)
+        .where(models.Object.scene_id == scene_id)
+        .order_by(models.Object.position)
+    ).all()
+    return schemas.SceneDetail(
+        id=scene.id,
+        n_points=scene.n_points,
+        has_colours=scene.colours_hash is not None,
+        bounds=[xyz.min(axis=0).tolist(), xyz.max(axis=0).tolist()],
+        levels_of_detail=list(settings.scene_lod_points),
+        objects=list(names),
+    )
 
 
 def object_detail(*, db: Session, object_id: int) -> schemas.ObjectDetail:

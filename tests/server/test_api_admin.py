@@ -36,7 +36,7 @@ ADMIN_ROUTES = _admin_routes()
 
 
 def _concrete(path: str) -> str:
-    return path.replace("{object_id}", "1")
+    return path.replace("{object_id}", "1").replace("{scene_id}", "1")
 
 
 @pytest.fixture
@@ -140,3 +140,23 @@ def test_export_zip_round_trip_is_exact(
     for obj in exported.objects.values():
         obj.crowd = [d for d in obj.crowd if d not in submitted]
     assert exported == synth_dataset
+
+
+def test_admin_scene_detail_and_cloud(
+    client: TestClient, admin_headers: dict[str, str], settings: Settings
+) -> None:
+    first = client.get("/api/v1/admin/objects", headers=admin_headers).json()["data"][0]
+    scene_id = first["scene_id"]
+    detail = client.get(f"/api/v1/admin/scenes/{scene_id}", headers=admin_headers).json()
+    assert first["name"] in detail["objects"]
+    low, high = detail["bounds"]
+    assert all(lo < hi for lo, hi in zip(low, high, strict=True))
+    assert detail["levels_of_detail"] == settings.scene_lod_points
+    ply = client.get(f"/api/v1/admin/scenes/{scene_id}/scene.ply?lod=0", headers=admin_headers)
+    assert ply.content.startswith(b"ply\nformat binary_little_endian 1.0\n")
+    expected = min(detail["n_points"], settings.scene_lod_points[0])
+    assert f"element vertex {expected}\n".encode() in ply.content[:200]
+    missing = client.get("/api/v1/admin/scenes/424242", headers=admin_headers)
+    assert missing.status_code == 404 and "no scene 424242" in missing.text
+    bad_lod = client.get(f"/api/v1/admin/scenes/{scene_id}/scene.ply?lod=9", headers=admin_headers)
+    assert bad_lod.status_code == 422 and "level of detail" in bad_lod.text

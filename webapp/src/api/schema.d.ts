@@ -132,6 +132,43 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/v1/admin/scenes/{scene_id}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Read Scene
+         * @description A scene: its size, bounds (world frame), levels of detail and the objects in it.
+         */
+        get: operations["read_scene_api_v1_admin_scenes__scene_id__get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/admin/scenes/{scene_id}/scene.ply": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /** Read Scene Ply */
+        get: operations["read_scene_ply_api_v1_admin_scenes__scene_id__scene_ply_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/v1/assignments/{assignment_id}": {
         parameters: {
             query?: never;
@@ -647,6 +684,27 @@ export interface components {
              */
             marketplace: "prolific";
         };
+        /**
+         * SceneDetail
+         * @description A world-frame point cloud; ``bounds`` (2, 3) metres: minimum and maximum corner.
+         */
+        SceneDetail: {
+            /** Bounds */
+            bounds: number[][];
+            /** Has Colours */
+            has_colours: boolean;
+            /** Id */
+            id: number;
+            /**
+             * Levels Of Detail
+             * @description point budget of each level, coarse first
+             */
+            levels_of_detail: number[];
+            /** N Points */
+            n_points: number;
+            /** Objects */
+            objects: string[];
+        };
         /** SceneRef */
         SceneRef: {
             /** Levels Of Detail */
@@ -969,6 +1027,70 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["ProgressPublic"];
+                };
+            };
+        };
+    };
+    read_scene_api_v1_admin_scenes__scene_id__get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                scene_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["SceneDetail"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    read_scene_ply_api_v1_admin_scenes__scene_id__scene_ply_get: {
+        parameters: {
+            query?: {
+                lod?: number;
+            };
+            header?: never;
+            path: {
+                scene_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description binary little-endian PLY, Content-Encoding: gzip */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/octet-stream": unknown;
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
                 };
             };
         };
