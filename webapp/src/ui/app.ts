@@ -4,7 +4,7 @@
  * MTurk preview shows a built-in example, read-only.
  */
 import { ApiClient, ApiError, type AssignmentPayload, type EntryCreate, type SessionPublic } from "../api/client";
-import { DraftStore, Outbox, flushOutbox, isPermanentFailure, submitThroughOutbox, type StorageLike } from "../model/drafts";
+import { DraftStore, MemoryStorage, Outbox, flushOutbox, isPermanentFailure, submitThroughOutbox, type StorageLike } from "../model/drafts";
 import { EditBarModel, EditError, limitsFromPayload } from "../model/editbar";
 import { isPreview, readEntry } from "../model/entry";
 import type { Waypoint } from "../model/trajectory";
@@ -68,24 +68,7 @@ export class App {
 
   constructor(private readonly root: HTMLElement) {
     const local = storage("localStorage");
-    this.local = local ?? new (class implements StorageLike {
-      private m = new Map<string, string>();
-      get length(): number {
-        return this.m.size;
-      }
-      key(i: number): string | null {
-        return [...this.m.keys()][i] ?? null;
-      }
-      getItem(k: string): string | null {
-        return this.m.get(k) ?? null;
-      }
-      setItem(k: string, v: string): void {
-        this.m.set(k, v);
-      }
-      removeItem(k: string): void {
-        this.m.delete(k);
-      }
-    })();
+    this.local = local ?? new MemoryStorage();
     this.drafts = new DraftStore(this.local, NS);
     this.outbox = new Outbox(this.local, NS);
     this.api = new ApiClient({

@@ -311,57 +311,37 @@ export class Editor {
   }
 
   private shortcut(action: ShortcutAction): boolean {
-    switch (action) {
-      case "help":
-        return this.o.onHelp();
-      case "escape":
-        if (this.o.onEscape()) return true;
-        this.selectWaypoint(null);
-        return true;
-      case "resetView":
-        this.o.viewer.resetView();
-        return true;
-      case "play":
-        this.togglePlay();
-        return true;
-      default:
-        break;
-    }
-    if (!this.editBarOpen) return false;
-    switch (action) {
-      case "prev":
-      case "next": {
-        const t = this.model.playhead;
-        const keys = this.timeline().filter((s) => s.key !== null);
-        const pick = action === "prev" ? [...keys].reverse().find((s) => s.time < t - EPS) : keys.find((s) => s.time > t + EPS);
-        const target = pick ?? (action === "prev" ? keys[0] : keys[keys.length - 1]);
-        if (target?.key !== null && target?.key !== undefined) this.selectWaypoint(target.key);
-        return true;
-      }
-      case "add":
-        this.add();
-        return true;
-      case "remove":
-        this.remove();
-        return true;
-      case "toggle":
-        this.toggleGripper();
-        return true;
-      case "undo":
-        this.undo();
-        return true;
-      case "redo":
-        this.redo();
-        return true;
-      case "translate":
-        this.setMode("translate");
-        return true;
-      case "rotate":
-        this.setMode("rotate");
-        return true;
-      default:
-        return false;
-    }
+    const always: Partial<Record<ShortcutAction, () => void>> = {
+      escape: () => {
+        if (!this.o.onEscape()) this.selectWaypoint(null);
+      },
+      resetView: () => this.o.viewer.resetView(),
+      play: () => this.togglePlay(),
+    };
+    const editing: Partial<Record<ShortcutAction, () => void>> = {
+      prev: () => this.step(-1),
+      next: () => this.step(1),
+      add: () => this.add(),
+      remove: () => this.remove(),
+      toggle: () => this.toggleGripper(),
+      undo: () => this.undo(),
+      redo: () => this.redo(),
+      translate: () => this.setMode("translate"),
+      rotate: () => this.setMode("rotate"),
+    };
+    if (action === "help") return this.o.onHelp();
+    const run = always[action] ?? (this.editBarOpen ? editing[action] : undefined);
+    run?.();
+    return run !== undefined;
+  }
+
+  /** Select the previous (-1) or next (+1) waypoint from the playhead. */
+  private step(direction: -1 | 1): void {
+    const t = this.model.playhead;
+    const keys = this.timeline().filter((s) => s.key !== null);
+    const pick = direction < 0 ? [...keys].reverse().find((s) => s.time < t - EPS) : keys.find((s) => s.time > t + EPS);
+    const target = pick ?? (direction < 0 ? keys[0] : keys[keys.length - 1]);
+    if (target?.key !== null && target?.key !== undefined) this.selectWaypoint(target.key);
   }
 
   private bindPointer(): void {
@@ -384,13 +364,10 @@ export class Editor {
       const hit = this.scene.pick(e);
       canvas.style.cursor = hit && !this.scene.gizmo.hovered ? "pointer" : "";
     };
-    canvas.addEventListener("pointerdown", onDown);
-    canvas.addEventListener("pointerup", onUp);
-    canvas.addEventListener("pointermove", onMove);
+    const handlers = { pointerdown: onDown, pointerup: onUp, pointermove: onMove } as const;
+    for (const [type, fn] of Object.entries(handlers)) canvas.addEventListener(type, fn as EventListener);
     this.cleanups.push(() => {
-      canvas.removeEventListener("pointerdown", onDown);
-      canvas.removeEventListener("pointerup", onUp);
-      canvas.removeEventListener("pointermove", onMove);
+      for (const [type, fn] of Object.entries(handlers)) canvas.removeEventListener(type, fn as EventListener);
       canvas.style.cursor = "";
     });
   }

@@ -99,32 +99,29 @@ export class WaypointGizmo {
   /** A point ~60 % along the translate arrow of `axis`, in page CSS pixels. */
   screenOfAxis(axis: GizmoAxis): ScreenPoint | null {
     if (this.attachedTo === null || this.controls.mode !== "translate") return null;
-    const camera = this.viewer.camera;
     const origin = this.target.getWorldPosition(new THREE.Vector3());
-    const eye = camera.position.clone().sub(origin).normalize();
+    const eye = this.viewer.camera.position.clone().sub(origin).normalize();
     const dir = AXES[axis];
     if (Math.abs(dir.dot(eye)) > 0.99) return null; // the control hides it
-    const factor =
-      origin.distanceTo(camera.position) *
-      Math.min((1.9 * Math.tan((Math.PI * camera.fov) / 360)) / camera.zoom, 7);
-    const scale = (factor * SIZE) / 4;
-    return this.viewer.screenOf(origin.addScaledVector(dir, AIM_ALONG * scale));
+    return this.viewer.screenOf(origin.addScaledVector(dir, AIM_ALONG * this.handleScale(origin)));
   }
 
-  /** The gizmo's screen centre and reach (px), to keep clicks meant for the gripper clear. */
-  screenFootprint(): { centre: ScreenPoint; radius: number } | null {
-    if (this.attachedTo === null) return null;
-    const origin = this.target.getWorldPosition(new THREE.Vector3());
-    const centre = this.viewer.screenOf(origin);
+  /** Whether a press along `ray` would grab a handle (TransformControls' invisible pickers). */
+  hitsHandle(ray: THREE.Raycaster): boolean {
+    if (this.attachedTo === null) return false;
+    const inner = this.controls as unknown as { _gizmo?: { picker?: Record<string, THREE.Object3D> } };
+    const picker = inner._gizmo?.picker?.[this.controls.mode];
+    if (!picker) return false;
+    this.controls.getHelper().updateMatrixWorld(true);
+    return ray.intersectObject(picker, true).length > 0;
+  }
+
+  /** World size of one gizmo unit at `origin`, as TransformControls scales its handles. */
+  private handleScale(origin: THREE.Vector3): number {
     const camera = this.viewer.camera;
     const factor =
-      origin.distanceTo(camera.position) *
-      Math.min((1.9 * Math.tan((Math.PI * camera.fov) / 360)) / camera.zoom, 7);
-    const reach = (factor * SIZE) / 4 * 0.7;
-    const up = camera.up.clone().normalize();
-    const side = this.viewer.screenOf(origin.clone().addScaledVector(up.cross(camera.getWorldDirection(new THREE.Vector3())).normalize(), reach));
-    if (!centre || !side) return null;
-    return { centre, radius: Math.hypot(side.x - centre.x, side.y - centre.y) };
+      origin.distanceTo(camera.position) * Math.min((1.9 * Math.tan((Math.PI * camera.fov) / 360)) / camera.zoom, 7);
+    return (factor * SIZE) / 4;
   }
 
   private detach(): void {

@@ -86,12 +86,11 @@ export class GripperModel {
   }
 
   /** Points on the body (gripper frame) that a click can aim at, palm first. */
+  /** Points on the body (gripper frame) that a click can aim at: palm, rail, wrist, fingers. */
   static readonly aimPoints: readonly THREE.Vector3[] = [
-    new THREE.Vector3(0.035, 0, -0.09),
-    new THREE.Vector3(-0.035, 0, -0.09),
-    new THREE.Vector3(0, 0, -0.145),
-    new THREE.Vector3(0, 0, -0.09),
-  ];
+    [0.035, -0.09], [-0.035, -0.09], [0, -0.09], [0.045, -0.1], [-0.045, -0.1], [0.05, -0.062], [-0.05, -0.062],
+    [0, -0.145], [0, -0.155], [0.046, -0.035], [-0.046, -0.035],
+  ].flatMap(([x, z]) => [new THREE.Vector3(x, 0.015, z), new THREE.Vector3(x, -0.015, z)]);
 
   private placeFingers(): void {
     this.fingers[0].position.x = this.gap / 2;

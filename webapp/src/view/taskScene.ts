@@ -156,25 +156,20 @@ export class TaskScene {
     return { kind: "gripper" };
   }
 
-  /** A point on the gripper body in page CSS pixels, away from the gizmo's handles. */
+  /** A point on the gripper body in page CSS pixels, clear of the gizmo's handles. */
   gripperScreenPoint(): { x: number; y: number } | null {
-    const foot = this.gizmo.screenFootprint();
-    let best: { x: number; y: number } | null = null;
-    let bestScore = -Infinity;
     this.gripper.object.updateMatrixWorld(true);
+    let fallback: { x: number; y: number } | null = null;
     for (const local of GripperModel.aimPoints) {
       const world = local.clone().applyMatrix4(this.gripper.object.matrixWorld);
       const s = this.viewer.screenOf(world);
       if (!s) continue;
-      const hit = this.pick({ clientX: s.x, clientY: s.y });
-      if (hit?.kind !== "gripper") continue;
-      const score = foot ? Math.hypot(s.x - foot.centre.x, s.y - foot.centre.y) - foot.radius : 0;
-      if (score > bestScore) {
-        best = s;
-        bestScore = score;
-      }
+      const at = { clientX: s.x, clientY: s.y };
+      if (this.pick(at)?.kind !== "gripper") continue;
+      if (!this.gizmo.hitsHandle(this.viewer.rayAt(at))) return s;
+      fallback ??= s;
     }
-    return best;
+    return fallback;
   }
 
   dispose(): void {
