@@ -65,6 +65,9 @@ export class App {
   private viewer: Viewer | null = null;
   private editor: Editor | null = null;
   private pointSizeMm = DEFAULT_POINT_SIZE_MM;
+  private introOpen = false;
+  /** The current editor's scene has been rendered. */
+  private shown = false;
 
   constructor(private readonly root: HTMLElement) {
     const local = storage("localStorage");
@@ -97,8 +100,13 @@ export class App {
     if (!session) return;
     if (session.status !== "completed" && session.assignments.some((a) => a.kind === "tutorial" && a.status === "open")) {
       if (!this.session?.getItem(INTRO_KEY)) {
-        await showIntro(this.root);
-        this.session?.setItem(INTRO_KEY, "1");
+        // The tutorial loads and renders behind the intro, ready when the worker starts.
+        this.introOpen = true;
+        void showIntro(this.root).then(() => {
+          this.introOpen = false;
+          this.session?.setItem(INTRO_KEY, "1");
+          this.updateReady();
+        });
       }
     }
     const flushed = await flushOutbox(this.outbox, this.api);
@@ -295,15 +303,13 @@ export class App {
     hooks.model = () => (this.editor === editor ? model : null);
     hooks.assignmentId = () => (this.editor === editor ? payload.id : null);
     hooks.screenOf = (kind, i) => (this.editor === editor ? editor.screenOf(kind, i) : null);
-    const firstFrame = viewer.framesRendered;
-    const markReady = (): void => {
-      if (this.editor !== editor || viewer.framesRendered <= firstFrame) return;
-      if (!hooks.ready) {
-        if (performance.getEntriesByName("robobarista:first-render").length === 0) performance.mark("robobarista:first-render");
-        hooks.ready = true;
-      }
-    };
-    viewer.onAfterRender(markReady);
+    const stop = viewer.onAfterRender(() => {
+      stop();
+      if (this.editor !== editor) return;
+      if (performance.getEntriesByName("robobarista:first-render").length === 0) performance.mark("robobarista:first-render");
+      this.shown = true;
+      this.updateReady();
+    });
     viewer.requestRender();
     return editor;
   }
@@ -363,9 +369,16 @@ export class App {
     this.shell.kindBadge.textContent = "Tutorial";
   }
 
+  /** Ready for the worker: the scene is on screen and no intro is in the way. */
+  private updateReady(): void {
+    hooks.ready = this.editor !== null && this.shown && !this.introOpen;
+  }
+
   private disposeEditor(): void {
     this.editor?.dispose();
     this.editor = null;
+    this.shown = false;
+    hooks.ready = false;
     hooks.model = () => null;
     hooks.assignmentId = () => null;
     hooks.screenOf = () => null;

@@ -64,7 +64,7 @@ function typingIn(target: EventTarget | null): boolean {
 /** Listen on `doc`; returns the function that stops listening. */
 export function bindShortcuts(doc: Document, handle: (action: ShortcutAction) => boolean): () => void {
   const onKey = (e: KeyboardEvent): void => {
-    if (e.defaultPrevented || typingIn(e.target)) return;
+    if (e.defaultPrevented || typingIn(e.target) || doc.querySelector(".intro-overlay")) return;
     const shortcut = SHORTCUTS.find((s) => s.match(e));
     if (!shortcut) return;
     // Space and Enter on a focused button press it; leave those to the button.

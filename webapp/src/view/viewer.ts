@@ -64,9 +64,13 @@ export class Viewer {
     this.animators.delete(step);
   }
 
-  /** Called after every rendered frame (e.g. to move DOM overlays). */
-  onAfterRender(fn: () => void): void {
+  /** Called after every rendered frame until the returned function is called. */
+  onAfterRender(fn: () => void): () => void {
     this.afterRender.push(fn);
+    return () => {
+      const i = this.afterRender.indexOf(fn);
+      if (i >= 0) this.afterRender.splice(i, 1);
+    };
   }
 
   setHome(target: THREE.Vector3, position: THREE.Vector3): void {
@@ -131,7 +135,7 @@ export class Viewer {
     }
     this.staticLayer.render(this.renderer, this.scene, this.camera);
     this.framesRendered += 1;
-    for (const fn of this.afterRender) fn();
+    for (const fn of [...this.afterRender]) fn();
     if (this.animators.size > 0) this.requestRender();
   }
 }
