@@ -148,6 +148,7 @@ class ManualPublic(BaseModel):
 class SceneRef(BaseModel):
     url: str = Field(description="gzip-compressed binary little-endian PLY, world frame")
     levels_of_detail: list[int]
+    lod_points: list[int] = Field(description="points in the PLY at each level of detail")
     n_points: int
 
 

@@ -63,6 +63,7 @@ def assignment_payload(
         scene=schemas.SceneRef(
             url=f"/api/v1/assignments/{assignment.id}/scene.ply",
             levels_of_detail=list(range(len(settings.scene_lod_points))),
+            lod_points=[min(obj.scene.n_points, b) for b in settings.scene_lod_points],
             n_points=obj.scene.n_points,
         ),
         part=schemas.PartPayload(

@@ -709,6 +709,11 @@ export interface components {
         SceneRef: {
             /** Levels Of Detail */
             levels_of_detail: number[];
+            /**
+             * Lod Points
+             * @description points in the PLY at each level of detail
+             */
+            lod_points: number[];
             /** N Points */
             n_points: number;
             /**

@@ -65,7 +65,7 @@ export function previewAssignment(): { payload: AssignmentPayload; ply: ArrayBuf
     position: 0,
     status: "open",
     instruction: "Pull the lever towards you to start the brewing.",
-    scene: { url: "", levels_of_detail: [0], n_points: xyz.length / 3 },
+    scene: { url: "", levels_of_detail: [0], lod_points: [xyz.length / 3], n_points: xyz.length / 3 },
     part: {
       name: "lever",
       label: "lever",

@@ -3,20 +3,17 @@ import type { components } from "../api/schema";
 
 type SceneRef = components["schemas"]["SceneRef"];
 
-/** The server's default point budgets per level (server/config.py `scene_lod_points`). */
-export const LOD_POINT_BUDGETS: readonly number[] = [4_000, 16_000, 64_000];
 /** x, y, z float32 + r, g, b uint8 per point, before gzip. */
 const BYTES_PER_POINT = 15;
-const MAX_BYTES = 1_000_000;
+export const MAX_SCENE_BYTES = 1_000_000;
 
-export function chooseLod(scene: SceneRef): number {
-  const levels = [...scene.levels_of_detail].sort((a, b) => a - b);
+/** The finest level whose uncompressed PLY is under ``maxBytes`` (else the coarsest). */
+export function chooseLod(scene: SceneRef, maxBytes: number = MAX_SCENE_BYTES): number {
+  const levels = scene.levels_of_detail
+    .map((lod, i) => ({ lod, points: scene.lod_points[i] ?? scene.n_points }))
+    .sort((a, b) => a.points - b.points || a.lod - b.lod);
   if (levels.length === 0) return 0;
-  let best = levels[0]!;
-  for (const lod of levels) {
-    const budget = LOD_POINT_BUDGETS[lod];
-    const points = Math.min(scene.n_points, budget ?? Infinity);
-    if (points * BYTES_PER_POINT < MAX_BYTES) best = lod;
-  }
+  let best = levels[0]!.lod;
+  for (const { lod, points } of levels) if (points * BYTES_PER_POINT < maxBytes) best = lod;
   return best;
 }
