@@ -1,6 +1,7 @@
 # Multi-user deployment: PostgreSQL, the API, and the retraining worker.
 # No Docker engine runs on the development machines, so this file is not tested
-# here; its commands are the ones the test suite runs (server/cli.py).
+# here; its commands are the ones the test suite runs (`robobarista db upgrade`,
+# `robobarista serve`, see server/cli.py and tests/e2e).
 # The retraining worker is a PLACEHOLDER until its issue lands.
 x-robobarista-env: &robobarista-env
   ROBOBARISTA_ENVIRONMENT: production
@@ -24,7 +25,7 @@ services:
 
   api:
     build: .
-    command: sh -c "python -m server.cli db upgrade && python -m server.cli serve --host 0.0.0.0 --port 8000"
+    command: sh -c "robobarista db upgrade && robobarista serve --host 0.0.0.0 --port 8000"
     environment: *robobarista-env
     ports: ["8000:8000"]
     volumes: [blobs:/data]
