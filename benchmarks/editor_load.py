@@ -12,23 +12,56 @@ Baseline, same browser, same server: the same built page opened without an entry
 link, which loads the same scripts and stops at its first paint with a message;
 ``first_render_ms`` is also given as a ratio to it.
 
-The table goes to stdout; the LAST line is one JSON object (``first_render_ms``,
-``scene_bytes``, ...). Targets: first render under 2 s, scene under 1 MB.
+Second part, smoothness with a big scene: a second platform imports a benchmark-only
+dataset (the synthetic set, each scene completed to a whole Kinect frame: the table and
+wall around the object as a 640x480 depth image sees them, an extra part that no step
+operates; about 312k points, where a synthetic scene has about 5k) and serves
+``ROBOBARISTA_SCENE_LOD_POINTS=[4000, 16000, 64000, 300000]``; the editor is opened
+with ``detail=full``, so it loads the finest level. The tutorial (behind its intro) is
+then orbited by a scripted mouse drag and played back, once with the adaptive point
+budget (thinned while moving, whole at rest) and once drawing every point every frame.
+Frame times are the deltas between the viewer's own rendered frames (their
+requestAnimationFrame timestamps, from ``window.__robobarista.frameLog()``). The
+baseline is the same measurement of the default small scene (the demo platform of the
+first part) in the same browser; ``*_ratio_small`` = big-scene fps / small-scene fps.
 
-    python benchmarks/editor_load.py [--runs 5]
+Software WebGL (SwiftShader on the machine's CPU cores) is a worst case: a laptop GPU
+draws 300k points far faster; the budget then grows to the whole cloud.
+
+The table goes to stdout; the LAST line is one JSON object (``first_render_ms``,
+``scene_bytes``, ``points_300k``, ``orbit_fps_300k``, ...). Targets: first render under
+2 s, scene under 1 MB, the big scene loaded whole (>= 300k points).
+
+    python benchmarks/editor_load.py [--runs 5] [--motion-s 4]
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import itertools
 import json
+import math
 import statistics
 import sys
+import tempfile
+import time
+from pathlib import Path
 from typing import Any
 
+import numpy as np
+
+from robobarista_core.dataset.format import write_dataset
+from robobarista_core.dataset.model import Dataset, ObjectRecord, Part, PointCloud
+from robobarista_core.part_frame import PartFrame
+from robobarista_core.synth import SynthConfig, generate
 from server.harness import LocalPlatform, launch_chromium
 
 FIRST_RENDER = "robobarista:first-render"
+BIG_SCENE_POINTS = 300_000
+BIG_LEVELS = json.dumps([4_000, 16_000, 64_000, BIG_SCENE_POINTS])
+VIEWPORT = {"width": 1366, "height": 768}
+READY = "window.__robobarista && window.__robobarista.ready"
 
 
 def _encoded_sizes(page: Any) -> dict[str, int]:
@@ -41,7 +74,7 @@ def _encoded_sizes(page: Any) -> dict[str, int]:
 
 
 def first_render(browser: Any, url: str, timeout_ms: float) -> dict[str, float]:
-    context = browser.new_context(viewport={"width": 1366, "height": 768})
+    context = browser.new_context(viewport=VIEWPORT)
     try:
         page = context.new_page()
         page.goto(url)
@@ -58,7 +91,7 @@ def first_render(browser: Any, url: str, timeout_ms: float) -> dict[str, float]:
 
 def baseline(browser: Any, url: str) -> float:
     """Milliseconds from navigation to the first contentful paint of the page alone."""
-    context = browser.new_context(viewport={"width": 1366, "height": 768})
+    context = browser.new_context(viewport=VIEWPORT)
     try:
         page = context.new_page()
         page.goto(url, wait_until="load")
@@ -72,30 +105,238 @@ def baseline(browser: Any, url: str) -> float:
         context.close()
 
 
+# -- smoothness with a big scene -------------------------------------------------------------
+KINECT_PIXELS = (640, 480)
+KINECT_FOV_RAD = (math.radians(57.0), math.radians(43.0))
+BACKGROUND_PART = "part_background"
+
+
+def kinect_background(centre: np.ndarray, floor_z: float, rng: np.random.Generator) -> PointCloud:
+    """What a Kinect at the origin aimed at ``centre`` sees around the object: a table top at
+    ``floor_z`` and a wall 0.4 m behind, one point per pixel of a 640x480 depth image
+    (depth noise growing with distance as the sensor's), in world coordinates."""
+    forward = centre / np.linalg.norm(centre)
+    right = np.cross(forward, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
+    w, h = KINECT_PIXELS
+    u = np.tan(KINECT_FOV_RAD[0] / 2) * np.linspace(-1, 1, w)
+    v = np.tan(KINECT_FOV_RAD[1] / 2) * np.linspace(-1, 1, h)
+    uu, vv = np.meshgrid(u, v)
+    rays = forward + uu.reshape(-1, 1) * right + vv.reshape(-1, 1) * up
+    wall = (float(centre @ forward) + 0.4) / (rays @ forward)
+    down = rays[:, 2] < -1e-9
+    table = np.where(down, floor_z / np.where(down, rays[:, 2], -1.0), np.inf)
+    on_table = down & (table < wall)
+    depth = np.where(on_table, table, wall)
+    depth = depth * (1 + rng.normal(0.0, 0.0015, size=depth.shape) * depth)
+    xyz = rays * depth[:, None]
+    base = np.where(on_table[:, None], [150, 110, 70], [205, 205, 198])
+    rgb = np.clip(base + rng.normal(0.0, 6.0, size=base.shape), 0, 255).astype(np.uint8)
+    return PointCloud.make(np.round(xyz, 5), rgb)
+
+
+def kinect_dataset(root: Path) -> Path:
+    """Benchmark-only: the synthetic set, each scene a whole Kinect frame (> 300k points).
+
+    A synthetic scene is its parts' points (about 5k); here each object also gets a part
+    no manual step operates, ``part_background``: the table and wall around it as a
+    640x480 depth image sees them, so the scene holds about 312k points spread over the
+    view as a real Kinect frame's are.
+    """
+    synthetic = generate(SynthConfig(objects=2, folds=1, seed=1))
+    rng = np.random.default_rng(0)
+    objects: dict[str, ObjectRecord] = {}
+    for oid, obj in synthetic.objects.items():
+        poses = obj.info["part_poses"]
+        world = np.concatenate(
+            [
+                PartFrame.make(poses[pid]["origin"], poses[pid]["rotation"]).points_to_world(
+                    part.points.xyz
+                )
+                for pid, part in obj.parts.items()
+            ]
+        )
+        background = kinect_background(world.mean(axis=0), float(world[:, 2].min()), rng)
+        parts = {**obj.parts, BACKGROUND_PART: Part(BACKGROUND_PART, background, "background")}
+        objects[oid] = dataclasses.replace(obj, parts=parts)
+    return write_dataset(Dataset(objects=objects, folds=synthetic.folds), root / "kinect")
+
+
+def _pass_intro(page: Any, timeout_ms: float) -> None:
+    page.get_by_test_id("intro").wait_for(timeout=timeout_ms)
+    for _ in range(10):
+        if page.get_by_test_id("intro-start").is_visible():
+            page.get_by_test_id("intro-start").click()
+            break
+        page.get_by_test_id("intro-next").click()
+    page.get_by_test_id("intro").wait_for(state="detached", timeout=timeout_ms)
+
+
+def _frames(page: Any, since: float, until: float) -> list[dict[str, Any]]:
+    log = page.evaluate("window.__robobarista.frameLog()")
+    return [f for f in log if since <= f["at"] <= until]
+
+
+def frame_stats(frames: list[dict[str, Any]]) -> dict[str, float]:
+    """p50/p95 of the time between consecutive rendered frames, fps and points drawn."""
+    deltas = [b["at"] - a["at"] for a, b in itertools.pairwise(frames)]
+    if not deltas:
+        return {"frames": len(frames), "p50_ms": math.nan, "p95_ms": math.nan, "fps": 0.0}
+    span = frames[-1]["at"] - frames[0]["at"]
+    return {
+        "frames": len(frames),
+        "p50_ms": float(np.percentile(deltas, 50)),
+        "p95_ms": float(np.percentile(deltas, 95)),
+        "fps": 1000 * len(deltas) / span if span > 0 else 0.0,
+        "points": float(statistics.median(f["points"] for f in frames)),
+    }
+
+
+def _now(page: Any) -> float:
+    return float(page.evaluate("performance.now()"))
+
+
+def orbit(page: Any, seconds: float) -> dict[str, float]:
+    """Drag the view round in circles for ``seconds``; the frames drawn meanwhile."""
+    box = page.get_by_test_id("viewer").bounding_box()
+    cx, cy = box["x"] + 80, box["y"] + box["height"] / 2
+    page.mouse.move(cx + 40, cy)
+    page.mouse.down()
+    since, step, end = _now(page), 0, time.monotonic() + seconds
+    while time.monotonic() < end:
+        step += 1
+        angle = step * 0.15
+        page.mouse.move(cx + 40 * math.cos(angle), cy + 25 * math.sin(angle))
+    until = _now(page)
+    page.mouse.up()
+    return frame_stats(_frames(page, since, until))
+
+
+def playback(page: Any, seconds: float) -> dict[str, float]:
+    """Play the trajectory from the start for ``seconds`` (or to its end)."""
+    page.evaluate("window.__robobarista.model().setPlayhead(0)")
+    page.wait_for_timeout(400)
+    since = _now(page)
+    page.get_by_test_id("play").click()
+    end = time.monotonic() + seconds
+    while (
+        time.monotonic() < end
+        and page.get_by_test_id("play").get_attribute("aria-pressed") == "true"
+    ):
+        page.wait_for_timeout(100)
+    until = _now(page)
+    if page.get_by_test_id("play").get_attribute("aria-pressed") == "true":
+        page.get_by_test_id("play").click()
+    return frame_stats(_frames(page, since, until))
+
+
+def at_rest(page: Any) -> dict[str, Any]:
+    """Once the view has settled: the last frame and whether it drew the whole cloud."""
+    page.wait_for_timeout(1500)
+    log = page.evaluate("window.__robobarista.frameLog()")
+    points = int(page.evaluate("window.__robobarista.scenePoints()"))
+    last = log[-1] if log else {"points": 0, "moving": True}
+    return {"points": int(last["points"]), "whole": int(last["points"]) == points}
+
+
+def motion(browser: Any, url: str, seconds: float, timeout_ms: float) -> dict[str, Any]:
+    """Orbit and playback frame times of the tutorial at ``url``, adaptive and drawing all."""
+    context = browser.new_context(viewport=VIEWPORT)
+    try:
+        page = context.new_page()
+        page.goto(url)
+        _pass_intro(page, timeout_ms)
+        page.wait_for_function(READY, timeout=timeout_ms)
+        out: dict[str, Any] = {"points": int(page.evaluate("window.__robobarista.scenePoints()"))}
+        for mode, adaptive in (("adaptive", True), ("all", False)):
+            page.evaluate(f"window.__robobarista.adaptive = {json.dumps(adaptive)}")
+            out[f"orbit_{mode}"] = orbit(page, seconds)
+            out[f"rest_{mode}"] = at_rest(page)
+            out[f"play_{mode}"] = playback(page, seconds)
+            out[f"rest_after_play_{mode}"] = at_rest(page)
+        page.evaluate("window.__robobarista.adaptive = true")
+        return out
+    finally:
+        context.close()
+
+
+def _motion_table(name: str, m: dict[str, Any]) -> None:
+    print(f"{name}: {m['points']} scene points")
+    print(f"  {'':18} {'fps':>6} {'p50 ms':>8} {'p95 ms':>8} {'points drawn':>13} {'frames':>7}")
+    for key in ("orbit_adaptive", "orbit_all", "play_adaptive", "play_all"):
+        r = m[key]
+        print(
+            f"  {key:18} {r['fps']:6.1f} {r['p50_ms']:8.1f} {r['p95_ms']:8.1f} "
+            f"{r.get('points', 0):13.0f} {r['frames']:7d}"
+        )
+    print(
+        f"  at rest after orbit / playback: whole cloud {m['rest_adaptive']['whole']}"
+        f" / {m['rest_after_play_adaptive']['whole']}"
+    )
+
+
+def big_scene(browser: Any, seconds: float, timeout_ms: float) -> dict[str, Any]:
+    """The motion measurement of a >= 300k-point scene, loaded whole (``detail=full``)."""
+    with tempfile.TemporaryDirectory(prefix="robobarista-kinect-") as tmp:
+        dataset = kinect_dataset(Path(tmp))
+        settings = {"ROBOBARISTA_SCENE_LOD_POINTS": BIG_LEVELS}
+        with LocalPlatform(dataset=dataset, settings=settings) as platform:
+            link = f"{platform.base_url}/?invite={platform.invite('editor-big')}"
+            return motion(browser, f"{link}&participant=big&detail=full", seconds, timeout_ms)
+
+
+def _summary(small: dict[str, Any], big: dict[str, Any]) -> dict[str, Any]:
+    """The motion keys of the JSON line: the big scene's numbers, ratios to the small one."""
+    out: dict[str, Any] = {"points_300k": big["points"], "points_small": small["points"]}
+    for key, name in (("orbit_adaptive", "orbit"), ("play_adaptive", "play")):
+        out[f"{name}_fps_300k"] = round(big[key]["fps"], 1)
+        out[f"{name}_frame_ms_p50_300k"] = round(big[key]["p50_ms"], 1)
+        out[f"{name}_frame_ms_p95_300k"] = round(big[key]["p95_ms"], 1)
+        out[f"{name}_points_drawn_300k"] = int(big[key].get("points", 0))
+        out[f"{name}_fps_small"] = round(small[key]["fps"], 1)
+        fps = small[key]["fps"]
+        out[f"{name}_fps_ratio_small"] = round(big[key]["fps"] / fps, 2) if fps else None
+    for key, name in (("orbit_all", "orbit"), ("play_all", "play")):
+        out[f"{name}_all_points_fps_300k"] = round(big[key]["fps"], 1)
+        out[f"{name}_all_points_frame_ms_p50_300k"] = round(big[key]["p50_ms"], 1)
+        out[f"{name}_all_points_frame_ms_p95_300k"] = round(big[key]["p95_ms"], 1)
+    out["whole_at_rest_300k"] = bool(
+        big["rest_adaptive"]["whole"] and big["rest_after_play_adaptive"]["whole"]
+    )
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     from playwright.sync_api import sync_playwright
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--runs", type=int, default=5, help="cold first visits to time")
     parser.add_argument("--timeout-s", type=float, default=60)
+    parser.add_argument("--motion-s", type=float, default=4, help="seconds of orbit, of play")
     args = parser.parse_args(argv)
+    timeout_ms = args.timeout_s * 1000
 
-    with LocalPlatform(demo=True) as platform, sync_playwright() as playwright:
+    with sync_playwright() as playwright:
         browser = launch_chromium(playwright)
         try:
-            invite = platform.invite("editor-load")
-            baseline(browser, f"{platform.base_url}/")  # warm-up: the browser's own start
-            runs = [
-                first_render(
-                    browser,
-                    f"{platform.base_url}/?invite={invite}&participant=load-{i}",
-                    args.timeout_s * 1000,
+            with LocalPlatform(demo=True) as platform:
+                invite = platform.invite("editor-load")
+                baseline(browser, f"{platform.base_url}/")  # warm-up: the browser's own start
+                runs = [
+                    first_render(
+                        browser,
+                        f"{platform.base_url}/?invite={invite}&participant=load-{i}",
+                        timeout_ms,
+                    )
+                    for i in range(args.runs)
+                ]
+                base = statistics.median(
+                    baseline(browser, f"{platform.base_url}/") for _ in range(args.runs)
                 )
-                for i in range(args.runs)
-            ]
-            base = statistics.median(
-                baseline(browser, f"{platform.base_url}/") for _ in range(args.runs)
-            )
+                small_link = f"{platform.base_url}/?invite={invite}&participant=small"
+                small = motion(browser, small_link, args.motion_s, timeout_ms)
+            big = big_scene(browser, args.motion_s, timeout_ms)
         finally:
             browser.close()
 
@@ -107,8 +348,13 @@ def main(argv: list[str] | None = None) -> int:
     for i, r in enumerate(runs):
         print(f"{i:4d} {r['ms']:16.0f} {int(r['scene_bytes']):12d} {int(r['total_bytes']):10d}")
     print(f"baseline (page alone, first paint): {base:.0f} ms; first render {median / base:.1f}×")
-    ok = median < 2000 and scene < 1_000_000
-    print("targets: first render < 2000 ms, scene < 1 MB:", "met" if ok else "NOT met")
+    _motion_table("small scene (default)", small)
+    _motion_table("big scene (detail=full)", big)
+    ok = median < 2000 and scene < 1_000_000 and big["points"] >= BIG_SCENE_POINTS
+    print(
+        "targets: first render < 2000 ms, scene < 1 MB, big scene >= 300k points:",
+        "met" if ok else "NOT met",
+    )
     print(
         json.dumps(
             {
@@ -119,6 +365,7 @@ def main(argv: list[str] | None = None) -> int:
                 "baseline_first_paint_ms": round(base, 1),
                 "ratio_to_baseline": round(median / base, 2),
                 "runs": args.runs,
+                **_summary(small, big),
             }
         )
     )

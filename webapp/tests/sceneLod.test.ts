@@ -1,5 +1,5 @@
 import { describe, expect, it } from "vitest";
-import { chooseLod } from "../src/ui/sceneLod";
+import { MAX_SCENE_BYTES, chooseLod, maxSceneBytes } from "../src/ui/sceneLod";
 
 const scene = (lod_points: number[], n_points: number) => ({
   url: "/scene.ply",
@@ -22,5 +22,17 @@ describe("chooseLod", () => {
   });
   it("answers 0 without levels", () => {
     expect(chooseLod(scene([], 10))).toBe(0);
+  });
+});
+
+describe("maxSceneBytes", () => {
+  it("lifts the cap with detail=full, so the finest level is fetched", () => {
+    const levels = scene([4_000, 16_000, 64_000, 300_000], 310_000);
+    expect(chooseLod(levels, maxSceneBytes("?invite=abc&detail=full"))).toBe(3);
+    expect(chooseLod(levels, maxSceneBytes("?invite=abc"))).toBe(2);
+  });
+  it("keeps the 1 MB cap otherwise", () => {
+    expect(maxSceneBytes("")).toBe(MAX_SCENE_BYTES);
+    expect(maxSceneBytes("?detail=high")).toBe(MAX_SCENE_BYTES);
   });
 });

@@ -21,7 +21,7 @@ import { previewAssignment } from "./previewDemo";
 import { Shell } from "./shell";
 import { TutorialPanel } from "./tutorialPanel";
 import { exposeHooks, hooks } from "./testHooks";
-import { chooseLod } from "./sceneLod";
+import { chooseLod, maxSceneBytes } from "./sceneLod";
 
 const NS = "robobarista";
 const SESSION_KEY = `${NS}:session`;
@@ -164,7 +164,7 @@ export class App {
     this.shell.setLoading("Loading the task…");
     const payload = await this.persist("Loading the task", () => this.api.assignment(id));
     this.shell.setLoading("Loading the scene…");
-    const ply = await this.persist("Loading the scene", () => this.api.scene(id, chooseLod(payload.scene)));
+    const ply = await this.persist("Loading the scene", () => this.api.scene(id, chooseLod(payload.scene, maxSceneBytes(window.location.search))));
     const limits = limitsFromPayload(payload.limits);
     const seed = seedOf(payload);
     const draft = this.drafts.load(id);
@@ -248,6 +248,13 @@ export class App {
     const viewer = new Viewer(this.shell.viewerBox);
     this.viewer = viewer;
     hooks.frames = () => viewer.framesRendered;
+    hooks.frameLog = () => viewer.detail.log;
+    hooks.scenePoints = () => viewer.detail.pointTotal;
+    hooks.getAdaptive = () => viewer.detail.enabled;
+    hooks.setAdaptive = (on) => {
+      viewer.detail.enabled = on;
+      viewer.requestRender();
+    };
     this.shell.resetView.addEventListener("click", () => this.viewer?.resetView());
     this.shell.pointSize.addEventListener("input", () => {
       this.pointSizeMm = Number(this.shell.pointSize.value);

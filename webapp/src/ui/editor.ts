@@ -184,6 +184,7 @@ export class Editor {
     this.model.select(null);
     if (this.model.playhead >= 1 - EPS) this.model.setPlayhead(0);
     this.lastFrame = 0;
+    this.o.viewer.playing = true;
     this.o.viewer.animate(this.playStep);
     this.sync();
   }
@@ -291,6 +292,7 @@ export class Editor {
   private stop(): void {
     if (!this.playing) return;
     this.playing = false;
+    this.o.viewer.playing = false;
     this.o.viewer.stopAnimation(this.playStep);
     this.sync();
   }
@@ -304,6 +306,7 @@ export class Editor {
     this.model.setPlayhead(t);
     if (t >= 1) {
       this.playing = false;
+      this.o.viewer.playing = false;
       this.sync();
       return false;
     }

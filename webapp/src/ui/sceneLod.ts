@@ -1,4 +1,7 @@
-/** Which level of detail of the scene PLY to fetch: the finest that stays under 1 MB. */
+/**
+ * Which level of detail of the scene PLY to fetch: the finest that stays under 1 MB, or the
+ * finest of all with `detail=full` in the link (fast connections, measurement).
+ */
 import type { components } from "../api/schema";
 
 type SceneRef = components["schemas"]["SceneRef"];
@@ -16,4 +19,9 @@ export function chooseLod(scene: SceneRef, maxBytes: number = MAX_SCENE_BYTES): 
   let best = levels[0]!.lod;
   for (const { lod, points } of levels) if (points * BYTES_PER_POINT < maxBytes) best = lod;
   return best;
+}
+
+/** The size cap for the page's link: none with `detail=full`, else MAX_SCENE_BYTES. */
+export function maxSceneBytes(search: string): number {
+  return new URLSearchParams(search).get("detail") === "full" ? Infinity : MAX_SCENE_BYTES;
 }

@@ -1,5 +1,6 @@
 /** window.__robobarista: what the end-to-end test and the load benchmark look at. */
 import type { EditBarModel } from "../model/editbar";
+import type { FrameRecord } from "../view/adaptiveDetail";
 import type { ScreenPoint } from "../view/viewer";
 
 export type ScreenKind = "waypoint" | "gizmo-x" | "gizmo-y" | "gizmo-z" | "gripper";
@@ -10,14 +11,30 @@ export interface Hooks {
   assignmentId(): number | null;
   screenOf(kind: ScreenKind, i?: number): ScreenPoint | null;
   framesRendered: number;
+  /** Points of the scene cloud loaded (all levels of detail drawn at rest). */
+  scenePoints(): number;
+  /** The viewer's last rendered frames, oldest first. */
+  frameLog(): FrameRecord[];
+  /** Thin the cloud while the view moves (default); false draws every point every frame. */
+  adaptive: boolean;
 }
 
-export const hooks: Omit<Hooks, "framesRendered"> & { frames: () => number } = {
+type Internal = Omit<Hooks, "framesRendered" | "adaptive"> & {
+  frames: () => number;
+  getAdaptive: () => boolean;
+  setAdaptive: (on: boolean) => void;
+};
+
+export const hooks: Internal = {
   ready: false,
   model: () => null,
   assignmentId: () => null,
   screenOf: () => null,
   frames: () => 0,
+  scenePoints: () => 0,
+  frameLog: () => [],
+  getAdaptive: () => true,
+  setAdaptive: () => undefined,
 };
 
 declare global {
@@ -35,6 +52,9 @@ export function exposeHooks(frames?: () => number): void {
     model: { value: () => hooks.model(), enumerable: true },
     assignmentId: { value: () => hooks.assignmentId(), enumerable: true },
     screenOf: { value: (kind: ScreenKind, i?: number) => hooks.screenOf(kind, i), enumerable: true },
+    scenePoints: { value: () => hooks.scenePoints(), enumerable: true },
+    frameLog: { value: () => hooks.frameLog().map((f) => ({ ...f })), enumerable: true },
+    adaptive: { get: () => hooks.getAdaptive(), set: (on: boolean) => hooks.setAdaptive(on), enumerable: true },
   });
   window.__robobarista = api;
 }

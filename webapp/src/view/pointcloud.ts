@@ -1,6 +1,7 @@
 /** The scene point cloud: PLY bytes → coloured points, with the target part's region apart. */
 import * as THREE from "three";
 import { PLYLoader } from "three/examples/jsm/loaders/PLYLoader.js";
+import { evenOrder } from "./evenOrder";
 
 export const DEFAULT_POINT_SIZE_MM = 4;
 
@@ -58,23 +59,32 @@ export class SceneCloud {
   /** The part's rest-pose points: dimmed while the proxy moves, so drawn every frame. */
   readonly region: THREE.Points;
 
+  /** Points in the part's region: [head, n) of the shared buffer; the rest is [0, head). */
+  private readonly head: number;
+  private readonly total: number;
+  private fraction = 1;
+
   constructor(geometry: THREE.BufferGeometry, inRegion: (p: THREE.Vector3) => boolean) {
     const pos = geometry.getAttribute("position") as THREE.BufferAttribute;
     const col = geometry.getAttribute("color") as THREE.BufferAttribute;
     const n = pos.count;
-    const order = new Uint32Array(n);
+    const restIndices: number[] = [];
+    const regionIndices: number[] = [];
     const p = new THREE.Vector3();
-    let head = 0;
-    let tail = n - 1;
     for (let i = 0; i < n; i++) {
       p.fromBufferAttribute(pos, i);
-      if (inRegion(p)) order[tail--] = i;
-      else order[head++] = i;
+      (inRegion(p) ? regionIndices : restIndices).push(i);
     }
-    const xyz = new Float32Array(n * 3);
-    const rgb = new Uint8Array(n * 3);
+    const head = restIndices.length;
+    // Each draw's every prefix is an even spread, so a draw range of k points is a thinned
+    // copy of the whole (the viewer's point budget while the view moves).
     const srcXyz = pos.array;
     const srcRgb = col.array;
+    const order = new Uint32Array(n);
+    order.set(evenOrder(srcXyz, restIndices), 0);
+    order.set(evenOrder(srcXyz, regionIndices), head);
+    const xyz = new Float32Array(n * 3);
+    const rgb = new Uint8Array(n * 3);
     for (let k = 0; k < n; k++) {
       const i = order[k]! * 3;
       xyz[k * 3] = srcXyz[i]!;
@@ -84,6 +94,8 @@ export class SceneCloud {
       rgb[k * 3 + 1] = srcRgb[i + 1]!;
       rgb[k * 3 + 2] = srcRgb[i + 2]!;
     }
+    this.head = head;
+    this.total = n;
     const position = new THREE.BufferAttribute(xyz, 3);
     const colour = new THREE.BufferAttribute(rgb, 3, true);
     const restGeometry = new THREE.BufferGeometry();
@@ -113,7 +125,22 @@ export class SceneCloud {
   }
 
   get pointCount(): number {
-    return (this.rest.geometry.getAttribute("position") as THREE.BufferAttribute).count;
+    return this.total;
+  }
+
+  /** Points drawn now (both draws). */
+  get drawnCount(): number {
+    return this.rest.geometry.drawRange.count + (this.region.visible ? this.region.geometry.drawRange.count : 0);
+  }
+
+  /** Draw an even `fraction` (0..1] of the points: the same share of each draw. */
+  setDrawFraction(fraction: number): void {
+    const f = Math.min(1, Math.max(0, fraction));
+    if (f === this.fraction) return;
+    this.fraction = f;
+    const region = this.total - this.head;
+    this.rest.geometry.setDrawRange(0, Math.ceil(this.head * f));
+    this.region.geometry.setDrawRange(this.head, Math.ceil(region * f));
   }
 
   setPointSize(mm: number): void {

@@ -1,7 +1,8 @@
 /**
  * A cache for what does not move: the big scene cloud is rendered once into a colour + depth
  * target and, while the camera stays put (playback, editing), each frame only copies that
- * image and depth back and draws the moving objects over it. Orbiting renders directly.
+ * image and depth back and draws the moving objects over it. Orbiting renders directly
+ * (thinned by the viewer's AdaptiveDetail).
  */
 import * as THREE from "three";
 
@@ -30,8 +31,6 @@ export class StaticLayer {
   readonly scene = new THREE.Scene();
   private target: THREE.WebGLRenderTarget | null = null;
   private valid = false;
-  private readonly lastCamera = new THREE.Matrix4();
-  private readonly lastProjection = new THREE.Matrix4();
   private readonly copyScene = new THREE.Scene();
   private readonly copyCamera = new THREE.OrthographicCamera(-1, 1, 1, -1, 0, 1);
   private readonly copyMaterial = new THREE.ShaderMaterial({
@@ -61,17 +60,16 @@ export class StaticLayer {
     return n;
   }
 
-  /** Render the static layer and then `scene` over it. */
-  render(renderer: THREE.WebGLRenderer, scene: THREE.Scene, camera: THREE.PerspectiveCamera): void {
-    camera.updateMatrixWorld();
-    const moved = !camera.matrixWorld.equals(this.lastCamera) || !camera.projectionMatrix.equals(this.lastProjection);
-    this.lastCamera.copy(camera.matrixWorld);
-    this.lastProjection.copy(camera.projectionMatrix);
-    if (moved) this.valid = false;
+  /**
+   * Render the static layer and then `scene` over it. `direct`: the camera moved or the
+   * layer is thinned for motion, so render it straight to the screen, and cache nothing.
+   */
+  render(renderer: THREE.WebGLRenderer, scene: THREE.Scene, camera: THREE.PerspectiveCamera, direct: boolean): void {
+    if (direct) this.valid = false;
     const autoClear = renderer.autoClear;
     renderer.autoClear = false;
     renderer.clear();
-    if (moved || this.pointCount() < CACHE_MIN_POINTS) {
+    if (direct || this.pointCount() < CACHE_MIN_POINTS) {
       renderer.render(this.scene, camera);
     } else {
       const target = this.ensureTarget(renderer);

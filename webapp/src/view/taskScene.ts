@@ -81,6 +81,7 @@ export class TaskScene {
 
     viewer.staticLayer.scene.add(this.cloud.rest);
     viewer.staticLayer.invalidate();
+    viewer.detail.add(this.cloud);
     viewer.scene.add(this.cloud.region, this.partGroup);
     this.partGroup.add(this.proxy.object, this.trail.object, this.gripper.object);
     this.gizmo = new WaypointGizmo(viewer, this.partGroup, gizmoEvents);
@@ -179,6 +180,7 @@ export class TaskScene {
     this.viewer.scene.remove(this.gizmo.controls.getHelper(), this.cloud.region, this.partGroup);
     this.viewer.staticLayer.scene.remove(this.cloud.rest);
     this.viewer.staticLayer.invalidate();
+    this.viewer.detail.remove(this.cloud);
     this.cloud.dispose();
   }
 }

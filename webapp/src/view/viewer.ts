@@ -2,6 +2,7 @@
 import * as THREE from "three";
 import { OrbitControls } from "three/examples/jsm/controls/OrbitControls.js";
 import { BACKGROUND } from "./palette";
+import { AdaptiveDetail } from "./adaptiveDetail";
 import { StaticLayer } from "./staticLayer";
 
 export interface ScreenPoint {
@@ -16,7 +17,13 @@ export class Viewer {
   readonly orbit: OrbitControls;
   /** What never moves (the scene cloud): cached while the camera stays put. */
   readonly staticLayer = new StaticLayer();
+  /** The scene cloud thinned while the view moves, whole at rest. */
+  readonly detail = new AdaptiveDetail(() => this.requestRender());
   framesRendered = 0;
+  /** Playback runs: drawn with the moving budget although the camera stays put. */
+  playing = false;
+  private readonly lastCamera = new THREE.Matrix4();
+  private readonly lastProjection = new THREE.Matrix4();
   private frameRequested = false;
   private readonly animators = new Set<(now: number) => boolean>();
   private readonly afterRender: Array<() => void> = [];
@@ -112,6 +119,7 @@ export class Viewer {
     this.resizeObserver.disconnect();
     this.animators.clear();
     this.orbit.dispose();
+    this.detail.dispose();
     this.staticLayer.dispose();
     this.renderer.dispose();
     this.renderer.domElement.remove();
@@ -129,11 +137,19 @@ export class Viewer {
   }
 
   private frame(now: number): void {
+    const started = performance.now();
     this.frameRequested = false;
     for (const step of [...this.animators]) {
       if (!step(now)) this.animators.delete(step);
     }
-    this.staticLayer.render(this.renderer, this.scene, this.camera);
+    const camera = this.camera;
+    camera.updateMatrixWorld();
+    const moved = !camera.matrixWorld.equals(this.lastCamera) || !camera.projectionMatrix.equals(this.lastProjection);
+    this.lastCamera.copy(camera.matrixWorld);
+    this.lastProjection.copy(camera.projectionMatrix);
+    if (this.detail.begin(now, moved || this.playing)) this.staticLayer.invalidate();
+    this.staticLayer.render(this.renderer, this.scene, camera, moved || this.detail.moving);
+    this.detail.end(performance.now() - started);
     this.framesRendered += 1;
     for (const fn of [...this.afterRender]) fn();
     if (this.animators.size > 0) this.requestRender();
