@@ -248,7 +248,12 @@ def motion(browser: Any, url: str, seconds: float, timeout_ms: float) -> dict[st
         page.goto(url)
         _pass_intro(page, timeout_ms)
         page.wait_for_function(READY, timeout=timeout_ms)
-        out: dict[str, Any] = {"points": int(page.evaluate("window.__robobarista.scenePoints()"))}
+        out: dict[str, Any] = {
+            "points": int(page.evaluate("window.__robobarista.scenePoints()")),
+            "first_render_ms": float(
+                page.evaluate(f"performance.getEntriesByName({FIRST_RENDER!r})[0].startTime")
+            ),
+        }
         for mode, adaptive in (("adaptive", True), ("all", False)):
             page.evaluate(f"window.__robobarista.adaptive = {json.dumps(adaptive)}")
             out[f"orbit_{mode}"] = orbit(page, seconds)
@@ -262,7 +267,7 @@ def motion(browser: Any, url: str, seconds: float, timeout_ms: float) -> dict[st
 
 
 def _motion_table(name: str, m: dict[str, Any]) -> None:
-    print(f"{name}: {m['points']} scene points")
+    print(f"{name}: {m['points']} scene points, first render {m['first_render_ms']:.0f} ms")
     print(f"  {'':18} {'fps':>6} {'p50 ms':>8} {'p95 ms':>8} {'points drawn':>13} {'frames':>7}")
     for key in ("orbit_adaptive", "orbit_all", "play_adaptive", "play_all"):
         r = m[key]
@@ -288,7 +293,11 @@ def big_scene(browser: Any, seconds: float, timeout_ms: float) -> dict[str, Any]
 
 def _summary(small: dict[str, Any], big: dict[str, Any]) -> dict[str, Any]:
     """The motion keys of the JSON line: the big scene's numbers, ratios to the small one."""
-    out: dict[str, Any] = {"points_300k": big["points"], "points_small": small["points"]}
+    out: dict[str, Any] = {
+        "points_300k": big["points"],
+        "points_small": small["points"],
+        "first_render_ms_300k": round(big["first_render_ms"], 1),
+    }
     for key, name in (("orbit_adaptive", "orbit"), ("play_adaptive", "play")):
         out[f"{name}_fps_300k"] = round(big[key]["fps"], 1)
         out[f"{name}_frame_ms_p50_300k"] = round(big[key]["p50_ms"], 1)
