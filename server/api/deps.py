@@ -17,11 +17,13 @@ from server.security import read_admin_token, read_worker_token
 bearer = HTTPBearer(auto_error=False, description="a worker or admin token")
 
 
-def get_settings(request: Request) -> Settings:
+# Async where nothing blocks: FastAPI runs a sync dependency on a worker thread, a hop
+# that costs more than these do.
+async def get_settings(request: Request) -> Settings:
     return request.app.state.settings
 
 
-def get_blobs(request: Request) -> BlobStore:
+async def get_blobs(request: Request) -> BlobStore:
     return request.app.state.blobs
 
 

@@ -30,13 +30,16 @@ def open_link(page: Any, platform: LocalPlatform, participant: str) -> None:
 
 
 def pass_intro(page: Any) -> None:
+    """Step through the intro's cards ("Next" until "Start the tutorial")."""
     page.get_by_test_id("intro").wait_for(timeout=TIMEOUT_MS)
+    button = page.get_by_test_id("intro-start").or_(page.get_by_test_id("intro-next"))
     for _ in range(10):
-        start = page.get_by_test_id("intro-start")
-        if start.is_visible():
-            start.click()
+        shown = button.locator("visible=true").first
+        shown.wait_for(timeout=TIMEOUT_MS)
+        which = shown.get_attribute("data-testid")
+        shown.click()
+        if which == "intro-start":
             break
-        page.get_by_test_id("intro-next").click()
     page.get_by_test_id("intro").wait_for(state="detached", timeout=TIMEOUT_MS)
 
 
