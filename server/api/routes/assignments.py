@@ -4,6 +4,7 @@ from fastapi import APIRouter, Query, Response, status
 
 from server import schemas
 from server.api.deps import BlobsDep, CurrentWorker, RowId, SessionDep, SettingsDep
+from server.api.responses import PLY_RESPONSES, ply_response
 from server.services import demonstrations, payloads
 
 router = APIRouter(prefix="/assignments", tags=["assignments"])
@@ -25,12 +26,7 @@ def read_assignment(
 @router.get(
     "/{assignment_id}/scene.ply",
     response_class=Response,
-    responses={
-        200: {
-            "content": {"application/octet-stream": {}},
-            "description": "binary little-endian PLY, Content-Encoding: gzip",
-        }
-    },
+    responses=PLY_RESPONSES,
 )
 def read_scene(
     assignment_id: RowId,
@@ -44,11 +40,7 @@ def read_scene(
     body = payloads.scene_ply_gz(
         blobs=blobs, settings=settings, scene=assignment.step.manual.object.scene, lod=lod
     )
-    return Response(
-        content=body,
-        media_type="application/octet-stream",
-        headers={"Content-Encoding": "gzip", "Cache-Control": "private, max-age=3600"},
-    )
+    return ply_response(body)
 
 
 @router.post(

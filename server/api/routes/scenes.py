@@ -4,6 +4,7 @@ from fastapi import APIRouter, Query, Response
 
 from server import schemas
 from server.api.deps import AdminUser, BlobsDep, RowId, SessionDep, SettingsDep
+from server.api.responses import PLY_RESPONSES, ply_response
 from server.services import catalog, payloads
 
 router = APIRouter(prefix="/admin/scenes", tags=["admin"])
@@ -20,12 +21,7 @@ def read_scene(
 @router.get(
     "/{scene_id}/scene.ply",
     response_class=Response,
-    responses={
-        200: {
-            "content": {"application/octet-stream": {}},
-            "description": "binary little-endian PLY, Content-Encoding: gzip",
-        }
-    },
+    responses=PLY_RESPONSES,
 )
 def read_scene_ply(
     scene_id: RowId,
@@ -37,8 +33,4 @@ def read_scene_ply(
 ) -> Response:
     scene = catalog.get_scene(db=db, scene_id=scene_id)
     body = payloads.scene_ply_gz(blobs=blobs, settings=settings, scene=scene, lod=lod)
-    return Response(
-        content=body,
-        media_type="application/octet-stream",
-        headers={"Content-Encoding": "gzip", "Cache-Control": "private, max-age=3600"},
-    )
+    return ply_response(body)
