@@ -189,11 +189,11 @@ def _open_session(db: Session, worker: models.Worker, entry: Entry) -> models.Wo
 def start_session(*, db: Session, settings: Settings, entry: Entry) -> models.WorkSession:
     """The worker's session for this visit: resumed if it exists, else created. Commits."""
     worker = _worker_for(db, entry)
-    existing = _open_session(db, worker, entry)
-    if existing is not None:
-        return existing
     now = utcnow()
     expires = now + dt.timedelta(seconds=settings.assignment_ttl_s)
+    existing = _open_session(db, worker, entry)
+    if existing is not None:
+        return _renewed(db, existing, now=now, expires=expires)
     had_tutorial = db.scalar(
         select(func.count())
         .select_from(models.Assignment)
@@ -273,6 +273,22 @@ def start_session(*, db: Session, settings: Settings, entry: Entry) -> models.Wo
         if existing is not None:
             return existing
         raise ConflictError("this session was created by a concurrent request; retry") from None
+    return session
+
+
+def _renewed(
+    db: Session, session: models.WorkSession, *, now: dt.datetime, expires: dt.datetime
+) -> models.WorkSession:
+    """A resumed session: its open assignments that expired are the worker's again.
+
+    Expiry frees an abandoned assignment's place in the coverage count; a worker who
+    comes back (an MTurk assignment reopened hours later) must still be able to finish.
+    """
+    lapsed = [a for a in session.assignments if a.status == "open" and as_utc(a.expires_at) <= now]
+    for assignment in lapsed:
+        assignment.expires_at = expires
+    if lapsed:
+        db.commit()
     return session
 
 

@@ -15,6 +15,7 @@ from server.schemas import DemonstrationStats, WaypointIn
 from server.services.demonstrations import submit_demonstration, validate_waypoints
 from server.services.sessions import (
     Entry,
+    as_utc,
     complete_session,
     select_steps,
     start_session,
@@ -163,3 +164,25 @@ def test_validate_waypoints_collects_every_error(settings: Settings) -> None:
     locs = [e.loc for e in caught.value.errors]
     assert locs == [("body", "waypoints", 1, "rotation"), ("body", "waypoints", 3, "translation")]
     assert "x, z outside the workspace" in caught.value.errors[1].msg
+
+
+def test_resuming_a_session_renews_its_expired_assignments(db: Session, settings: Settings) -> None:
+    session = start_session(db=db, settings=settings, entry=_entry("w-back"))
+    tutorial, task = session.assignments[0], session.assignments[1]
+    for assignment in session.assignments:
+        assignment.expires_at = utcnow() - dt.timedelta(hours=3)
+    db.commit()
+    resumed = start_session(db=db, settings=settings, entry=_entry("w-back"))
+    assert resumed.id == session.id
+    assert all(as_utc(a.expires_at) > utcnow() for a in resumed.assignments)
+    for assignment, key in ((tutorial, "idem-key-back-1"), (task, "idem-key-back-2")):
+        done = submit_demonstration(
+            db=db,
+            settings=settings,
+            worker_id=session.worker_id,
+            assignment_id=assignment.id,
+            idempotency_key=key,
+            waypoints=_waypoints(),
+            stats=STATS,
+        )
+        assert done.created
