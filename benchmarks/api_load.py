@@ -2,7 +2,8 @@
 
 Starts the real platform (``robobarista serve --demo``: migrations, the default
 synthetic dataset, uvicorn on 127.0.0.1, one process) on a throw-away data folder,
-then runs ``--workers`` concurrent simulated workers, each through a whole session:
+then runs ``--workers`` concurrent simulated workers (arriving evenly over ``--ramp-s``,
+as when a batch of HITs is published), each through a whole session:
 enter with an invite link, then for the tutorial and every assignment fetch the
 payload and the scene, "edit" for a think time drawn from an exponential with mean
 ``--think-s`` (a real worker edits for minutes; the mean is shortened so a run
@@ -19,7 +20,7 @@ be stored exactly once. The table goes to stdout; the LAST line is one JSON
 object (``workers``, ``p99_ms_fetch``, ``p99_ms_submit``, ``acknowledged``,
 ``stored``, ``duplicates``, ``lost``, ...).
 
-    python benchmarks/api_load.py [--workers 200] [--think-s 2] [--retry-share 0.1]
+    python benchmarks/api_load.py [--workers 200] [--think-s 15] [--ramp-s 60] [--retry-share 0.1]
 """
 
 from __future__ import annotations
@@ -51,16 +52,24 @@ class Recorder:
 
     latencies: dict[str, list[float]] = field(default_factory=lambda: defaultdict(list))
     errors: dict[str, list[str]] = field(default_factory=lambda: defaultdict(list))
+    transport_errors: dict[str, list[str]] = field(default_factory=lambda: defaultdict(list))
     acknowledged: dict[str, str] = field(default_factory=dict)  # idempotency key -> uuid
     retries_answered_same: int = 0
+    transport_retries: int = 0
+    last_was_transport_error: bool = False
     sessions_completed: int = 0
 
     async def call(
         self, client: httpx.AsyncClient, endpoint: str, method: str, url: str, **kwargs: Any
     ) -> httpx.Response | None:
         start = time.perf_counter()
+        self.last_was_transport_error = False
         try:
             response = await client.request(method, url, **kwargs)
+        except httpx.TransportError as error:  # no answer: the caller may retry
+            self.last_was_transport_error = True
+            self.transport_errors[endpoint].append(f"{type(error).__name__}: {error}")
+            return None
         except httpx.HTTPError as error:
             self.errors[endpoint].append(f"{type(error).__name__}: {error}")
             return None
@@ -89,11 +98,12 @@ async def simulated_worker(
     invite: str,
     recorder: Recorder,
     think_s: float,
+    ramp_s: float,
     retry_share: float,
     seed: int,
 ) -> None:
     rng = random.Random(seed * 100_003 + index)
-    await asyncio.sleep(rng.uniform(0, think_s))  # arrivals spread over one think time
+    await asyncio.sleep(rng.uniform(0, ramp_s))  # arrivals spread over the ramp
     entry = await recorder.call(
         client,
         "enter",
@@ -125,7 +135,14 @@ async def simulated_worker(
             "stats": {"duration_s": think_s, "edit_count": 3},
         }
         url = f"{API}/assignments/{aid}/demonstration"
-        submitted = await recorder.call(client, "submit", "POST", url, json=demo, headers=headers)
+        submitted = None
+        for _attempt in range(3):  # as the editor does: a lost connection is retried, same key
+            submitted = await recorder.call(
+                client, "submit", "POST", url, json=demo, headers=headers
+            )
+            if submitted is not None or not recorder.last_was_transport_error:
+                break
+            recorder.transport_retries += 1
         if submitted is None:
             return
         recorder.acknowledged[key] = submitted.json()["uuid"]
@@ -156,7 +173,14 @@ async def run_load(base_url: str, invite: str, args: argparse.Namespace) -> tupl
         await asyncio.gather(
             *(
                 simulated_worker(
-                    i, client, invite, recorder, args.think_s, args.retry_share, args.seed
+                    i,
+                    client,
+                    invite,
+                    recorder,
+                    args.think_s,
+                    args.ramp_s,
+                    args.retry_share,
+                    args.seed,
                 )
                 for i in range(args.workers)
             )
@@ -190,10 +214,17 @@ def _percentiles_ms(values: list[float]) -> tuple[float, float]:
 
 def report(recorder: Recorder, wall: float, args: argparse.Namespace, database_url: str) -> int:
     trivial_p50, trivial_p99 = _percentiles_ms(recorder.latencies["trivial"])
-    print(f"{args.workers} simulated workers, think time {args.think_s} s, wall {wall:.1f} s")
+    print(
+        f"{args.workers} simulated workers arriving over {args.ramp_s} s, think time "
+        f"{args.think_s} s, wall {wall:.1f} s"
+    )
     print(f"{'endpoint':10} {'requests':>8} {'req/s':>7} {'p50 ms':>8} {'p99 ms':>8} "
           f"{'p50/trivial':>11} {'p99/trivial':>11}")  # fmt: skip
-    summary: dict[str, Any] = {"workers": args.workers, "think_s": args.think_s}
+    summary: dict[str, Any] = {
+        "workers": args.workers,
+        "think_s": args.think_s,
+        "ramp_s": args.ramp_s,
+    }
     for endpoint in ("enter", "fetch", "scene", "submit", "complete", "trivial"):
         values = recorder.latencies[endpoint]
         if not values:
@@ -217,6 +248,10 @@ def report(recorder: Recorder, wall: float, args: argparse.Namespace, database_u
     # stored although the client saw no answer (it gave up waiting): not lost, not acked
     unacknowledged = sum(1 for key in per_key if key not in acknowledged)
     errors = {k: len(v) for k, v in recorder.errors.items() if v}
+    transport = {k: len(v) for k, v in recorder.transport_errors.items() if v}
+    for endpoint, messages in recorder.transport_errors.items():
+        if messages:
+            print(f"no answer at {endpoint}: {len(messages)}, e.g. {messages[0]}", file=sys.stderr)
     for endpoint, messages in recorder.errors.items():
         if messages:
             print(f"errors at {endpoint}: {len(messages)}, e.g. {messages[0]}", file=sys.stderr)
@@ -227,8 +262,10 @@ def report(recorder: Recorder, wall: float, args: argparse.Namespace, database_u
         lost=lost,
         stored_unacknowledged=unacknowledged,
         retries_answered_same=recorder.retries_answered_same,
+        transport_retries=recorder.transport_retries,
         sessions_completed=recorder.sessions_completed,
         errors=errors,
+        transport_errors=transport,
         wall_s=round(wall, 1),
     )
     print(
@@ -236,13 +273,17 @@ def report(recorder: Recorder, wall: float, args: argparse.Namespace, database_u
         f"duplicates {duplicates}, lost {lost}; {recorder.sessions_completed} sessions completed"
     )
     print(json.dumps(summary))
-    return 0 if duplicates == 0 and lost == 0 and not errors else 1
+    finished = recorder.sessions_completed == args.workers
+    return 0 if duplicates == 0 and lost == 0 and not errors and finished else 1
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--workers", type=int, default=200, help="concurrent simulated workers")
-    parser.add_argument("--think-s", type=float, default=2.0, help="mean editing time, seconds")
+    parser.add_argument("--think-s", type=float, default=15.0, help="mean editing time, seconds")
+    parser.add_argument(
+        "--ramp-s", type=float, default=60.0, help="workers arrive evenly over this time"
+    )
     parser.add_argument("--retry-share", type=float, default=0.1, help="submissions sent twice")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--server-log", type=Path, help="keep the server's log in this file")

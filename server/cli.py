@@ -15,6 +15,7 @@ defaults are a SQLite file and a blob folder under ``./data``.
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import sys
 from collections.abc import Sequence
@@ -133,7 +134,12 @@ def cmd_serve(settings: Settings, *, host: str, port: int, demo: bool) -> None:
     print(f"  the worker's entry link above (a plain invite; study 'demo'); API docs {base}/docs")
     if not (settings.webapp_dir / "index.html").is_file():
         print(f"  the editor is not built ({settings.webapp_dir}): run ./scripts/start")
-    uvicorn.run(create_app(settings), host=host, port=port, log_level="info")
+    app = create_app(settings)
+    # What start-up made (imports, the app, caches) lives as long as the process: out of
+    # the collector's way, so that full collections stay short under load.
+    gc.collect()
+    gc.freeze()
+    uvicorn.run(app, host=host, port=port, log_level="info")
 
 
 def _handle(args: argparse.Namespace) -> int:

@@ -32,8 +32,10 @@ class Settings(BaseSettings):
     db_pool_size: int = Field(default=20, ge=1)
     db_max_overflow: int = Field(default=20, ge=0)
     #: Requests inside the app at once (the rest queue); below the thread and
-    #: connection pools, see ``server.main.ConcurrencyLimit``.
-    max_concurrent_requests: int = Field(default=32, ge=1, le=39)
+    #: connection pools, see ``server.main.ConcurrencyLimit``. Few: the handlers share
+    #: one GIL, and more threads in it only add switching (benchmarks/api_load.py:
+    #: ~110 requests/s at 32, ~125 at 3-8 on the 2-core machine).
+    max_concurrent_requests: int = Field(default=8, ge=1, le=39)
     secret_key: SecretStr = SecretStr(DEFAULT_SECRET)
     first_admin_username: str = "admin"
     first_admin_password: SecretStr = SecretStr(DEFAULT_SECRET)

@@ -5,7 +5,8 @@ from __future__ import annotations
 from functools import lru_cache
 
 import numpy as np
-from sqlalchemy.orm import Session, selectinload
+from numpy.typing import NDArray
+from sqlalchemy.orm import Session
 
 from server import models, schemas
 from server.blobstore import BlobStore
@@ -17,19 +18,7 @@ GRIPPER_NAMES: list[schemas.GripperName] = ["open", "closed", "holding"]
 
 
 def get_assignment(*, db: Session, worker_id: int, assignment_id: int) -> models.Assignment:
-    A, S, M = models.Assignment, models.ManualStep, models.Manual
-    assignment = db.get(
-        A,
-        assignment_id,
-        options=[  # what the payload reads, in four queries instead of one per row
-            selectinload(A.step).selectinload(S.part),
-            selectinload(A.step).selectinload(S.manual).selectinload(M.steps).selectinload(S.part),
-            selectinload(A.step)
-            .selectinload(S.manual)
-            .selectinload(M.object)
-            .selectinload(models.Object.scene),
-        ],
-    )
+    assignment = db.get(models.Assignment, assignment_id)
     if assignment is None:
         raise NotFoundError(f"no assignment {assignment_id}")
     if assignment.worker_id != worker_id:
@@ -117,8 +106,18 @@ def _scene_ply_gz(
 
 
 @lru_cache(maxsize=1024)
-def part_points(blobs: BlobStore, points_hash: str, budget: int) -> list[list[float]]:
-    """At most ``budget`` of a part's points (part frame), rounded to 0.1 mm for the wire."""
+def _part_points(blobs: BlobStore, points_hash: str, budget: int) -> NDArray[np.float64]:
     xyz = np.asarray(decode_array(blobs.get(points_hash)), dtype=np.float64)
-    points: list[list[float]] = np.round(xyz[downsample_indices(len(xyz), budget)], 4).tolist()
+    kept = np.round(xyz[downsample_indices(len(xyz), budget)], 4)
+    kept.flags.writeable = False
+    return kept
+
+
+def part_points(blobs: BlobStore, points_hash: str, budget: int) -> list[list[float]]:
+    """At most ``budget`` of a part's points (part frame), rounded to 0.1 mm for the wire.
+
+    The cache keeps arrays, not lists: a million small lists held for the process's
+    life would make every full garbage collection long (tens of ms, seen as p99).
+    """
+    points: list[list[float]] = _part_points(blobs, points_hash, budget).tolist()
     return points
