@@ -22,12 +22,29 @@ VIEWPORT = {"width": 1366, "height": 768}
 
 
 @pytest.fixture(scope="session")
-def platform(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LocalPlatform]:
+def dataset(tmp_path_factory: pytest.TempPathFactory) -> Path:
     if not (Settings().webapp_dir / "index.html").is_file():
         pytest.fail("the editor is not built: run ./scripts/test (it runs npm run build)")
-    dataset = tmp_path_factory.mktemp("dataset") / "synthetic"
-    write_dataset(generate(SynthConfig(objects=8, seed=1)), dataset)
+    folder = tmp_path_factory.mktemp("dataset") / "synthetic"
+    write_dataset(generate(SynthConfig(objects=8, seed=1)), folder)
+    return folder
+
+
+@pytest.fixture(scope="session")
+def platform(tmp_path_factory: pytest.TempPathFactory, dataset: Path) -> Iterator[LocalPlatform]:
+    """Sessions of 10 assignments, as deployed."""
     with LocalPlatform(dataset=dataset, data_dir=tmp_path_factory.mktemp("data")) as running:
+        yield running
+
+
+@pytest.fixture(scope="session")
+def short_platform(
+    tmp_path_factory: pytest.TempPathFactory, dataset: Path
+) -> Iterator[LocalPlatform]:
+    """Sessions of the tutorial and one assignment, to reach the completion page."""
+    settings = {"ROBOBARISTA_ASSIGNMENTS_PER_SESSION": "1"}
+    data = tmp_path_factory.mktemp("data-short")
+    with LocalPlatform(dataset=dataset, data_dir=data, settings=settings) as running:
         yield running
 
 

@@ -303,3 +303,56 @@ def test_editor_fits_a_laptop_screen(page: Any, platform: LocalPlatform, width: 
     page.get_by_test_id("help-overlay").wait_for(timeout=TIMEOUT_MS)
     assert "undo" in page.get_by_test_id("help-overlay").inner_text().lower()
     shot(page, "08-help")
+
+
+def test_the_session_ends_with_the_completion_code(
+    page: Any, short_platform: LocalPlatform
+) -> None:
+    open_link(page, short_platform, "e2e-complete")
+    pass_intro(page)
+    tutorial = wait_ready(page)
+    do_the_tutorial(page)
+    submit_and_wait(page, tutorial)
+    task = wait_ready(page)
+    assert "1 of 1" in page.get_by_test_id("progress").inner_text()
+    toggle_gripper(page, 0)
+    submit_and_wait(page, task)
+    page.get_by_test_id("completion").wait_for(timeout=TIMEOUT_MS)
+    code = page.get_by_test_id("completion-code").inner_text().strip()
+    shot(page, "09-completion")
+    engine = sa.create_engine(short_platform.database_url)
+    try:
+        with engine.connect() as connection:
+            stored_code, status = connection.execute(
+                sa.text(
+                    "SELECT s.completion_code, s.status FROM sessions s "
+                    "JOIN workers w ON w.id = s.worker_id WHERE w.external_id LIKE :who"
+                ),
+                {"who": "%:e2e-complete"},
+            ).one()
+    finally:
+        engine.dispose()
+    assert code == stored_code and status == "completed"
+
+
+def test_the_edit_bar_works_from_the_keyboard(page: Any, platform: LocalPlatform) -> None:
+    open_link(page, platform, "e2e-keyboard")
+    pass_intro(page)
+    wait_ready(page)
+    select_waypoint(page, 1)
+    before = waypoints(page)
+    page.keyboard.press("g")  # toggle the gripper
+    assert waypoints(page)[1]["gripper"] != before[1]["gripper"]
+    page.keyboard.press("Control+z")
+    assert waypoints(page) == before
+    page.keyboard.press("Control+Shift+z")
+    assert waypoints(page)[1]["gripper"] != before[1]["gripper"]
+    page.keyboard.press("ArrowRight")
+    assert page.evaluate("window.__robobarista.model().selected") == 2
+    reached = set()
+    for _ in range(60):  # the panels and every enabled tool are reachable with Tab
+        page.keyboard.press("Tab")
+        reached.add(page.evaluate("document.activeElement?.dataset?.testid ?? ''"))
+    tools = ("play", "add-waypoint", "remove-waypoint", "toggle-gripper", "undo", "help")
+    for testid in (*tools, "manual-step-0", "timeline-waypoint-0", "reset-view", "point-size"):
+        assert testid in reached, f"{testid} is not reachable with Tab ({sorted(reached)})"
