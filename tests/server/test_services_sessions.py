@@ -12,7 +12,7 @@ from server import models
 from server.config import Settings
 from server.errors import ConflictError, ForbiddenError, InvalidInputError
 from server.schemas import DemonstrationStats, WaypointIn
-from server.services.demonstrations import submit_demonstration, validate_waypoints
+from server.services.demonstrations import Submitted, submit_demonstration, validate_waypoints
 from server.services.sessions import (
     Entry,
     as_utc,
@@ -32,6 +32,21 @@ def _entry(name: str) -> Entry:
 
 def _waypoints() -> list[WaypointIn]:
     return [WaypointIn.model_validate(w) for w in good_waypoints()]
+
+
+def _submit(
+    db: Session, settings: Settings, worker_id: int, assignment_id: int, key: str
+) -> Submitted:
+    """Submit the standard good waypoints as ``worker_id`` with idempotency key ``key``."""
+    return submit_demonstration(
+        db=db,
+        settings=settings,
+        worker_id=worker_id,
+        assignment_id=assignment_id,
+        idempotency_key=key,
+        waypoints=_waypoints(),
+        stats=STATS,
+    )
 
 
 def _demo_counts(db: Session) -> dict[int, int]:
@@ -85,24 +100,8 @@ def test_resumed_entry_returns_same_session(db: Session, settings: Settings) -> 
 def test_submit_stores_once_and_retries_return_it(db: Session, settings: Settings) -> None:
     session = start_session(db=db, settings=settings, entry=_entry("w1"))
     tutorial = session.assignments[0]
-    done = submit_demonstration(
-        db=db,
-        settings=settings,
-        worker_id=session.worker_id,
-        assignment_id=tutorial.id,
-        idempotency_key="idem-key-0001",
-        waypoints=_waypoints(),
-        stats=STATS,
-    )
-    again = submit_demonstration(
-        db=db,
-        settings=settings,
-        worker_id=session.worker_id,
-        assignment_id=tutorial.id,
-        idempotency_key="idem-key-0001",
-        waypoints=_waypoints(),
-        stats=STATS,
-    )
+    done = _submit(db, settings, session.worker_id, tutorial.id, "idem-key-0001")
+    again = _submit(db, settings, session.worker_id, tutorial.id, "idem-key-0001")
     assert done.created and not again.created
     assert again.demonstration.id == done.demonstration.id
     # the gripper closes at a held pose: 5 waypoints in, 5 stored (poses already held)
@@ -114,27 +113,11 @@ def test_submit_refuses_other_worker_and_expired(db: Session, settings: Settings
     theirs = start_session(db=db, settings=settings, entry=_entry("w2"))
     tutorial = mine.assignments[0]
     with pytest.raises(ForbiddenError, match="another worker"):
-        submit_demonstration(
-            db=db,
-            settings=settings,
-            worker_id=theirs.worker_id,
-            assignment_id=tutorial.id,
-            idempotency_key="idem-key-0002",
-            waypoints=_waypoints(),
-            stats=STATS,
-        )
+        _submit(db, settings, theirs.worker_id, tutorial.id, "idem-key-0002")
     tutorial.expires_at = utcnow() - dt.timedelta(seconds=1)
     db.commit()
     with pytest.raises(ConflictError, match="expired"):
-        submit_demonstration(
-            db=db,
-            settings=settings,
-            worker_id=mine.worker_id,
-            assignment_id=tutorial.id,
-            idempotency_key="idem-key-0003",
-            waypoints=_waypoints(),
-            stats=STATS,
-        )
+        _submit(db, settings, mine.worker_id, tutorial.id, "idem-key-0003")
 
 
 def test_complete_session_requires_every_submission(db: Session, settings: Settings) -> None:
@@ -176,13 +159,5 @@ def test_resuming_a_session_renews_its_expired_assignments(db: Session, settings
     assert resumed.id == session.id
     assert all(as_utc(a.expires_at) > utcnow() for a in resumed.assignments)
     for assignment, key in ((tutorial, "idem-key-back-1"), (task, "idem-key-back-2")):
-        done = submit_demonstration(
-            db=db,
-            settings=settings,
-            worker_id=session.worker_id,
-            assignment_id=assignment.id,
-            idempotency_key=key,
-            waypoints=_waypoints(),
-            stats=STATS,
-        )
+        done = _submit(db, settings, session.worker_id, assignment.id, key)
         assert done.created
