@@ -55,7 +55,7 @@ from robobarista_core.dataset.format import write_dataset
 from robobarista_core.dataset.model import Dataset, ObjectRecord, Part, PointCloud
 from robobarista_core.part_frame import PartFrame
 from robobarista_core.synth import SynthConfig, generate
-from server.harness import LocalPlatform, launch_chromium
+from server.harness import LocalPlatform, launch_chromium, pass_intro
 
 FIRST_RENDER = "robobarista:first-render"
 BIG_SCENE_POINTS = 300_000
@@ -163,16 +163,6 @@ def kinect_dataset(root: Path) -> Path:
     return write_dataset(Dataset(objects=objects, folds=synthetic.folds), root / "kinect")
 
 
-def _pass_intro(page: Any, timeout_ms: float) -> None:
-    page.get_by_test_id("intro").wait_for(timeout=timeout_ms)
-    for _ in range(10):
-        if page.get_by_test_id("intro-start").is_visible():
-            page.get_by_test_id("intro-start").click()
-            break
-        page.get_by_test_id("intro-next").click()
-    page.get_by_test_id("intro").wait_for(state="detached", timeout=timeout_ms)
-
-
 def _frames(page: Any, since: float, until: float) -> list[dict[str, Any]]:
     log = page.evaluate("window.__robobarista.frameLog()")
     return [f for f in log if since <= f["at"] <= until]
@@ -246,7 +236,7 @@ def motion(browser: Any, url: str, seconds: float, timeout_ms: float) -> dict[st
     try:
         page = context.new_page()
         page.goto(url)
-        _pass_intro(page, timeout_ms)
+        pass_intro(page, timeout_ms)
         page.wait_for_function(READY, timeout=timeout_ms)
         out: dict[str, Any] = {
             "points": int(page.evaluate("window.__robobarista.scenePoints()")),

@@ -4,7 +4,8 @@ The shared harness of the end-to-end tests and the benchmarks: ``LocalPlatform``
 runs ``robobarista serve`` (uvicorn, one process) on a free 127.0.0.1 port with a
 throw-away data folder, after ``robobarista db import`` of a dataset folder or with
 ``--demo``; ``launch_chromium`` starts /usr/bin/chromium headless through
-Playwright (never a downloaded browser).
+Playwright (never a downloaded browser); ``pass_intro`` gets a page past the
+editor's intro.
 """
 
 from __future__ import annotations
@@ -153,3 +154,20 @@ def launch_chromium(playwright: Any, **options: Any) -> Any:
     return playwright.chromium.launch(
         executable_path=str(CHROMIUM), headless=True, args=list(CHROMIUM_ARGS), **options
     )
+
+
+def pass_intro(page: Any, timeout_ms: float = 60_000) -> None:
+    """Step a Playwright page through the editor's intro: "Next" until "Start the tutorial".
+
+    Clicks whichever of the two is shown, so it cannot race the cards' transitions.
+    """
+    page.get_by_test_id("intro").wait_for(timeout=timeout_ms)
+    button = page.get_by_test_id("intro-start").or_(page.get_by_test_id("intro-next"))
+    for _ in range(10):
+        shown = button.locator("visible=true").first
+        shown.wait_for(timeout=timeout_ms)
+        which = shown.get_attribute("data-testid")
+        shown.click()
+        if which == "intro-start":
+            break
+    page.get_by_test_id("intro").wait_for(state="detached", timeout=timeout_ms)

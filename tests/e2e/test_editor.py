@@ -16,7 +16,7 @@ import pytest
 import sqlalchemy as sa
 
 from robobarista_core.trajectory import Trajectory, Waypoint
-from server.harness import LocalPlatform
+from server.harness import LocalPlatform, pass_intro
 from server.services.trajectories import trajectory_rows
 from tests.e2e.conftest import shot
 
@@ -27,20 +27,6 @@ TIMEOUT_MS = 60_000
 # -- driving the editor -------------------------------------------------------------------------
 def open_link(page: Any, platform: LocalPlatform, participant: str) -> None:
     page.goto(f"{platform.base_url}/?invite={platform.invite('e2e')}&participant={participant}")
-
-
-def pass_intro(page: Any) -> None:
-    """Step through the intro's cards ("Next" until "Start the tutorial")."""
-    page.get_by_test_id("intro").wait_for(timeout=TIMEOUT_MS)
-    button = page.get_by_test_id("intro-start").or_(page.get_by_test_id("intro-next"))
-    for _ in range(10):
-        shown = button.locator("visible=true").first
-        shown.wait_for(timeout=TIMEOUT_MS)
-        which = shown.get_attribute("data-testid")
-        shown.click()
-        if which == "intro-start":
-            break
-    page.get_by_test_id("intro").wait_for(state="detached", timeout=TIMEOUT_MS)
 
 
 def wait_ready(page: Any) -> int:
