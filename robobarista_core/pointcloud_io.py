@@ -182,7 +182,7 @@ def _finish(
     viewpoint: Viewpoint | None = None,
 ) -> ScannedCloud:
     """Drop the points with a non-finite coordinate; the read-only result."""
-    valid = np.isfinite(xyz).all(axis=1)
+    valid = _valid_rows(xyz)
     kept = int(np.count_nonzero(valid))
     if kept == 0:
         what = "no point" if len(xyz) == 0 else f"all {len(xyz)} points are NaN or infinite"
@@ -207,6 +207,11 @@ def _finish(
         viewpoint=viewpoint,
         pixel_indices=pixels,
     )
+
+
+def _valid_rows(xyz: FloatArray) -> NDArray[np.bool_]:
+    """(N,) True where a point's three coordinates are finite."""
+    return np.asarray(np.isfinite(xyz).all(axis=1), dtype=np.bool_)
 
 
 def _check_point_limit(count: int, max_points: int, *, line: int | None = None) -> None:
@@ -335,9 +340,7 @@ def _check_integers(
         return
     index = int(np.argmax(bad))
     value = values[index]
-    text = (
-        ", ".join(f"{v:g}" for v in value) if isinstance(value, np.ndarray) else f"{value:g}"
-    )
+    text = ", ".join(f"{v:g}" for v in value) if isinstance(value, np.ndarray) else f"{value:g}"
     message = f"{what} must be whole numbers {low:g}..{high:g}; found {text}"
     if numbers is not None:
         raise PointCloudFormatError(CloudProblem.BAD_VALUE, message, line=numbers[index])
@@ -367,7 +370,7 @@ def _read_text(data: bytes, max_points: int) -> ScannedCloud:
     xyz = rows[:, :3]
     rgb = None
     if width == 6:
-        valid = np.isfinite(xyz).all(axis=1)
+        valid = _valid_rows(xyz)
         _check_integers(rows[:, 3:], 0, 255, "colours r,g,b", numbers=numbers, rows=valid)
         rgb = np.where(valid[:, None], rows[:, 3:], 0).astype(np.uint8)
     return _finish(xyz, rgb, CloudFormat.XYZRGB_TEXT)
@@ -500,18 +503,21 @@ def _parse_ply_property(tokens: list[str], raw: str, number: int) -> _PlyPropert
     )
 
 
-def _ply_vertex_columns(vertex: _PlyElement) -> tuple[tuple[str, ...], tuple[str, ...] | None]:
-    """The names of the x, y, z properties and of the colour properties (or None)."""
+def _ply_colour_columns(vertex: _PlyElement) -> tuple[str, ...] | None:
+    """The names of the colour properties (or None), once x, y, z are checked."""
     props = {p.name: p for p in vertex.properties}
     if len(props) != len(vertex.properties):
         raise PointCloudFormatError(
-            CloudProblem.BROKEN_HEADER, "the vertex element names a property twice", line=vertex.line
+            CloudProblem.BROKEN_HEADER,
+            "the vertex element names a property twice",
+            line=vertex.line,
         )
     for name in ("x", "y", "z"):
         prop = props.get(name)
         if prop is None:
             raise PointCloudFormatError(
-                CloudProblem.BAD_COLUMNS, f"the vertex element has no '{name}' property",
+                CloudProblem.BAD_COLUMNS,
+                f"the vertex element has no '{name}' property",
                 line=vertex.line,
             )
         if prop.count_dtype is not None or prop.dtype[0] != "f":
@@ -545,7 +551,7 @@ def _ply_vertex_columns(vertex: _PlyElement) -> tuple[tuple[str, ...], tuple[str
             )
         colours = names
         break
-    return ("x", "y", "z"), colours
+    return colours
 
 
 def _ply_colours(
@@ -557,15 +563,12 @@ def _ply_colours(
         bad = ~((values >= 0) & (values <= 1)).all(axis=1) & valid
         if bad.any():
             index = int(np.argmax(bad))
-            message = (
-                "float vertex colours must lie in 0..1; found "
-                + ", ".join(f"{v:g}" for v in values[index])
+            message = "float vertex colours must lie in 0..1; found " + ", ".join(
+                f"{v:g}" for v in values[index]
             )
             if numbers is not None:
                 raise PointCloudFormatError(CloudProblem.BAD_VALUE, message, line=numbers[index])
-            raise PointCloudFormatError(
-                CloudProblem.BAD_VALUE, message, element=f"vertex {index}"
-            )
+            raise PointCloudFormatError(CloudProblem.BAD_VALUE, message, element=f"vertex {index}")
         scaled = np.where(valid[:, None], np.rint(values * 255.0), 0)
         return scaled.astype(np.uint8)
     _check_integers(values, 0, 255, "vertex colours", numbers=numbers, element="vertex", rows=valid)
@@ -582,7 +585,7 @@ def _read_ply(data: bytes, max_points: int) -> ScannedCloud:
         )
     vertex = elements[vertex_index]
     _check_point_limit(vertex.count, max_points, line=vertex.line)
-    xyz_names, colour_names = _ply_vertex_columns(vertex)
+    colour_names = _ply_colour_columns(vertex)
     if fmt is CloudFormat.PLY_ASCII:
         return _read_ply_ascii(data, body_start, len(lines), elements, vertex_index, colour_names)
     return _read_ply_binary(data, body_start, fmt, elements, vertex_index, colour_names)
@@ -645,7 +648,7 @@ def _read_ply_ascii(
     vertex_numbers = numbers[sum(e.count for e in elements[:vertex_index]) :]
     if colour_names is not None:
         values = rows[:, [columns[n] for n in colour_names]]
-        valid = np.isfinite(xyz).all(axis=1)
+        valid = _valid_rows(xyz)
         float_type = dtypes[colour_names[0]][0] == "f"
         rgb = _ply_colours(values, float_type, valid, numbers=vertex_numbers)
     return _finish(xyz, rgb, CloudFormat.PLY_ASCII)
@@ -701,7 +704,7 @@ def _read_ply_binary(
     rgb = None
     if colour_names is not None:
         values = np.stack([vertices[n].astype(np.float64) for n in colour_names], axis=1)
-        valid = np.isfinite(xyz).all(axis=1)
+        valid = _valid_rows(xyz)
         float_type = vertices.dtype[colour_names[0]].kind == "f"
         rgb = _ply_colours(values, float_type, valid, numbers=None)
     return _finish(xyz, rgb, fmt)
@@ -763,7 +766,7 @@ def _walk_records(
                 continue
             if offset + width > n:
                 return -1, record
-            value = 0
+            value = np.int64(0)
             for b in range(width):
                 byte = buffer[offset + (b if big_endian else width - 1 - b)]
                 value = (value << 8) | np.int64(byte)
@@ -1055,7 +1058,7 @@ def _read_pcd_ascii(
     packed = None
     if colour is not None:
         values = rows[:, columns[colour.name]]
-        valid = np.isfinite(xyz).all(axis=1)
+        valid = _valid_rows(xyz)
         if colour.type == "F":
             packed = np.where(valid, values, 0).astype(np.float32).view(np.uint32)
         else:
@@ -1111,6 +1114,25 @@ def _read_pcd_binary(
     return xyz, packed
 
 
+def _lzf_decompress(stream: bytes, expected: int, offset: int) -> bytes:
+    """The ``expected`` bytes that the LZF ``stream`` (at byte ``offset``) holds."""
+    if expected == 0 and not stream:
+        return b""
+    try:
+        raw: bytes | None = lzf.decompress(stream, expected) if expected else None
+    except ValueError:
+        raw = None
+    if raw is None or len(raw) != expected:
+        got = "more" if raw is None else str(len(raw))
+        raise PointCloudFormatError(
+            CloudProblem.CORRUPT_COMPRESSION,
+            f"corrupt LZF stream: it does not decompress to the {expected} bytes "
+            f"the header declares (got {got})",
+            offset=offset,
+        )
+    return raw
+
+
 def _read_pcd_compressed(
     data: bytes,
     body_start: int,
@@ -1158,21 +1180,7 @@ def _read_pcd_compressed(
             f"{available - compressed_size} bytes follow the {compressed_size}-byte LZF stream",
             offset=stream_start + compressed_size,
         )
-    if expected == 0:
-        raw = b""
-    else:
-        try:
-            raw = lzf.decompress(data[stream_start:], expected)
-        except ValueError:
-            raw = None
-        if raw is None or len(raw) != expected:
-            got = "more" if raw is None else str(len(raw))
-            raise PointCloudFormatError(
-                CloudProblem.CORRUPT_COMPRESSION,
-                f"corrupt LZF stream: it does not decompress to the {expected} bytes "
-                f"the header declares (got {got})",
-                offset=stream_start,
-            )
+    raw = _lzf_decompress(data[stream_start:], expected, stream_start)
     starts: dict[str, int] = {}
     position = 0
     for field in stored:
