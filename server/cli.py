@@ -3,6 +3,11 @@
     db upgrade                  migrate the database to the newest schema
     db import DATASET_DIR       load a Robobarista-format dataset
     db export OUT_DIR           write the database back as a Robobarista-format dataset
+    admin create NAME [--role owner|labeller] [--password-stdin]
+                                a new admin account (password from a prompt or stdin)
+    admin set-password NAME [--password-stdin]
+                                change an admin's password
+    admin list                  the admin accounts, one JSON object a line
     invite STUDY                print the code of a plain invite link for STUDY
     openapi [OUT]               write the OpenAPI schema as JSON (stdout by default)
     serve [--demo]              upgrade, create the first admin, (import the demo data,)
@@ -21,6 +26,7 @@ import sys
 from collections.abc import Sequence
 from contextlib import AbstractContextManager
 from pathlib import Path
+from typing import get_args
 
 from sqlalchemy import Engine
 from sqlalchemy.orm import Session
@@ -28,6 +34,7 @@ from sqlalchemy.orm import Session
 from robobarista_core.errors import RobobaristaError
 from server.config import Settings
 from server.errors import ServiceError
+from server.schemas import AdminRole
 
 
 def _alembic_upgrade(settings: Settings) -> None:
@@ -101,6 +108,46 @@ def _import_demo_if_empty(settings: Settings) -> bool:
         engine.dispose()
 
 
+def _read_password(args: argparse.Namespace) -> str:
+    """The new password: one line of stdin (``--password-stdin``), else asked twice."""
+    if args.password_stdin:
+        password = sys.stdin.readline().rstrip("\r\n")
+    else:
+        import getpass
+
+        password = getpass.getpass("New password: ")
+        if getpass.getpass("Repeat it: ") != password:
+            raise ValueError("the two passwords differ")
+    if not password:
+        raise ValueError("no password given")
+    return password
+
+
+def cmd_admin(settings: Settings, args: argparse.Namespace) -> None:
+    from server.services import admins
+
+    _alembic_upgrade(settings)
+    engine, scope = _session(settings)
+    try:
+        with scope as db:
+            if args.admin_command == "list":
+                for admin in admins.list_admins(db=db):
+                    print(json.dumps({"username": admin.username, "role": admin.role,
+                                      "active": admin.active}))  # fmt: skip
+                return
+            password = _read_password(args)
+            if args.admin_command == "create":
+                admin = admins.create_admin(
+                    db=db, username=args.name, password=password, role=args.role
+                )
+                print(f"created {admin.role} {admin.username!r}")
+            else:
+                admin = admins.set_password(db=db, username=args.name, password=password)
+                print(f"password of {admin.username!r} changed")
+    finally:
+        engine.dispose()
+
+
 def cmd_openapi(out: Path | None) -> None:
     from server.main import create_app
 
@@ -123,7 +170,8 @@ def cmd_serve(settings: Settings, *, host: str, port: int, demo: bool) -> None:
     engine, scope = _session(settings)
     try:
         with scope as db:
-            ensure_first_admin(db=db, settings=settings)
+            first = ensure_first_admin(db=db, settings=settings)
+            admin_name = first.admin.username
     finally:
         engine.dispose()
     if demo:
@@ -132,6 +180,13 @@ def cmd_serve(settings: Settings, *, host: str, port: int, demo: bool) -> None:
     base = f"http://{host}:{port}"
     print(f"Robobarista at {base}/?invite={invite}")
     print(f"  the worker's entry link above (a plain invite; study 'demo'); API docs {base}/docs")
+    if first.new_password is not None:
+        print(f"  admin {admin_name!r} created with the password {first.new_password}")
+        print(
+            f"  (shown only this once; change it with: robobarista admin set-password {admin_name})"
+        )
+    elif first.created:
+        print(f"  admin {admin_name!r} created with ROBOBARISTA_FIRST_ADMIN_PASSWORD")
     if not (settings.webapp_dir / "index.html").is_file():
         print(f"  the editor is not built ({settings.webapp_dir}): run ./scripts/start")
     app = create_app(settings)
@@ -152,6 +207,8 @@ def _handle(args: argparse.Namespace) -> int:
             print(json.dumps(cmd_db_import(settings, args.dataset_dir)))
         elif args.command == "db" and args.db_command == "export":
             print(json.dumps(cmd_db_export(settings, args.out_dir, overwrite=args.overwrite)))
+        elif args.command == "admin":
+            cmd_admin(settings, args)
         elif args.command == "invite":
             from server.security import make_invite
 
@@ -185,6 +242,19 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     exp = db_sub.add_parser("export", help="write the database as a Robobarista-format dataset")
     exp.add_argument("out_dir", type=Path)
     exp.add_argument("--overwrite", action="store_true")
+    admin = sub.add_parser("admin", help="admin accounts: create, set-password, list")
+    admin.set_defaults(handler=_handle)
+    admin_sub = admin.add_subparsers(dest="admin_command", required=True, metavar="ADMIN_COMMAND")
+    create = admin_sub.add_parser("create", help="a new admin account")
+    create.add_argument("name")
+    create.add_argument("--role", choices=get_args(AdminRole), default="owner")
+    set_password = admin_sub.add_parser("set-password", help="change an admin's password")
+    set_password.add_argument("name")
+    for command in (create, set_password):
+        command.add_argument(
+            "--password-stdin", action="store_true", help="read the password from stdin"
+        )
+    admin_sub.add_parser("list", help="the admin accounts")
     invite = sub.add_parser("invite", help="print the code of a plain invite link")
     invite.add_argument("study")
     invite.set_defaults(handler=_handle)

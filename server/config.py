@@ -38,7 +38,9 @@ class Settings(BaseSettings):
     max_concurrent_requests: int = Field(default=8, ge=1, le=39)
     secret_key: SecretStr = SecretStr(DEFAULT_SECRET)
     first_admin_username: str = "admin"
-    first_admin_password: SecretStr = SecretStr(DEFAULT_SECRET)
+    #: The first admin's password, used only when that account is created; without it
+    #: the password is random and printed once by ``serve``.
+    first_admin_password: SecretStr | None = None
     cors_origins: list[str] = Field(default_factory=list)
     webapp_dir: Path = Field(
         default=Path(__file__).resolve().parents[1] / "webapp" / "dist",
@@ -90,13 +92,12 @@ class Settings(BaseSettings):
     def _refuse_default_secrets(self) -> Settings:
         if self.environment == "development":
             return self
-        for name in ("secret_key", "first_admin_password"):
-            if getattr(self, name).get_secret_value() == DEFAULT_SECRET:
-                raise ValueError(
-                    f"{name} is the default {DEFAULT_SECRET!r}; set ROBOBARISTA_{name.upper()} "
-                    f"to a secret value (allowed only when environment is 'development', "
-                    f"not {self.environment!r})"
-                )
+        if self.secret_key.get_secret_value() == DEFAULT_SECRET:
+            raise ValueError(
+                f"secret_key is the default {DEFAULT_SECRET!r}; set ROBOBARISTA_SECRET_KEY "
+                f"to a secret value (allowed only when environment is 'development', "
+                f"not {self.environment!r})"
+            )
         if len(self.secret_key.get_secret_value()) < 16:
             raise ValueError("ROBOBARISTA_SECRET_KEY must be at least 16 characters")
         return self

@@ -162,11 +162,35 @@ class Worker(Timestamped, Base):
 
 
 class Admin(Timestamped, Base):
+    """An admin account. ``role``: "owner" (everything) or "labeller" (scenes, parts,
+    manuals, expert demonstrations; no studies, exports, accounts or reviews)."""
+
     __tablename__ = "admins"
     id: Mapped[int] = mapped_column(primary_key=True)
     username: Mapped[str] = mapped_column(String(100), unique=True)
     password_hash: Mapped[str] = mapped_column(String(200))
     active: Mapped[bool] = mapped_column(Boolean, default=True)
+    role: Mapped[str] = mapped_column(String(20), default="owner", server_default="owner")
+
+
+class AuditEntry(Base):
+    """One write by an admin (or by a command, ``admin_id`` None): who, what, when.
+
+    ``action`` is a dotted verb (``admin.create``, ``model.promote``); ``target`` names
+    the row (``admin:3``); ``before`` / ``after`` hold the ids or values that changed.
+    """
+
+    __tablename__ = "audit_log"
+    id: Mapped[int] = mapped_column(primary_key=True)
+    created_at: Mapped[dt.datetime] = mapped_column(
+        DateTime(timezone=True), default=utcnow, server_default=func.now(), index=True
+    )
+    admin_id: Mapped[int | None] = mapped_column(ForeignKey("admins.id"), index=True)
+    actor: Mapped[str] = mapped_column(String(100))
+    action: Mapped[str] = mapped_column(String(100))
+    target: Mapped[str] = mapped_column(String(200))
+    before: Mapped[dict[str, Any] | None] = mapped_column(JSON)
+    after: Mapped[dict[str, Any] | None] = mapped_column(JSON)
 
 
 class WorkSession(Timestamped, Base):
@@ -249,6 +273,12 @@ class CrowdDemonstration(Timestamped, Base):
     edit_count: Mapped[int | None]
     stats: Mapped[dict[str, Any]] = mapped_column(default=dict)
     extra: Mapped[dict[str, Any]] = mapped_column(default=dict)
+    #: "accepted" (the default: used for training, consensus and export) or "rejected"
+    #: (kept, but left out unless asked for), with the reviewer's reason.
+    review: Mapped[str] = mapped_column(String(20), default="accepted", server_default="accepted")
+    review_reason: Mapped[str | None] = mapped_column(Text)
+    reviewed_by: Mapped[int | None] = mapped_column(ForeignKey("admins.id"))
+    reviewed_at: Mapped[dt.datetime | None] = mapped_column(DateTime(timezone=True))
 
     object: Mapped[Object] = relationship()
     part: Mapped[Part] = relationship()

@@ -15,6 +15,8 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator
 ExternalId = Annotated[str, Field(min_length=1, max_length=100, pattern=r"^[A-Za-z0-9_.:\-]+$")]
 Finite = Annotated[float, Field(allow_inf_nan=False)]
 GripperName = Literal["open", "closed", "holding"]
+#: "owner": everything; "labeller": scenes, parts, manuals, expert demonstrations.
+AdminRole = Literal["owner", "labeller"]
 SeedCase = Literal["other_object_same_fold", "expert_same_object", "crowd_same_object", "default"]
 
 
@@ -211,6 +213,37 @@ class AdminLogin(Strict):
 class Token(BaseModel):
     access_token: str
     token_type: Literal["bearer"] = "bearer"
+
+
+class AdminPublic(BaseModel):
+    id: int
+    username: str
+    role: AdminRole
+    active: bool
+    created_at: dt.datetime
+
+
+class AdminsPublic(BaseModel):
+    data: list[AdminPublic]
+    count: int
+
+
+class AuditEntryPublic(BaseModel):
+    """One write: who (``actor``; ``admin_id`` None for the command line), what, when."""
+
+    id: int
+    created_at: dt.datetime
+    admin_id: int | None
+    actor: str
+    action: str
+    target: str
+    before: dict[str, Any] | None
+    after: dict[str, Any] | None
+
+
+class AuditPublic(BaseModel):
+    data: list[AuditEntryPublic]
+    count: int = Field(description="matching entries in all (not only this page)")
 
 
 class TaskProgress(BaseModel):

@@ -78,5 +78,14 @@ def get_admin(db: SessionDep, settings: SettingsDep, creds: Credentials) -> mode
     return admin
 
 
+def get_owner(admin: Annotated[models.Admin, Depends(get_admin)]) -> models.Admin:
+    if admin.role != "owner":
+        raise HTTPException(status_code=status.HTTP_403_FORBIDDEN, detail="owners only")
+    return admin
+
+
 CurrentWorker = Annotated[models.Worker, Depends(get_current_worker)]
+#: Any active admin (owner or labeller).
 AdminUser = Annotated[models.Admin, Depends(get_admin)]
+#: An active admin with the owner role (studies, exports, accounts, reviews, models).
+OwnerUser = Annotated[models.Admin, Depends(get_owner)]

@@ -1,29 +1,121 @@
-"""Admin accounts (Argon2 password hashes) and the dashboard's progress view."""
+"""Admin accounts (roles, Argon2 password hashes) and the dashboard's progress view."""
 
 from __future__ import annotations
+
+import re
+import secrets
+from dataclasses import dataclass
+from typing import get_args
 
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
 from server import models, schemas
 from server.config import Settings
+from server.errors import ConflictError, FieldError, InvalidInputError, NotFoundError
 from server.security import hash_password, verify_password
+from server.services import audit
 from server.services.sessions import utcnow
 
+ROLES: tuple[str, ...] = get_args(schemas.AdminRole)
+#: The shortest password an account may have (in every environment).
+MIN_PASSWORD_LENGTH = 12
+USERNAME = re.compile(r"^[A-Za-z0-9_.@\-]{1,100}$")
 
-def ensure_first_admin(*, db: Session, settings: Settings) -> models.Admin:
-    """The admin named in the settings, created with its password if missing. Commits."""
-    admin = db.scalar(
-        select(models.Admin).where(models.Admin.username == settings.first_admin_username)
-    )
-    if admin is None:
-        admin = models.Admin(
-            username=settings.first_admin_username,
-            password_hash=hash_password(settings.first_admin_password.get_secret_value()),
+
+def _check_password(password: str) -> None:
+    if len(password) < MIN_PASSWORD_LENGTH:
+        raise InvalidInputError(
+            [
+                FieldError(
+                    ("password",),
+                    f"must be at least {MIN_PASSWORD_LENGTH} characters (got {len(password)})",
+                )
+            ]
         )
-        db.add(admin)
-        db.commit()
+
+
+def get_admin_by_name(*, db: Session, username: str) -> models.Admin:
+    admin = db.scalar(select(models.Admin).where(models.Admin.username == username))
+    if admin is None:
+        raise NotFoundError(f"no admin named {username!r}")
     return admin
+
+
+def create_admin(
+    *,
+    db: Session,
+    username: str,
+    password: str,
+    role: str = "owner",
+    actor: models.Admin | None = None,
+) -> models.Admin:
+    """A new active account (commits); the name must be free, the password long enough."""
+    errors = []
+    if not USERNAME.match(username):
+        errors.append(FieldError(("username",), "1-100 letters, digits, '_', '.', '@' or '-'"))
+    if role not in ROLES:
+        errors.append(FieldError(("role",), f"must be one of {', '.join(ROLES)}"))
+    if errors:
+        raise InvalidInputError(errors)
+    _check_password(password)
+    if db.scalar(select(models.Admin.id).where(models.Admin.username == username)) is not None:
+        raise ConflictError(f"an admin named {username!r} exists already")
+    admin = models.Admin(username=username, password_hash=hash_password(password), role=role)
+    db.add(admin)
+    db.flush()
+    audit.record(
+        db=db,
+        admin=actor,
+        action="admin.create",
+        target=f"admin:{admin.id}",
+        after={"username": username, "role": role},
+    )
+    db.commit()
+    return admin
+
+
+def set_password(
+    *, db: Session, username: str, password: str, actor: models.Admin | None = None
+) -> models.Admin:
+    """Replace an account's password (commits); the old one stops working at once."""
+    admin = get_admin_by_name(db=db, username=username)
+    _check_password(password)
+    admin.password_hash = hash_password(password)
+    audit.record(db=db, admin=actor, action="admin.set_password", target=f"admin:{admin.id}")
+    db.commit()
+    return admin
+
+
+def list_admins(*, db: Session) -> list[models.Admin]:
+    return list(db.scalars(select(models.Admin).order_by(models.Admin.id)))
+
+
+@dataclass(frozen=True)
+class FirstAdmin:
+    """The first admin after start-up; ``new_password`` is set only when it was just
+    created with a random password (to be shown once, then never again)."""
+
+    admin: models.Admin
+    created: bool
+    new_password: str | None
+
+
+def ensure_first_admin(*, db: Session, settings: Settings) -> FirstAdmin:
+    """The admin named in the settings, created if missing (commits).
+
+    ``first_admin_password`` applies only at creation; without one the password is
+    random. An existing account is never changed: ``robobarista admin set-password``
+    changes a password.
+    """
+    username = settings.first_admin_username
+    admin = db.scalar(select(models.Admin).where(models.Admin.username == username))
+    if admin is not None:
+        return FirstAdmin(admin, created=False, new_password=None)
+    given = settings.first_admin_password
+    password = given.get_secret_value() if given is not None else secrets.token_urlsafe(15)
+    admin = create_admin(db=db, username=username, password=password, role="owner")
+    return FirstAdmin(admin, created=True, new_password=None if given is not None else password)
 
 
 def authenticate(*, db: Session, username: str, password: str) -> models.Admin | None:

@@ -1,35 +1,66 @@
-"""Admin API: every admin route refuses anonymous callers and worker tokens (route by
-route, from the app's OpenAPI schema); login; dashboard views; exports."""
+"""Admin API: every admin route refuses anonymous callers and worker tokens, and
+labellers where it is the owner's (route by route, from the app's routes); login;
+dashboard views; exports."""
 
 from __future__ import annotations
 
 import io
 import tempfile
 import zipfile
+from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import Any
 
 import pytest
+from fastapi import APIRouter
+from fastapi.dependencies.models import Dependant
+from fastapi.routing import APIRoute
 from fastapi.testclient import TestClient
 from sqlalchemy.orm import Session
 
 from robobarista_core.dataset.format import read_dataset
 from robobarista_core.dataset.model import Dataset
+from server.api.deps import get_owner
+from server.api.main import api_router
 from server.config import Settings
-from server.main import create_app
-from server.services.admins import ensure_first_admin
+from server.main import API_PREFIX, create_app
+from server.services.admins import create_admin, ensure_first_admin
 from tests.server.helpers import demonstration_body, enter, invite_entry
 
 
-def _admin_routes() -> list[tuple[str, str]]:
-    """(method, path) of every admin operation in the app's OpenAPI schema."""
+def _api_routes(router: APIRouter) -> Iterator[APIRoute]:
+    """Every APIRoute under ``router``, through the routers it includes."""
+    for route in router.routes:
+        included = getattr(route, "original_router", None)
+        if isinstance(included, APIRouter):
+            yield from _api_routes(included)
+        elif isinstance(route, APIRoute):
+            yield route
+
+
+def _needs(dependant: Dependant, call: Callable[..., Any]) -> bool:
+    """Whether ``call`` is among a route's dependencies, however deep."""
+    return any(d.call is call or _needs(d, call) for d in dependant.dependencies)
+
+
+def _admin_routes() -> list[tuple[str, str, bool]]:
+    """(method, path, owners only) of every admin operation of the app."""
+    routes = sorted(
+        (method, API_PREFIX + route.path, _needs(route.dependant, get_owner))
+        for route in _api_routes(api_router)
+        if route.path.startswith("/admin") and route.path != "/admin/login"
+        for method in route.methods or ()
+    )
     with tempfile.TemporaryDirectory() as tmp:
         schema = create_app(Settings(environment="development", data_dir=Path(tmp))).openapi()
-    return sorted(
+    documented = {
         (method.upper(), path)
         for path, operations in schema["paths"].items()
-        if path.startswith("/api/v1/admin") and path != "/api/v1/admin/login"
+        if path.startswith(f"{API_PREFIX}/admin") and path != f"{API_PREFIX}/admin/login"
         for method in operations
-    )
+    }
+    assert {(m, p) for m, p, _ in routes} == documented, "the route walk missed some routes"
+    return routes
 
 
 ADMIN_ROUTES = _admin_routes()
@@ -39,29 +70,49 @@ def _concrete(path: str) -> str:
     return path.replace("{object_id}", "1").replace("{scene_id}", "1")
 
 
-@pytest.fixture
-def admin_headers(client: TestClient, db: Session, settings: Settings) -> dict[str, str]:
-    ensure_first_admin(db=db, settings=settings)
-    response = client.post(
-        "/api/v1/admin/login",
-        json={"username": "admin", "password": settings.first_admin_password.get_secret_value()},
-    )
+def _login(client: TestClient, username: str, password: str) -> dict[str, str]:
+    response = client.post("/api/v1/admin/login", json={"username": username, "password": password})
     assert response.status_code == 200, response.text
     return {"Authorization": f"Bearer {response.json()['access_token']}"}
 
 
+@pytest.fixture
+def admin_headers(client: TestClient, db: Session, settings: Settings) -> dict[str, str]:
+    ensure_first_admin(db=db, settings=settings)
+    assert settings.first_admin_password is not None
+    return _login(client, "admin", settings.first_admin_password.get_secret_value())
+
+
+@pytest.fixture
+def labeller_headers(client: TestClient, db: Session) -> dict[str, str]:
+    create_admin(db=db, username="lab", password="labeller-password", role="labeller")
+    return _login(client, "lab", "labeller-password")
+
+
 def test_admin_routes_are_listed() -> None:
-    assert len(ADMIN_ROUTES) >= 6
+    assert len(ADMIN_ROUTES) >= 8
+    owners_only = {path for _, path, owner in ADMIN_ROUTES if owner}
+    # Exports, accounts and the audit log are the owner's (issue 11's role table).
+    assert {
+        "/api/v1/admin/export/robobarista.zip",
+        "/api/v1/admin/export/demonstrations",
+        "/api/v1/admin/admins",
+        "/api/v1/admin/audit",
+    } <= owners_only
+    assert "/api/v1/admin/objects" not in owners_only
 
 
-@pytest.mark.parametrize(("method", "path"), ADMIN_ROUTES)
-def test_admin_route_refuses_anonymous_and_workers(
+@pytest.mark.parametrize(("method", "path", "owners_only"), ADMIN_ROUTES)
+def test_admin_route_role_matrix(
     method: str,
     path: str,
+    owners_only: bool,
     client: TestClient,
     settings: Settings,
     admin_headers: dict[str, str],
+    labeller_headers: dict[str, str],
 ) -> None:
+    """No token 401; worker or forged token 403; labeller 403 on owner routes; owner 200."""
     url = _concrete(path)
     anonymous = client.request(method, url)
     assert anonymous.status_code == 401, anonymous.text
@@ -70,8 +121,13 @@ def test_admin_route_refuses_anonymous_and_workers(
     assert as_worker.status_code == 403 and "admins only" in as_worker.text
     forged = client.request(method, url, headers={"Authorization": "Bearer forged.token"})
     assert forged.status_code == 403
-    as_admin = client.request(method, url, headers=admin_headers)
-    assert as_admin.status_code == 200, as_admin.text
+    as_labeller = client.request(method, url, headers=labeller_headers)
+    if owners_only:
+        assert as_labeller.status_code == 403 and "owners only" in as_labeller.text
+    else:
+        assert as_labeller.status_code == 200, as_labeller.text
+    as_owner = client.request(method, url, headers=admin_headers)
+    assert as_owner.status_code == 200, as_owner.text
 
 
 def test_admin_login_wrong_password_is_401(

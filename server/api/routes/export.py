@@ -9,7 +9,7 @@ from fastapi import APIRouter, Query, Response
 
 from robobarista_core.dataset.format import write_dataset
 from server import schemas
-from server.api.deps import AdminUser, BlobsDep, SessionDep
+from server.api.deps import BlobsDep, OwnerUser, SessionDep
 from server.services import catalog
 from server.services.datasets import export_dataset
 
@@ -21,7 +21,7 @@ ObjectName = Annotated[str, Query(min_length=1, max_length=100, pattern=r"^[A-Za
 @router.get("/demonstrations")
 def export_demonstrations(
     db: SessionDep,
-    _admin: AdminUser,
+    _owner: OwnerUser,
     source: Literal["crowd", "expert"] = "crowd",
     fold: Annotated[int | None, Query(ge=1, le=1000)] = None,
     object: ObjectName | None = None,
@@ -54,7 +54,7 @@ def export_demonstrations(
         }
     },
 )
-def export_zip(db: SessionDep, blobs: BlobsDep, _admin: AdminUser) -> Response:
+def export_zip(db: SessionDep, blobs: BlobsDep, _owner: OwnerUser) -> Response:
     dataset = export_dataset(db=db, blobs=blobs)
     buffer = io.BytesIO()
     with tempfile.TemporaryDirectory(prefix="robobarista-export-") as tmp:

@@ -4,6 +4,44 @@
  */
 
 export interface paths {
+    "/api/v1/admin/admins": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /** Read Admins */
+        get: operations["read_admins_api_v1_admin_admins_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/admin/audit": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Read Audit
+         * @description Every write, newest first; ``action`` is exact (``admin.create``) or a prefix
+         *     ending in a dot (``admin.``).
+         */
+        get: operations["read_audit_api_v1_admin_audit_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/v1/admin/export/demonstrations": {
         parameters: {
             query?: never;
@@ -69,6 +107,26 @@ export interface paths {
         put?: never;
         /** Login */
         post: operations["login_api_v1_admin_login_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/admin/me": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Read Me
+         * @description The logged-in admin: name and role (the dashboard shows what the role allows).
+         */
+        get: operations["read_me_api_v1_admin_me_get"];
+        put?: never;
+        post?: never;
         delete?: never;
         options?: never;
         head?: never;
@@ -316,6 +374,32 @@ export interface components {
             /** Username */
             username: string;
         };
+        /** AdminPublic */
+        AdminPublic: {
+            /** Active */
+            active: boolean;
+            /**
+             * Created At
+             * Format: date-time
+             */
+            created_at: string;
+            /** Id */
+            id: number;
+            /**
+             * Role
+             * @enum {string}
+             */
+            role: "owner" | "labeller";
+            /** Username */
+            username: string;
+        };
+        /** AdminsPublic */
+        AdminsPublic: {
+            /** Count */
+            count: number;
+            /** Data */
+            data: components["schemas"]["AdminPublic"][];
+        };
         /** AssignmentPayload */
         AssignmentPayload: {
             /** Id */
@@ -358,6 +442,45 @@ export interface components {
              * @enum {string}
              */
             status: "open" | "submitted";
+        };
+        /**
+         * AuditEntryPublic
+         * @description One write: who (``actor``; ``admin_id`` None for the command line), what, when.
+         */
+        AuditEntryPublic: {
+            /** Action */
+            action: string;
+            /** Actor */
+            actor: string;
+            /** Admin Id */
+            admin_id: number | null;
+            /** After */
+            after: {
+                [key: string]: unknown;
+            } | null;
+            /** Before */
+            before: {
+                [key: string]: unknown;
+            } | null;
+            /**
+             * Created At
+             * Format: date-time
+             */
+            created_at: string;
+            /** Id */
+            id: number;
+            /** Target */
+            target: string;
+        };
+        /** AuditPublic */
+        AuditPublic: {
+            /**
+             * Count
+             * @description matching entries in all (not only this page)
+             */
+            count: number;
+            /** Data */
+            data: components["schemas"]["AuditEntryPublic"][];
         };
         /** CompletionPublic */
         CompletionPublic: {
@@ -842,6 +965,59 @@ export interface components {
 }
 export type $defs = Record<string, never>;
 export interface operations {
+    read_admins_api_v1_admin_admins_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["AdminsPublic"];
+                };
+            };
+        };
+    };
+    read_audit_api_v1_admin_audit_get: {
+        parameters: {
+            query?: {
+                action?: string | null;
+                skip?: number;
+                limit?: number;
+            };
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["AuditPublic"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
     export_demonstrations_api_v1_admin_export_demonstrations_get: {
         parameters: {
             query?: {
@@ -948,6 +1124,26 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    read_me_api_v1_admin_me_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["AdminPublic"];
                 };
             };
         };
