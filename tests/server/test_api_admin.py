@@ -66,8 +66,21 @@ def _admin_routes() -> list[tuple[str, str, bool]]:
 ADMIN_ROUTES = _admin_routes()
 
 
+#: A request that an allowed admin can make successfully, for every admin route that a
+#: bare GET of ``_concrete(path)`` would not satisfy: (method, path) → (url, JSON body).
+#: A new write route must add its sample here (the matrix test fails without one).
+SAMPLES: dict[tuple[str, str], tuple[str, Any]] = {}
+
+
 def _concrete(path: str) -> str:
     return path.replace("{object_id}", "1").replace("{scene_id}", "1")
+
+
+def _sample(method: str, path: str) -> tuple[str, Any]:
+    if (method, path) in SAMPLES:
+        return SAMPLES[method, path]
+    assert method == "GET", f"{method} {path} needs a sample request in SAMPLES"
+    return _concrete(path), None
 
 
 def _login(client: TestClient, username: str, password: str) -> dict[str, str]:
@@ -113,21 +126,23 @@ def test_admin_route_role_matrix(
     labeller_headers: dict[str, str],
 ) -> None:
     """No token 401; worker or forged token 403; labeller 403 on owner routes; owner 200."""
-    url = _concrete(path)
-    anonymous = client.request(method, url)
+    url, body = _sample(method, path)
+    anonymous = client.request(method, url, json=body)
     assert anonymous.status_code == 401, anonymous.text
     worker_headers, _ = enter(client, invite_entry(settings))
-    as_worker = client.request(method, url, headers=worker_headers)
+    as_worker = client.request(method, url, json=body, headers=worker_headers)
     assert as_worker.status_code == 403 and "admins only" in as_worker.text
-    forged = client.request(method, url, headers={"Authorization": "Bearer forged.token"})
+    forged = client.request(
+        method, url, json=body, headers={"Authorization": "Bearer forged.token"}
+    )
     assert forged.status_code == 403
-    as_labeller = client.request(method, url, headers=labeller_headers)
+    as_labeller = client.request(method, url, json=body, headers=labeller_headers)
     if owners_only:
         assert as_labeller.status_code == 403 and "owners only" in as_labeller.text
     else:
-        assert as_labeller.status_code == 200, as_labeller.text
-    as_owner = client.request(method, url, headers=admin_headers)
-    assert as_owner.status_code == 200, as_owner.text
+        assert as_labeller.status_code in (200, 201, 204), as_labeller.text
+    as_owner = client.request(method, url, json=body, headers=admin_headers)
+    assert as_owner.status_code in (200, 201, 204), as_owner.text
 
 
 def test_admin_login_wrong_password_is_401(
