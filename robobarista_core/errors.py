@@ -7,6 +7,7 @@ Every error says what is wrong and where, so that a person can fix the input:
     ├── DatasetFormatError     a file of a Robobarista-format dataset is malformed
     ├── PointCloudFormatError  a scene point-cloud file (PLY, PCD, XYZRGB text) is malformed
     │                          or over a size limit; ``problem`` says which kind (CloudProblem)
+    ├── SegmentationError      a scene cannot be segmented (no plane, too few points)
     └── ConfigError            a configuration value is out of its range
 """
 
@@ -40,6 +41,10 @@ class DatasetFormatError(RobobaristaError, ValueError):
         self.reason = message
         where = f"{self.path}:{line}" if line is not None else str(self.path)
         super().__init__(f"{where}: {message}")
+
+
+class SegmentationError(RobobaristaError, ValueError):
+    """A scene cannot be segmented: too few or non-finite points, no support plane found."""
 
 
 class CloudProblem(StrEnum):
