@@ -1222,7 +1222,8 @@ def encode_cloud(
     ``float64``); text is written with the shortest decimals that read back exactly.
     ``pcd_colour_field`` and ``pcd_colour_type``: PCD colour as ``rgb`` (0x00RRGGBB) or
     ``rgba`` (0xFFRRGGBB), in the bits of a float32 (``F``, as PCL's binary files) or as a
-    uint32 (``U``; PCL's ascii files). ``text_header``: a first line ``x,y,z[,r,g,b]``.
+    uint32 (``U``); ascii PCD always writes a uint32, as PCL does (the float of an opaque
+    ``rgba`` is a NaN, which text cannot carry). ``text_header``: a first line ``x,y,z[,r,g,b]``.
     """
     xyz = np.asarray(points, dtype=np.float64)
     if xyz.ndim != 2 or xyz.shape[1] != 3:
@@ -1353,6 +1354,8 @@ def _encode_pcd(
     size = 4 if precision == "float32" else 8
     coordinate = f"<f{size}"
     names, sizes, types = ["x", "y", "z"], [size] * 3, ["F"] * 3
+    if fmt is CloudFormat.PCD_ASCII:
+        colour_type = "U"  # as PCL: text cannot carry a float whose bits are a NaN (alpha 0xFF)
     packed = None
     if rgb is not None:
         alpha = np.uint32(0xFF000000) if colour_field == "rgba" else np.uint32(0)
@@ -1385,12 +1388,8 @@ def _encode_pcd(
         columns: list[NDArray[np.generic]] = [values[:, i] for i in range(3)]
         formats = [_DECIMALS[precision]] * 3
         if packed is not None:
-            if colour_type == "F":
-                columns.append(packed.view(np.float32))
-                formats.append(_DECIMALS["float32"])
-            else:
-                columns.append(packed)
-                formats.append("%d")
+            columns.append(packed)
+            formats.append("%d")
         return head + _text_rows(columns, formats).encode("ascii")
     colour_dtype = "<f4" if colour_type == "F" else "<u4"
     if fmt is CloudFormat.PCD_BINARY:

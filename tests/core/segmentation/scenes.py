@@ -17,6 +17,7 @@ Both are deterministic for a given seed.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -163,7 +164,7 @@ class KinectFrame:
         return np.asarray(np.isfinite(self.points).all(axis=1), dtype=np.bool_)
 
 
-def _mesh(prim: Primitive):  # type: ignore[no-untyped-def]
+def _mesh(prim: Primitive) -> Any:
     import open3d as o3d
 
     if isinstance(prim, Box):
@@ -214,7 +215,7 @@ def kinect_frame(
     ).reshape(-1, 3)
     pose = look_at(np.array(eye), np.array(target))
     rays = np.hstack([np.tile(pose[:3, 3], (len(directions), 1)), directions @ pose[:3, :3].T])
-    hits = raycaster.cast_rays(o3d.core.Tensor(rays.astype(np.float32)))
+    hits = raycaster.cast_rays(o3d.core.Tensor.from_numpy(rays.astype(np.float32)))
     t = hits["t_hit"].numpy().astype(np.float64)  # along the ray; its z in the camera is t
     ids = hits["geometry_ids"].numpy().astype(np.int64)
     normals = hits["primitive_normals"].numpy().astype(np.float64)
