@@ -47,6 +47,11 @@ def float32_cloud(n: int, seed: int = 0, invalid: float = 0.0):
     return xyz, rgb
 
 
+def colours_of(cloud: ScannedCloud):
+    assert cloud.colours is not None
+    return cloud.colours
+
+
 def valid_rows(xyz):
     return np.isfinite(xyz).all(axis=1)
 
@@ -110,7 +115,7 @@ def test_organized_kinect_frame_keeps_shape_pixels_and_drops_nan(fmt):
     assert cloud.pixel_indices is not None
     assert np.array_equal(cloud.pixel_indices, np.flatnonzero(~holes))
     assert np.array_equal(cloud.points, xyz[~holes])
-    assert np.array_equal(cloud.colours, rgb[~holes])
+    assert np.array_equal(colours_of(cloud), rgb[~holes])
 
 
 def test_unorganized_clouds_have_no_shape_or_pixels():
@@ -139,7 +144,7 @@ def test_pcd_packed_colour_variants(fmt, field, kind):
     assert f"FIELDS x y z {field}\n".encode() in data
     written = "U" if fmt is CloudFormat.PCD_ASCII else kind  # PCL's ascii: always a uint32
     assert f"TYPE F F F {written}\n".encode() in data
-    assert np.array_equal(read_cloud(data).colours, rgb)
+    assert np.array_equal(colours_of(read_cloud(data)), rgb)
 
 
 def test_pcd_ascii_float_rgb_holds_the_colour_in_its_bits():
@@ -147,7 +152,7 @@ def test_pcd_ascii_float_rgb_holds_the_colour_in_its_bits():
     floats = packed.view(np.float32)
     body = f"0 0 0 {floats[0]:.9g}\n1 1 1 {floats[1]:.9g}\n".encode()
     data = _pcd("x y z rgb", "4 4 4 4", "F F F F", "1 1 1 1", 2, "ascii", body)
-    assert read_cloud(data).colours.tolist() == [[255, 128, 1], [1, 2, 3]]
+    assert colours_of(read_cloud(data)).tolist() == [[255, 128, 1], [1, 2, 3]]
 
 
 def _pcd(fields: str, size: str, type_: str, count: str, n: int, data: str, body: bytes) -> bytes:
@@ -189,7 +194,7 @@ def test_pcd_binary_skips_padding_and_other_fields():
     records["normal"], records["rgb"], records["ring"] = normals, packed, ring
     cloud = read_cloud(_pcd(*FIELDS, 3, "binary", records.tobytes()))
     assert np.array_equal(cloud.points, xyz)
-    assert np.array_equal(cloud.colours, rgb)
+    assert np.array_equal(colours_of(cloud), rgb)
 
 
 def test_pcd_binary_compressed_fields_column_wise_without_padding():
@@ -202,7 +207,7 @@ def test_pcd_binary_compressed_fields_column_wise_without_padding():
     body = struct.pack("<II", len(stream), len(raw)) + stream
     cloud = read_cloud(_pcd(*FIELDS, 3, "binary_compressed", body))
     assert np.array_equal(cloud.points, xyz)
-    assert np.array_equal(cloud.colours, rgb)
+    assert np.array_equal(colours_of(cloud), rgb)
 
 
 def test_pcd_ascii_skips_padding_and_other_fields():
@@ -215,7 +220,7 @@ def test_pcd_ascii_skips_padding_and_other_fields():
     fields, sizes, _, counts = FIELDS
     cloud = read_cloud(_pcd(fields, sizes, "F F F U F U U", counts, 3, "ascii", body))
     assert np.array_equal(cloud.points, xyz)
-    assert np.array_equal(cloud.colours, rgb)
+    assert np.array_equal(colours_of(cloud), rgb)
 
 
 def test_pcd_ascii_nan_pixels_are_dropped():
@@ -223,7 +228,7 @@ def test_pcd_ascii_nan_pixels_are_dropped():
     cloud = read_cloud(_pcd("x y z rgb", "4 4 4 4", "F F F U", "1 1 1 1", 2, "ascii", body))
     assert cloud.dropped == 1
     assert cloud.points.tolist() == [[1.0, 2.0, 3.0]]
-    assert cloud.colours.tolist() == [[0, 0, 255]]
+    assert colours_of(cloud).tolist() == [[0, 0, 255]]
 
 
 def test_pcd_without_version_viewpoint_count_and_height():
@@ -249,7 +254,7 @@ def test_ply_ascii_ignores_other_properties_and_skips_faces():
     data = _ply("ascii", props, 3, body, "element face 2\nproperty list uchar int vertex_indices")
     cloud = read_cloud(data)
     assert cloud.points.tolist() == [[0, 0, 0], [1, 0, 0], [0, 1, 0]]
-    assert cloud.colours.tolist() == [[255, 0, 0], [0, 255, 0], [0, 0, 255]]
+    assert colours_of(cloud).tolist() == [[255, 0, 0], [0, 255, 0], [0, 0, 255]]
 
 
 @pytest.mark.parametrize("order", ["<", ">"])
@@ -296,7 +301,7 @@ def test_ply_float_colours_in_0_1(fmt):
     values = np.array([[0, 0, 0, 1.0, 0.5, 0.0], [1, 1, 1, 0.2, 0.0, 1.0]], dtype=np.float32)
     body = b"0 0 0 1 0.5 0\n1 1 1 0.2 0 1\n" if fmt == "ascii" else values.astype("<f4").tobytes()
     cloud = read_cloud(_ply(fmt, props, 2, body))
-    assert cloud.colours.tolist() == [[255, 128, 0], [51, 0, 255]]
+    assert colours_of(cloud).tolist() == [[255, 128, 0], [51, 0, 255]]
 
 
 @pytest.mark.parametrize(
@@ -326,7 +331,7 @@ def test_read_from_path_and_errors_name_the_file(tmp_path: Path):
     path = tmp_path / "scene.pcd"
     write_cloud(path, xyz, rgb, format=CloudFormat.PCD_BINARY_COMPRESSED)
     assert np.array_equal(read_cloud(path).points, xyz)
-    assert np.array_equal(read_cloud(str(path)).colours, rgb)
+    assert np.array_equal(colours_of(read_cloud(str(path))), rgb)
     path.write_bytes(path.read_bytes()[:-5])
     with pytest.raises(PointCloudFormatError, match=r"scene\.pcd: byte \d+: the LZF stream"):
         read_cloud(path)
@@ -661,13 +666,13 @@ def test_open3d_reads_the_same_valid_points_from_our_files(tmp_path: Path, fmt):
     path = tmp_path / f"cloud{suffix}"
     shape = (50, 40) if suffix == ".pcd" else None
     write_cloud(path, xyz, rgb, format=fmt, organized_shape=shape)
-    theirs = o3d.io.read_point_cloud(str(path), remove_nan_points=True, remove_infinite_points=True)
+    theirs = o3d.io.read_point_cloud(path, remove_nan_points=True, remove_infinite_points=True)
     ours = read_cloud(path)
     # open3d parses ascii decimals to double without rounding to the declared float
     tolerance = 1e-6 if fmt in (CloudFormat.PLY_ASCII, CloudFormat.PCD_ASCII) else 0.0
     assert len(theirs.points) == len(ours) == int(valid_rows(xyz).sum())
     np.testing.assert_allclose(np.asarray(theirs.points), ours.points, rtol=tolerance, atol=0)
-    np.testing.assert_array_equal(np.rint(np.asarray(theirs.colors) * 255), ours.colours)
+    np.testing.assert_array_equal(np.rint(np.asarray(theirs.colors) * 255), colours_of(ours))
 
 
 @pytest.mark.parametrize(
@@ -687,7 +692,7 @@ def test_we_read_the_files_open3d_writes(tmp_path: Path, suffix, ascii, compress
     cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(xyz))
     cloud.colors = o3d.utility.Vector3dVector(rgb / 255.0)
     path = tmp_path / f"open3d{suffix}"
-    assert o3d.io.write_point_cloud(str(path), cloud, write_ascii=ascii, compressed=compressed)
+    assert o3d.io.write_point_cloud(path, cloud, write_ascii=ascii, compressed=compressed)
     ours = read_cloud(path)
     expected_format = {
         (".pcd", False, True): CloudFormat.PCD_BINARY_COMPRESSED,
@@ -697,6 +702,6 @@ def test_we_read_the_files_open3d_writes(tmp_path: Path, suffix, ascii, compress
         (".ply", True, False): CloudFormat.PLY_ASCII,
     }[(suffix, ascii, compressed)]
     assert ours.format is expected_format
-    np.testing.assert_allclose(ours.points, np.asarray(o3d.io.read_point_cloud(str(path)).points))
+    np.testing.assert_allclose(ours.points, np.asarray(o3d.io.read_point_cloud(path).points))
     np.testing.assert_allclose(ours.points, xyz, atol=1e-5)  # open3d's ascii keeps ~6 decimals
-    np.testing.assert_array_equal(ours.colours, rgb)
+    np.testing.assert_array_equal(colours_of(ours), rgb)
