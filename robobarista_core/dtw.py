@@ -37,7 +37,7 @@ from dataclasses import dataclass
 
 import numba
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 from tqdm import tqdm
 
 from robobarista_core.config import DTWConfig
@@ -429,6 +429,28 @@ def dtw_mt_paired(
         )
     index = np.arange(len(pa), dtype=np.int64)
     return _run_in_chunks(pa, pb, np.column_stack([index, index]), config, False)
+
+
+def dtw_mt_pairs(
+    a: Sequence[Trajectory] | PackedTrajectories,
+    b: Sequence[Trajectory] | PackedTrajectories,
+    pairs: ArrayLike,
+    config: DTWConfig | None = None,
+) -> FloatArray:
+    """DTW-MT of ``a[i]`` and ``b[j]`` for each row (i, j) of ``pairs`` (P, 2): (P,).
+
+    One compiled call for any set of pairs (the within-task pairs of many tasks at once,
+    say), on every core. ``a`` and ``b`` may be the same packed set.
+    """
+    config = config or DTWConfig()
+    pa = a if isinstance(a, PackedTrajectories) else pack(a, config)
+    pb = pa if b is a else (b if isinstance(b, PackedTrajectories) else pack(b, config))
+    index = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+    if len(index) and (
+        index.min() < 0 or index[:, 0].max() >= len(pa) or index[:, 1].max() >= len(pb)
+    ):
+        raise ValueError(f"pairs index outside a ({len(pa)}) or b ({len(pb)})")
+    return _run_in_chunks(pa, pb, index, config, False)
 
 
 def consensus_index(distances: FloatArray) -> int:

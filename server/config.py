@@ -67,6 +67,14 @@ class Settings(BaseSettings):
     workspace_half_extent_m: float = Field(default=1.5, gt=0)
     max_duration_s: float = Field(default=4 * 3600, gt=0)
     max_request_bytes: int = Field(default=1_000_000, ge=1_000)
+
+    # -- scene uploads (admin) ----------------------------------------------------------------
+    #: The largest scene file an admin may upload (the one request allowed over
+    #: ``max_request_bytes``); an ascii PLY of a 640×480 frame is about 15 MB.
+    max_scene_upload_bytes: int = Field(default=256 * 1024 * 1024, ge=1_000)
+    #: The most points a scene file may declare (a 640×480 Kinect frame is 307 200);
+    #: None: the reader's own limit (``robobarista_core.pointcloud_io.DEFAULT_MAX_POINTS``).
+    max_scene_points: int | None = Field(default=None, ge=1)
     #: Requests per minute per caller (bearer token, else client address); 0: no limit.
     rate_limit_per_minute: int = Field(default=1_200, ge=0)
 

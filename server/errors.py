@@ -9,6 +9,7 @@ stay short and no domain error becomes a 500::
     ├── ConflictError         409  the resource is not in a state that allows this
     ├── InvalidInputError      422  the body is well-formed JSON but its values are wrong;
     │                              ``errors`` name the field (e.g. waypoint 3, rotation)
+    ├── TooLargeError          413  an upload over its limit (the limit is in the message)
     └── ImportRejectedError        400  a dataset cannot be imported (names the object/file)
 """
 
@@ -39,6 +40,10 @@ class ConflictError(ServiceError):
 
 class ImportRejectedError(ServiceError):
     status_code = 400
+
+
+class TooLargeError(ServiceError):
+    status_code = 413
 
 
 @dataclass(frozen=True)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import asyncio
 import time
 from collections import defaultdict, deque
+from collections.abc import Mapping
 from pathlib import Path
 
 from fastapi import FastAPI, Request
@@ -22,24 +23,37 @@ from server.blobstore import BlobNotFoundError, BlobStore
 from server.config import Settings, get_settings
 from server.db import make_engine, make_session_factory
 from server.errors import InvalidInputError, ServiceError
+from server.services.quality import QualityCache
 
 API_PREFIX = "/api/v1"
+#: The one route that takes bodies over ``max_request_bytes``: an admin's scene file.
+SCENE_UPLOAD_PATH = f"{API_PREFIX}/admin/scenes"
 
 
 class BodyLimit:
-    """Refuse request bodies over ``limit`` bytes with 413, before they are read whole."""
+    """Refuse request bodies over ``limit`` bytes with 413, before they are read whole.
 
-    def __init__(self, app: ASGIApp, limit: int) -> None:
+    ``uploads``: paths that take larger bodies (POST, with credentials: an anonymous
+    caller gets the ordinary limit, so it cannot make the server spool a big body only
+    to be refused).
+    """
+
+    def __init__(self, app: ASGIApp, limit: int, uploads: Mapping[str, int] | None = None) -> None:
         self.app = app
         self.limit = limit
+        self.uploads = dict(uploads or {})
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] != "http":
             await self.app(scope, receive, send)
             return
-        declared = dict(scope.get("headers", [])).get(b"content-length")
-        if declared is not None and (not declared.isdigit() or int(declared) > self.limit):
-            await _too_large(self.limit)(scope, receive, send)
+        headers = dict(scope.get("headers", []))
+        limit = self.limit
+        if scope.get("method") == "POST" and b"authorization" in headers:
+            limit = self.uploads.get(scope.get("path", ""), limit)
+        declared = headers.get(b"content-length")
+        if declared is not None and (not declared.isdigit() or int(declared) > limit):
+            await _too_large(limit)(scope, receive, send)
             return
         seen = 0
 
@@ -47,14 +61,14 @@ class BodyLimit:
             nonlocal seen
             message = await receive()
             seen += len(message.get("body", b""))
-            if seen > self.limit:
+            if seen > limit:
                 raise _BodyTooLargeError
             return message
 
         try:
             await self.app(scope, limited, send)
         except _BodyTooLargeError:
-            await _too_large(self.limit)(scope, receive, send)
+            await _too_large(limit)(scope, receive, send)
 
 
 class ConcurrencyLimit:
@@ -145,6 +159,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.engine = engine
     app.state.session_factory = make_session_factory(engine)
     app.state.blobs = BlobStore(settings.blob_path)
+    app.state.quality_cache = QualityCache()
 
     @app.exception_handler(InvalidInputError)
     async def _invalid(_request: Request, error: InvalidInputError) -> JSONResponse:
@@ -182,7 +197,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             allow_headers=["*"],
         )
     app.add_middleware(ConcurrencyLimit, limit=settings.max_concurrent_requests)
-    app.add_middleware(BodyLimit, limit=settings.max_request_bytes)
+    app.add_middleware(
+        BodyLimit,
+        limit=settings.max_request_bytes,
+        uploads={SCENE_UPLOAD_PATH: settings.max_scene_upload_bytes},
+    )
     app.add_middleware(RateLimit, per_minute=settings.rate_limit_per_minute)
     app.include_router(api_router, prefix=API_PREFIX)
     _serve_webapp(app, settings.webapp_dir)

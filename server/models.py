@@ -26,6 +26,7 @@ from sqlalchemy import (
     UniqueConstraint,
     func,
 )
+from sqlalchemy import false as sa_false
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
 
 NAMING = {
@@ -62,13 +63,35 @@ class Fold(Base):
 
 
 class Scene(Timestamped, Base):
-    """A world-frame point cloud: ``points_hash`` (N, 3) float64, ``colours_hash`` or None."""
+    """A world-frame point cloud: ``points_hash`` (N, 3) float64, ``colours_hash`` or None.
+
+    An uploaded scan keeps its points as read (``sensor_points_hash``, the file's frame)
+    and ``world_from_sensor`` (4, 4), the rigid transform of its support ``plane`` that
+    makes the world frame z up; ``points_hash`` is the scan in the world frame. Imported
+    scenes are in the world frame already (no sensor points, no plane). Supervoxels:
+    ``supervoxels_hash`` (N,) int64 the supervoxel of each point, ``supervoxel_edges_hash``
+    (E, 2) int64 the adjacent pairs, written by the segmentation job.
+    """
 
     __tablename__ = "scenes"
     id: Mapped[int] = mapped_column(primary_key=True)
     points_hash: Mapped[str] = mapped_column(Hash)
     colours_hash: Mapped[str | None] = mapped_column(Hash)
     n_points: Mapped[int]
+    source_name: Mapped[str | None] = mapped_column(String(300))
+    source_format: Mapped[str | None] = mapped_column(String(40))
+    #: Invalid points (NaN, infinite) of the file, dropped when it was read.
+    dropped_points: Mapped[int] = mapped_column(default=0, server_default="0")
+    #: (width, height) of an organized frame, else None.
+    organized_shape: Mapped[list[Any] | None] = mapped_column(JSON)
+    sensor_points_hash: Mapped[str | None] = mapped_column(Hash)
+    world_from_sensor: Mapped[list[Any] | None] = mapped_column(JSON)
+    #: {coefficients: (a, b, c, d) in the sensor frame, normal up; inliers; orientation}.
+    plane: Mapped[dict[str, Any] | None] = mapped_column(JSON)
+    supervoxels_hash: Mapped[str | None] = mapped_column(Hash)
+    supervoxel_edges_hash: Mapped[str | None] = mapped_column(Hash)
+    n_supervoxels: Mapped[int | None]
+    segmentation_job_id: Mapped[int | None] = mapped_column(ForeignKey("jobs.id"))
 
 
 class Object(Timestamped, Base):
@@ -114,17 +137,26 @@ class Part(Base):
     frame_rotation: Mapped[list[Any]]
     #: Joint of the part's CAD proxy in the part frame: {type, axis, origin, range|travel}.
     joint: Mapped[dict[str, Any] | None] = mapped_column(JSON)
+    #: The scene's supervoxels the part was picked from (labelled on the platform), else None.
+    supervoxels: Mapped[list[Any] | None] = mapped_column(JSON)
 
     object: Mapped[Object] = relationship(back_populates="parts")
 
 
 class Manual(Base):
+    """An object's manual. Editing one that demonstrations or assignments use makes a new
+    version (a new manual, ``replaces_id`` the old one) and retires the old one: it stays,
+    with its steps and their demonstrations, but is no longer served to workers."""
+
     __tablename__ = "manuals"
     __table_args__ = (UniqueConstraint("object_id", "name"),)
     id: Mapped[int] = mapped_column(primary_key=True)
     object_id: Mapped[int] = mapped_column(ForeignKey("objects.id", ondelete="CASCADE"))
     name: Mapped[str] = mapped_column(String(100))
     position: Mapped[int] = mapped_column(default=0)
+    version: Mapped[int] = mapped_column(default=1, server_default="1")
+    replaces_id: Mapped[int | None] = mapped_column(ForeignKey("manuals.id"))
+    retired: Mapped[bool] = mapped_column(Boolean, default=False, server_default=sa_false())
 
     object: Mapped[Object] = relationship(back_populates="manuals")
     steps: Mapped[list[ManualStep]] = relationship(
@@ -159,6 +191,9 @@ class Worker(Timestamped, Base):
     marketplace: Mapped[str] = mapped_column(String(20))
     external_id: Mapped[str] = mapped_column(String(200))
     public_name: Mapped[str] = mapped_column(String(100), unique=True)
+    #: Marked by an owner in the quality view (e.g. for a closer look), with the reason.
+    flagged: Mapped[bool] = mapped_column(Boolean, default=False, server_default=sa_false())
+    flag_reason: Mapped[str | None] = mapped_column(Text)
 
 
 class Admin(Timestamped, Base):
@@ -284,6 +319,7 @@ class CrowdDemonstration(Timestamped, Base):
     part: Mapped[Part] = relationship()
     step: Mapped[ManualStep | None] = relationship()
     worker: Mapped[Worker | None] = relationship()
+    assignment: Mapped[Assignment | None] = relationship()
 
 
 class ExpertDemonstration(Timestamped, Base):

@@ -269,6 +269,7 @@ class Message(BaseModel):
 class FoldPublic(BaseModel):
     id: int
     objects: int
+    demonstrations: int = Field(description="accepted crowd demonstrations of its objects")
 
 
 class FoldsPublic(BaseModel):
@@ -284,6 +285,10 @@ class ObjectPublic(BaseModel):
     scene_id: int
     parts: int
     manuals: int
+    demonstrations: int = Field(description="accepted crowd demonstrations")
+    fold_locked: bool = Field(
+        description="seeds crossed between this object and another: its fold cannot change"
+    )
 
 
 class ObjectsPublic(BaseModel):
@@ -298,12 +303,55 @@ class PartPublic(BaseModel):
     n_points: int
     frame: PartFramePublic
     joint: dict[str, Any] | None
+    supervoxels: list[int] | None = Field(description="picked supervoxels (None: imported)")
+    demonstrations: int = Field(description="crowd and expert demonstrations of the part")
+
+
+class ManualStepDetail(BaseModel):
+    id: int
+    position: int
+    part_id: int
+    part: str
+    instruction: str
+    demonstrations: int
 
 
 class ManualDetail(BaseModel):
+    """``retired``: replaced by a newer version (kept for its demonstrations, not served)."""
+
     id: int
     name: str
-    steps: list[ManualStepPublic]
+    version: int
+    retired: bool
+    replaces: str | None
+    steps: list[ManualStepDetail]
+
+
+class PlanePublic(BaseModel):
+    """The support plane of an uploaded scan: in the world frame it is z = 0, normal up."""
+
+    coefficients: list[float] = Field(
+        description="(a, b, c, d) in the file's (sensor) frame, (a, b, c) the unit normal, up"
+    )
+    inliers: int = Field(description="points within the fit's distance of the plane")
+    inlier_share: float
+    orientation: str = Field(
+        description="what decided which side is up: points, sensor, hint, given, flipped"
+    )
+    world_from_sensor: list[list[float]] = Field(description="(4, 4) rigid transform")
+    sensor_position: list[float] = Field(description="(3,) the file's origin in the world, m")
+
+
+JobStatus = Literal["queued", "running", "succeeded", "failed"]
+
+
+class SegmentationPublic(BaseModel):
+    """The scene's supervoxels: ``status`` "none" until a segmentation job is queued."""
+
+    status: Literal["none", JobStatus]
+    job_id: int | None
+    supervoxels: int | None
+    error: str | None = None
 
 
 class SceneDetail(BaseModel):
@@ -315,6 +363,47 @@ class SceneDetail(BaseModel):
     bounds: list[list[float]]
     levels_of_detail: list[int] = Field(description="point budget of each level, coarse first")
     objects: list[str]
+    object_ids: list[int]
+    source_name: str | None = Field(description="the uploaded file's name (None: imported)")
+    source_format: str | None
+    dropped_points: int = Field(description="invalid points (NaN, infinite) the file held")
+    organized_shape: list[int] | None = Field(description="(width, height) of an organized frame")
+    plane: PlanePublic | None
+    segmentation: SegmentationPublic
+
+
+class SceneUploadPublic(BaseModel):
+    scene: SceneDetail
+    object: ObjectPublic
+
+
+class PlaneChange(Strict):
+    """Re-orient an uploaded scan: ``flip`` up and down; ``estimate`` the plane again whose
+    normal lies near ``up_hint``; or ``set`` it to ``coefficients`` (a, b, c, d), (a, b, c)
+    pointing up. Vectors are in the scene's current world frame."""
+
+    mode: Literal["flip", "estimate", "set"]
+    coefficients: Annotated[list[Finite], Field(min_length=4, max_length=4)] | None = None
+    up_hint: Annotated[list[Finite], Field(min_length=3, max_length=3)] | None = None
+
+
+class PartPoints(BaseModel):
+    id: int
+    name: str
+    label: str | None
+    points: list[int] = Field(description="indices into this level of detail's points")
+
+
+class SceneLabels(BaseModel):
+    """What the labelling view colours, for the points of the scene PLY at ``lod``."""
+
+    scene_id: int
+    lod: int
+    n_points: int = Field(description="points at this level of detail, in the PLY's order")
+    n_supervoxels: int | None
+    supervoxels: list[int] | None = Field(description="the supervoxel of each point")
+    edges: list[list[int]] | None = Field(description="(E, 2) adjacent supervoxels, i < j")
+    parts: list[PartPoints]
 
 
 class ObjectDetail(ObjectPublic):
@@ -322,18 +411,36 @@ class ObjectDetail(ObjectPublic):
     manual_list: list[ManualDetail]
 
 
+class SeedRef(BaseModel):
+    """Where a submitted demonstration started: the seed's ``case`` and, unless it was the
+    neutral default, the seeding trajectory (``source``, its ``demonstration_id`` and
+    ``trajectory``, the uuid it has in the export)."""
+
+    case: SeedCase
+    source: Literal["crowd", "expert"] | None
+    demonstration_id: int | None
+    trajectory: str | None
+
+
 class DemonstrationRecord(BaseModel):
-    """One demonstration as the JSON export gives it (part frame)."""
+    """One demonstration as the JSON export gives it (part frame). ``object_id`` is the
+    object's id in the API; ``object`` its folder name in the Robobarista zip."""
 
     id: int
     source: Literal["crowd", "expert"]
     uuid: str
+    object_id: int
     object: str
     fold: int | None
     part: str
     manual: str | None
     step: int | None
+    instruction: str | None = Field(description="the instruction of the demonstrated step")
     worker: str | None
+    study: str | None = Field(description="the study of the session it was submitted in")
+    seed: SeedRef | None = Field(description="None for imported demonstrations")
+    review: Literal["accepted", "rejected"]
+    review_reason: str | None = None
     created_at: dt.datetime
     waypoints: list[WaypointPublic]
     duration_s: float | None = None
@@ -343,3 +450,209 @@ class DemonstrationRecord(BaseModel):
 class DemonstrationsPublic(BaseModel):
     data: list[DemonstrationRecord]
     count: int = Field(description="matching demonstrations in all (not only this page)")
+
+
+# -- labelling: parts, manuals, folds ------------------------------------------------------------
+Label = Annotated[str, Field(min_length=1, max_length=100)]
+Vector3 = Annotated[list[Finite], Field(min_length=3, max_length=3)]
+
+
+class JointIn(Strict):
+    """The joint of a part's moving proxy, in the part frame: ``revolute`` about ``axis``
+    through ``origin`` over ``range`` (radians), ``prismatic`` along ``axis`` by ``travel``
+    (metres), or ``press`` (a button pushed ``travel`` along ``axis``)."""
+
+    type: Literal["revolute", "prismatic", "press"]
+    axis: Vector3
+    origin: Vector3 = Field(default_factory=lambda: [0.0, 0.0, 0.0])
+    range: Annotated[list[Finite], Field(min_length=2, max_length=2)] | None = None
+    travel: Finite | None = None
+
+
+class PartCreate(Strict):
+    """A part from supervoxels of its object's scene; named ``part_N`` (the next free N)."""
+
+    supervoxels: list[Annotated[int, Field(ge=0, le=100_000_000)]] = Field(
+        min_length=1, max_length=1_000_000
+    )
+    label: Label | None = None
+    joint: JointIn | None = None
+
+
+class PartUpdate(Strict):
+    """Only the fields given change (``null`` clears the label or the joint)."""
+
+    supervoxels: list[Annotated[int, Field(ge=0, le=100_000_000)]] | None = Field(
+        default=None, min_length=1, max_length=1_000_000
+    )
+    label: Label | None = None
+    joint: JointIn | None = None
+
+
+class PartClassesPublic(BaseModel):
+    data: list[str]
+    count: int
+
+
+class ManualStepIn(Strict):
+    part_id: int = Field(ge=1, le=2_147_483_647)
+    instruction: str = Field(min_length=1, max_length=2000)
+
+
+class ManualWrite(Strict):
+    """A manual's steps, in order (the whole list: add, reorder, edit and delete at once)."""
+
+    steps: list[ManualStepIn] = Field(min_length=1, max_length=100)
+
+
+class ManualSaved(BaseModel):
+    """``versioned``: the manual had demonstrations, so the edit made a new version."""
+
+    manual: ManualDetail
+    versioned: bool
+    message: str
+
+
+class FoldChange(Strict):
+    fold: int | None = Field(ge=1, le=1000)
+
+
+class FoldBalance(Strict):
+    """Balance by accepted crowd demonstrations: place the objects without a fold
+    (``only_unassigned``), or move every object whose seeds did not cross."""
+
+    only_unassigned: bool = True
+
+
+class FoldMove(BaseModel):
+    object_id: int
+    object: str
+    before: int | None
+    after: int
+
+
+class FoldMovesPublic(BaseModel):
+    data: list[FoldMove]
+    count: int
+
+
+# -- quality ---------------------------------------------------------------------------------------
+Review = Literal["accepted", "rejected"]
+
+
+class TaskQuality(BaseModel):
+    """A (part, instruction): its accepted crowd demonstrations, their consensus τ* and the
+    median DTW-MT to it; ``gold``: an expert demonstrated it."""
+
+    step_id: int
+    object_id: int
+    object: str
+    manual: str
+    step: int
+    part_id: int
+    part: str
+    instruction: str
+    fold: int | None
+    demonstrations: int
+    rejected: int
+    consensus_id: int | None
+    median_dtw_mt: float | None
+    gold: bool
+    median_dtw_mt_to_expert: float | None
+
+
+class TasksQualityPublic(BaseModel):
+    data: list[TaskQuality]
+    count: int
+
+
+class DemonstrationQuality(BaseModel):
+    """A crowd demonstration of a task: DTW-MT to the consensus (and to the expert)."""
+
+    id: int
+    uuid: str
+    worker_id: int | None
+    worker: str | None
+    review: Review
+    review_reason: str | None
+    consensus: bool
+    dtw_mt_to_consensus: float | None
+    dtw_mt_to_expert: float | None
+    unchanged_seed: bool | None = Field(description="submitted as seeded (None: imported)")
+    duration_s: float | None
+    waypoints: list[WaypointPublic]
+
+
+class ExpertPublic(BaseModel):
+    id: int
+    uuid: str
+    expert: str | None
+    waypoints: list[WaypointPublic]
+
+
+class TaskQualityDetail(BaseModel):
+    task: TaskQuality
+    scene_id: int
+    part: PartPayload
+    demonstrations: list[DemonstrationQuality]
+    experts: list[ExpertPublic]
+
+
+class WorkerQuality(BaseModel):
+    """A worker's demonstrations: how far from each task's consensus (median DTW-MT), how
+    many left the seed as it was, how long each took; on gold tasks, how far from the
+    expert."""
+
+    id: int
+    name: str
+    marketplace: str
+    demonstrations: int
+    rejected: int
+    median_dtw_mt: float | None
+    unchanged_seed_share: float | None
+    median_duration_s: float | None
+    gold_demonstrations: int
+    median_dtw_mt_to_expert: float | None
+    flagged: bool
+    flag_reason: str | None
+
+
+class WorkersQualityPublic(BaseModel):
+    data: list[WorkerQuality]
+    count: int
+
+
+class ReviewIn(Strict):
+    """Accept or reject; a rejection needs its ``reason`` (kept with the demonstration)."""
+
+    review: Review
+    reason: str | None = Field(default=None, min_length=1, max_length=1000)
+
+
+class ReviewedPublic(BaseModel):
+    review: Review
+    changed: int = Field(description="demonstrations whose review changed")
+
+
+class FlagIn(Strict):
+    flagged: bool
+    reason: str | None = Field(default=None, max_length=1000)
+
+
+# -- accounts ---------------------------------------------------------------------------------
+class AdminCreate(Strict):
+    """A new admin; without ``password`` one is made and shown once in the answer."""
+
+    username: str = Field(min_length=1, max_length=100)
+    role: AdminRole = "labeller"
+    password: str | None = Field(default=None, min_length=1, max_length=200)
+
+
+class AdminCreated(BaseModel):
+    admin: AdminPublic
+    password: str | None = Field(description="the generated password (shown only this once)")
+
+
+class AdminUpdate(Strict):
+    role: AdminRole | None = None
+    active: bool | None = None

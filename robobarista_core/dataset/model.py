@@ -18,6 +18,25 @@ from robobarista_core.trajectory import Trajectory
 
 DemonstrationSource = Literal["crowd", "expert"]
 
+#: The part classes a labeller picks from (a label may also be any other free text):
+#: the seed paper's similarly operated parts and the synthetic set's classes.
+PART_CLASSES: tuple[str, ...] = (
+    "lever",
+    "knob",
+    "handle",
+    "button",
+    "nozzle",
+    "spout",
+    "switch",
+    "faucet handle",
+    "dial",
+    "pull handle",
+    "pump",
+    "tap",
+    "lid",
+    "crank",
+)
+
 
 @dataclass(frozen=True, eq=False)
 class PointCloud:

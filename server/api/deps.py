@@ -13,6 +13,7 @@ from server import models
 from server.blobstore import BlobStore
 from server.config import Settings
 from server.security import read_admin_token, read_worker_token
+from server.services.quality import QualityCache
 
 bearer = HTTPBearer(auto_error=False, description="a worker or admin token")
 
@@ -25,6 +26,10 @@ async def get_settings(request: Request) -> Settings:
 
 async def get_blobs(request: Request) -> BlobStore:
     return request.app.state.blobs
+
+
+async def get_quality_cache(request: Request) -> QualityCache:
+    return request.app.state.quality_cache
 
 
 async def get_db(request: Request) -> AsyncIterator[Session]:
@@ -47,6 +52,7 @@ RowId = Annotated[int, Path(ge=1, le=2_147_483_647)]
 SettingsDep = Annotated[Settings, Depends(get_settings)]
 SessionDep = Annotated[Session, Depends(get_db)]
 BlobsDep = Annotated[BlobStore, Depends(get_blobs)]
+QualityCacheDep = Annotated[QualityCache, Depends(get_quality_cache)]
 Credentials = Annotated[HTTPAuthorizationCredentials | None, Depends(bearer)]
 
 

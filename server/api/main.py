@@ -1,6 +1,16 @@
 from fastapi import APIRouter
 
-from server.api.routes import admin, assignments, export, objects, scenes, sessions, utils
+from server.api.routes import (
+    admin,
+    assignments,
+    export,
+    labelling,
+    objects,
+    quality,
+    scenes,
+    sessions,
+    utils,
+)
 
 api_router = APIRouter()
 api_router.include_router(utils.router)
@@ -9,4 +19,6 @@ api_router.include_router(assignments.router)
 api_router.include_router(admin.router)
 api_router.include_router(objects.router)
 api_router.include_router(scenes.router)
+api_router.include_router(labelling.router)
+api_router.include_router(quality.router)
 api_router.include_router(export.router)

@@ -87,6 +87,66 @@ def set_password(
     return admin
 
 
+def invite_admin(
+    *,
+    db: Session,
+    username: str,
+    role: str,
+    password: str | None,
+    actor: models.Admin | None,
+) -> tuple[models.Admin, str | None]:
+    """A new account from an owner's page (commits): with ``password``, or a random one
+    returned (to be handed over once: it is never shown again)."""
+    made = None if password is not None else secrets.token_urlsafe(15)
+    admin = create_admin(
+        db=db, username=username, password=password or made or "", role=role, actor=actor
+    )
+    return admin, made
+
+
+def update_admin(
+    *,
+    db: Session,
+    admin_id: int,
+    role: str | None,
+    active: bool | None,
+    actor: models.Admin,
+) -> models.Admin:
+    """Re-role or disable/enable an account (commits). An owner cannot demote or disable
+    themselves, and the last active owner stays an active owner."""
+    admin = db.get(models.Admin, admin_id)
+    if admin is None:
+        raise NotFoundError(f"no admin {admin_id}")
+    if role is not None and role not in ROLES:
+        raise InvalidInputError(
+            [FieldError(("body", "role"), f"must be one of {', '.join(ROLES)}")]
+        )
+    new_role = admin.role if role is None else role
+    new_active = admin.active if active is None else active
+    if admin.id == actor.id and (new_role != admin.role or not new_active):
+        raise ConflictError("you cannot demote or disable your own account; ask another owner")
+    if admin.role == "owner" and admin.active and (new_role != "owner" or not new_active):
+        owners = db.scalar(
+            select(func.count())
+            .select_from(models.Admin)
+            .where(models.Admin.role == "owner", models.Admin.active.is_(True))
+        )
+        if (owners or 0) <= 1:
+            raise ConflictError(f"{admin.username} is the last active owner; make another first")
+    before = {"role": admin.role, "active": admin.active}
+    admin.role, admin.active = new_role, new_active
+    audit.record(
+        db=db,
+        admin=actor,
+        action="admin.update",
+        target=f"admin:{admin.id}",
+        before=before,
+        after={"role": new_role, "active": new_active},
+    )
+    db.commit()
+    return admin
+
+
 def list_admins(*, db: Session) -> list[models.Admin]:
     return list(db.scalars(select(models.Admin).order_by(models.Admin.id)))
 

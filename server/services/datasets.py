@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from sqlalchemy import func, select
+from sqlalchemy import func, select, true
 from sqlalchemy.orm import Session
 
 from robobarista_core.dataset.model import (
@@ -32,6 +32,7 @@ from server import models
 from server.blobstore import BlobStore
 from server.errors import ImportRejectedError
 from server.pointcloud import decode_array, encode_array
+from server.services.folds import not_practice
 from server.services.trajectories import trajectory_from_rows, trajectory_rows
 
 DATASET_MARKETPLACE = "dataset"
@@ -212,15 +213,23 @@ def _cloud(blobs: BlobStore, points_hash: str, colours_hash: str | None) -> Poin
     return PointCloud.make(xyz, rgb)
 
 
-def export_dataset(*, db: Session, blobs: BlobStore) -> Dataset:
-    """The whole database as a core :class:`Dataset` (tutorial submissions left out)."""
+def export_dataset(
+    *, db: Session, blobs: BlobStore, include_rejected: bool = False, fold: int | None = None
+) -> Dataset:
+    """The database as a core :class:`Dataset`: tutorial submissions left out, rejected
+    crowd demonstrations too unless ``include_rejected``; only ``fold``'s objects when
+    given; objects without parts yet (a scene still being labelled) are not in it."""
     objects: dict[str, ObjectRecord] = {}
     fold_order: list[tuple[int, str, int]] = []
-    rows = db.scalars(select(models.Object).order_by(models.Object.position, models.Object.id))
+    query = select(models.Object).order_by(models.Object.position, models.Object.id)
+    if fold is not None:
+        query = query.where(models.Object.fold_id == fold)
     steps_by_id: dict[int, tuple[str, int]] = {}
     parts_by_id: dict[int, str] = {}
     by_object_id: dict[int, ObjectRecord] = {}
-    for row in rows.all():
+    for row in db.scalars(query).all():
+        if not row.parts:
+            continue
         parts: dict[str, Part] = {}
         for part in row.parts:
             parts[part.name] = Part(
@@ -246,7 +255,11 @@ def export_dataset(*, db: Session, blobs: BlobStore) -> Dataset:
         .outerjoin(
             models.Assignment, models.CrowdDemonstration.assignment_id == models.Assignment.id
         )
-        .where((models.Assignment.kind.is_(None)) | (models.Assignment.kind != "tutorial"))
+        .where(not_practice())
+        .where(
+            models.CrowdDemonstration.object_id.in_(by_object_id),
+            true() if include_rejected else models.CrowdDemonstration.review == "accepted",
+        )
         .order_by(models.CrowdDemonstration.position, models.CrowdDemonstration.id)
     ).all()
     for demo, worker_name in crowd:
@@ -254,9 +267,9 @@ def export_dataset(*, db: Session, blobs: BlobStore) -> Dataset:
             _demonstration(demo, "crowd", worker_name, parts_by_id, steps_by_id, by_object_id)
         )
     experts = db.scalars(
-        select(models.ExpertDemonstration).order_by(
-            models.ExpertDemonstration.position, models.ExpertDemonstration.id
-        )
+        select(models.ExpertDemonstration)
+        .where(models.ExpertDemonstration.object_id.in_(by_object_id))
+        .order_by(models.ExpertDemonstration.position, models.ExpertDemonstration.id)
     ).all()
     for expert in experts:
         by_object_id[expert.object_id].expert.append(

@@ -88,7 +88,8 @@ def seed_trajectory_for(
 def seed_candidates(*, db: Session, folds: set[int], object_ids: set[int]) -> list[SeedCandidate]:
     """Every stored trajectory of objects in ``folds`` or in ``object_ids``.
 
-    Tutorial submissions are left out (they are practice, not data).
+    Tutorial submissions are left out (they are practice, not data), and so are rejected
+    crowd demonstrations.
     """
     fold_or_object = models.Object.fold_id.in_(folds) | models.Object.id.in_(object_ids)
     out: list[SeedCandidate] = []
@@ -107,6 +108,7 @@ def seed_candidates(*, db: Session, folds: set[int], object_ids: set[int]) -> li
         )
         .where(fold_or_object)
         .where(models.Assignment.kind.is_(None) | (models.Assignment.kind != "tutorial"))
+        .where(models.CrowdDemonstration.review == "accepted")  # a rejected one seeds nothing
     ).all()
     out += [SeedCandidate("crowd", d, o, f, s, label) for d, o, f, s, label in crowd]
     experts = db.execute(

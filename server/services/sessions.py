@@ -114,6 +114,7 @@ def tutorial_step(*, db: Session) -> models.ManualStep | None:
         select(models.ManualStep)
         .join(models.Manual, models.ManualStep.manual_id == models.Manual.id)
         .join(models.Object, models.Manual.object_id == models.Object.id)
+        .where(models.Manual.retired.is_(False))
     )
     with_expert = base.where(
         models.ManualStep.id.in_(select(models.ExpertDemonstration.step_id))
@@ -157,7 +158,11 @@ def select_steps(
             select(models.Assignment.step_id).where(models.Assignment.worker_id == worker_id)
         )
     )
-    step_ids = db.scalars(select(models.ManualStep.id)).all()
+    step_ids = db.scalars(
+        select(models.ManualStep.id)
+        .join(models.Manual, models.ManualStep.manual_id == models.Manual.id)
+        .where(models.Manual.retired.is_(False))  # a retired manual's steps are not served
+    ).all()
     load = {i: demos.get(i, 0) + pending.get(i, 0) for i in step_ids}
     eligible = [i for i in step_ids if i not in had and i not in exclude and load[i] < target]
     chosen = sorted(eligible, key=lambda i: (load[i], i))[:count]

@@ -4,10 +4,12 @@ dashboard views; exports."""
 
 from __future__ import annotations
 
+import functools
 import io
 import tempfile
 import zipfile
 from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -20,12 +22,18 @@ from sqlalchemy.orm import Session
 
 from robobarista_core.dataset.format import read_dataset
 from robobarista_core.dataset.model import Dataset
+from robobarista_core.pointcloud_io import CloudFormat
+from server import schemas
 from server.api.deps import get_owner
 from server.api.main import api_router
+from server.blobstore import BlobStore
 from server.config import Settings
 from server.main import API_PREFIX, create_app
+from server.security import make_worker_token
+from server.services import admins, manuals, parts, scenes
 from server.services.admins import create_admin, ensure_first_admin
 from tests.server.helpers import demonstration_body, enter, invite_entry
+from tests.server.scans import scan_bytes
 
 
 def _api_routes(router: APIRouter) -> Iterator[APIRoute]:
@@ -66,21 +74,179 @@ def _admin_routes() -> list[tuple[str, str, bool]]:
 ADMIN_ROUTES = _admin_routes()
 
 
-#: A request that an allowed admin can make successfully, for every admin route that a
-#: bare GET of ``_concrete(path)`` would not satisfy: (method, path) → (url, JSON body).
+@dataclass(frozen=True)
+class Sample:
+    """A request an allowed admin can make successfully. ``url`` and string values of
+    ``json`` and ``data`` may name ids that :class:`World` creates (``{uploaded_object}``);
+    ``per_role`` overrides fields for the labeller's or the owner's run (a labeller-allowed
+    write runs twice: labeller, then owner)."""
+
+    url: str
+    json: Any = None
+    data: dict[str, str] | None = None
+    files: dict[str, tuple[str, bytes, str]] | None = None
+    per_role: dict[str, dict[str, Any]] = field(default_factory=dict)
+
+    def request(self, role: str, world: World) -> dict[str, Any]:
+        fields = {"url": self.url, "json": self.json, "data": self.data, "files": self.files}
+        fields.update(self.per_role.get(role, {}))
+        ids = world.ids() if "{" in repr(fields) else {}
+        return {k: _fill(v, ids) for k, v in fields.items()}
+
+
+def _fill(value: Any, ids: dict[str, int]) -> Any:
+    if isinstance(value, str):
+        return _concrete(value.format_map(_Defaults(ids)))
+    if isinstance(value, dict):
+        return {k: _fill(v, ids) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_fill(v, ids) for v in value]
+    if isinstance(value, tuple):
+        return tuple(_fill(v, ids) for v in value)
+    return value
+
+
+class _Defaults(dict[str, Any]):
+    """Placeholders the world does not define stay as they are (``{object_id}``)."""
+
+    def __missing__(self, key: str) -> str:
+        return "{" + key + "}"
+
+
+class World:
+    """Rows the write samples act on, made on first use: two uploaded scans (one
+    segmented, with a part, two spare parts and two spare manuals), ids of admins."""
+
+    def __init__(self, db: Session, blobs: BlobStore, settings: Settings) -> None:
+        self.db, self.blobs, self.settings = db, blobs, settings
+        self._ids: dict[str, int] | None = None
+
+    def ids(self) -> dict[str, int]:
+        if self._ids is not None:
+            return self._ids
+        db, blobs, settings = self.db, self.blobs, self.settings
+        data = scan_bytes(CloudFormat.PLY_BINARY_LITTLE_ENDIAN)
+        add = functools.partial(
+            scenes.add_scene, db=db, blobs=blobs, settings=settings, data=data, admin=None
+        )
+        labelled = add(filename="a.ply", object_name="matrix-a", segment=False)
+        plain = add(filename="b.ply", object_name="matrix-b", segment=False)
+        scenes.segment_scene(db=db, blobs=blobs, scene_id=labelled.scene_id)
+        made = [
+            parts.create_part(
+                db=db,
+                blobs=blobs,
+                object_id=labelled.id,
+                body=schemas.PartCreate(supervoxels=[k]),
+                admin=None,
+            )
+            for k in (0, 1, 2)
+        ]
+        spare_manuals = [
+            manuals.create_manual(
+                db=db,
+                object_id=labelled.id,
+                body=schemas.ManualWrite(steps=[{"part_id": made[0].id, "instruction": "Push"}]),
+                admin=None,
+            )
+            for _ in range(3)
+        ]
+        self._ids = {
+            "labelled_object": labelled.id,
+            "labelled_scene": labelled.scene_id,
+            "plain_scene": plain.scene_id,
+            "part": made[0].id,
+            "spare_part_1": made[1].id,
+            "spare_part_2": made[2].id,
+            "manual": spare_manuals[0].id,
+            "spare_manual_1": spare_manuals[1].id,
+            "spare_manual_2": spare_manuals[2].id,
+            "labeller_admin": admins.get_admin_by_name(db=db, username="lab").id,
+        }
+        return self._ids
+
+
+def _scan(name: str) -> dict[str, Any]:
+    return {
+        "files": {"file": ("scan.ply", scan_bytes(CloudFormat.PLY_BINARY_LITTLE_ENDIAN), "x")},
+        "data": {"object": name},
+    }
+
+
+#: Every admin route that a bare GET of ``_concrete(path)`` would not satisfy.
 #: A new write route must add its sample here (the matrix test fails without one).
-SAMPLES: dict[tuple[str, str], tuple[str, Any]] = {}
+SAMPLES: dict[tuple[str, str], Sample] = {
+    ("POST", "/api/v1/admin/scenes"): Sample(
+        "/api/v1/admin/scenes",
+        per_role={"labeller": _scan("matrix-lab"), "owner": _scan("matrix-own")},
+    ),
+    ("PUT", "/api/v1/admin/scenes/{scene_id}/plane"): Sample(
+        "/api/v1/admin/scenes/{plain_scene}/plane", json={"mode": "flip"}
+    ),
+    ("POST", "/api/v1/admin/scenes/{scene_id}/segmentation"): Sample(
+        "/api/v1/admin/scenes/{plain_scene}/segmentation"
+    ),
+    ("POST", "/api/v1/admin/objects/{object_id}/parts"): Sample(
+        "/api/v1/admin/objects/{labelled_object}/parts",
+        per_role={
+            "labeller": {"json": {"supervoxels": [3, 4], "label": "lever"}},
+            "owner": {"json": {"supervoxels": [5], "label": "a free-text label"}},
+        },
+    ),
+    ("PATCH", "/api/v1/admin/parts/{part_id}"): Sample(
+        "/api/v1/admin/parts/{part}", json={"label": "knob"}
+    ),
+    ("DELETE", "/api/v1/admin/parts/{part_id}"): Sample(
+        "/api/v1/admin/parts/{spare_part_1}",
+        per_role={"owner": {"url": "/api/v1/admin/parts/{spare_part_2}"}},
+    ),
+    ("POST", "/api/v1/admin/objects/{object_id}/manuals"): Sample(
+        "/api/v1/admin/objects/{labelled_object}/manuals",
+        json={"steps": [{"part_id": "{part}", "instruction": "Pull the lever down"}]},
+    ),
+    ("PUT", "/api/v1/admin/manuals/{manual_id}"): Sample(
+        "/api/v1/admin/manuals/{manual}",
+        json={"steps": [{"part_id": "{part}", "instruction": "Pull the lever down"}]},
+    ),
+    ("DELETE", "/api/v1/admin/manuals/{manual_id}"): Sample(
+        "/api/v1/admin/manuals/{spare_manual_1}",
+        per_role={"owner": {"url": "/api/v1/admin/manuals/{spare_manual_2}"}},
+    ),
+    ("PUT", "/api/v1/admin/objects/{object_id}/fold"): Sample(
+        "/api/v1/admin/objects/{labelled_object}/fold", json={"fold": 2}
+    ),
+    ("POST", "/api/v1/admin/folds/balance"): Sample(
+        "/api/v1/admin/folds/balance", json={"only_unassigned": True}
+    ),
+    ("POST", "/api/v1/admin/demonstrations/{demonstration_id}/review"): Sample(
+        "/api/v1/admin/demonstrations/1/review", json={"review": "rejected", "reason": "wrong part"}
+    ),
+    ("POST", "/api/v1/admin/workers/{worker_id}/review"): Sample(
+        "/api/v1/admin/workers/1/review", json={"review": "accepted"}
+    ),
+    ("PUT", "/api/v1/admin/workers/{worker_id}/flag"): Sample(
+        "/api/v1/admin/workers/1/flag", json={"flagged": True, "reason": "fast and sloppy"}
+    ),
+    ("POST", "/api/v1/admin/admins"): Sample(
+        "/api/v1/admin/admins", json={"username": "new-labeller", "role": "labeller"}
+    ),
+    ("PATCH", "/api/v1/admin/admins/{admin_id}"): Sample(
+        "/api/v1/admin/admins/{labeller_admin}", json={"role": "labeller", "active": True}
+    ),
+}
 
 
 def _concrete(path: str) -> str:
-    return path.replace("{object_id}", "1").replace("{scene_id}", "1")
+    for name in ("object_id", "scene_id", "step_id"):
+        path = path.replace("{" + name + "}", "1")
+    return path
 
 
-def _sample(method: str, path: str) -> tuple[str, Any]:
+def _sample(method: str, path: str) -> Sample:
     if (method, path) in SAMPLES:
         return SAMPLES[method, path]
     assert method == "GET", f"{method} {path} needs a sample request in SAMPLES"
-    return _concrete(path), None
+    return Sample(_concrete(path))
 
 
 def _login(client: TestClient, username: str, password: str) -> dict[str, str]:
@@ -103,16 +269,40 @@ def labeller_headers(client: TestClient, db: Session) -> dict[str, str]:
 
 
 def test_admin_routes_are_listed() -> None:
-    assert len(ADMIN_ROUTES) >= 8
-    owners_only = {path for _, path, owner in ADMIN_ROUTES if owner}
-    # Exports, accounts and the audit log are the owner's (issue 11's role table).
-    assert {
-        "/api/v1/admin/export/robobarista.zip",
-        "/api/v1/admin/export/demonstrations",
-        "/api/v1/admin/admins",
-        "/api/v1/admin/audit",
-    } <= owners_only
-    assert "/api/v1/admin/objects" not in owners_only
+    assert len(ADMIN_ROUTES) >= 30
+    role = {(m, p): "owner" if owner else "labeller" for m, p, owner in ADMIN_ROUTES}
+    a = API_PREFIX + "/admin"
+    # Issue 11's roles: a labeller does scenes, parts, manuals (and reads); studies,
+    # exports, accounts, reviews and folds are the owner's.
+    labeller = [
+        ("POST", f"{a}/scenes"),
+        ("PUT", f"{a}/scenes/{{scene_id}}/plane"),
+        ("POST", f"{a}/scenes/{{scene_id}}/segmentation"),
+        ("POST", f"{a}/objects/{{object_id}}/parts"),
+        ("PATCH", f"{a}/parts/{{part_id}}"),
+        ("DELETE", f"{a}/parts/{{part_id}}"),
+        ("POST", f"{a}/objects/{{object_id}}/manuals"),
+        ("PUT", f"{a}/manuals/{{manual_id}}"),
+        ("DELETE", f"{a}/manuals/{{manual_id}}"),
+        ("GET", f"{a}/objects"),
+        ("GET", f"{a}/quality/tasks"),
+        ("GET", f"{a}/quality/workers"),
+    ]
+    owner = [
+        ("GET", f"{a}/export/robobarista.zip"),
+        ("GET", f"{a}/export/demonstrations"),
+        ("GET", f"{a}/admins"),
+        ("POST", f"{a}/admins"),
+        ("PATCH", f"{a}/admins/{{admin_id}}"),
+        ("GET", f"{a}/audit"),
+        ("POST", f"{a}/demonstrations/{{demonstration_id}}/review"),
+        ("POST", f"{a}/workers/{{worker_id}}/review"),
+        ("PUT", f"{a}/workers/{{worker_id}}/flag"),
+        ("PUT", f"{a}/objects/{{object_id}}/fold"),
+        ("POST", f"{a}/folds/balance"),
+    ]
+    assert {r: role[r] for r in labeller} == dict.fromkeys(labeller, "labeller")
+    assert {r: role[r] for r in owner} == dict.fromkeys(owner, "owner")
 
 
 @pytest.mark.parametrize(("method", "path", "owners_only"), ADMIN_ROUTES)
@@ -122,27 +312,32 @@ def test_admin_route_role_matrix(
     owners_only: bool,
     client: TestClient,
     settings: Settings,
+    db: Session,
+    blobs: BlobStore,
     admin_headers: dict[str, str],
     labeller_headers: dict[str, str],
 ) -> None:
     """No token 401; worker or forged token 403; labeller 403 on owner routes; owner 200."""
-    url, body = _sample(method, path)
-    anonymous = client.request(method, url, json=body)
+    sample = _sample(method, path)
+    world = World(db, blobs, settings)
+
+    def call(role: str, headers: dict[str, str]) -> Any:
+        return client.request(method, headers=headers, **sample.request(role, world))
+
+    anonymous = call("anonymous", {})
     assert anonymous.status_code == 401, anonymous.text
-    worker_headers, _ = enter(client, invite_entry(settings))
-    as_worker = client.request(method, url, json=body, headers=worker_headers)
+    worker = {"Authorization": f"Bearer {make_worker_token(settings=settings, worker_id=1)}"}
+    as_worker = call("worker", worker)
     assert as_worker.status_code == 403 and "admins only" in as_worker.text
-    forged = client.request(
-        method, url, json=body, headers={"Authorization": "Bearer forged.token"}
-    )
+    forged = call("forged", {"Authorization": "Bearer forged.token"})
     assert forged.status_code == 403
-    as_labeller = client.request(method, url, json=body, headers=labeller_headers)
+    as_labeller = call("labeller", labeller_headers)
     if owners_only:
         assert as_labeller.status_code == 403 and "owners only" in as_labeller.text
     else:
-        assert as_labeller.status_code in (200, 201, 204), as_labeller.text
-    as_owner = client.request(method, url, json=body, headers=admin_headers)
-    assert as_owner.status_code in (200, 201, 204), as_owner.text
+        assert as_labeller.status_code in (200, 201, 202, 204), as_labeller.text
+    as_owner = call("owner", admin_headers)
+    assert as_owner.status_code in (200, 201, 202, 204), as_owner.text
 
 
 def test_admin_login_wrong_password_is_401(

@@ -3,7 +3,7 @@ from typing import Annotated
 from fastapi import APIRouter, HTTPException, Query, status
 
 from server import schemas
-from server.api.deps import AdminUser, OwnerUser, SessionDep, SettingsDep
+from server.api.deps import AdminUser, OwnerUser, RowId, SessionDep, SettingsDep
 from server.security import make_admin_token
 from server.services import admins, audit
 
@@ -38,6 +38,30 @@ def read_admins(db: SessionDep, _owner: OwnerUser) -> schemas.AdminsPublic:
         for a in admins.list_admins(db=db)
     ]
     return schemas.AdminsPublic(data=data, count=len(data))
+
+
+@router.post("/admins", status_code=status.HTTP_201_CREATED)
+def invite_admin(
+    body: schemas.AdminCreate, db: SessionDep, owner: OwnerUser
+) -> schemas.AdminCreated:
+    """A new admin account; without a password, a random one is made and shown once."""
+    admin, password = admins.invite_admin(
+        db=db, username=body.username, role=body.role, password=body.password, actor=owner
+    )
+    return schemas.AdminCreated(
+        admin=schemas.AdminPublic.model_validate(admin, from_attributes=True), password=password
+    )
+
+
+@router.patch("/admins/{admin_id}")
+def update_admin(
+    admin_id: RowId, body: schemas.AdminUpdate, db: SessionDep, owner: OwnerUser
+) -> schemas.AdminPublic:
+    """Re-role, disable or enable an account (not your own; the last owner stays)."""
+    admin = admins.update_admin(
+        db=db, admin_id=admin_id, role=body.role, active=body.active, actor=owner
+    )
+    return schemas.AdminPublic.model_validate(admin, from_attributes=True)
 
 
 @router.get("/audit")

@@ -27,10 +27,13 @@ def export_demonstrations(
     object: ObjectName | None = None,
     since: dt.datetime | None = None,
     until: dt.datetime | None = None,
+    include_rejected: bool = False,
     skip: Annotated[int, Query(ge=0, le=10_000_000)] = 0,
     limit: Annotated[int, Query(ge=1, le=1000)] = 100,
 ) -> schemas.DemonstrationsPublic:
-    """Demonstrations as JSON (part frame), oldest first; filter by fold, object, date."""
+    """Demonstrations as JSON (part frame), oldest first; filter by fold, object, date;
+    each with its instruction, seed and study. Rejected ones only with
+    ``include_rejected=true``."""
     data, count = catalog.list_demonstrations(
         db=db,
         source=source,
@@ -38,6 +41,7 @@ def export_demonstrations(
         object_name=object,
         since=since,
         until=until,
+        include_rejected=include_rejected,
         skip=skip,
         limit=limit,
     )
@@ -54,8 +58,17 @@ def export_demonstrations(
         }
     },
 )
-def export_zip(db: SessionDep, blobs: BlobsDep, _owner: OwnerUser) -> Response:
-    dataset = export_dataset(db=db, blobs=blobs)
+def export_zip(
+    db: SessionDep,
+    blobs: BlobsDep,
+    _owner: OwnerUser,
+    fold: Annotated[int | None, Query(ge=1, le=1000)] = None,
+    include_rejected: bool = False,
+) -> Response:
+    """The dataset in the Robobarista folder format (expert demonstrations under
+    ``objNNN/expert/``); one fold's objects with ``fold``; rejected crowd demonstrations
+    only with ``include_rejected=true``; objects without parts are left out."""
+    dataset = export_dataset(db=db, blobs=blobs, include_rejected=include_rejected, fold=fold)
     buffer = io.BytesIO()
     with tempfile.TemporaryDirectory(prefix="robobarista-export-") as tmp:
         root = write_dataset(dataset, Path(tmp) / "robobarista")

@@ -1,10 +1,10 @@
 from typing import Annotated
 
-from fastapi import APIRouter, Query
+from fastapi import APIRouter, Query, status
 
 from server import schemas
-from server.api.deps import AdminUser, RowId, SessionDep
-from server.services import catalog
+from server.api.deps import AdminUser, BlobsDep, OwnerUser, RowId, SessionDep
+from server.services import catalog, folds, manuals, parts
 
 router = APIRouter(prefix="/admin", tags=["admin"])
 
@@ -13,6 +13,15 @@ router = APIRouter(prefix="/admin", tags=["admin"])
 def read_folds(db: SessionDep, _admin: AdminUser) -> schemas.FoldsPublic:
     data = catalog.list_folds(db=db)
     return schemas.FoldsPublic(data=data, count=len(data))
+
+
+@router.post("/folds/balance")
+def balance_folds(
+    body: schemas.FoldBalance, db: SessionDep, owner: OwnerUser
+) -> schemas.FoldMovesPublic:
+    """Balance folds by accepted crowd demonstrations (objects whose seeds crossed stay)."""
+    moves = folds.balance_folds(db=db, only_unassigned=body.only_unassigned, admin=owner)
+    return schemas.FoldMovesPublic(data=moves, count=len(moves))
 
 
 @router.get("/objects")
@@ -31,3 +40,29 @@ def read_objects(
 def read_object(object_id: RowId, db: SessionDep, _admin: AdminUser) -> schemas.ObjectDetail:
     """An object with its parts (labels, part frames, joints) and manuals."""
     return catalog.object_detail(db=db, object_id=object_id)
+
+
+@router.put("/objects/{object_id}/fold")
+def change_fold(
+    object_id: RowId, body: schemas.FoldChange, db: SessionDep, owner: OwnerUser
+) -> schemas.ObjectDetail:
+    """Move an object to another fold; refused once seeds crossed between it and another."""
+    folds.set_fold(db=db, object_id=object_id, fold=body.fold, admin=owner)
+    return catalog.object_detail(db=db, object_id=object_id)
+
+
+@router.post("/objects/{object_id}/parts", status_code=status.HTTP_201_CREATED)
+def create_part(
+    object_id: RowId, body: schemas.PartCreate, db: SessionDep, blobs: BlobsDep, admin: AdminUser
+) -> schemas.PartPublic:
+    """A part from supervoxels of the object's scene: its points, part frame, label, joint."""
+    part = parts.create_part(db=db, blobs=blobs, object_id=object_id, body=body, admin=admin)
+    return catalog.part_public(part, 0)
+
+
+@router.post("/objects/{object_id}/manuals", status_code=status.HTTP_201_CREATED)
+def create_manual(
+    object_id: RowId, body: schemas.ManualWrite, db: SessionDep, admin: AdminUser
+) -> schemas.ManualDetail:
+    manual = manuals.create_manual(db=db, object_id=object_id, body=body, admin=admin)
+    return catalog.manual_detail(manual, {}, {})

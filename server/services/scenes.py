@@ -1,0 +1,423 @@
+"""Scenes in: an uploaded scan read, its support plane found (the world frame z up), stored
+with a new object; its supervoxels computed by a background job; what the labelling view
+colours.
+
+Reading is the core's (:mod:`robobarista_core.pointcloud_io`): invalid points (NaN,
+infinite) are dropped and counted, and every fault of a file is one
+:class:`PointCloudFormatError` naming it, answered here as a 4xx before anything is
+stored. The plane is :func:`~robobarista_core.segmentation.estimate_support_plane`
+(open3d RANSAC): the scan is kept as read (``sensor_points_hash``) and in the world frame
+the plane gives (``points_hash``), so that a flip or a correction recomputes the world
+points from the scan. Supervoxels are the core's VCCS
+(:func:`~robobarista_core.segmentation.supervoxels`), run by :func:`segment_scene`, the
+handler of the ``scene.segment`` job.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from sqlalchemy import func, select
+from sqlalchemy.orm import Session
+
+from robobarista_core.dataset.format import SAFE_NAME
+from robobarista_core.errors import CloudProblem, PointCloudFormatError, SegmentationError
+from robobarista_core.pointcloud_io import DEFAULT_MAX_POINTS, read_cloud
+from robobarista_core.segmentation import (
+    SupervoxelConfig,
+    SupportPlane,
+    estimate_support_plane,
+    supervoxels,
+)
+from server import models, schemas
+from server.blobstore import BlobStore
+from server.config import Settings
+from server.errors import (
+    ConflictError,
+    FieldError,
+    InvalidInputError,
+    NotFoundError,
+    TooLargeError,
+)
+from server.pointcloud import decode_array, downsample_indices, encode_array
+from server.services import audit, jobs
+
+#: The kind of the background job that over-segments a scene into supervoxels.
+SEGMENT_JOB = "scene.segment"
+MAX_OBJECT_NAME = 100
+#: ``progress(stage, fraction)`` as the core's segmentation reports it.
+Progress = Callable[[str, float], None]
+
+
+# -- reading and storing --------------------------------------------------------------------------
+def check_object_name(*, db: Session, name: str) -> None:
+    """A new object's name: a plain folder name (it is its folder in the export), free."""
+    if len(name) > MAX_OBJECT_NAME or not SAFE_NAME.match(name) or ".." in name:
+        raise InvalidInputError(
+            [
+                FieldError(
+                    ("body", "object"),
+                    f"{name!r} is not a plain folder name: 1-{MAX_OBJECT_NAME} letters, digits, "
+                    "'_', '.' or '-', starting with a letter or digit (e.g. obj200)",
+                )
+            ]
+        )
+    if db.scalar(select(models.Object.id).where(models.Object.name == name)) is not None:
+        raise ConflictError(f"an object named {name!r} exists already; choose another name")
+
+
+def _read(settings: Settings, data: bytes, filename: str) -> Any:
+    try:
+        return read_cloud(
+            data,
+            max_points=settings.max_scene_points or DEFAULT_MAX_POINTS,
+            max_bytes=settings.max_scene_upload_bytes,
+        )
+    except PointCloudFormatError as error:
+        message = f"{filename}: {error}"
+        if error.problem is CloudProblem.TOO_LARGE:
+            raise TooLargeError(message) from None
+        raise InvalidInputError([FieldError(("body", "file"), message)]) from None
+
+
+def _plane_json(plane: SupportPlane | None, n_points: int) -> dict[str, Any] | None:
+    if plane is None:
+        return None
+    return {
+        "coefficients": [float(v) for v in plane.coefficients],
+        "inliers": plane.inlier_count,
+        "inlier_share": plane.inlier_count / max(n_points, 1),
+        "orientation": plane.orientation,
+        "distance_threshold": plane.config.distance_threshold,
+    }
+
+
+def _world(points: NDArray[np.float64], plane: SupportPlane | None) -> NDArray[np.float64]:
+    return points.copy() if plane is None else plane.to_world(points)
+
+
+def add_scene(
+    *,
+    db: Session,
+    blobs: BlobStore,
+    settings: Settings,
+    data: bytes,
+    filename: str,
+    object_name: str,
+    admin: models.Admin | None,
+    segment: bool = True,
+) -> models.Object:
+    """Read a scan, find its support plane, store it as the scene of a new object (commits).
+
+    ``segment``: queue the ``scene.segment`` job. Raises :class:`InvalidInputError` (the
+    file's fault, named), :class:`TooLargeError` or :class:`ConflictError` (the name is
+    taken) before anything is stored.
+    """
+    check_object_name(db=db, name=object_name)
+    cloud = _read(settings, data, filename)
+    sensor = cloud.viewpoint.origin if cloud.viewpoint is not None else (0.0, 0.0, 0.0)
+    try:
+        plane: SupportPlane | None = estimate_support_plane(cloud.points, sensor_origin=sensor)
+    except SegmentationError:
+        plane = None  # fewer than three points: kept as read, set by hand later
+    world = _world(cloud.points, plane)
+    scene = models.Scene(
+        points_hash=blobs.put(encode_array(world)),
+        colours_hash=None if cloud.colours is None else blobs.put(encode_array(cloud.colours)),
+        n_points=len(cloud),
+        source_name=filename[:300],
+        source_format=str(cloud.format),
+        dropped_points=cloud.dropped,
+        organized_shape=None if cloud.organized_shape is None else list(cloud.organized_shape),
+        sensor_points_hash=blobs.put(encode_array(cloud.points)),
+        world_from_sensor=(np.eye(4) if plane is None else plane.transform).tolist(),
+        plane=_plane_json(plane, len(cloud)),
+    )
+    position = db.scalar(select(func.coalesce(func.max(models.Object.position), -1)))
+    obj = models.Object(name=object_name, position=(position or 0) + 1, scene=scene, info={})
+    db.add(obj)
+    db.flush()
+    audit.record(
+        db=db,
+        admin=admin,
+        action="scene.upload",
+        target=f"scene:{scene.id}",
+        after={
+            "object": object_name,
+            "object_id": obj.id,
+            "file": scene.source_name,
+            "format": scene.source_format,
+            "points": scene.n_points,
+            "dropped": scene.dropped_points,
+        },
+    )
+    db.commit()
+    if segment:
+        queue_segmentation(db=db, scene_id=scene.id, admin=admin)
+    return obj
+
+
+# -- the support plane ----------------------------------------------------------------------------
+def _stored_plane(scene: models.Scene) -> SupportPlane | None:
+    if scene.plane is None:
+        return None
+    return SupportPlane.from_coefficients(
+        scene.plane["coefficients"], orientation=scene.plane.get("orientation", "given")
+    )
+
+
+def _world_from_sensor(scene: models.Scene) -> NDArray[np.float64]:
+    return np.asarray(scene.world_from_sensor or np.eye(4), dtype=np.float64)
+
+
+def set_plane(
+    *,
+    db: Session,
+    blobs: BlobStore,
+    scene_id: int,
+    change: schemas.PlaneChange,
+    admin: models.Admin | None,
+) -> models.Scene:
+    """Flip, re-estimate or set the support plane of an uploaded scan (commits).
+
+    Vectors in ``change`` are in the current world frame. Refused for an imported scene
+    (no sensor frame) and once the scene's objects have parts (their part frames and
+    demonstrations hang on the world frame).
+    """
+    scene = get_scene(db=db, scene_id=scene_id)
+    if scene.sensor_points_hash is None:
+        raise ConflictError(
+            f"scene {scene_id} was imported in the world frame; it has no scan to re-orient"
+        )
+    parts = db.scalar(
+        select(func.count())
+        .select_from(models.Part)
+        .join(models.Object, models.Part.object_id == models.Object.id)
+        .where(models.Object.scene_id == scene_id)
+    )
+    if parts:
+        raise ConflictError(
+            f"scene {scene_id} has {parts} part(s) whose frames depend on its world frame; "
+            "delete them before changing the plane"
+        )
+    sensor_points = np.asarray(decode_array(blobs.get(scene.sensor_points_hash)), np.float64)
+    current = _world_from_sensor(scene)
+    rotation, translation = current[:3, :3], current[:3, 3]
+    old = _stored_plane(scene)
+    try:
+        if change.mode == "flip":
+            if old is None:
+                raise ConflictError(f"scene {scene_id} has no plane to flip; set one first")
+            new = old.flipped()
+        elif change.mode == "estimate":
+            hint = None if change.up_hint is None else rotation.T @ np.asarray(change.up_hint)
+            new = estimate_support_plane(sensor_points, up_hint=hint)
+        else:
+            if change.coefficients is None:
+                raise InvalidInputError(
+                    [FieldError(("body", "coefficients"), "required when mode is 'set'")]
+                )
+            normal_w = np.asarray(change.coefficients[:3], dtype=np.float64)
+            coefficients = [
+                *(rotation.T @ normal_w),
+                normal_w @ translation + change.coefficients[3],
+            ]
+            given = SupportPlane.from_coefficients(coefficients)
+            threshold = (scene.plane or {}).get("distance_threshold", 0.01)
+            near = np.flatnonzero(np.abs(given.signed_distance(sensor_points)) <= threshold)
+            new = SupportPlane.from_coefficients(given.coefficients, near)
+    except SegmentationError as error:
+        raise InvalidInputError([FieldError(("body",), str(error))]) from None
+    before = scene.plane
+    scene.plane = _plane_json(new, scene.n_points)
+    scene.world_from_sensor = new.transform.tolist()
+    scene.points_hash = blobs.put(encode_array(new.to_world(sensor_points)))
+    audit.record(
+        db=db,
+        admin=admin,
+        action="scene.plane",
+        target=f"scene:{scene_id}",
+        before=None if before is None else {"coefficients": before["coefficients"]},
+        after={
+            "mode": change.mode,
+            "coefficients": scene.plane["coefficients"] if scene.plane else None,
+        },
+    )
+    db.commit()
+    return scene
+
+
+# -- segmentation ---------------------------------------------------------------------------------
+def queue_segmentation(*, db: Session, scene_id: int, admin: models.Admin | None) -> models.Job:
+    """Queue the ``scene.segment`` job of a scene (commits); the worker runs it. While one
+    is queued or running, that one is returned (no second job)."""
+    scene = get_scene(db=db, scene_id=scene_id)
+    job = _segmentation_job(db, scene)
+    if job is not None and job.status in ("queued", "running"):
+        return job  # asked twice: the job under way
+    audit.record(db=db, admin=admin, action="scene.segment", target=f"scene:{scene_id}")
+    job = jobs.enqueue_job(db=db, kind=SEGMENT_JOB, payload={"scene_id": scene_id})
+    scene.segmentation_job_id = job.id
+    db.commit()
+    return job
+
+
+def _segmentation_job(db: Session, scene: models.Scene) -> models.Job | None:
+    return (
+        None if scene.segmentation_job_id is None else db.get(models.Job, scene.segmentation_job_id)
+    )
+
+
+def segment_scene(
+    *,
+    db: Session,
+    blobs: BlobStore,
+    scene_id: int,
+    progress: Progress | None = None,
+    config: SupervoxelConfig | None = None,
+) -> dict[str, Any]:
+    """Over-segment a scene into supervoxels and store them with it (commits).
+
+    The handler of the ``scene.segment`` job: ``progress(stage, fraction)`` is the core's.
+    Stores the supervoxel of each point ((N,) int64) and the adjacent pairs ((E, 2)
+    int64) in the blob store; returns a summary for the job's result.
+    """
+    started = time.perf_counter()
+    scene = get_scene(db=db, scene_id=scene_id)
+    xyz = np.asarray(decode_array(blobs.get(scene.points_hash)), dtype=np.float64)
+    rgb = None if scene.colours_hash is None else decode_array(blobs.get(scene.colours_hash))
+    viewpoint = _world_from_sensor(scene)[:3, 3] if scene.world_from_sensor else None
+    result = supervoxels(xyz, rgb, config=config, viewpoint=viewpoint, progress=progress)
+    scene.supervoxels_hash = blobs.put(encode_array(result.labels.astype(np.int64)))
+    scene.supervoxel_edges_hash = blobs.put(encode_array(result.edges.astype(np.int64)))
+    scene.n_supervoxels = len(result)
+    db.commit()
+    return {
+        "scene_id": scene_id,
+        "points": len(xyz),
+        "supervoxels": len(result),
+        "edges": len(result.edges),
+        "seconds": round(time.perf_counter() - started, 3),
+        "config": result.config.to_dict(),
+    }
+
+
+def segment_scene_job(
+    *, db: Session, blobs: BlobStore, payload: dict[str, Any], progress: Progress | None = None
+) -> dict[str, Any]:
+    """The ``scene.segment`` job: ``payload`` {"scene_id": N}."""
+    scene_id = payload.get("scene_id")
+    if not isinstance(scene_id, int) or isinstance(scene_id, bool):
+        raise InvalidInputError([FieldError(("payload", "scene_id"), "a scene id is required")])
+    return segment_scene(db=db, blobs=blobs, scene_id=scene_id, progress=progress)
+
+
+# -- reading --------------------------------------------------------------------------------------
+def get_scene(*, db: Session, scene_id: int) -> models.Scene:
+    scene = db.get(models.Scene, scene_id)
+    if scene is None:
+        raise NotFoundError(f"no scene {scene_id}")
+    return scene
+
+
+def scene_detail(
+    *, db: Session, blobs: BlobStore, settings: Settings, scene_id: int
+) -> schemas.SceneDetail:
+    scene = get_scene(db=db, scene_id=scene_id)
+    xyz = np.asarray(decode_array(blobs.get(scene.points_hash)), dtype=np.float64)
+    objects = db.execute(
+        select(models.Object.id, models.Object.name)
+        .where(models.Object.scene_id == scene_id)
+        .order_by(models.Object.position)
+    ).all()
+    return schemas.SceneDetail(
+        id=scene.id,
+        n_points=scene.n_points,
+        has_colours=scene.colours_hash is not None,
+        bounds=[xyz.min(axis=0).tolist(), xyz.max(axis=0).tolist()],
+        levels_of_detail=list(settings.scene_lod_points),
+        objects=[name for _, name in objects],
+        object_ids=[i for i, _ in objects],
+        source_name=scene.source_name,
+        source_format=scene.source_format,
+        dropped_points=scene.dropped_points,
+        organized_shape=scene.organized_shape,
+        plane=plane_of(scene),
+        segmentation=segmentation_of(db=db, scene=scene),
+    )
+
+
+def segmentation_of(*, db: Session, scene: models.Scene) -> schemas.SegmentationPublic:
+    job = _segmentation_job(db, scene)
+    if job is None:
+        status = "succeeded" if scene.supervoxels_hash is not None else "none"
+        return schemas.SegmentationPublic(
+            status=status,  # type: ignore[arg-type]
+            job_id=None,
+            supervoxels=scene.n_supervoxels,
+        )
+    return schemas.SegmentationPublic(
+        status=job.status,  # type: ignore[arg-type]
+        job_id=job.id,
+        supervoxels=scene.n_supervoxels,
+        error=job.error,
+    )
+
+
+def plane_of(scene: models.Scene) -> schemas.PlanePublic | None:
+    if scene.plane is None or scene.world_from_sensor is None:
+        return None
+    transform = _world_from_sensor(scene)
+    return schemas.PlanePublic(
+        coefficients=scene.plane["coefficients"],
+        inliers=scene.plane["inliers"],
+        inlier_share=scene.plane["inlier_share"],
+        orientation=scene.plane["orientation"],
+        world_from_sensor=transform.tolist(),
+        sensor_position=transform[:3, 3].tolist(),
+    )
+
+
+def scene_labels(
+    *, db: Session, blobs: BlobStore, settings: Settings, scene_id: int, lod: int
+) -> schemas.SceneLabels:
+    """Supervoxels and parts of the points of the scene PLY at ``lod`` (the same points,
+    in the same order: :func:`server.pointcloud.downsample_indices`)."""
+    scene = get_scene(db=db, scene_id=scene_id)
+    levels = settings.scene_lod_points
+    if not 0 <= lod < len(levels):
+        raise InvalidInputError(
+            [FieldError(("query", "lod"), f"level of detail is 0..{len(levels) - 1}")]
+        )
+    keep = downsample_indices(scene.n_points, levels[lod])
+    labels = None
+    edges = None
+    if scene.supervoxels_hash is not None and scene.supervoxel_edges_hash is not None:
+        labels = np.asarray(decode_array(blobs.get(scene.supervoxels_hash)))[keep].tolist()
+        edges = np.asarray(decode_array(blobs.get(scene.supervoxel_edges_hash))).tolist()
+    parts = db.scalars(
+        select(models.Part)
+        .join(models.Object, models.Part.object_id == models.Object.id)
+        .where(models.Object.scene_id == scene_id)
+        .order_by(models.Object.position, models.Part.position)
+    ).all()
+    part_points = []
+    for part in parts:
+        indices = np.asarray(decode_array(blobs.get(part.indices_hash)), dtype=np.int64)
+        inside = np.flatnonzero(np.isin(keep, indices))
+        part_points.append(
+            schemas.PartPoints(id=part.id, name=part.name, label=part.label, points=inside.tolist())
+        )
+    return schemas.SceneLabels(
+        scene_id=scene_id,
+        lod=lod,
+        n_points=len(keep),
+        n_supervoxels=scene.n_supervoxels,
+        supervoxels=labels,
+        edges=edges,
+        parts=part_points,
+    )
