@@ -10,8 +10,13 @@ from __future__ import annotations
 from functools import lru_cache
 
 import numpy as np
+from sqlalchemy.orm import Session
 
 from robobarista_core.pointcloud_io import CloudFormat, encode_cloud
+from server import models
+from server.blobstore import BlobStore
+from server.config import Settings
+from server.services import scenes
 from tests.core.segmentation.scenes import KinectFrame, kinect_frame
 
 
@@ -42,3 +47,19 @@ def scan_bytes(
         )
     keep = valid(frame)
     return encode_cloud(frame.points[keep], frame.colours[keep], format=fmt)
+
+
+def segmented_object(db: Session, blobs: BlobStore, settings: Settings, name: str) -> models.Object:
+    """The small frame uploaded as object ``name`` (as an admin would) and segmented."""
+    obj = scenes.add_scene(
+        db=db,
+        blobs=blobs,
+        settings=settings,
+        data=scan_bytes(CloudFormat.PLY_BINARY_LITTLE_ENDIAN),
+        filename=f"{name}.ply",
+        object_name=name,
+        admin=None,
+        segment=False,
+    )
+    scenes.segment_scene(db=db, blobs=blobs, scene_id=obj.scene_id)
+    return obj

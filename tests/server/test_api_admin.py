@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+import sqlalchemy as sa
 from fastapi import APIRouter
 from fastapi.dependencies.models import Dependant
 from fastapi.routing import APIRoute
@@ -23,11 +24,12 @@ from sqlalchemy.orm import Session
 from robobarista_core.dataset.format import read_dataset
 from robobarista_core.dataset.model import Dataset
 from robobarista_core.pointcloud_io import CloudFormat
-from server import schemas
+from server import models, schemas
 from server.api.deps import get_owner
 from server.api.main import api_router
 from server.blobstore import BlobStore
 from server.config import Settings
+from server.errors import ConflictError
 from server.main import API_PREFIX, create_app
 from server.security import make_worker_token
 from server.services import admins, manuals, parts, scenes
@@ -146,7 +148,9 @@ class World:
             manuals.create_manual(
                 db=db,
                 object_id=labelled.id,
-                body=schemas.ManualWrite(steps=[{"part_id": made[0].id, "instruction": "Push"}]),
+                body=schemas.ManualWrite(
+                    steps=[schemas.ManualStepIn(part_id=made[0].id, instruction="Push")]
+                ),
                 admin=None,
             )
             for _ in range(3)
@@ -426,3 +430,130 @@ def test_admin_scene_detail_and_cloud(
     assert missing.status_code == 404 and "no scene 424242" in missing.text
     bad_lod = client.get(f"/api/v1/admin/scenes/{scene_id}/scene.ply?lod=9", headers=admin_headers)
     assert bad_lod.status_code == 422 and "level of detail" in bad_lod.text
+
+
+def test_export_json_carries_instruction_seed_and_study(
+    client: TestClient, admin_headers: dict[str, str], settings: Settings, db: Session
+) -> None:
+    headers, session = enter(client, invite_entry(settings))
+    task = session["assignments"][1]["id"]
+    for assignment in (session["assignments"][0]["id"], task):
+        response = client.post(
+            f"/api/v1/assignments/{assignment}/demonstration",
+            json=demonstration_body(f"json-key-{assignment}"),
+            headers=headers,
+        )
+        assert response.status_code == 201
+    url = "/api/v1/admin/export/demonstrations"
+    everything = client.get(url, params={"limit": 1000}, headers=admin_headers).json()["data"]
+    submitted = [d for d in everything if d["study"] is not None]
+    assert len(submitted) == 1  # the task (the tutorial is practice)
+    record = submitted[0]
+    stored = db.scalar(
+        sa.select(models.CrowdDemonstration).where(models.CrowdDemonstration.assignment_id == task)
+    )
+    assert stored is not None and record["id"] == stored.id
+    assignment = db.get(models.Assignment, task)
+    assert assignment is not None
+    assert record["study"] == "pilot" and record["review"] == "accepted"
+    assert record["instruction"] == assignment.step.instruction
+    assert record["seed"]["case"] == assignment.seed_case
+    assert record["seed"]["demonstration_id"] == assignment.seed_demonstration_id
+    if assignment.seed_source == "crowd":
+        seed = db.get(models.CrowdDemonstration, assignment.seed_demonstration_id)
+        assert seed is not None and record["seed"]["trajectory"] == seed.uuid
+    objects = client.get("/api/v1/admin/objects", headers=admin_headers).json()["data"]
+    by_name = {o["name"]: o["id"] for o in objects}
+    assert all(by_name[d["object"]] == d["object_id"] for d in everything)
+    imported = next(d for d in everything if d["study"] is None)
+    assert imported["seed"] is None and imported["instruction"]
+
+
+def test_export_leaves_rejected_out_unless_asked(
+    client: TestClient, admin_headers: dict[str, str], tmp_path: Path
+) -> None:
+    url = "/api/v1/admin/export/demonstrations"
+    first = client.get(url, params={"limit": 1}, headers=admin_headers).json()["data"][0]
+    rejected = client.post(
+        f"/api/v1/admin/demonstrations/{first['id']}/review",
+        json={"review": "rejected", "reason": "went for the wrong part"},
+        headers=admin_headers,
+    )
+    assert rejected.status_code == 200 and rejected.json()["changed"] == 1
+    accepted = client.get(url, params={"limit": 1000}, headers=admin_headers).json()
+    assert first["id"] not in {d["id"] for d in accepted["data"]}
+    both = client.get(url, params={"limit": 1000, "include_rejected": True}, headers=admin_headers)
+    record = next(d for d in both.json()["data"] if d["id"] == first["id"])
+    assert record["review"] == "rejected" and record["review_reason"] == "went for the wrong part"
+    assert both.json()["count"] == accepted["count"] + 1
+    for include in (False, True):
+        zipped = client.get(
+            "/api/v1/admin/export/robobarista.zip",
+            params={"include_rejected": include, "fold": first["fold"]},
+            headers=admin_headers,
+        )
+        assert zipped.status_code == 200
+        folder = tmp_path / f"zip-{include}"
+        with zipfile.ZipFile(io.BytesIO(zipped.content)) as archive:
+            archive.extractall(folder)
+        dataset = read_dataset(folder / "robobarista")
+        assert set(dataset.folds.values()) == {first["fold"]}
+        assert set(dataset.objects) == set(dataset.folds)
+        uuids = {d.uuid for d in dataset.demonstrations("crowd")}
+        assert (first["uuid"] in uuids) is include
+
+
+def test_owner_invites_re_roles_and_disables_admins(
+    client: TestClient, admin_headers: dict[str, str], db: Session
+) -> None:
+    made = client.post(
+        "/api/v1/admin/admins",
+        json={"username": "carol", "role": "labeller"},
+        headers=admin_headers,
+    )
+    assert made.status_code == 201, made.text
+    password = made.json()["password"]
+    assert password and len(password) >= 12
+    carol = _login(client, "carol", password)
+    assert client.get("/api/v1/admin/me", headers=carol).json()["role"] == "labeller"
+    carol_id = made.json()["admin"]["id"]
+    owner = client.patch(
+        f"/api/v1/admin/admins/{carol_id}", json={"role": "owner"}, headers=admin_headers
+    )
+    assert owner.status_code == 200 and owner.json()["role"] == "owner"
+    off = client.patch(
+        f"/api/v1/admin/admins/{carol_id}", json={"active": False}, headers=admin_headers
+    )
+    assert off.status_code == 200 and off.json()["active"] is False
+    assert client.get("/api/v1/admin/me", headers=carol).status_code == 403  # at once
+    me = client.get("/api/v1/admin/me", headers=admin_headers).json()
+    self_demote = client.patch(
+        f"/api/v1/admin/admins/{me['id']}", json={"role": "labeller"}, headers=admin_headers
+    )
+    assert self_demote.status_code == 409 and "your own account" in self_demote.text
+    given = client.post(
+        "/api/v1/admin/admins",
+        json={"username": "dave", "role": "owner", "password": "a-long-password-1"},
+        headers=admin_headers,
+    )
+    assert given.status_code == 201 and given.json()["password"] is None
+    _login(client, "dave", "a-long-password-1")
+    audit_log = client.get(
+        "/api/v1/admin/audit", params={"action": "admin."}, headers=admin_headers
+    ).json()
+    actions = [e["action"] for e in audit_log["data"]]
+    assert actions[:4] == ["admin.create", "admin.update", "admin.update", "admin.create"]
+    assert all(e["actor"] == "admin" for e in audit_log["data"][:4])
+
+
+def test_the_last_owner_stays_an_owner(db: Session) -> None:
+    solo = create_admin(db=db, username="solo", password="solo-password-1")
+    other = create_admin(
+        db=db, username="helper", password="helper-password", role="labeller", actor=None
+    )
+    for admin in db.scalars(sa.select(models.Admin)):
+        if admin.id not in (solo.id, other.id):
+            admin.active = False
+    db.commit()
+    with pytest.raises(ConflictError, match="last active owner"):
+        admins.update_admin(db=db, admin_id=solo.id, role="labeller", active=None, actor=other)
