@@ -58,3 +58,58 @@ def test_api_never_answers_5xx(settings: Settings) -> None:
     assert not failures, failures[:5]
     # The generated requests got past authentication to validation and to success.
     assert statuses[200] and statuses[422] and sum(statuses.values()) > 100, statuses
+
+
+def test_admin_api_never_answers_5xx(settings: Settings) -> None:
+    """The same with an owner's token, over the admin operations: generated bodies, ids
+    and files reach the services (uploads, parts, manuals, folds, reviews, accounts)."""
+    app = create_app(settings)
+    with TestClient(app) as client:
+        ensure_first_admin_session(app, settings)
+        assert settings.first_admin_password is not None
+        token = client.post(
+            "/api/v1/admin/login",
+            json={
+                "username": "admin",
+                "password": settings.first_admin_password.get_secret_value(),
+            },
+        ).json()["access_token"]
+    headers = {"Authorization": f"Bearer {token}"}
+    schema = schemathesis.openapi.from_asgi("/api/v1/openapi.json", app)
+    failures: list[tuple[str, str, int, str]] = []
+    statuses: Counter[int] = Counter()
+    operations = []
+    for result in schema.get_all_operations():
+        assert isinstance(result, Ok), f"schemathesis cannot read an operation: {result}"
+        operation = result.ok()
+        if operation.path.startswith("/api/v1/admin") and operation.path != "/api/v1/admin/login":
+            operations.append(operation)
+    assert len(operations) >= 30
+    for operation in operations:
+
+        @given(case=operation.as_strategy())
+        @hypothesis_settings(
+            max_examples=EXAMPLES_PER_OPERATION,
+            deadline=None,
+            database=None,
+            suppress_health_check=list(HealthCheck),
+        )
+        def check(case: Any) -> None:
+            response = case.call(headers=headers)
+            statuses[response.status_code] += 1
+            if response.status_code >= 500:
+                failures.append(
+                    (case.method, case.formatted_path, response.status_code, response.text[:200])
+                )
+
+        check()
+    app.state.engine.dispose()
+    assert not failures, failures[:5]
+    assert statuses[200] and statuses[422] and statuses[404], statuses
+
+
+def ensure_first_admin_session(app: Any, settings: Settings) -> None:
+    from server.services.admins import ensure_first_admin
+
+    with app.state.session_factory() as db:
+        ensure_first_admin(db=db, settings=settings)
