@@ -45,7 +45,7 @@ class Ids:
 
 def counts(engine: sa.Engine) -> dict[str, Any]:
     with engine.connect() as c:
-        rows = {
+        rows: dict[str, Any] = {
             m.__tablename__: c.execute(sa.select(sa.func.count()).select_from(m)).scalar_one()
             for m in COUNTED
         }
