@@ -2,7 +2,12 @@
 
     db upgrade                  migrate the database to the newest schema
     db import DATASET_DIR       load a Robobarista-format dataset
-    db export OUT_DIR           write the database back as a Robobarista-format dataset
+    db export OUT_DIR [--include-rejected]
+                                write the database back as a Robobarista-format dataset
+    scene add FILE --object NAME [--segment]
+                                a scan (PLY, PCD, x,y,z[,r,g,b] text) as a new object's
+                                scene, z up from its support plane; its supervoxels queued
+                                for the worker, or computed now with --segment
     admin create NAME [--role owner|labeller] [--password-stdin]
                                 a new admin account (password from a prompt or stdin)
     admin set-password NAME [--password-stdin]
@@ -33,7 +38,7 @@ from sqlalchemy.orm import Session
 
 from robobarista_core.errors import RobobaristaError
 from server.config import Settings
-from server.errors import ServiceError
+from server.errors import InvalidInputError, ServiceError
 from server.schemas import AdminRole
 
 
@@ -71,7 +76,9 @@ def cmd_db_import(settings: Settings, dataset_dir: Path) -> dict[str, int]:
     return dict(summary.__dict__)
 
 
-def cmd_db_export(settings: Settings, out_dir: Path, *, overwrite: bool) -> dict[str, object]:
+def cmd_db_export(
+    settings: Settings, out_dir: Path, *, overwrite: bool, include_rejected: bool = False
+) -> dict[str, object]:
     from robobarista_core.dataset.format import check_writable, write_dataset
     from server.blobstore import BlobStore
     from server.services.datasets import export_dataset
@@ -80,11 +87,62 @@ def cmd_db_export(settings: Settings, out_dir: Path, *, overwrite: bool) -> dict
     engine, scope = _session(settings)
     try:
         with scope as db:
-            dataset = export_dataset(db=db, blobs=BlobStore(settings.blob_path))
+            dataset = export_dataset(
+                db=db, blobs=BlobStore(settings.blob_path), include_rejected=include_rejected
+            )
     finally:
         engine.dispose()
     write_dataset(dataset, out_dir, overwrite=overwrite)
     return dataset.summary()
+
+
+def cmd_scene_add(
+    settings: Settings, path: Path, *, object_name: str, segment: bool
+) -> dict[str, object]:
+    """Store a scan as a new object's scene (as the dashboard's upload does); with
+    ``segment``, compute its supervoxels here (progress on stderr), else queue the job."""
+    from server.blobstore import BlobStore
+    from server.services import scenes
+
+    data = path.read_bytes()
+    _alembic_upgrade(settings)
+    engine, scope = _session(settings)
+    blobs = BlobStore(settings.blob_path)
+    try:
+        with scope as db:
+            obj = scenes.add_scene(
+                db=db,
+                blobs=blobs,
+                settings=settings,
+                data=data,
+                filename=path.name,
+                object_name=object_name,
+                admin=None,
+                segment=not segment,
+            )
+            scene = obj.scene
+            out: dict[str, object] = {
+                "object_id": obj.id,
+                "object": obj.name,
+                "scene_id": scene.id,
+                "points": scene.n_points,
+                "dropped": scene.dropped_points,
+                "format": scene.source_format,
+                "plane": None if scene.plane is None else scene.plane["coefficients"],
+                "segmentation_job": scene.segmentation_job_id,
+            }
+            if segment:
+
+                def report(stage: str, fraction: float) -> None:
+                    print(f"segmenting: {stage} {fraction:.0%}", file=sys.stderr)
+
+                result = scenes.segment_scene(
+                    db=db, blobs=blobs, scene_id=scene.id, progress=report
+                )
+                out["supervoxels"] = result["supervoxels"]
+            return out
+    finally:
+        engine.dispose()
 
 
 def _import_demo_if_empty(settings: Settings) -> bool:
@@ -206,7 +264,18 @@ def _handle(args: argparse.Namespace) -> int:
         elif args.command == "db" and args.db_command == "import":
             print(json.dumps(cmd_db_import(settings, args.dataset_dir)))
         elif args.command == "db" and args.db_command == "export":
-            print(json.dumps(cmd_db_export(settings, args.out_dir, overwrite=args.overwrite)))
+            exported = cmd_db_export(
+                settings,
+                args.out_dir,
+                overwrite=args.overwrite,
+                include_rejected=args.include_rejected,
+            )
+            print(json.dumps(exported))
+        elif args.command == "scene":
+            added = cmd_scene_add(
+                settings, args.file, object_name=args.object, segment=args.segment
+            )
+            print(json.dumps(added))
         elif args.command == "admin":
             cmd_admin(settings, args)
         elif args.command == "invite":
@@ -217,7 +286,10 @@ def _handle(args: argparse.Namespace) -> int:
             cmd_openapi(args.out)
         elif args.command == "serve":
             cmd_serve(settings, host=args.host, port=args.port, demo=args.demo)
-    except (RobobaristaError, ValueError) as error:
+    except InvalidInputError as error:  # a bad scan file: the message names the problem
+        print(f"robobarista: error: {'; '.join(e.msg for e in error.errors)}", file=sys.stderr)
+        return 2
+    except (RobobaristaError, ValueError, OSError) as error:
         print(f"robobarista: error: {error}", file=sys.stderr)
         return 2
     except ServiceError as error:  # e.g. objects already imported
@@ -242,6 +314,18 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     exp = db_sub.add_parser("export", help="write the database as a Robobarista-format dataset")
     exp.add_argument("out_dir", type=Path)
     exp.add_argument("--overwrite", action="store_true")
+    exp.add_argument(
+        "--include-rejected", action="store_true", help="keep rejected crowd demonstrations"
+    )
+    scene = sub.add_parser("scene", help="scenes: add a scan of a new appliance")
+    scene.set_defaults(handler=_handle)
+    scene_sub = scene.add_subparsers(dest="scene_command", required=True, metavar="SCENE_COMMAND")
+    add = scene_sub.add_parser("add", help="a scan as a new object's scene")
+    add.add_argument("file", type=Path, help="PLY, PCD or x,y,z[,r,g,b] text")
+    add.add_argument("--object", required=True, help="the new object's name (e.g. obj200)")
+    add.add_argument(
+        "--segment", action="store_true", help="compute the supervoxels now, not in the worker"
+    )
     admin = sub.add_parser("admin", help="admin accounts: create, set-password, list")
     admin.set_defaults(handler=_handle)
     admin_sub = admin.add_subparsers(dest="admin_command", required=True, metavar="ADMIN_COMMAND")

@@ -79,3 +79,46 @@ def test_cli_openapi_writes_the_schema(data_dir: Path, tmp_path: Path) -> None:
     assert main(["openapi", str(out)]) == 0
     schema = json.loads(out.read_text())
     assert "/api/v1/assignments/{assignment_id}/demonstration" in schema["paths"]
+
+
+def test_cli_scene_add_stores_a_scan_and_queues_or_runs_its_segmentation(
+    data_dir: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from robobarista_core.pointcloud_io import CloudFormat
+    from tests.server.scans import scan_bytes, small_frame, valid
+
+    scan = tmp_path / "frame.pcd"
+    scan.write_bytes(scan_bytes(CloudFormat.PCD_BINARY_COMPRESSED, organized=True))
+    assert main(["scene", "add", str(scan), "--object", "obj300"]) == 0
+    queued = json.loads(capsys.readouterr().out)
+    keep = valid(small_frame())
+    assert queued["points"] == int(keep.sum()) and queued["dropped"] == int((~keep).sum())
+    assert queued["format"] == "pcd_binary_compressed" and queued["segmentation_job"] is not None
+    assert main(["scene", "add", str(scan), "--object", "obj301", "--segment"]) == 0
+    out = capsys.readouterr()
+    segmented = json.loads(out.out)
+    assert segmented["supervoxels"] > 50 and segmented["segmentation_job"] is None
+    assert "segmenting: done 100%" in out.err
+
+
+@pytest.mark.parametrize(
+    ("content", "name", "message"),
+    [
+        (b"0.1,0.2\n", "obj400", "frame.txt: line 1: 2 values"),
+        (b"1,2,3\n", "obj001 x", "not a plain folder name"),
+    ],
+)
+def test_cli_scene_add_bad_input_exits_2_with_the_problem(
+    content: bytes,
+    name: str,
+    message: str,
+    data_dir: Path,
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    scan = tmp_path / "frame.txt"
+    scan.write_bytes(content)
+    assert main(["scene", "add", str(scan), "--object", name]) == 2
+    assert message in capsys.readouterr().err
+    assert main(["scene", "add", str(tmp_path / "missing.ply"), "--object", "obj401"]) == 2
+    assert "No such file" in capsys.readouterr().err
