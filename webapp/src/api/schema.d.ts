@@ -14,11 +14,35 @@ export interface paths {
         /** Read Admins */
         get: operations["read_admins_api_v1_admin_admins_get"];
         put?: never;
-        post?: never;
+        /**
+         * Invite Admin
+         * @description A new admin account; without a password, a random one is made and shown once.
+         */
+        post: operations["invite_admin_api_v1_admin_admins_post"];
         delete?: never;
         options?: never;
         head?: never;
         patch?: never;
+        trace?: never;
+    };
+    "/api/v1/admin/admins/{admin_id}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        /**
+         * Update Admin
+         * @description Re-role, disable or enable an account (not your own; the last owner stays).
+         */
+        patch: operations["update_admin_api_v1_admin_admins__admin_id__patch"];
         trace?: never;
     };
     "/api/v1/admin/audit": {
@@ -42,6 +66,27 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/v1/admin/demonstrations/{demonstration_id}/review": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Review Demonstration
+         * @description Accept or reject a crowd demonstration (a rejection needs a reason); rejected ones
+         *     stay, left out of training, consensus and export unless asked for.
+         */
+        post: operations["review_demonstration_api_v1_admin_demonstrations__demonstration_id__review_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/v1/admin/export/demonstrations": {
         parameters: {
             query?: never;
@@ -51,7 +96,9 @@ export interface paths {
         };
         /**
          * Export Demonstrations
-         * @description Demonstrations as JSON (part frame), oldest first; filter by fold, object, date.
+         * @description Demonstrations as JSON (part frame), oldest first; filter by fold, object, date;
+         *     each with its instruction, seed and study. Rejected ones only with
+         *     ``include_rejected=true``.
          */
         get: operations["export_demonstrations_api_v1_admin_export_demonstrations_get"];
         put?: never;
@@ -69,7 +116,12 @@ export interface paths {
             path?: never;
             cookie?: never;
         };
-        /** Export Zip */
+        /**
+         * Export Zip
+         * @description The dataset in the Robobarista folder format (expert demonstrations under
+         *     ``objNNN/expert/``); one fold's objects with ``fold``; rejected crowd demonstrations
+         *     only with ``include_rejected=true``; objects without parts are left out.
+         */
         get: operations["export_zip_api_v1_admin_export_robobarista_zip_get"];
         put?: never;
         post?: never;
@@ -96,6 +148,26 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/v1/admin/folds/balance": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Balance Folds
+         * @description Balance folds by accepted crowd demonstrations (objects whose seeds crossed stay).
+         */
+        post: operations["balance_folds_api_v1_admin_folds_balance_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/v1/admin/login": {
         parameters: {
             query?: never;
@@ -108,6 +180,31 @@ export interface paths {
         /** Login */
         post: operations["login_api_v1_admin_login_post"];
         delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/admin/manuals/{manual_id}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        /**
+         * Save Manual
+         * @description Save a manual's steps; one that demonstrations or assignments use gets a new
+         *     version (the old one is retired, kept with its demonstrations).
+         */
+        put: operations["save_manual_api_v1_admin_manuals__manual_id__put"];
+        post?: never;
+        /**
+         * Delete Manual
+         * @description Delete a manual nothing uses; retire one that is used (kept, no longer served).
+         */
+        delete: operations["delete_manual_api_v1_admin_manuals__manual_id__delete"];
         options?: never;
         head?: never;
         patch?: never;
@@ -170,6 +267,107 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/v1/admin/objects/{object_id}/fold": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        /**
+         * Change Fold
+         * @description Move an object to another fold; refused once seeds crossed between it and another.
+         */
+        put: operations["change_fold_api_v1_admin_objects__object_id__fold_put"];
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/admin/objects/{object_id}/manuals": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /** Create Manual */
+        post: operations["create_manual_api_v1_admin_objects__object_id__manuals_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/admin/objects/{object_id}/parts": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Create Part
+         * @description A part from supervoxels of the object's scene: its points, part frame, label, joint.
+         */
+        post: operations["create_part_api_v1_admin_objects__object_id__parts_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/admin/part-classes": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Read Part Classes
+         * @description The part classes to label parts with (any other label is free text).
+         */
+        get: operations["read_part_classes_api_v1_admin_part_classes_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/admin/parts/{part_id}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        post?: never;
+        /**
+         * Delete Part
+         * @description Delete a part no manual step or demonstration uses.
+         */
+        delete: operations["delete_part_api_v1_admin_parts__part_id__delete"];
+        options?: never;
+        head?: never;
+        /**
+         * Update Part
+         * @description Change a part's label, joint, or (while no trajectory uses it) its supervoxels.
+         */
+        patch: operations["update_part_api_v1_admin_parts__part_id__patch"];
+        trace?: never;
+    };
     "/api/v1/admin/progress": {
         parameters: {
             query?: never;
@@ -190,6 +388,89 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/v1/admin/quality/tasks": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Read Tasks Quality
+         * @description Per (part, instruction): accepted demonstrations, consensus, median DTW-MT to it.
+         */
+        get: operations["read_tasks_quality_api_v1_admin_quality_tasks_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/admin/quality/tasks/{step_id}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Read Task Quality
+         * @description One task: every crowd demonstration with its DTW-MT to the consensus (and to the
+         *     expert on a gold task), the expert demonstrations, the part to draw them on.
+         */
+        get: operations["read_task_quality_api_v1_admin_quality_tasks__step_id__get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/admin/quality/workers": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Read Workers Quality
+         * @description Per worker: demonstrations, median DTW-MT to consensus, unchanged seeds, time.
+         */
+        get: operations["read_workers_quality_api_v1_admin_quality_workers_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/admin/scenes": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Upload Scene
+         * @description A scan of a new appliance: read (invalid points dropped and counted), its support
+         *     plane found (the world frame z up), stored as a new object's scene; its supervoxels
+         *     are queued as a ``scene.segment`` job. A bad file is a 4xx naming the problem.
+         */
+        post: operations["upload_scene_api_v1_admin_scenes_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/v1/admin/scenes/{scene_id}": {
         parameters: {
             query?: never;
@@ -199,10 +480,50 @@ export interface paths {
         };
         /**
          * Read Scene
-         * @description A scene: its size, bounds (world frame), levels of detail and the objects in it.
+         * @description A scene: its size, bounds (world frame), source file, plane and supervoxels.
          */
         get: operations["read_scene_api_v1_admin_scenes__scene_id__get"];
         put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/admin/scenes/{scene_id}/labels": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Read Labels
+         * @description The supervoxel of each point of ``scene.ply?lod=``, the adjacency, the parts.
+         */
+        get: operations["read_labels_api_v1_admin_scenes__scene_id__labels_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/admin/scenes/{scene_id}/plane": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        /**
+         * Change Plane
+         * @description Flip the world's up, re-estimate the plane near a hint, or set it (world frame).
+         */
+        put: operations["change_plane_api_v1_admin_scenes__scene_id__plane_put"];
         post?: never;
         delete?: never;
         options?: never;
@@ -221,6 +542,63 @@ export interface paths {
         get: operations["read_scene_ply_api_v1_admin_scenes__scene_id__scene_ply_get"];
         put?: never;
         post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/admin/scenes/{scene_id}/segmentation": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Segment
+         * @description Queue the scene's supervoxel over-segmentation (a background job).
+         */
+        post: operations["segment_api_v1_admin_scenes__scene_id__segmentation_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/admin/workers/{worker_id}/flag": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        /** Flag Worker */
+        put: operations["flag_worker_api_v1_admin_workers__worker_id__flag_put"];
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/admin/workers/{worker_id}/review": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Review Worker
+         * @description Accept or reject all of a worker's crowd demonstrations.
+         */
+        post: operations["review_worker_api_v1_admin_workers__worker_id__review_post"];
         delete?: never;
         options?: never;
         head?: never;
@@ -367,6 +745,31 @@ export interface paths {
 export type webhooks = Record<string, never>;
 export interface components {
     schemas: {
+        /**
+         * AdminCreate
+         * @description A new admin; without ``password`` one is made and shown once in the answer.
+         */
+        AdminCreate: {
+            /** Password */
+            password?: string | null;
+            /**
+             * Role
+             * @default labeller
+             * @enum {string}
+             */
+            role: "owner" | "labeller";
+            /** Username */
+            username: string;
+        };
+        /** AdminCreated */
+        AdminCreated: {
+            admin: components["schemas"]["AdminPublic"];
+            /**
+             * Password
+             * @description the generated password (shown only this once)
+             */
+            password: string | null;
+        };
         /** AdminLogin */
         AdminLogin: {
             /** Password */
@@ -392,6 +795,13 @@ export interface components {
             role: "owner" | "labeller";
             /** Username */
             username: string;
+        };
+        /** AdminUpdate */
+        AdminUpdate: {
+            /** Active */
+            active?: boolean | null;
+            /** Role */
+            role?: ("owner" | "labeller") | null;
         };
         /** AdminsPublic */
         AdminsPublic: {
@@ -482,6 +892,20 @@ export interface components {
             /** Data */
             data: components["schemas"]["AuditEntryPublic"][];
         };
+        /** Body_upload_scene_api_v1_admin_scenes_post */
+        Body_upload_scene_api_v1_admin_scenes_post: {
+            /**
+             * File
+             * Format: binary
+             * @description PLY, PCD or x,y,z[,r,g,b] text
+             */
+            file: string;
+            /**
+             * Object
+             * @description the new object
+             */
+            object: string;
+        };
         /** CompletionPublic */
         CompletionPublic: {
             /** Completion Code */
@@ -513,8 +937,45 @@ export interface components {
             waypoints: components["schemas"]["WaypointPublic"][];
         };
         /**
+         * DemonstrationQuality
+         * @description A crowd demonstration of a task: DTW-MT to the consensus (and to the expert).
+         */
+        DemonstrationQuality: {
+            /** Consensus */
+            consensus: boolean;
+            /** Dtw Mt To Consensus */
+            dtw_mt_to_consensus: number | null;
+            /** Dtw Mt To Expert */
+            dtw_mt_to_expert: number | null;
+            /** Duration S */
+            duration_s: number | null;
+            /** Id */
+            id: number;
+            /**
+             * Review
+             * @enum {string}
+             */
+            review: "accepted" | "rejected";
+            /** Review Reason */
+            review_reason: string | null;
+            /**
+             * Unchanged Seed
+             * @description submitted as seeded (None: imported)
+             */
+            unchanged_seed: boolean | null;
+            /** Uuid */
+            uuid: string;
+            /** Waypoints */
+            waypoints: components["schemas"]["WaypointPublic"][];
+            /** Worker */
+            worker: string | null;
+            /** Worker Id */
+            worker_id: number | null;
+        };
+        /**
          * DemonstrationRecord
-         * @description One demonstration as the JSON export gives it (part frame).
+         * @description One demonstration as the JSON export gives it (part frame). ``object_id`` is the
+         *     object's id in the API; ``object`` its folder name in the Robobarista zip.
          */
         DemonstrationRecord: {
             /**
@@ -530,12 +991,28 @@ export interface components {
             fold: number | null;
             /** Id */
             id: number;
+            /**
+             * Instruction
+             * @description the instruction of the demonstrated step
+             */
+            instruction: string | null;
             /** Manual */
             manual: string | null;
             /** Object */
             object: string;
+            /** Object Id */
+            object_id: number;
             /** Part */
             part: string;
+            /**
+             * Review
+             * @enum {string}
+             */
+            review: "accepted" | "rejected";
+            /** Review Reason */
+            review_reason?: string | null;
+            /** @description None for imported demonstrations */
+            seed: components["schemas"]["SeedRef"] | null;
             /**
              * Source
              * @enum {string}
@@ -543,6 +1020,11 @@ export interface components {
             source: "crowd" | "expert";
             /** Step */
             step: number | null;
+            /**
+             * Study
+             * @description the study of the session it was submitted in
+             */
+            study: string | null;
             /** Uuid */
             uuid: string;
             /** Waypoints */
@@ -599,8 +1081,66 @@ export interface components {
             /** Token */
             token?: string | null;
         };
+        /** ExpertPublic */
+        ExpertPublic: {
+            /** Expert */
+            expert: string | null;
+            /** Id */
+            id: number;
+            /** Uuid */
+            uuid: string;
+            /** Waypoints */
+            waypoints: components["schemas"]["WaypointPublic"][];
+        };
+        /** FlagIn */
+        FlagIn: {
+            /** Flagged */
+            flagged: boolean;
+            /** Reason */
+            reason?: string | null;
+        };
+        /**
+         * FoldBalance
+         * @description Balance by accepted crowd demonstrations: place the objects without a fold
+         *     (``only_unassigned``), or move every object whose seeds did not cross.
+         */
+        FoldBalance: {
+            /**
+             * Only Unassigned
+             * @default true
+             */
+            only_unassigned: boolean;
+        };
+        /** FoldChange */
+        FoldChange: {
+            /** Fold */
+            fold: number | null;
+        };
+        /** FoldMove */
+        FoldMove: {
+            /** After */
+            after: number;
+            /** Before */
+            before: number | null;
+            /** Object */
+            object: string;
+            /** Object Id */
+            object_id: number;
+        };
+        /** FoldMovesPublic */
+        FoldMovesPublic: {
+            /** Count */
+            count: number;
+            /** Data */
+            data: components["schemas"]["FoldMove"][];
+        };
         /** FoldPublic */
         FoldPublic: {
+            /**
+             * Demonstrations
+             * @description accepted crowd demonstrations of its objects
+             */
+            demonstrations: number;
             /** Id */
             id: number;
             /** Objects */
@@ -633,6 +1173,27 @@ export interface components {
             /** Participant */
             participant?: string | null;
         };
+        /**
+         * JointIn
+         * @description The joint of a part's moving proxy, in the part frame: ``revolute`` about ``axis``
+         *     through ``origin`` over ``range`` (radians), ``prismatic`` along ``axis`` by ``travel``
+         *     (metres), or ``press`` (a button pushed ``travel`` along ``axis``).
+         */
+        JointIn: {
+            /** Axis */
+            axis: number[];
+            /** Origin */
+            origin?: number[];
+            /** Range */
+            range?: number[] | null;
+            /** Travel */
+            travel?: number | null;
+            /**
+             * Type
+             * @enum {string}
+             */
+            type: "revolute" | "prismatic" | "press";
+        };
         /** LimitsPublic */
         LimitsPublic: {
             /** Max Waypoints */
@@ -659,14 +1220,23 @@ export interface components {
             /** Workerid */
             workerId?: string | null;
         };
-        /** ManualDetail */
+        /**
+         * ManualDetail
+         * @description ``retired``: replaced by a newer version (kept for its demonstrations, not served).
+         */
         ManualDetail: {
             /** Id */
             id: number;
             /** Name */
             name: string;
+            /** Replaces */
+            replaces: string | null;
+            /** Retired */
+            retired: boolean;
             /** Steps */
-            steps: components["schemas"]["ManualStepPublic"][];
+            steps: components["schemas"]["ManualStepDetail"][];
+            /** Version */
+            version: number;
         };
         /** ManualPublic */
         ManualPublic: {
@@ -680,12 +1250,53 @@ export interface components {
             /** Steps */
             steps: components["schemas"]["ManualStepPublic"][];
         };
+        /**
+         * ManualSaved
+         * @description ``versioned``: the manual had demonstrations, so the edit made a new version.
+         */
+        ManualSaved: {
+            manual: components["schemas"]["ManualDetail"];
+            /** Message */
+            message: string;
+            /** Versioned */
+            versioned: boolean;
+        };
+        /** ManualStepDetail */
+        ManualStepDetail: {
+            /** Demonstrations */
+            demonstrations: number;
+            /** Id */
+            id: number;
+            /** Instruction */
+            instruction: string;
+            /** Part */
+            part: string;
+            /** Part Id */
+            part_id: number;
+            /** Position */
+            position: number;
+        };
+        /** ManualStepIn */
+        ManualStepIn: {
+            /** Instruction */
+            instruction: string;
+            /** Part Id */
+            part_id: number;
+        };
         /** ManualStepPublic */
         ManualStepPublic: {
             /** Instruction */
             instruction: string;
             /** Part */
             part: string;
+        };
+        /**
+         * ManualWrite
+         * @description A manual's steps, in order (the whole list: add, reorder, edit and delete at once).
+         */
+        ManualWrite: {
+            /** Steps */
+            steps: components["schemas"]["ManualStepIn"][];
         };
         /** Message */
         Message: {
@@ -694,8 +1305,18 @@ export interface components {
         };
         /** ObjectDetail */
         ObjectDetail: {
+            /**
+             * Demonstrations
+             * @description accepted crowd demonstrations
+             */
+            demonstrations: number;
             /** Fold */
             fold: number | null;
+            /**
+             * Fold Locked
+             * @description seeds crossed between this object and another: its fold cannot change
+             */
+            fold_locked: boolean;
             /** Id */
             id: number;
             /** Kind */
@@ -715,8 +1336,18 @@ export interface components {
         };
         /** ObjectPublic */
         ObjectPublic: {
+            /**
+             * Demonstrations
+             * @description accepted crowd demonstrations
+             */
+            demonstrations: number;
             /** Fold */
             fold: number | null;
+            /**
+             * Fold Locked
+             * @description seeds crossed between this object and another: its fold cannot change
+             */
+            fold_locked: boolean;
             /** Id */
             id: number;
             /** Kind */
@@ -736,6 +1367,24 @@ export interface components {
             count: number;
             /** Data */
             data: components["schemas"]["ObjectPublic"][];
+        };
+        /** PartClassesPublic */
+        PartClassesPublic: {
+            /** Count */
+            count: number;
+            /** Data */
+            data: string[];
+        };
+        /**
+         * PartCreate
+         * @description A part from supervoxels of its object's scene; named ``part_N`` (the next free N).
+         */
+        PartCreate: {
+            joint?: components["schemas"]["JointIn"] | null;
+            /** Label */
+            label?: string | null;
+            /** Supervoxels */
+            supervoxels: number[];
         };
         /**
          * PartFramePublic
@@ -767,8 +1416,27 @@ export interface components {
              */
             points: number[][];
         };
+        /** PartPoints */
+        PartPoints: {
+            /** Id */
+            id: number;
+            /** Label */
+            label: string | null;
+            /** Name */
+            name: string;
+            /**
+             * Points
+             * @description indices into this level of detail's points
+             */
+            points: number[];
+        };
         /** PartPublic */
         PartPublic: {
+            /**
+             * Demonstrations
+             * @description crowd and expert demonstrations of the part
+             */
+            demonstrations: number;
             frame: components["schemas"]["PartFramePublic"];
             /** Id */
             id: number;
@@ -782,6 +1450,72 @@ export interface components {
             n_points: number;
             /** Name */
             name: string;
+            /**
+             * Supervoxels
+             * @description picked supervoxels (None: imported)
+             */
+            supervoxels: number[] | null;
+        };
+        /**
+         * PartUpdate
+         * @description Only the fields given change (``null`` clears the label or the joint).
+         */
+        PartUpdate: {
+            joint?: components["schemas"]["JointIn"] | null;
+            /** Label */
+            label?: string | null;
+            /** Supervoxels */
+            supervoxels?: number[] | null;
+        };
+        /**
+         * PlaneChange
+         * @description Re-orient an uploaded scan: ``flip`` up and down; ``estimate`` the plane again whose
+         *     normal lies near ``up_hint``; or ``set`` it to ``coefficients`` (a, b, c, d), (a, b, c)
+         *     pointing up. Vectors are in the scene's current world frame.
+         */
+        PlaneChange: {
+            /** Coefficients */
+            coefficients?: number[] | null;
+            /**
+             * Mode
+             * @enum {string}
+             */
+            mode: "flip" | "estimate" | "set";
+            /** Up Hint */
+            up_hint?: number[] | null;
+        };
+        /**
+         * PlanePublic
+         * @description The support plane of an uploaded scan: in the world frame it is z = 0, normal up.
+         */
+        PlanePublic: {
+            /**
+             * Coefficients
+             * @description (a, b, c, d) in the file's (sensor) frame, (a, b, c) the unit normal, up
+             */
+            coefficients: number[];
+            /** Inlier Share */
+            inlier_share: number;
+            /**
+             * Inliers
+             * @description points within the fit's distance of the plane
+             */
+            inliers: number;
+            /**
+             * Orientation
+             * @description what decided which side is up: points, sensor, hint, given, flipped
+             */
+            orientation: string;
+            /**
+             * Sensor Position
+             * @description (3,) the file's origin in the world, m
+             */
+            sensor_position: number[];
+            /**
+             * World From Sensor
+             * @description (4, 4) rigid transform
+             */
+            world_from_sensor: number[][];
         };
         /** ProgressPublic */
         ProgressPublic: {
@@ -808,12 +1542,43 @@ export interface components {
             marketplace: "prolific";
         };
         /**
+         * ReviewIn
+         * @description Accept or reject; a rejection needs its ``reason`` (kept with the demonstration).
+         */
+        ReviewIn: {
+            /** Reason */
+            reason?: string | null;
+            /**
+             * Review
+             * @enum {string}
+             */
+            review: "accepted" | "rejected";
+        };
+        /** ReviewedPublic */
+        ReviewedPublic: {
+            /**
+             * Changed
+             * @description demonstrations whose review changed
+             */
+            changed: number;
+            /**
+             * Review
+             * @enum {string}
+             */
+            review: "accepted" | "rejected";
+        };
+        /**
          * SceneDetail
          * @description A world-frame point cloud; ``bounds`` (2, 3) metres: minimum and maximum corner.
          */
         SceneDetail: {
             /** Bounds */
             bounds: number[][];
+            /**
+             * Dropped Points
+             * @description invalid points (NaN, infinite) the file held
+             */
+            dropped_points: number;
             /** Has Colours */
             has_colours: boolean;
             /** Id */
@@ -825,8 +1590,53 @@ export interface components {
             levels_of_detail: number[];
             /** N Points */
             n_points: number;
+            /** Object Ids */
+            object_ids: number[];
             /** Objects */
             objects: string[];
+            /**
+             * Organized Shape
+             * @description (width, height) of an organized frame
+             */
+            organized_shape: number[] | null;
+            plane: components["schemas"]["PlanePublic"] | null;
+            segmentation: components["schemas"]["SegmentationPublic"];
+            /** Source Format */
+            source_format: string | null;
+            /**
+             * Source Name
+             * @description the uploaded file's name (None: imported)
+             */
+            source_name: string | null;
+        };
+        /**
+         * SceneLabels
+         * @description What the labelling view colours, for the points of the scene PLY at ``lod``.
+         */
+        SceneLabels: {
+            /**
+             * Edges
+             * @description (E, 2) adjacent supervoxels, i < j
+             */
+            edges: number[][] | null;
+            /** Lod */
+            lod: number;
+            /**
+             * N Points
+             * @description points at this level of detail, in the PLY's order
+             */
+            n_points: number;
+            /** N Supervoxels */
+            n_supervoxels: number | null;
+            /** Parts */
+            parts: components["schemas"]["PartPoints"][];
+            /** Scene Id */
+            scene_id: number;
+            /**
+             * Supervoxels
+             * @description the supervoxel of each point
+             */
+            supervoxels: number[] | null;
         };
         /** SceneRef */
         SceneRef: {
@@ -845,6 +1655,11 @@ export interface components {
              */
             url: string;
         };
+        /** SceneUploadPublic */
+        SceneUploadPublic: {
+            object: components["schemas"]["ObjectPublic"];
+            scene: components["schemas"]["SceneDetail"];
+        };
         /** SeedPublic */
         SeedPublic: {
             /**
@@ -856,6 +1671,42 @@ export interface components {
             source: ("crowd" | "expert") | null;
             /** Waypoints */
             waypoints: components["schemas"]["WaypointPublic"][];
+        };
+        /**
+         * SeedRef
+         * @description Where a submitted demonstration started: the seed's ``case`` and, unless it was the
+         *     neutral default, the seeding trajectory (``source``, its ``demonstration_id`` and
+         *     ``trajectory``, the uuid it has in the export).
+         */
+        SeedRef: {
+            /**
+             * Case
+             * @enum {string}
+             */
+            case: "other_object_same_fold" | "expert_same_object" | "crowd_same_object" | "default";
+            /** Demonstration Id */
+            demonstration_id: number | null;
+            /** Source */
+            source: ("crowd" | "expert") | null;
+            /** Trajectory */
+            trajectory: string | null;
+        };
+        /**
+         * SegmentationPublic
+         * @description The scene's supervoxels: ``status`` "none" until a segmentation job is queued.
+         */
+        SegmentationPublic: {
+            /** Error */
+            error?: string | null;
+            /** Job Id */
+            job_id: number | null;
+            /**
+             * Status
+             * @enum {string}
+             */
+            status: "none" | "queued" | "running" | "succeeded" | "failed";
+            /** Supervoxels */
+            supervoxels: number | null;
         };
         /** SessionPublic */
         SessionPublic: {
@@ -908,6 +1759,61 @@ export interface components {
             /** Step */
             step: number;
         };
+        /**
+         * TaskQuality
+         * @description A (part, instruction): its accepted crowd demonstrations, their consensus τ* and the
+         *     median DTW-MT to it; ``gold``: an expert demonstrated it.
+         */
+        TaskQuality: {
+            /** Consensus Id */
+            consensus_id: number | null;
+            /** Demonstrations */
+            demonstrations: number;
+            /** Fold */
+            fold: number | null;
+            /** Gold */
+            gold: boolean;
+            /** Instruction */
+            instruction: string;
+            /** Manual */
+            manual: string;
+            /** Median Dtw Mt */
+            median_dtw_mt: number | null;
+            /** Median Dtw Mt To Expert */
+            median_dtw_mt_to_expert: number | null;
+            /** Object */
+            object: string;
+            /** Object Id */
+            object_id: number;
+            /** Part */
+            part: string;
+            /** Part Id */
+            part_id: number;
+            /** Rejected */
+            rejected: number;
+            /** Step */
+            step: number;
+            /** Step Id */
+            step_id: number;
+        };
+        /** TaskQualityDetail */
+        TaskQualityDetail: {
+            /** Demonstrations */
+            demonstrations: components["schemas"]["DemonstrationQuality"][];
+            /** Experts */
+            experts: components["schemas"]["ExpertPublic"][];
+            part: components["schemas"]["PartPayload"];
+            /** Scene Id */
+            scene_id: number;
+            task: components["schemas"]["TaskQuality"];
+        };
+        /** TasksQualityPublic */
+        TasksQualityPublic: {
+            /** Count */
+            count: number;
+            /** Data */
+            data: components["schemas"]["TaskQuality"][];
+        };
         /** Token */
         Token: {
             /** Access Token */
@@ -956,6 +1862,45 @@ export interface components {
             /** Translation */
             translation: number[];
         };
+        /**
+         * WorkerQuality
+         * @description A worker's demonstrations: how far from each task's consensus (median DTW-MT), how
+         *     many left the seed as it was, how long each took; on gold tasks, how far from the
+         *     expert.
+         */
+        WorkerQuality: {
+            /** Demonstrations */
+            demonstrations: number;
+            /** Flag Reason */
+            flag_reason: string | null;
+            /** Flagged */
+            flagged: boolean;
+            /** Gold Demonstrations */
+            gold_demonstrations: number;
+            /** Id */
+            id: number;
+            /** Marketplace */
+            marketplace: string;
+            /** Median Dtw Mt */
+            median_dtw_mt: number | null;
+            /** Median Dtw Mt To Expert */
+            median_dtw_mt_to_expert: number | null;
+            /** Median Duration S */
+            median_duration_s: number | null;
+            /** Name */
+            name: string;
+            /** Rejected */
+            rejected: number;
+            /** Unchanged Seed Share */
+            unchanged_seed_share: number | null;
+        };
+        /** WorkersQualityPublic */
+        WorkersQualityPublic: {
+            /** Count */
+            count: number;
+            /** Data */
+            data: components["schemas"]["WorkerQuality"][];
+        };
     };
     responses: never;
     parameters: never;
@@ -981,6 +1926,74 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["AdminsPublic"];
+                };
+            };
+        };
+    };
+    invite_admin_api_v1_admin_admins_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["AdminCreate"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            201: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["AdminCreated"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    update_admin_api_v1_admin_admins__admin_id__patch: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                admin_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["AdminUpdate"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["AdminPublic"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
                 };
             };
         };
@@ -1018,6 +2031,41 @@ export interface operations {
             };
         };
     };
+    review_demonstration_api_v1_admin_demonstrations__demonstration_id__review_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                demonstration_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["ReviewIn"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ReviewedPublic"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
     export_demonstrations_api_v1_admin_export_demonstrations_get: {
         parameters: {
             query?: {
@@ -1026,6 +2074,7 @@ export interface operations {
                 object?: string | null;
                 since?: string | null;
                 until?: string | null;
+                include_rejected?: boolean;
                 skip?: number;
                 limit?: number;
             };
@@ -1057,7 +2106,10 @@ export interface operations {
     };
     export_zip_api_v1_admin_export_robobarista_zip_get: {
         parameters: {
-            query?: never;
+            query?: {
+                fold?: number | null;
+                include_rejected?: boolean;
+            };
             header?: never;
             path?: never;
             cookie?: never;
@@ -1071,6 +2123,15 @@ export interface operations {
                 };
                 content: {
                     "application/zip": unknown;
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
                 };
             };
         };
@@ -1095,6 +2156,39 @@ export interface operations {
             };
         };
     };
+    balance_folds_api_v1_admin_folds_balance_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["FoldBalance"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["FoldMovesPublic"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
     login_api_v1_admin_login_post: {
         parameters: {
             query?: never;
@@ -1115,6 +2209,72 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["Token"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    save_manual_api_v1_admin_manuals__manual_id__put: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                manual_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["ManualWrite"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ManualSaved"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    delete_manual_api_v1_admin_manuals__manual_id__delete: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                manual_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Message"];
                 };
             };
             /** @description Validation Error */
@@ -1212,6 +2372,195 @@ export interface operations {
             };
         };
     };
+    change_fold_api_v1_admin_objects__object_id__fold_put: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                object_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["FoldChange"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ObjectDetail"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    create_manual_api_v1_admin_objects__object_id__manuals_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                object_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["ManualWrite"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            201: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ManualDetail"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    create_part_api_v1_admin_objects__object_id__parts_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                object_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["PartCreate"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            201: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["PartPublic"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    read_part_classes_api_v1_admin_part_classes_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["PartClassesPublic"];
+                };
+            };
+        };
+    };
+    delete_part_api_v1_admin_parts__part_id__delete: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                part_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            204: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    update_part_api_v1_admin_parts__part_id__patch: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                part_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["PartUpdate"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["PartPublic"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
     read_progress_api_v1_admin_progress_get: {
         parameters: {
             query?: never;
@@ -1232,6 +2581,110 @@ export interface operations {
             };
         };
     };
+    read_tasks_quality_api_v1_admin_quality_tasks_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["TasksQualityPublic"];
+                };
+            };
+        };
+    };
+    read_task_quality_api_v1_admin_quality_tasks__step_id__get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                step_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["TaskQualityDetail"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    read_workers_quality_api_v1_admin_quality_workers_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["WorkersQualityPublic"];
+                };
+            };
+        };
+    };
+    upload_scene_api_v1_admin_scenes_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "multipart/form-data": components["schemas"]["Body_upload_scene_api_v1_admin_scenes_post"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            201: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["SceneUploadPublic"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
     read_scene_api_v1_admin_scenes__scene_id__get: {
         parameters: {
             query?: never;
@@ -1242,6 +2695,74 @@ export interface operations {
             cookie?: never;
         };
         requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["SceneDetail"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    read_labels_api_v1_admin_scenes__scene_id__labels_get: {
+        parameters: {
+            query?: {
+                lod?: number;
+            };
+            header?: never;
+            path: {
+                scene_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["SceneLabels"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    change_plane_api_v1_admin_scenes__scene_id__plane_put: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                scene_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["PlaneChange"];
+            };
+        };
         responses: {
             /** @description Successful Response */
             200: {
@@ -1283,6 +2804,107 @@ export interface operations {
                 };
                 content: {
                     "application/octet-stream": unknown;
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    segment_api_v1_admin_scenes__scene_id__segmentation_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                scene_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            202: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["SceneDetail"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    flag_worker_api_v1_admin_workers__worker_id__flag_put: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                worker_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["FlagIn"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Message"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    review_worker_api_v1_admin_workers__worker_id__review_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                worker_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["ReviewIn"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ReviewedPublic"];
                 };
             };
             /** @description Validation Error */

@@ -1,0 +1,41 @@
+/** Hash routes of the dashboard: ``#/objects``, ``#/objects/3``, ``#/quality/tasks/12``. */
+export type Route =
+  | { page: "login" }
+  | { page: "objects" }
+  | { page: "object"; id: number }
+  | { page: "quality" }
+  | { page: "task"; id: number }
+  | { page: "workers" }
+  | { page: "folds" }
+  | { page: "export" }
+  | { page: "accounts" }
+  | { page: "audit" };
+
+const ID = /^[1-9]\d{0,9}$/;
+
+export function parseRoute(hash: string): Route | null {
+  const parts = hash.replace(/^#\/?/, "").split("/").filter(Boolean);
+  const [head, second, third] = parts;
+  if (parts.length === 0) return { page: "objects" };
+  if (head === "objects" && second !== undefined && parts.length === 2 && ID.test(second)) return { page: "object", id: Number(second) };
+  if (head === "quality" && second === "tasks" && third !== undefined && parts.length === 3 && ID.test(third)) return { page: "task", id: Number(third) };
+  if (parts.length === 1) {
+    const simple = ["login", "objects", "quality", "workers", "folds", "export", "accounts", "audit"] as const;
+    const found = simple.find((p) => p === head);
+    if (found) return { page: found } as Route;
+  }
+  return null;
+}
+
+export function hrefOf(route: Route): string {
+  if (route.page === "object") return `#/objects/${route.id}`;
+  if (route.page === "task") return `#/quality/tasks/${route.id}`;
+  return `#/${route.page}`;
+}
+
+/** The navigation entry a route belongs to (for the highlighted tab and the role check). */
+export function sectionOf(route: Route): string {
+  if (route.page === "object") return "objects";
+  if (route.page === "task") return "quality";
+  return route.page;
+}

@@ -1,0 +1,290 @@
+/**
+ * The dashboard's API client: every admin route, typed with the generated schema
+ * (src/api/schema.d.ts), on the shared HTTP core. Reads are retried like the worker's
+ * calls; writes are sent once (a retry could do them twice). A 401, or a 403 that says
+ * the caller is no admin, ends the session (the dashboard shows the login again).
+ */
+import type { AdminSession } from "../admin/session";
+import { ApiError, HttpClient, detailOf, type HttpOptions } from "./http";
+import type { components, operations } from "./schema";
+
+type S = components["schemas"];
+type Body<Op extends keyof operations> = operations[Op] extends { requestBody?: { content: { "application/json": infer B } } } ? B : never;
+
+export type AdminPublic = S["AdminPublic"];
+export type AdminCreated = S["AdminCreated"];
+export type AuditEntry = S["AuditEntryPublic"];
+export type AuditPublic = S["AuditPublic"];
+export type FoldPublic = S["FoldPublic"];
+export type FoldMove = S["FoldMove"];
+export type ObjectPublic = S["ObjectPublic"];
+export type ObjectDetail = S["ObjectDetail"];
+export type PartPublic = S["PartPublic"];
+export type ManualDetail = S["ManualDetail"];
+export type ManualSaved = S["ManualSaved"];
+export type SceneDetail = S["SceneDetail"];
+export type SceneLabels = S["SceneLabels"];
+export type SceneUpload = S["SceneUploadPublic"];
+export type TaskQuality = S["TaskQuality"];
+export type TaskQualityDetail = S["TaskQualityDetail"];
+export type DemonstrationQuality = S["DemonstrationQuality"];
+export type WorkerQuality = S["WorkerQuality"];
+export type DemonstrationRecord = S["DemonstrationRecord"];
+export type Reviewed = S["ReviewedPublic"];
+export type PartCreate = S["PartCreate"];
+export type PartUpdate = S["PartUpdate"];
+export type JointIn = S["JointIn"];
+export type ManualWrite = S["ManualWrite"];
+export type PlaneChange = S["PlaneChange"];
+export type ReviewIn = S["ReviewIn"];
+export type AdminCreate = Body<"invite_admin_api_v1_admin_admins_post">;
+export type AdminUpdate = Body<"update_admin_api_v1_admin_admins__admin_id__patch">;
+export type Role = AdminPublic["role"];
+
+export interface ExportQuery {
+  fold?: number | null;
+  include_rejected?: boolean;
+}
+
+/** Upload progress: bytes sent of the total. */
+export type UploadProgress = (sent: number, total: number) => void;
+
+/** The part of XMLHttpRequest an upload uses (tests pass a fake). */
+export interface Uploader {
+  open(method: string, url: string): void;
+  setRequestHeader(name: string, value: string): void;
+  send(body: FormData): void;
+  readonly status: number;
+  readonly responseText: string;
+  upload: { onprogress: ((e: { loaded: number; total: number; lengthComputable: boolean }) => void) | null };
+  onload: (() => void) | null;
+  onerror: (() => void) | null;
+}
+
+export interface AdminClientOptions extends HttpOptions {
+  session: AdminSession;
+  uploader?: () => Uploader;
+}
+
+function query(params: Record<string, string | number | boolean | null | undefined>): string {
+  const q = new URLSearchParams();
+  for (const [k, v] of Object.entries(params)) if (v !== null && v !== undefined) q.set(k, String(v));
+  const s = q.toString();
+  return s ? `?${s}` : "";
+}
+
+export class AdminClient {
+  readonly session: AdminSession;
+  private readonly http: HttpClient;
+  private readonly uploader: () => Uploader;
+
+  constructor(options: AdminClientOptions) {
+    this.session = options.session;
+    this.http = new HttpClient(options);
+    this.uploader = options.uploader ?? (() => new XMLHttpRequest() as unknown as Uploader);
+  }
+
+  // -- account ------------------------------------------------------------------------------
+  async login(username: string, password: string): Promise<AdminPublic> {
+    const token = await this.http.json<S["Token"]>("POST", "/admin/login", { username, password }, { retry: false });
+    this.session.begin(token.access_token);
+    return this.me();
+  }
+
+  logout(): void {
+    this.session.end();
+  }
+
+  me(): Promise<AdminPublic> {
+    return this.get("/admin/me");
+  }
+
+  // -- scenes -------------------------------------------------------------------------------
+  /** ``POST /admin/scenes`` as multipart form data, reporting upload progress. */
+  uploadScene(file: Blob, name: string, objectName: string, progress?: UploadProgress): Promise<SceneUpload> {
+    return new Promise((resolve, reject) => {
+      const xhr = this.uploader();
+      xhr.open("POST", `${this.http.baseUrl}/admin/scenes`);
+      for (const [k, v] of Object.entries(this.session.headers())) xhr.setRequestHeader(k, v);
+      xhr.setRequestHeader("Accept", "application/json");
+      xhr.upload.onprogress = (e) => {
+        if (e.lengthComputable) progress?.(e.loaded, e.total);
+      };
+      xhr.onload = () => {
+        if (xhr.status >= 200 && xhr.status < 300) {
+          try {
+            resolve(JSON.parse(xhr.responseText) as SceneUpload);
+          } catch (error) {
+            reject(new ApiError(xhr.status, null, `the server's answer is not JSON: ${String(error)}`));
+          }
+          return;
+        }
+        const error = new ApiError(xhr.status, detailOf(xhr.responseText));
+        this.checkAuth(error);
+        reject(error);
+      };
+      xhr.onerror = () => reject(new ApiError(0, null, "no answer from the server (the upload was interrupted)"));
+      const form = new FormData();
+      form.append("object", objectName);
+      form.append("file", file, name);
+      xhr.send(form);
+    });
+  }
+
+  scene(id: number): Promise<SceneDetail> {
+    return this.get(`/admin/scenes/${id}`);
+  }
+
+  async scenePly(id: number, lod: number): Promise<ArrayBuffer> {
+    const response = await this.guard(() =>
+      this.http.request("GET", `/admin/scenes/${id}/scene.ply?lod=${lod}`, {
+        accept: "application/octet-stream",
+        headers: this.session.headers(),
+        timeoutMs: this.http.timeoutMs * 4,
+      }),
+    );
+    return response.arrayBuffer();
+  }
+
+  labels(id: number, lod: number): Promise<SceneLabels> {
+    return this.get(`/admin/scenes/${id}/labels?lod=${lod}`);
+  }
+
+  changePlane(id: number, change: PlaneChange): Promise<SceneDetail> {
+    return this.write("PUT", `/admin/scenes/${id}/plane`, change);
+  }
+
+  segment(id: number): Promise<SceneDetail> {
+    return this.write("POST", `/admin/scenes/${id}/segmentation`);
+  }
+
+  // -- objects, parts, manuals, folds ------------------------------------------------------------
+  objects(fold?: number): Promise<S["ObjectsPublic"]> {
+    return this.get(`/admin/objects${query({ fold, limit: 500 })}`);
+  }
+
+  object(id: number): Promise<ObjectDetail> {
+    return this.get(`/admin/objects/${id}`);
+  }
+
+  partClasses(): Promise<S["PartClassesPublic"]> {
+    return this.get("/admin/part-classes");
+  }
+
+  createPart(objectId: number, body: PartCreate): Promise<PartPublic> {
+    return this.write("POST", `/admin/objects/${objectId}/parts`, body);
+  }
+
+  updatePart(partId: number, body: PartUpdate): Promise<PartPublic> {
+    return this.write("PATCH", `/admin/parts/${partId}`, body);
+  }
+
+  deletePart(partId: number): Promise<void> {
+    return this.write("DELETE", `/admin/parts/${partId}`);
+  }
+
+  createManual(objectId: number, body: ManualWrite): Promise<ManualDetail> {
+    return this.write("POST", `/admin/objects/${objectId}/manuals`, body);
+  }
+
+  saveManual(manualId: number, body: ManualWrite): Promise<ManualSaved> {
+    return this.write("PUT", `/admin/manuals/${manualId}`, body);
+  }
+
+  deleteManual(manualId: number): Promise<S["Message"]> {
+    return this.write("DELETE", `/admin/manuals/${manualId}`);
+  }
+
+  folds(): Promise<S["FoldsPublic"]> {
+    return this.get("/admin/folds");
+  }
+
+  setFold(objectId: number, fold: number | null): Promise<ObjectDetail> {
+    return this.write("PUT", `/admin/objects/${objectId}/fold`, { fold });
+  }
+
+  balanceFolds(onlyUnassigned: boolean): Promise<S["FoldMovesPublic"]> {
+    return this.write("POST", "/admin/folds/balance", { only_unassigned: onlyUnassigned });
+  }
+
+  // -- quality --------------------------------------------------------------------------------
+  tasks(): Promise<S["TasksQualityPublic"]> {
+    return this.get("/admin/quality/tasks");
+  }
+
+  task(stepId: number): Promise<TaskQualityDetail> {
+    return this.get(`/admin/quality/tasks/${stepId}`);
+  }
+
+  workers(): Promise<S["WorkersQualityPublic"]> {
+    return this.get("/admin/quality/workers");
+  }
+
+  reviewDemonstration(id: number, body: ReviewIn): Promise<Reviewed> {
+    return this.write("POST", `/admin/demonstrations/${id}/review`, body);
+  }
+
+  reviewWorker(id: number, body: ReviewIn): Promise<Reviewed> {
+    return this.write("POST", `/admin/workers/${id}/review`, body);
+  }
+
+  flagWorker(id: number, flagged: boolean, reason: string | null): Promise<S["Message"]> {
+    return this.write("PUT", `/admin/workers/${id}/flag`, { flagged, reason });
+  }
+
+  // -- data out ----------------------------------------------------------------------------------
+  exportJson(q: ExportQuery & { source?: "crowd" | "expert"; skip?: number; limit?: number }): Promise<S["DemonstrationsPublic"]> {
+    return this.get(`/admin/export/demonstrations${query({ ...q })}`);
+  }
+
+  async exportZip(q: ExportQuery): Promise<Blob> {
+    const response = await this.guard(() =>
+      this.http.request("GET", `/admin/export/robobarista.zip${query({ ...q })}`, {
+        accept: "application/zip",
+        headers: this.session.headers(),
+        timeoutMs: this.http.timeoutMs * 10,
+      }),
+    );
+    return response.blob();
+  }
+
+  // -- accounts and the audit log ------------------------------------------------------------------
+  admins(): Promise<S["AdminsPublic"]> {
+    return this.get("/admin/admins");
+  }
+
+  inviteAdmin(body: AdminCreate): Promise<AdminCreated> {
+    return this.write("POST", "/admin/admins", body);
+  }
+
+  updateAdmin(id: number, body: AdminUpdate): Promise<AdminPublic> {
+    return this.write("PATCH", `/admin/admins/${id}`, body);
+  }
+
+  audit(q: { action?: string; skip?: number; limit?: number }): Promise<AuditPublic> {
+    return this.get(`/admin/audit${query(q)}`);
+  }
+
+  // -- internals ------------------------------------------------------------------------------------
+  private get<T>(path: string): Promise<T> {
+    return this.guard(() => this.http.json<T>("GET", path, undefined, { headers: this.session.headers() }));
+  }
+
+  private write<T>(method: string, path: string, body?: unknown): Promise<T> {
+    return this.guard(() => this.http.json<T>(method, path, body, { headers: this.session.headers(), retry: false }));
+  }
+
+  private async guard<T>(call: () => Promise<T>): Promise<T> {
+    try {
+      return await call();
+    } catch (error) {
+      if (error instanceof ApiError) this.checkAuth(error);
+      throw error;
+    }
+  }
+
+  /** The server no longer knows the caller: the session is over. */
+  private checkAuth(error: ApiError): void {
+    if (error.status === 401 || (error.status === 403 && error.message.includes("admins only"))) this.session.end();
+  }
+}
