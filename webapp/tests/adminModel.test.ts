@@ -127,3 +127,40 @@ describe("roles and routes", () => {
     expect(sectionOf({ page: "object", id: 1 })).toBe("objects");
   });
 });
+
+import { labelColours } from "../src/view/labelCloud";
+import { distanceColour, supervoxelColour } from "../src/view/palette";
+
+describe("label colours", () => {
+  const base = new Uint8Array([10, 20, 30, 40, 50, 60, 70, 80, 90]);
+  const z = new Float32Array([0.3, 0.002, 0.5]);
+  const labels = new Int32Array([4, 5, -1]);
+
+  it("draws the selection white over parts over the plane band over the base", () => {
+    const partOf = new Int32Array([0, -1, -1]);
+    const c = labelColours(base, z, labels, { supervoxels: false, partOf, selected: new Set([5]), planeBand: 0 });
+    expect([...c.slice(0, 3)]).toEqual([0x38, 0xbd, 0xf8]); // the first part's colour
+    expect([...c.slice(3, 6)]).toEqual([255, 255, 255]);
+    expect([...c.slice(6, 9)]).toEqual([70, 80, 90]);
+    const tinted = labelColours(base, z, labels, { supervoxels: false, partOf: null, selected: new Set(), planeBand: 0.01 });
+    expect([...tinted.slice(3, 6)]).toEqual([52, 85, 130]); // half-way to the plane tint
+  });
+
+  it("gives each supervoxel a stable colour of its own", () => {
+    const c = labelColours(base, z, labels, { supervoxels: true, partOf: null, selected: new Set(), planeBand: 0 });
+    expect([...c.slice(0, 3)]).toEqual(supervoxelColour(4));
+    expect(supervoxelColour(4)).not.toEqual(supervoxelColour(5));
+    expect([...c.slice(6, 9)]).toEqual([70, 80, 90]); // no supervoxel: the scan's colour
+  });
+
+  it("colours DTW-MT green to red through yellow at 10", () => {
+    const rgb = (hex: number): number[] => [(hex >> 16) & 255, (hex >> 8) & 255, hex & 255];
+    const [r0, g0] = rgb(distanceColour(0));
+    const [r10, g10] = rgb(distanceColour(10));
+    const [r20, g20] = rgb(distanceColour(20));
+    expect(g0! > 3 * r0!).toBe(true);
+    expect(Math.abs(r10! - g10!)).toBeLessThan(8);
+    expect(r20! > 3 * g20!).toBe(true);
+    expect(distanceColour(30)).toBe(distanceColour(20));
+  });
+});

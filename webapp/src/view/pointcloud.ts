@@ -47,6 +47,17 @@ export function discTexture(): THREE.Texture {
   return disc;
 }
 
+/** The material of a scene cloud: round dots of ``sizeMm``, coloured per point. */
+export function cloudMaterial(sizeMm = DEFAULT_POINT_SIZE_MM): THREE.PointsMaterial {
+  return new THREE.PointsMaterial({
+    size: sizeMm / 1000,
+    sizeAttenuation: true,
+    vertexColors: true,
+    map: discTexture(),
+    alphaTest: 0.5,
+  });
+}
+
 /**
  * The scene as two draws over one reordered buffer: everything else, and the points inside
  * `region` (the target part at rest), which can be dimmed while the part proxy moves away.
@@ -111,13 +122,7 @@ export class SceneCloud {
     regionGeometry.computeBoundingSphere();
     geometry.dispose();
 
-    this.material = new THREE.PointsMaterial({
-      size: DEFAULT_POINT_SIZE_MM / 1000,
-      sizeAttenuation: true,
-      vertexColors: true,
-      map: discTexture(),
-      alphaTest: 0.5,
-    });
+    this.material = cloudMaterial();
     this.regionMaterial = this.material.clone();
     this.regionMaterial.transparent = true;
     this.rest = new THREE.Points(restGeometry, this.material);

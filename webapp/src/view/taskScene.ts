@@ -9,18 +9,16 @@ import { WaypointGizmo, type GizmoEvents } from "./gizmo";
 import { PartProxy } from "./partProxy";
 import { SceneCloud, parsePly } from "./pointcloud";
 import { GhostTrail, type TrailPoint } from "./trail";
+import { frameMatrix, type PartFrame } from "./frames";
 import type { GripperState } from "./palette";
 import type { Viewer } from "./viewer";
+
+export type { PartFrame } from "./frames";
 
 export interface Pose {
   gripper: GripperState;
   translation: readonly number[];
   rotation: readonly number[]; // x, y, z, w
-}
-
-export interface PartFrame {
-  origin: readonly number[];
-  rotation: readonly (readonly number[])[]; // columns = part axes in the world
 }
 
 /** Inflation (metres) of the part box when picking its rest-pose points out of the scene. */
@@ -34,18 +32,6 @@ export function toTrailPoint(p: Pose): TrailPoint {
     quaternion: new THREE.Quaternion(qx, qy, qz, qw),
     gripper: p.gripper,
   };
-}
-
-export function frameMatrix(frame: PartFrame): THREE.Matrix4 {
-  const R = frame.rotation;
-  const o = frame.origin;
-  const r = (i: number, j: number): number => R[i]?.[j] ?? (i === j ? 1 : 0);
-  return new THREE.Matrix4().set(
-    r(0, 0), r(0, 1), r(0, 2), o[0] ?? 0,
-    r(1, 0), r(1, 1), r(1, 2), o[1] ?? 0,
-    r(2, 0), r(2, 1), r(2, 2), o[2] ?? 0,
-    0, 0, 0, 1,
-  );
 }
 
 export class TaskScene {
