@@ -541,8 +541,8 @@ Review = Literal["accepted", "rejected"]
 
 
 class TaskQuality(BaseModel):
-    """A (part, instruction): its accepted crowd demonstrations, their consensus τ* and the
-    median DTW-MT to it; ``gold``: an expert demonstrated it."""
+    """A (part, instruction): its accepted crowd demonstrations, their consensus τ*, the
+    others' median DTW-MT to it; ``gold``: an expert demonstrated it."""
 
     step_id: int
     object_id: int

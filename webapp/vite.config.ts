@@ -1,10 +1,18 @@
 /// <reference types="vitest/config" />
 import { defineConfig } from "vite";
 
-// The built files go to dist/, which FastAPI serves at "/" (server/main.py).
-// `npm run dev` proxies the API to a server started with `robobarista serve`.
+// Two pages, one build (shared chunks: three.js, the view and model layers): the worker's
+// editor (index.html) at "/" and the admin dashboard (admin/index.html) at "/admin/".
+// FastAPI serves dist/ (server/main.py). `npm run dev` proxies the API to a server started
+// with `robobarista serve`.
 export default defineConfig({
-  build: { outDir: "dist", emptyOutDir: true, sourcemap: true, chunkSizeWarningLimit: 1000 },
+  build: {
+    outDir: "dist",
+    emptyOutDir: true,
+    sourcemap: true,
+    chunkSizeWarningLimit: 1000,
+    rollupOptions: { input: { editor: `${import.meta.dirname}/index.html`, admin: `${import.meta.dirname}/admin/index.html` } },
+  },
   server: { proxy: { "/api": "http://127.0.0.1:8000" } },
   test: { environment: "node", include: ["tests/**/*.test.ts"] },
 });

@@ -247,7 +247,9 @@ def _task_quality(row: Any, snap: Snapshot) -> schemas.TaskQuality:
     demos = snap.by_step.get(step.id, [])
     distances = snap.tasks.get(step.id)
     accepted = [d for d in demos if d.review == "accepted"]
-    to_consensus = [] if distances is None else [distances.to_consensus[d.id] for d in accepted]
+    # the others' distances to τ* (its own zero would pull the median down)
+    others = [d for d in accepted if distances is None or d.id != distances.consensus_id]
+    to_consensus = [] if distances is None else [distances.to_consensus[d.id] for d in others]
     to_expert = (
         []
         if distances is None

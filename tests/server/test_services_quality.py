@@ -49,7 +49,11 @@ def test_consensus_and_distances_are_the_cores(db: Session) -> None:
         ids = sorted(demos)
         expected = consensus_trajectory([demos[i] for i in ids])  # type: ignore[misc]
         assert demos[task.consensus_id] == expected  # type: ignore[index]
-        distances = [dtw_mt(demos[task.consensus_id], demos[i]) for i in ids]  # type: ignore[index,arg-type]
+        others = [i for i in ids if i != task.consensus_id]
+        if not others:
+            assert task.median_dtw_mt is None
+            continue
+        distances = [dtw_mt(demos[task.consensus_id], demos[i]) for i in others]  # type: ignore[index,arg-type]
         assert task.median_dtw_mt == pytest.approx(statistics.median(distances), rel=1e-9)
 
 

@@ -1,0 +1,24 @@
+/** What every dashboard page gets, and what it gives back. */
+import type { AdminClient, AdminPublic } from "../api/admin";
+import type { Toast } from "../ui/banners";
+import type { Route } from "./router";
+
+export interface PageContext {
+  api: AdminClient;
+  me: AdminPublic;
+  toast: Toast;
+  navigate(route: Route): void;
+  /** Show an error (a failed call) in the banner; with ``retry``, a button that runs it. */
+  fail(error: unknown, retry?: () => void): void;
+}
+
+export interface Page {
+  el: HTMLElement;
+  /** Resolves once the page has its data and has drawn. */
+  ready: Promise<void>;
+  dispose(): void;
+}
+
+export function describe(error: unknown): string {
+  return error instanceof Error ? error.message : String(error);
+}
