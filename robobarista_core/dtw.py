@@ -41,7 +41,7 @@ from numpy.typing import ArrayLike, NDArray
 from tqdm import tqdm
 
 from robobarista_core.config import DTWConfig
-from robobarista_core.interpolation import smooth
+from robobarista_core.interpolation import Poses, smooth_batch
 from robobarista_core.trajectory import Trajectory
 
 FloatArray = NDArray[np.float64]
@@ -77,22 +77,18 @@ class PackedTrajectories:
         return np.diff(self.offsets)
 
 
-def pack(trajectories: Sequence[Trajectory], config: DTWConfig | None = None) -> PackedTrajectories:
-    """Smooth each trajectory once and pack them for :func:`dtw_mt_matrix` and friends."""
+def pack(trajectories: Sequence[Poses], config: DTWConfig | None = None) -> PackedTrajectories:
+    """Smooth each trajectory once and pack them for :func:`dtw_mt_matrix` and friends
+    (trajectories, or the arrays of stored ones: see ``interpolation.Poses``)."""
     config = config or DTWConfig()
-    smoothed = [smooth(traj, config.interpolation) for traj in trajectories]
-    lengths = np.array([len(s) for s in smoothed], dtype=np.int64)
-    offsets = np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64)
-    if smoothed:
-        translations = np.ascontiguousarray(np.concatenate([s.translations for s in smoothed]))
-        quaternions = np.concatenate([s.rotations for s in smoothed])
-        quaternions = np.ascontiguousarray(
-            quaternions / np.linalg.norm(quaternions, axis=1, keepdims=True)
-        )
-        gripper = np.ascontiguousarray(np.concatenate([s.gripper for s in smoothed]))
-    else:
-        translations, quaternions = np.zeros((0, 3)), np.zeros((0, 4))
-        gripper = np.zeros(0, dtype=np.int8)
+    smoothed = smooth_batch(trajectories, config.interpolation)
+    offsets = smoothed.offsets
+    translations = np.ascontiguousarray(smoothed.translations)
+    quaternions = smoothed.rotations
+    if len(quaternions):
+        quaternions = quaternions / np.linalg.norm(quaternions, axis=1, keepdims=True)
+    quaternions = np.ascontiguousarray(quaternions)
+    gripper = np.ascontiguousarray(smoothed.gripper)
     weights = np.exp(-config.gamma * np.linalg.norm(translations, axis=1))
     return PackedTrajectories(translations, quaternions, gripper, weights, offsets)
 

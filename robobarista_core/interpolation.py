@@ -8,7 +8,9 @@ changes. Nothing is ever interpolated across a change of gripper state.
 from __future__ import annotations
 
 import itertools
-import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -32,45 +34,139 @@ def step_lengths(
     ``translations`` (N, 3) metres, ``quaternions`` (N, 4). Returns (N−1,):
     ``max(distance / max_step_m, angle / max_step_deg)``.
     """
-    distance = np.linalg.norm(np.diff(translations, axis=0), axis=1)
-    angle = np.degrees(rotations.angle_between(quaternions[:-1], quaternions[1:]))
+    return step_lengths_between(
+        translations[:-1], translations[1:], quaternions[:-1], quaternions[1:], config
+    )
+
+
+def step_lengths_between(
+    t0: NDArray[np.float64],
+    t1: NDArray[np.float64],
+    q0: NDArray[np.float64],
+    q1: NDArray[np.float64],
+    config: InterpolationConfig,
+) -> NDArray[np.float64]:
+    """:func:`step_lengths` of the moves from poses (t0, q0) to (t1, q1), (K, 3) and (K, 4)."""
+    distance = np.linalg.norm(t1 - t0, axis=1)
+    angle = np.degrees(rotations.angle_between(q0, q1))
     return np.maximum(distance / config.max_step_m, angle / config.max_step_deg)
 
 
-def smooth(trajectory: Trajectory, config: InterpolationConfig | None = None) -> Trajectory:
-    """The smooth trajectory: at most 1 cm and 5° (by default) between waypoints.
+class Poses(Protocol):
+    """What smoothing reads of a trajectory: a :class:`Trajectory`, or the same arrays of
+    one already validated (e.g. read back from storage): ``gripper`` (N,), ``translations``
+    (N, 3), ``rotations`` (N, 4) unit quaternions."""
+
+    @property
+    def gripper(self) -> NDArray[np.int8]: ...
+    @property
+    def translations(self) -> NDArray[np.float64]: ...
+    @property
+    def rotations(self) -> NDArray[np.float64]: ...
+
+
+@dataclass(frozen=True)
+class SmoothBatch:
+    """Smooth trajectories end to end: trajectory k is rows ``offsets[k]:offsets[k+1]`` of
+    ``translations`` (M, 3) metres, ``rotations`` (M, 4) unit quaternions, ``gripper`` (M,)
+    int8; ``offsets`` (K + 1,) int64."""
+
+    translations: NDArray[np.float64]
+    rotations: NDArray[np.float64]
+    gripper: NDArray[np.int8]
+    offsets: NDArray[np.int64]
+
+    def __len__(self) -> int:
+        return int(self.offsets.size - 1)
+
+    def trajectory(self, k: int) -> Trajectory:
+        a, b = int(self.offsets[k]), int(self.offsets[k + 1])
+        return Trajectory(self.gripper[a:b], self.translations[a:b], self.rotations[a:b])
+
+
+def smooth_batch(
+    trajectories: Sequence[Poses], config: InterpolationConfig | None = None
+) -> SmoothBatch:
+    """:func:`smooth` of every trajectory at once, vectorised over all of them (the
+    per-element arithmetic is :func:`smooth`'s, so the results are the same bits).
 
     Between two consecutive waypoints of the same state,
-    ``ceil(max(distance / 1 cm, angle / 5°))`` evenly spaced steps (start included,
-    end excluded; translation lerp, rotation slerp); the last waypoint is appended;
-    a change of gripper state is not interpolated across.
+    ``ceil(max(distance / 1 cm, angle / 5°))`` evenly spaced steps (start included, end
+    excluded; translation lerp, rotation slerp on the shorter arc); each trajectory's
+    last waypoint is appended; a change of gripper state is not interpolated across.
     """
     config = config or InterpolationConfig()
-    t = trajectory.translations
-    q = trajectory.rotations
-    g = trajectory.gripper
-    n = len(trajectory)
-    if n == 1:
+    if not trajectories:
+        return SmoothBatch(
+            np.zeros((0, 3)), np.zeros((0, 4)), np.zeros(0, np.int8), np.zeros(1, np.int64)
+        )
+    sizes = np.array([len(traj.gripper) for traj in trajectories], dtype=np.int64)
+    t = np.concatenate([traj.translations for traj in trajectories])
+    q = np.concatenate([traj.rotations for traj in trajectories])
+    g = np.concatenate([traj.gripper for traj in trajectories])
+    ends = np.cumsum(sizes)
+    last = np.zeros(len(t), dtype=bool)
+    last[ends - 1] = True
+    pairs = np.flatnonzero(~last)  # waypoint i and i + 1 of one trajectory
+    lengths = step_lengths_between(t[pairs], t[pairs + 1], q[pairs], q[pairs + 1], config)
+    rows = np.ones(len(t), dtype=np.int64)  # output rows from each waypoint
+    same = g[pairs] == g[pairs + 1]
+    rows[pairs[same]] = np.maximum(1, np.ceil(lengths[same] - _STEP_SLACK)).astype(np.int64)
+    source = np.repeat(np.arange(len(t)), rows)
+    step = np.arange(len(source)) - (np.cumsum(rows) - rows)[source]
+    count = rows[source]
+    fractions = step / count
+    after = np.minimum(source + 1, len(t) - 1)
+    out_t = t[source] + fractions[:, None] * (t[after] - t[source])
+    kept = count == 1
+    out_t[kept] = t[source[kept]]  # exactly (a lerp by 0 would turn -0.0 into 0.0)
+    out_q = q[source].copy()
+    inner = np.flatnonzero(step > 0)
+    if len(inner):
+        starts = np.flatnonzero(rows > 1)
+        which = np.searchsorted(starts, source[inner])
+        out_q[inner] = _slerp_rows(q[starts], q[starts + 1], which, fractions[inner])
+    offsets = np.concatenate([[0], np.cumsum(np.add.reduceat(rows, ends - sizes))]).astype(np.int64)
+    return SmoothBatch(out_t, out_q, g[source].astype(np.int8), offsets)
+
+
+def _slerp_rows(
+    a: NDArray[np.float64],
+    b: NDArray[np.float64],
+    which: NDArray[np.int64],
+    fractions: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """:func:`rotations.slerp` from ``a[which[r]]`` to ``b[which[r]]`` at ``fractions[r]``,
+    for every row r at once (the same operations, element by element)."""
+    qa = rotations.normalize(a)
+    qb = rotations.normalize(b)
+    # np.dot per pair, as slerp takes it (a summed reduction could round differently)
+    dots = np.array([float(np.dot(x, y)) for x, y in zip(qa, qb, strict=True)])
+    sign = np.where(dots < 0.0, -1.0, 1.0)
+    qb = qb * sign[:, None]
+    dots = dots * sign
+    qa, qb, dot = qa[which], qb[which], dots[which]
+    f = fractions[:, None]
+    out = np.empty((len(which), 4))
+    near = dot > 0.9995  # nearly the same rotation: lerp then normalise is exact to rounding
+    if near.any():
+        out[near] = rotations.normalize(qa[near] + f[near] * (qb[near] - qa[near]))
+    far = ~near
+    if far.any():
+        theta = np.arccos(dot[far])[:, None]
+        sin_theta = np.sin(theta)
+        wa = np.sin((1.0 - f[far]) * theta) / sin_theta
+        wb = np.sin(f[far] * theta) / sin_theta
+        out[far] = rotations.normalize(wa * qa[far] + wb * qb[far])
+    return out
+
+
+def smooth(trajectory: Trajectory, config: InterpolationConfig | None = None) -> Trajectory:
+    """The smooth trajectory: at most 1 cm and 5° (by default) between waypoints
+    (see :func:`smooth_batch`, which smooths many at once)."""
+    if len(trajectory) == 1:
         return trajectory
-    lengths = step_lengths(t, q, config)
-    out_t: list[NDArray[np.float64]] = []
-    out_q: list[NDArray[np.float64]] = []
-    out_g: list[NDArray[np.int8]] = []
-    for i in range(n - 1):
-        steps = 1 if g[i] != g[i + 1] else max(1, math.ceil(lengths[i] - _STEP_SLACK))
-        if steps == 1:
-            out_t.append(t[i : i + 1])
-            out_q.append(q[i : i + 1])
-        else:
-            fractions = np.arange(steps, dtype=np.float64) / steps
-            out_t.append(t[i] + fractions[:, None] * (t[i + 1] - t[i]))
-            out_q.append(rotations.slerp(q[i], q[i + 1], fractions))
-            out_q[-1][0] = q[i]
-        out_g.append(np.full(steps, g[i], dtype=np.int8))
-    out_t.append(t[-1:])
-    out_q.append(q[-1:])
-    out_g.append(g[-1:])
-    return Trajectory(np.concatenate(out_g), np.concatenate(out_t), np.concatenate(out_q))
+    return smooth_batch([trajectory], config).trajectory(0)
 
 
 def segments(trajectory: Trajectory) -> list[tuple[int, int]]:

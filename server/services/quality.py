@@ -36,7 +36,7 @@ from server.services import audit
 from server.services.folds import not_practice
 from server.services.payloads import part_points, waypoints_public
 from server.services.sessions import utcnow
-from server.services.trajectories import trajectory_from_rows
+from server.services.trajectories import poses_from_rows
 
 #: Two waypoint values closer than this count as the same (an untouched seed).
 SAME_VALUE = 1e-9
@@ -150,8 +150,7 @@ def _compute(
     ]
     slot = {key: k for k, key in enumerate(order)}
     trajectories = [
-        trajectory_from_rows(crowd[i][0] if source == "crowd" else expert_rows[i])
-        for source, i in order
+        poses_from_rows(crowd[i][0] if source == "crowd" else expert_rows[i]) for source, i in order
     ]
     pairs: list[tuple[int, int]] = []
     for step in stale:

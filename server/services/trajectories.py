@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from robobarista_core.trajectory import Trajectory
 
@@ -19,6 +21,21 @@ def trajectory_rows(trajectory: Trajectory) -> list[list[Any]]:
     ):
         rows.append([int(g), *t, *q])
     return rows
+
+
+@dataclass(frozen=True)
+class StoredPoses:
+    """The arrays of a stored trajectory, not validated again (it was when stored): what
+    the core's smoothing and DTW-MT read (:class:`robobarista_core.interpolation.Poses`)."""
+
+    gripper: NDArray[np.int8]
+    translations: NDArray[np.float64]
+    rotations: NDArray[np.float64]
+
+
+def poses_from_rows(rows: list[list[Any]]) -> StoredPoses:
+    array = np.asarray(rows, dtype=np.float64).reshape(-1, 8)
+    return StoredPoses(array[:, 0].astype(np.int8), array[:, 1:4], array[:, 4:8])
 
 
 def trajectory_from_rows(rows: list[list[Any]]) -> Trajectory:

@@ -11,8 +11,10 @@ from robobarista_core.interpolation import (
     normalize_length,
     segments,
     smooth,
+    smooth_batch,
 )
 from robobarista_core.trajectory import Trajectory, Waypoint
+from tests.core.reference_interpolation import smooth_reference
 from tests.core.strategies import trajectories
 
 STEP_M = 0.01
@@ -135,3 +137,33 @@ def test_normalize_length_too_short_says_how_many_are_needed():
     assert needed == 6
     with pytest.raises(TrajectoryError, match=f"at least {needed}"):
         normalize_length(traj, needed - 1)
+
+
+def _same_bits(a: Trajectory, b: Trajectory) -> bool:
+    return (
+        np.array_equal(a.gripper, b.gripper)
+        and np.array_equal(a.translations, b.translations)
+        and np.array_equal(a.rotations, b.rotations)
+    )
+
+
+@given(st.lists(trajectories(max_size=7), min_size=1, max_size=6))
+def test_smooth_batch_gives_the_reference_bits_for_each_trajectory(batch):
+    """Vectorised over many trajectories, the smoothing is the waypoint-by-waypoint
+    definition to the last bit (so DTW-MT, features and the parity vectors are unchanged)."""
+    smoothed = smooth_batch(batch)
+    assert len(smoothed) == len(batch)
+    for k, traj in enumerate(batch):
+        want = smooth_reference(traj)
+        assert _same_bits(smoothed.trajectory(k), want)
+        assert _same_bits(smooth(traj), want)
+
+
+def test_smooth_batch_of_the_synthetic_crowd_is_the_reference():
+    from robobarista_core.synth import SynthConfig, generate
+
+    demos = generate(SynthConfig(objects=12, seed=3)).demonstrations("crowd")
+    batch = [d.trajectory for d in demos]
+    smoothed = smooth_batch(batch)
+    assert all(_same_bits(smoothed.trajectory(k), smooth_reference(t)) for k, t in enumerate(batch))
+    assert len(smooth_batch([])) == 0

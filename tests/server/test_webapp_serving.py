@@ -61,3 +61,20 @@ def test_unbuilt_webapp_says_how_to_build_it(settings: Settings, tmp_path: Path)
         assert response.status_code == 503
         assert "./scripts/start" in response.text
         assert client.get("/api/v1/utils/health").status_code == 200
+
+
+def test_admin_dashboard_is_served_at_admin(settings: Settings, tmp_path: Path) -> None:
+    """The second page of the build (webapp/admin/index.html) at ``/admin/``; ``/admin``
+    redirects there; the API's ``/api/v1/admin/...`` is untouched."""
+    dist = tmp_path / "dist"
+    (dist / "admin").mkdir(parents=True)
+    (dist / "index.html").write_text("<!doctype html><title>editor</title>")
+    (dist / "admin" / "index.html").write_text("<!doctype html><title>admin</title>")
+    with _client(settings, dist) as client:
+        page = client.get("/admin/")
+        assert page.status_code == 200 and "<title>admin</title>" in page.text
+        redirect = client.get("/admin", follow_redirects=False)
+        assert redirect.status_code in (301, 307) and redirect.headers["location"].endswith(
+            "/admin/"
+        )
+        assert client.get("/api/v1/admin/me").status_code == 401

@@ -1761,8 +1761,8 @@ export interface components {
         };
         /**
          * TaskQuality
-         * @description A (part, instruction): its accepted crowd demonstrations, their consensus τ* and the
-         *     median DTW-MT to it; ``gold``: an expert demonstrated it.
+         * @description A (part, instruction): its accepted crowd demonstrations, their consensus τ*, the
+         *     others' median DTW-MT to it; ``gold``: an expert demonstrated it.
          */
         TaskQuality: {
             /** Consensus Id */
