@@ -11,7 +11,7 @@ from robobarista_core.segmentation.plane import (
     estimate_support_plane,
     rotation_to_z,
 )
-from robobarista_core.segmentation.supervoxels import SupervoxelConfig, Supervoxels, supervoxels
+from robobarista_core.segmentation.vccs import SupervoxelConfig, Supervoxels, supervoxels
 
 __all__ = [
     "PlaneConfig",

@@ -34,8 +34,8 @@ class PlaneConfig:
     depth noise at 1–2 m is a few mm). ``iterations``: RANSAC trials. ``max_tilt_deg``:
     with an ``up_hint``, the largest angle between a plane's normal and the hint that is
     accepted. ``candidates``: planes tried, largest first, before giving up on the hint.
-    ``seed``: the random seed of the sample and of open3d (the result is deterministic
-    for a given input). ``sample_points``: RANSAC runs on at most this many points, drawn
+    ``seed``: the random seed of the sample and of open3d (with the refit to a fixed point,
+    the result is deterministic for a given input). ``sample_points``: RANSAC runs on at most this many points, drawn
     at random; the plane is then refit to its inliers among all points.
     """
 
@@ -189,7 +189,7 @@ def estimate_support_plane(
     ``points``: (N, 3) metres, finite, N >= 3. The largest plane (open3d RANSAC) is
     taken — or, with ``up_hint`` (3,), the largest of up to ``config.candidates`` planes
     whose normal lies within ``config.max_tilt_deg`` of the hint. The plane is refit to
-    its inliers by least squares. Its normal points along the hint when one is given;
+    its inliers among all points by least squares until they no longer change. Its normal points along the hint when one is given;
     else towards the side of the plane that holds more of the other points (the
     appliance stands on its support); on a tie, towards ``sensor_origin`` (the depth
     sensor, the input origin for a single frame).
@@ -244,9 +244,17 @@ def estimate_support_plane(
             f"among the {config.candidates} largest planes"
         )
 
-    normal, offset = _fit_plane(p[chosen])
-    distances = p @ normal + offset
-    inliers = np.flatnonzero(np.abs(distances) <= config.distance_threshold).astype(np.int64)
+    # Least squares on the inliers, repeated until the inlier set no longer changes: open3d
+    # runs its RANSAC trials on several threads, so its model varies in the last digits
+    # from run to run; the fixed point of the refit does not.
+    inliers = chosen
+    for _ in range(_REFITS):
+        normal, offset = _fit_plane(p[inliers])
+        distances = p @ normal + offset
+        refit = np.flatnonzero(np.abs(distances) <= config.distance_threshold).astype(np.int64)
+        if len(refit) < 3 or np.array_equal(refit, inliers):
+            break
+        inliers = refit
     orientation: Orientation
     if hint is not None:
         sign, orientation = (1.0 if normal @ hint >= 0 else -1.0), "hint"
@@ -260,6 +268,10 @@ def estimate_support_plane(
             sign, orientation = (1.0 if origin @ normal + offset >= 0 else -1.0), "sensor"
     coefficients = sign * np.append(normal, offset)
     return _make(coefficients, inliers, orientation, config)
+
+
+#: At most this many least-squares refits of the RANSAC plane.
+_REFITS = 10
 
 
 def _fit_plane(points: FloatArray) -> tuple[FloatArray, float]:

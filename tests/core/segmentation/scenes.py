@@ -62,13 +62,20 @@ def sampled_scene(
     seed: int = 0,
     skip_bottoms: bool = True,
 ) -> LabelledCloud:
-    """Every primitive's surface sampled at ``density`` points per m² (bottom faces left
-    out when ``skip_bottoms``: they stand on something), plus N(0, ``noise``) metres."""
+    """Every primitive's visible surface sampled at ``density`` points per m² (bottom
+    faces left out when ``skip_bottoms``: they stand on something; surface inside or on
+    another primitive left out: two boxes that touch share no hidden face), plus
+    N(0, ``noise``) metres."""
     rng = np.random.default_rng(seed)
     points, colours, objects, faces = [], [], [], []
     face_id = 0
     for index, prim in enumerate(primitives):
         for face_points in _faces(prim, density, rng, skip_bottoms):
+            hidden = np.zeros(len(face_points), dtype=bool)
+            for other_index, other in enumerate(primitives):
+                if other_index != index:
+                    hidden |= _inside(face_points, other, 1e-6)
+            face_points = face_points[~hidden]
             if len(face_points):
                 points.append(face_points)
                 colours.append(np.tile(prim.colour, (len(face_points), 1)))
@@ -85,6 +92,19 @@ def sampled_scene(
         np.clip(np.rint(rgb), 0, 255).astype(np.uint8),
         np.concatenate(objects).astype(np.int64),
         np.concatenate(faces).astype(np.int64),
+    )
+
+
+def _inside(points: F, prim: Primitive, margin: float) -> NDArray[np.bool_]:
+    """Points inside ``prim`` or within ``margin`` of its surface."""
+    if isinstance(prim, Box):
+        low, high = np.array(prim.low) - margin, np.array(prim.high) + margin
+        return np.asarray(((points >= low) & (points <= high)).all(axis=1))
+    base = np.array(prim.base)
+    radial = np.linalg.norm(points[:, :2] - base[:2], axis=1)
+    height = points[:, 2] - base[2]
+    return np.asarray(
+        (radial <= prim.radius + margin) & (height >= -margin) & (height <= prim.height + margin)
     )
 
 

@@ -8,7 +8,8 @@ that an expert clicks into parts. This is Voxel Cloud Connectivity Segmentation
    normal of its neighbourhood, open3d's ``estimate_normals``) and its 26-neighbour
    adjacency graph;
 2. seeds on a regular grid of ``seed_size``: in each seed cell that holds enough
-   surface, the voxel nearest to the cell's mean;
+   surface, a voxel near the cell's mean on flat surface (not on a crease; no two seeds
+   closer than half the spacing);
 3. k-means-like growth through the adjacency graph, all supervoxels one ring at a
    time: a voxel goes to the supervoxel whose centre is nearest in the distance
    ``D = w_n·(1 − |n·n_c|) + w_c·‖Lab − Lab_c‖/100 + w_s·‖p − p_c‖/seed_size``
@@ -49,15 +50,16 @@ class SupervoxelConfig:
 
     ``voxel_size``: the voxel grid (5–8 mm for Kinect scans). ``seed_size``: the seed
     spacing, about the diameter of a supervoxel (2–3 cm). ``colour_weight``,
-    ``spatial_weight``, ``normal_weight``: the terms of the distance (PCL's defaults
-    0.2, 0.4, 1.0). ``normal_radius``: neighbourhood of the normals (default 2.5 voxels).
+    ``spatial_weight``, ``normal_weight``: the terms of the distance (PCL's 0.4 and 1.0
+    for space and normals; colour 0.5 for CIELAB ΔE/100, which kept supervoxels within one
+    of two touching, differently coloured boxes best on the synthetic test scenes). ``normal_radius``: neighbourhood of the normals (default 2.5 voxels).
     ``iterations``: rounds of growth and re-centring. ``min_seed_fill``: the share of a
     flat seed cell's voxels, (seed_size / voxel_size)², that a cell needs for a seed.
     """
 
     voxel_size: float = 0.006
     seed_size: float = 0.025
-    colour_weight: float = 0.2
+    colour_weight: float = 0.5
     spatial_weight: float = 0.4
     normal_weight: float = 1.0
     normal_radius: float | None = None
@@ -186,7 +188,7 @@ def supervoxels(
     report("voxels", 0.0)
     grid = _voxelize(xyz, rgb, config.voxel_size)
     report("normals", 0.15)
-    normals = _voxel_normals(grid.centroids, config.effective_normal_radius, viewpoint)
+    normals, variation = _voxel_geometry(grid.centroids, config.effective_normal_radius, viewpoint)
     report("adjacency", 0.35)
     indptr, indices = _voxel_adjacency(grid.codes, grid.dims)
     lab = _srgb_to_lab(grid.colours) if grid.colours is not None else np.zeros_like(grid.centroids)
@@ -207,6 +209,7 @@ def supervoxels(
             break
         seeds = _select_seeds(
             grid.centroids,
+            variation,
             np.flatnonzero(free),
             config.seed_size,
             min_fill if round_number == 0 else 0,
@@ -223,7 +226,8 @@ def supervoxels(
         voxel_labels[grown] = owner[grown] + next_label
         next_label += len(seeds)
         round_number += 1
-        report("growth", 0.45 + 0.4 * (1 - np.count_nonzero(voxel_labels < 0) / n_voxels))
+        labelled = 1.0 - float(np.count_nonzero(voxel_labels < 0)) / n_voxels
+        report("growth", min(0.85, 0.45 + 0.4 * labelled))
 
     report("connectivity", 0.85)
     voxel_labels = _enforce_connectivity(indptr, indices, voxel_labels)
@@ -280,21 +284,26 @@ def _group_sums(groups: IntArray, values: FloatArray, n_groups: int) -> FloatArr
     return sums
 
 
-def _voxel_normals(centroids: FloatArray, radius: float, viewpoint: ArrayLike | None) -> FloatArray:
-    """(V, 3) unit normals of the voxel centroids (open3d: PCA of the neighbours within
-    ``radius``, at most 30)."""
+def _voxel_geometry(
+    centroids: FloatArray, radius: float, viewpoint: ArrayLike | None
+) -> tuple[FloatArray, FloatArray]:
+    """(V, 3) unit normals and (V,) surface variation λ₀/(λ₀+λ₁+λ₂) (0 on a plane, up to
+    1/3 at a corner) of the voxel centroids, from the covariance of their neighbours within
+    ``radius`` (at most 30; open3d). The normal's sign faces ``viewpoint`` when given."""
     import open3d as o3d
 
     cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(centroids))
-    cloud.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=radius, max_nn=30))
+    cloud.estimate_covariances(o3d.geometry.KDTreeSearchParamHybrid(radius=radius, max_nn=30))
+    values, vectors = np.linalg.eigh(np.asarray(cloud.covariances, dtype=np.float64))
+    normals = np.ascontiguousarray(vectors[:, :, 0])
+    total = values.sum(axis=1)
+    flat = total <= 0  # an isolated voxel: no neighbours, no shape
+    variation = np.where(flat, 0.0, values[:, 0] / np.where(flat, 1.0, total))
+    normals[flat] = (0.0, 0.0, 1.0)
     if viewpoint is not None:
-        cloud.orient_normals_towards_camera_location(np.asarray(viewpoint, dtype=np.float64))
-    normals = np.asarray(cloud.normals, dtype=np.float64)
-    lengths = np.linalg.norm(normals, axis=1)
-    bad = ~(lengths > 0.5)
-    normals[bad] = (0.0, 0.0, 1.0)
-    normals[~bad] /= lengths[~bad, None]
-    return np.ascontiguousarray(normals)
+        towards = np.asarray(viewpoint, dtype=np.float64).reshape(3) - centroids
+        normals[np.einsum("ij,ij->i", normals, towards) < 0] *= -1
+    return normals, np.ascontiguousarray(variation)
 
 
 #: The 13 "forward" neighbour offsets of the 26-neighbourhood (the others are their negatives).
@@ -350,23 +359,51 @@ def _srgb_to_lab(rgb: FloatArray) -> FloatArray:
     )
 
 
+#: How much a seed avoids curved voxels: its score in a seed cell is the distance to the
+#: cell's mean in seed spacings plus this times the voxel's surface variation (0 flat,
+#: 0.1–0.3 on a crease), so seeds sit on flat surface, not on an edge between two faces.
+_SEED_FLATNESS = 10.0
+
+
 def _select_seeds(
-    centroids: FloatArray, candidates: IntArray, seed_size: float, min_fill: float
+    centroids: FloatArray,
+    variation: FloatArray,
+    candidates: IntArray,
+    seed_size: float,
+    min_fill: float,
 ) -> IntArray:
-    """Seed voxels among ``candidates``: per seed cell with at least ``min_fill`` voxels
-    (at least one), the voxel nearest to the cell's mean. Ascending voxel indices."""
+    """Seed voxels among ``candidates``, ascending.
+
+    Per seed cell with at least ``min_fill`` voxels (at least one), the voxel of the best
+    score (near the cell's mean, on flat surface: see ``_SEED_FLATNESS``); then, fullest cells first, a seed closer than half a seed spacing to
+    one already kept is dropped (a surface that runs along a cell boundary fills the
+    cells on both sides: it would get two seeds a few millimetres apart).
+    """
+    from scipy.spatial import cKDTree
+
     cells = np.floor(centroids[candidates] / seed_size).astype(np.int64)
     _, cell_of, counts = np.unique(cells, axis=0, return_inverse=True, return_counts=True)
     cell_of = cell_of.reshape(-1)
     means = _group_sums(cell_of, centroids[candidates], len(counts)) / counts[:, None]
-    distance = np.linalg.norm(centroids[candidates] - means[cell_of], axis=1)
-    order = np.lexsort((candidates, distance, cell_of))  # per cell: nearest first, then index
+    distance = np.linalg.norm(centroids[candidates] - means[cell_of], axis=1) / seed_size
+    score = distance + _SEED_FLATNESS * variation[candidates]
+    order = np.lexsort((candidates, score, cell_of))  # per cell: best first, then index
     first = order[np.r_[True, cell_of[order][1:] != cell_of[order][:-1]]]
-    keep = counts[cell_of[first]] >= max(min_fill, 1.0)
-    seeds = candidates[first[keep]]
-    if len(seeds) == 0:  # no cell is full enough: seed the fullest
-        seeds = candidates[first[np.argmax(counts[cell_of[first]])]][None]
-    return np.sort(seeds).astype(np.int64)
+    fill = counts[cell_of[first]]
+    keep = fill >= max(min_fill, 1.0)
+    if not keep.any():  # no cell is full enough: seed the fullest
+        keep[np.argmax(fill)] = True
+    seeds, fill = candidates[first[keep]], fill[keep]
+    ranked = np.lexsort((seeds, -fill))
+    seeds = seeds[ranked]
+    close = cKDTree(centroids[seeds]).query_ball_point(centroids[seeds], 0.5 * seed_size)
+    dropped = np.zeros(len(seeds), dtype=np.bool_)
+    for i in range(len(seeds)):
+        if not dropped[i]:
+            for j in close[i]:
+                if j > i:
+                    dropped[j] = True
+    return np.sort(seeds[~dropped]).astype(np.int64)
 
 
 # --------------------------------------------------------------------------- kernels
