@@ -34,9 +34,10 @@ class PlaneConfig:
     depth noise at 1–2 m is a few mm). ``iterations``: RANSAC trials. ``max_tilt_deg``:
     with an ``up_hint``, the largest angle between a plane's normal and the hint that is
     accepted. ``candidates``: planes tried, largest first, before giving up on the hint.
-    ``seed``: the random seed of the sample and of open3d (with the refit to a fixed point,
-    the result is deterministic for a given input). ``sample_points``: RANSAC runs on at most this many points, drawn
-    at random; the plane is then refit to its inliers among all points.
+    ``seed``: the random seed of the sample and of open3d (with the refit to a fixed
+    point, the result is deterministic for a given input). ``sample_points``: RANSAC runs
+    on at most this many points, drawn at random; the plane is then refit to its inliers
+    among all points.
     """
 
     distance_threshold: float = 0.01
@@ -189,8 +190,8 @@ def estimate_support_plane(
     ``points``: (N, 3) metres, finite, N >= 3. The largest plane (open3d RANSAC) is
     taken — or, with ``up_hint`` (3,), the largest of up to ``config.candidates`` planes
     whose normal lies within ``config.max_tilt_deg`` of the hint. The plane is refit to
-    its inliers among all points by least squares until they no longer change. Its normal points along the hint when one is given;
-    else towards the side of the plane that holds more of the other points (the
+    its inliers among all points by least squares until they no longer change. Its
+    normal points along the hint when one is given; else towards the side of the plane that holds more of the other points (the
     appliance stands on its support); on a tie, towards ``sensor_origin`` (the depth
     sensor, the input origin for a single frame).
 

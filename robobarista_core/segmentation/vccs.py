@@ -51,10 +51,11 @@ class SupervoxelConfig:
     ``voxel_size``: the voxel grid (5–8 mm for Kinect scans). ``seed_size``: the seed
     spacing, about the diameter of a supervoxel (2–3 cm). ``colour_weight``,
     ``spatial_weight``, ``normal_weight``: the terms of the distance (PCL's 0.4 and 1.0
-    for space and normals; colour 0.5 for CIELAB ΔE/100, which kept supervoxels within one
-    of two touching, differently coloured boxes best on the synthetic test scenes). ``normal_radius``: neighbourhood of the normals (default 2.5 voxels).
-    ``iterations``: rounds of growth and re-centring. ``min_seed_fill``: the share of a
-    flat seed cell's voxels, (seed_size / voxel_size)², that a cell needs for a seed.
+    for space and normals; colour 0.5 for CIELAB ΔE/100, which kept supervoxels within
+    one of two touching, differently coloured boxes best on the synthetic test scenes).
+    ``normal_radius``: neighbourhood of the normals (default 2.5 voxels). ``iterations``:
+    rounds of growth and re-centring. ``min_seed_fill``: the share of a flat seed cell's
+    voxels, (seed_size / voxel_size)², that a cell needs for a seed.
     """
 
     voxel_size: float = 0.006
@@ -375,9 +376,10 @@ def _select_seeds(
     """Seed voxels among ``candidates``, ascending.
 
     Per seed cell with at least ``min_fill`` voxels (at least one), the voxel of the best
-    score (near the cell's mean, on flat surface: see ``_SEED_FLATNESS``); then, fullest cells first, a seed closer than half a seed spacing to
-    one already kept is dropped (a surface that runs along a cell boundary fills the
-    cells on both sides: it would get two seeds a few millimetres apart).
+    score (near the cell's mean, on flat surface: see ``_SEED_FLATNESS``); then, fullest
+    cells first, a seed closer than half a seed spacing to one already kept is dropped (a
+    surface that runs along a cell boundary fills the cells on both sides: it would get
+    two seeds a few millimetres apart).
     """
     from scipy.spatial import cKDTree
 

@@ -70,12 +70,12 @@ def sampled_scene(
     points, colours, objects, faces = [], [], [], []
     face_id = 0
     for index, prim in enumerate(primitives):
-        for face_points in _faces(prim, density, rng, skip_bottoms):
-            hidden = np.zeros(len(face_points), dtype=bool)
+        for sampled in _faces(prim, density, rng, skip_bottoms):
+            hidden = np.zeros(len(sampled), dtype=bool)
             for other_index, other in enumerate(primitives):
                 if other_index != index:
-                    hidden |= _inside(face_points, other, 1e-6)
-            face_points = face_points[~hidden]
+                    hidden |= _inside(sampled, other, 1e-6)
+            face_points = sampled[~hidden]
             if len(face_points):
                 points.append(face_points)
                 colours.append(np.tile(prim.colour, (len(face_points), 1)))
