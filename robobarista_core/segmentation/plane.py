@@ -191,9 +191,9 @@ def estimate_support_plane(
     taken — or, with ``up_hint`` (3,), the largest of up to ``config.candidates`` planes
     whose normal lies within ``config.max_tilt_deg`` of the hint. The plane is refit to
     its inliers among all points by least squares until they no longer change. Its
-    normal points along the hint when one is given; else towards the side of the plane that holds more of the other points (the
-    appliance stands on its support); on a tie, towards ``sensor_origin`` (the depth
-    sensor, the input origin for a single frame).
+    normal points along the hint when one is given; else towards the side of the plane
+    that holds more of the other points (the appliance stands on its support); on a tie,
+    towards ``sensor_origin`` (the depth sensor, the input origin for a single frame).
 
     Raises :class:`SegmentationError` for too few points or when no plane fits the hint.
     """
