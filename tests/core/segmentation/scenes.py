@@ -16,6 +16,7 @@ Both are deterministic for a given seed.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -54,7 +55,7 @@ class LabelledCloud:
 
 
 def sampled_scene(
-    primitives: list[Primitive],
+    primitives: Sequence[Primitive],
     *,
     density: float = 40_000.0,
     noise: float = 0.0,
@@ -217,7 +218,7 @@ def kinect_frame(
     seed: int = 0,
     eye: tuple[float, float, float] = (0.15, -1.0, 1.5),
     target: tuple[float, float, float] = (0.05, 0.1, 1.02),
-    scene: list[Primitive] | None = None,
+    scene: Sequence[Primitive] | None = None,
 ) -> KinectFrame:
     """The kitchen scene (:data:`KITCHEN`) as a simulated Kinect sees it (see the module)."""
     import open3d as o3d

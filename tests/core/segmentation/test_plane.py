@@ -15,9 +15,9 @@ from robobarista_core.segmentation import (
     rotation_to_z,
 )
 from robobarista_core.segmentation.plane import rotation_to_z as plane_rotation_to_z
-from tests.core.segmentation.scenes import Box, Cylinder, kinect_frame, sampled_scene
+from tests.core.segmentation.scenes import Box, Cylinder, Primitive, kinect_frame, sampled_scene
 
-APPLIANCE_ON_FLOOR = [
+APPLIANCE_ON_FLOOR: list[Primitive] = [
     Box((-1.0, -1.0, -0.01), (1.0, 1.0, 0.0), (150, 150, 150)),  # floor, top at z = 0
     Box((-0.2, -0.15, 0.0), (0.2, 0.15, 0.5), (180, 30, 30)),
     Cylinder((0.5, 0.3, 0.0), 0.08, 0.3, (30, 30, 180)),

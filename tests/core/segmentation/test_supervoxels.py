@@ -12,11 +12,18 @@ from scipy.spatial import cKDTree
 
 from robobarista_core.errors import ConfigError, SegmentationError
 from robobarista_core.segmentation import SupervoxelConfig, Supervoxels, supervoxels
-from tests.core.segmentation.scenes import Box, Cylinder, LabelledCloud, kinect_frame, sampled_scene
+from tests.core.segmentation.scenes import (
+    Box,
+    Cylinder,
+    LabelledCloud,
+    Primitive,
+    kinect_frame,
+    sampled_scene,
+)
 
 #: Two boxes touching side by side (their fronts flush: only colour tells them apart),
 #: a third across both on top, a cylinder, all on a grey floor.
-TOUCHING = [
+TOUCHING: list[Primitive] = [
     Box((0.01, 0.013, 0.0), (0.31, 0.213, 0.3), (200, 30, 30)),
     Box((0.31, 0.013, 0.0), (0.51, 0.213, 0.3), (30, 30, 200)),
     Box((0.01, 0.013, 0.3), (0.51, 0.213, 0.45), (30, 180, 40)),
@@ -93,7 +100,7 @@ def test_every_supervoxel_is_spatially_connected(touching, touching_segments):
 def test_cut_off_pieces_are_reattached_so_each_label_is_one_piece():
     """A ring of voxels whose growth was cut (a thin bridge) must not leave a label in two
     pieces: checked on the implementation's own voxel graph, on a scene with thin parts."""
-    scene = [
+    scene: list[Primitive] = [
         Box((0.0, 0.0, 0.0), (0.4, 0.4, 0.01), (120, 120, 120)),
         Cylinder((0.2, 0.2, 0.01), 0.004, 0.15, (200, 200, 200)),  # a steam-wand-like rod
         Box((0.1, 0.1, 0.16), (0.3, 0.3, 0.17), (120, 120, 120)),
