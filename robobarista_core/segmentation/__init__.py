@@ -6,6 +6,7 @@ patches = supervoxels(world, cloud.colours)         # thousands of connected pat
 """
 
 from robobarista_core.segmentation.plane import (
+    SENSOR_FRAME_UP,
     PlaneConfig,
     SupportPlane,
     estimate_support_plane,
@@ -14,6 +15,7 @@ from robobarista_core.segmentation.plane import (
 from robobarista_core.segmentation.vccs import SupervoxelConfig, Supervoxels, supervoxels
 
 __all__ = [
+    "SENSOR_FRAME_UP",
     "PlaneConfig",
     "SupervoxelConfig",
     "Supervoxels",

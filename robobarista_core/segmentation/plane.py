@@ -22,6 +22,11 @@ from numpy.typing import ArrayLike, NDArray
 from robobarista_core.errors import ConfigError, SegmentationError
 
 FloatArray = NDArray[np.float64]
+#: Up in a depth sensor's own frame (x right, y down, z forward, as PCL, ROS optical frames
+#: and this project's simulated Kinect store a frame) when the sensor is held upright:
+#: the ``up_hint`` for a single frame that is not yet in a world frame. (A wall facing a
+#: sensor is often a larger plane than the counter it looks down on.)
+SENSOR_FRAME_UP = (0.0, -1.0, 0.0)
 #: What decided the direction of the normal (up).
 Orientation = Literal["points", "sensor", "hint", "given", "flipped"]
 
@@ -42,7 +47,7 @@ class PlaneConfig:
 
     distance_threshold: float = 0.01
     iterations: int = 1000
-    max_tilt_deg: float = 30.0
+    max_tilt_deg: float = 45.0
     candidates: int = 4
     seed: int = 0
     sample_points: int = 50_000

@@ -216,8 +216,8 @@ def kinect_frame(
     width: int = 640,
     height: int = 480,
     seed: int = 0,
-    eye: tuple[float, float, float] = (0.15, -1.0, 1.5),
-    target: tuple[float, float, float] = (0.05, 0.1, 1.02),
+    eye: tuple[float, float, float] = (0.12, -0.7, 1.5),
+    target: tuple[float, float, float] = (0.0, 0.15, 1.05),
     scene: Sequence[Primitive] | None = None,
 ) -> KinectFrame:
     """The kitchen scene (:data:`KITCHEN`) as a simulated Kinect sees it (see the module)."""

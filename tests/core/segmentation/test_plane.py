@@ -9,6 +9,7 @@ import pytest
 
 from robobarista_core.errors import ConfigError, SegmentationError
 from robobarista_core.segmentation import (
+    SENSOR_FRAME_UP,
     PlaneConfig,
     SupportPlane,
     estimate_support_plane,
@@ -116,7 +117,7 @@ def test_up_hint_picks_the_floor_over_a_larger_wall():
 
 def test_a_hint_that_no_plane_fits_is_an_error():
     cloud = sampled_scene(APPLIANCE_ON_FLOOR[:1], density=10_000, noise=0.001, seed=9)
-    with pytest.raises(SegmentationError, match="within 30° of the up hint"):
+    with pytest.raises(SegmentationError, match="within 45° of the up hint"):
         estimate_support_plane(cloud.points, up_hint=(1.0, 0.0, 0.0))
 
 
@@ -132,11 +133,15 @@ def test_a_plane_with_nothing_on_it_faces_the_sensor():
     np.testing.assert_allclose(elsewhere.normal, [0.0, 0.0, 1.0], atol=1e-9)
 
 
-def test_kinect_frame_gravity_within_one_degree():
+def test_kinect_frame_gravity_within_one_degree_with_the_sensor_up_hint():
     frame = kinect_frame(width=320, height=240, seed=4)
     points = frame.points[frame.valid]
-    plane = estimate_support_plane(points)
+    plane = estimate_support_plane(points, up_hint=SENSOR_FRAME_UP)
     assert angle_deg(plane.normal, frame.up) < 1.0
+    assert angle_deg(np.array(SENSOR_FRAME_UP), frame.up) > 15  # the sensor looks down
+    # without the hint the wall behind the appliance, a larger plane, wins
+    wall = estimate_support_plane(points)
+    assert abs(float(wall.normal @ frame.up)) < 0.05
     world = plane.to_world(points)
     # the sensor (the origin of the frame's points) is above the counter
     assert plane.to_world(np.zeros(3))[0, 2] == pytest.approx(1.5 - 0.9, abs=0.02)
