@@ -7,9 +7,12 @@ format, and the synthetic data generator. No web, no database.
 from robobarista_core.config import DTWConfig, InterpolationConfig
 from robobarista_core.dtw import consensus_trajectory, dtw_mt, dtw_mt_cross, dtw_mt_matrix
 from robobarista_core.errors import (
+    CloudProblem,
     ConfigError,
     DatasetFormatError,
+    PointCloudFormatError,
     RobobaristaError,
+    SegmentationError,
     TrajectoryError,
 )
 from robobarista_core.interpolation import normalize_length, smooth
@@ -25,13 +28,16 @@ from robobarista_core.trajectory_format import (
 __version__ = "0.1.0"
 
 __all__ = [
+    "CloudProblem",
     "ConfigError",
     "DTWConfig",
     "DatasetFormatError",
     "GripperState",
     "InterpolationConfig",
     "PartFrame",
+    "PointCloudFormatError",
     "RobobaristaError",
+    "SegmentationError",
     "Trajectory",
     "TrajectoryError",
     "Waypoint",

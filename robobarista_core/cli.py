@@ -79,23 +79,19 @@ def _cmd_synth(args: argparse.Namespace) -> int:
 
 
 def _read_query_points(path: Path) -> Any:
-    """A point cloud file: the dataset's ``x,y,z[,r,g,b]`` text, or PLY / PCD (open3d)."""
+    """A point cloud file: the dataset's ``x,y,z[,r,g,b]`` text, or PLY / PCD (any encoding
+    :func:`robobarista_core.pointcloud_io.read_cloud` reads; invalid points dropped)."""
     from robobarista_core.dataset import PointCloud
     from robobarista_core.dataset.format import read_point_cloud
 
     if path.suffix.lower() not in (".ply", ".pcd"):
         return read_point_cloud(path)
-    import numpy as np
-    import open3d as o3d
+    from robobarista_core.pointcloud_io import read_cloud
 
     if not path.is_file():
         raise FileNotFoundError(2, "no such file", str(path))
-    cloud = o3d.io.read_point_cloud(path)
-    xyz = np.asarray(cloud.points)
-    if len(xyz) == 0:
-        raise RobobaristaError(f"{path}: no points could be read")
-    rgb = (np.asarray(cloud.colors) * 255).round() if cloud.has_colors() else None
-    return PointCloud.make(xyz, rgb)
+    cloud = read_cloud(path)
+    return PointCloud.make(cloud.points, cloud.colours)
 
 
 def _cmd_train(args: argparse.Namespace) -> int:

@@ -42,7 +42,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import StrEnum
 from pathlib import Path
-from typing import Literal
+from typing import Literal, Required, TypedDict, Unpack
 
 import lzf  # python-neo-lzf: liblzf, the same LZF that PCL vendors
 import numba
@@ -679,28 +679,17 @@ def _read_ply_binary(
         else:
             size = element.record_size * element.count
             if offset + size > len(data):
-                have = (len(data) - offset) // max(element.record_size, 1)
-                raise PointCloudFormatError(
-                    CloudProblem.TRUNCATED,
-                    f"the header declares {element.count} '{element.name}' records of "
-                    f"{element.record_size} bytes; the data ends after {have}",
-                    offset=len(data),
-                    element=f"{element.name} {have}",
+                raise _truncated_records(
+                    element.name, element.count, element.record_size, len(data) - offset, len(data)
                 )
             if index == vertex_index:
                 dtype = np.dtype([(p.name, order + p.dtype) for p in element.properties])
                 vertices = np.frombuffer(data, dtype=dtype, count=element.count, offset=start)
             offset += size
     if offset != len(data):
-        raise PointCloudFormatError(
-            CloudProblem.HEADER_MISMATCH,
-            f"{len(data) - offset} bytes follow the elements the header declares",
-            offset=offset,
-        )
+        raise _trailing_bytes(len(data) - offset, offset, "the elements the header declares")
     assert vertices is not None
-    xyz = np.empty((len(vertices), 3))
-    for axis, name in enumerate("xyz"):
-        xyz[:, axis] = vertices[name]
+    xyz = _coordinates(vertices, ("x", "y", "z"))
     rgb = None
     if colour_names is not None:
         values = np.stack([vertices[n].astype(np.float64) for n in colour_names], axis=1)
@@ -708,6 +697,35 @@ def _read_ply_binary(
         float_type = vertices.dtype[colour_names[0]].kind == "f"
         rgb = _ply_colours(values, float_type, valid, numbers=None)
     return _finish(xyz, rgb, fmt)
+
+
+def _truncated_records(
+    what: str, count: int, record_size: int, available: int, end: int
+) -> PointCloudFormatError:
+    """The error for ``count`` binary records of ``record_size`` bytes that do not fit in
+    the ``available`` bytes before the file's ``end``."""
+    have = available // record_size if record_size else 0
+    return PointCloudFormatError(
+        CloudProblem.TRUNCATED,
+        f"the header declares {count} '{what}' records of {record_size} bytes; "
+        f"the data ends after {have}",
+        offset=end,
+        element=f"{what} {have}",
+    )
+
+
+def _trailing_bytes(extra: int, offset: int, what: str) -> PointCloudFormatError:
+    return PointCloudFormatError(
+        CloudProblem.HEADER_MISMATCH, f"{extra} bytes follow {what}", offset=offset
+    )
+
+
+def _coordinates(records: NDArray[np.void], names: tuple[str, ...]) -> FloatArray:
+    """(N, 3) float64 of the named fields of binary records (any float type, any order)."""
+    xyz = np.empty((len(records), 3))
+    for axis, name in enumerate(names):
+        xyz[:, axis] = records[name]
+    return xyz
 
 
 def _skip_list_element(
@@ -1084,18 +1102,10 @@ def _read_pcd_binary(
     size = step * header.points
     available = len(data) - body_start
     if available < size:
-        raise PointCloudFormatError(
-            CloudProblem.TRUNCATED,
-            f"the header declares {header.points} points of {step} bytes ({size} bytes); "
-            f"the data ends after {available} bytes",
-            offset=len(data),
-            element=f"point {available // step if step else 0}",
-        )
+        raise _truncated_records("point", header.points, step, available, len(data))
     if available > size:
-        raise PointCloudFormatError(
-            CloudProblem.HEADER_MISMATCH,
-            f"{available - size} bytes follow the {header.points} points the header declares",
-            offset=body_start + size,
+        raise _trailing_bytes(
+            available - size, body_start + size, f"the {header.points} points the header declares"
         )
     wanted = [*xyz_fields, *([colour] if colour else [])]
     dtype = np.dtype(
@@ -1107,9 +1117,7 @@ def _read_pcd_binary(
         }
     )
     records = np.frombuffer(data, dtype=dtype, count=header.points, offset=body_start)
-    xyz = np.empty((header.points, 3))
-    for axis, field in enumerate(xyz_fields):
-        xyz[:, axis] = records[field.name]
+    xyz = _coordinates(records, tuple(f.name for f in xyz_fields))
     packed = None if colour is None else records[colour.name].view(np.uint32)
     return xyz, packed
 
@@ -1200,31 +1208,41 @@ def _read_pcd_compressed(
 # --------------------------------------------------------------------------- writing
 
 
+class CloudWriteOptions(TypedDict, total=False):
+    """The keywords of :func:`encode_cloud` and :func:`write_cloud`.
+
+    ``format`` (required): the file format. ``organized_shape``: (width, height) with
+    width × height = N, PCD only (an organized frame). ``viewpoint``: PCD's VIEWPOINT
+    (default: the identity). ``precision``: the coordinate type of PLY and PCD
+    (``"float32"``, the default, as PCL and scanners write; or ``"float64"``); text is
+    written with the shortest decimals that read back exactly. ``pcd_colour_field``
+    (``"rgb"``, default: 0x00RRGGBB; or ``"rgba"``: 0xFFRRGGBB) and ``pcd_colour_type``
+    (``"F"``, default: in the bits of a float32, as PCL's binary files; or ``"U"``: a
+    uint32); ascii PCD always writes a uint32, as PCL does (the float of an opaque
+    ``rgba`` is a NaN, which text cannot carry). ``text_header``: a first line
+    ``x,y,z[,r,g,b]`` in text files (default False).
+    """
+
+    format: Required[CloudFormat]
+    organized_shape: tuple[int, int] | None
+    viewpoint: Viewpoint | None
+    precision: Literal["float32", "float64"]
+    pcd_colour_field: Literal["rgb", "rgba"]
+    pcd_colour_type: Literal["F", "U"]
+    text_header: bool
+
+
 def encode_cloud(
-    points: ArrayLike,
-    colours: ArrayLike | None = None,
-    *,
-    format: CloudFormat,
-    organized_shape: tuple[int, int] | None = None,
-    viewpoint: Viewpoint | None = None,
-    precision: Literal["float32", "float64"] = "float32",
-    pcd_colour_field: Literal["rgb", "rgba"] = "rgb",
-    pcd_colour_type: Literal["F", "U"] = "F",
-    text_header: bool = False,
+    points: ArrayLike, colours: ArrayLike | None = None, **options: Unpack[CloudWriteOptions]
 ) -> bytes:
-    """The bytes of a point-cloud file of ``format``.
+    """The bytes of a point-cloud file (see :class:`CloudWriteOptions` for the keywords).
 
     ``points``: (N, 3) metres; rows may hold NaN (the invalid pixels of an organized
     frame), written as they are. ``colours``: (N, 3) integers 0..255, or None.
-    ``organized_shape``: (width, height) with width × height = N, PCD only (an organized
-    frame). ``viewpoint``: PCD's VIEWPOINT (default: the identity). ``precision``: the
-    coordinate type of PLY and PCD (``float32`` as PCL and scanners write, or
-    ``float64``); text is written with the shortest decimals that read back exactly.
-    ``pcd_colour_field`` and ``pcd_colour_type``: PCD colour as ``rgb`` (0x00RRGGBB) or
-    ``rgba`` (0xFFRRGGBB), in the bits of a float32 (``F``, as PCL's binary files) or as a
-    uint32 (``U``); ascii PCD always writes a uint32, as PCL does (the float of an opaque
-    ``rgba`` is a NaN, which text cannot carry). ``text_header``: a first line ``x,y,z[,r,g,b]``.
     """
+    fmt = options["format"]
+    organized_shape = options.get("organized_shape")
+    precision = options.get("precision", "float32")
     xyz = np.asarray(points, dtype=np.float64)
     if xyz.ndim != 2 or xyz.shape[1] != 3:
         raise ValueError(f"points must be (N, 3), got {xyz.shape}")
@@ -1237,54 +1255,35 @@ def encode_cloud(
             raise ValueError("colours must lie in 0..255")
         rgb = rgb_values.astype(np.uint8)
     if organized_shape is not None:
-        if format not in _PCD_FORMATS:
+        if fmt not in _PCD_FORMATS:
             raise ValueError("organized_shape is written in PCD files only")
         width, height = organized_shape
         if width * height != len(xyz) or width < 1 or height < 1:
             raise ValueError(f"organized_shape {organized_shape} does not hold {len(xyz)} points")
-    if format in _PLY_WRITE:
-        return _encode_ply(xyz, rgb, format, precision)
-    if format in _PCD_FORMATS:
+    if fmt in _PLY_WRITE:
+        return _encode_ply(xyz, rgb, fmt, precision)
+    if fmt in _PCD_FORMATS:
         return _encode_pcd(
             xyz,
             rgb,
-            format,
+            fmt,
             organized_shape or (len(xyz), 1),
-            viewpoint or Viewpoint(),
+            options.get("viewpoint") or Viewpoint(),
             precision,
-            pcd_colour_field,
-            pcd_colour_type,
+            options.get("pcd_colour_field", "rgb"),
+            options.get("pcd_colour_type", "F"),
         )
-    return _encode_text(xyz, rgb, text_header)
+    return _encode_text(xyz, rgb, options.get("text_header", False))
 
 
 def write_cloud(
     path: str | os.PathLike[str],
     points: ArrayLike,
     colours: ArrayLike | None = None,
-    *,
-    format: CloudFormat,
-    organized_shape: tuple[int, int] | None = None,
-    viewpoint: Viewpoint | None = None,
-    precision: Literal["float32", "float64"] = "float32",
-    pcd_colour_field: Literal["rgb", "rgba"] = "rgb",
-    pcd_colour_type: Literal["F", "U"] = "F",
-    text_header: bool = False,
+    **options: Unpack[CloudWriteOptions],
 ) -> None:
-    """Write :func:`encode_cloud`'s bytes to ``path`` (see there for the parameters)."""
-    Path(path).write_bytes(
-        encode_cloud(
-            points,
-            colours,
-            format=format,
-            organized_shape=organized_shape,
-            viewpoint=viewpoint,
-            precision=precision,
-            pcd_colour_field=pcd_colour_field,
-            pcd_colour_type=pcd_colour_type,
-            text_header=text_header,
-        )
-    )
+    """Write :func:`encode_cloud`'s bytes to ``path``."""
+    Path(path).write_bytes(encode_cloud(points, colours, **options))
 
 
 _PLY_WRITE = {

@@ -9,6 +9,7 @@ from robobarista_core.cli import main
 from robobarista_core.dataset import read_dataset, write_dataset
 from robobarista_core.dataset.format import format_point_cloud
 from robobarista_core.part_frame import part_frame_from_points
+from robobarista_core.pointcloud_io import CloudFormat, write_cloud
 from robobarista_core.synth import SynthConfig, generate
 from robobarista_core.trajectory_format import parse_trajectory
 
@@ -83,6 +84,35 @@ def test_predict_world_frame_returns_the_trajectory_in_the_world(
     in_part = frame.trajectory_to_part(in_world)
     pool = [d.trajectory for d in dataset.demonstrations("crowd")]
     assert any(in_part.allclose(p, atol=1e-6) for p in pool)
+
+
+@pytest.mark.parametrize(
+    ("suffix", "fmt"),
+    [(".pcd", CloudFormat.PCD_BINARY_COMPRESSED), (".ply", CloudFormat.PLY_ASCII)],
+)
+def test_predict_reads_ply_and_pcd_like_the_text_format(
+    dataset_dir, model_dir, tmp_path, capsys, suffix, fmt
+):
+    dataset = read_dataset(dataset_dir)
+    task = dataset.tasks()[2]
+    points = task.part.points
+    text = tmp_path / "part.txt"
+    text.write_text(format_point_cloud(points))
+    scan = tmp_path / f"part{suffix}"
+    with_gap = np.vstack([points.xyz, [[np.nan] * 3]])  # an invalid point is dropped
+    colours = None if points.rgb is None else np.vstack([points.rgb, [[0, 0, 0]]])
+    write_cloud(scan, with_gap, colours, format=fmt, precision="float64")
+    outputs = []
+    for path in (text, scan):
+        capsys.readouterr()
+        args = ["predict", str(model_dir), "--point-cloud", str(path)]
+        assert main([*args, "--instruction", task.instruction]) == 0
+        outputs.append(capsys.readouterr().out)
+    assert outputs[0] == outputs[1]
+    scan.write_bytes(scan.read_bytes()[:-3])
+    args = ["predict", str(model_dir), "--point-cloud", str(scan), "--instruction", "x"]
+    assert main(args) == 2
+    assert f"part{suffix}" in capsys.readouterr().err
 
 
 def test_evaluate_writes_results_table_and_plots(dataset_dir, tmp_path, capsys):

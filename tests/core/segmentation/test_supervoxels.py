@@ -42,6 +42,17 @@ def touching_segments(touching: LabelledCloud) -> Supervoxels:
     return supervoxels(touching.points, touching.colours)
 
 
+@pytest.fixture(scope="module")
+def grey_box() -> LabelledCloud:
+    """One grey box: only its creases (the faces' normals) separate its faces."""
+    return sampled_scene(
+        [Box((0.0, 0.0, 0.0), (0.3, 0.25, 0.2), (150, 150, 150))],
+        density=80_000,
+        noise=0.001,
+        seed=2,
+    )
+
+
 def impurity(labels: np.ndarray, truth: np.ndarray) -> float:
     """Share of points outside their segment's majority truth label."""
     table = coo_matrix((np.ones(len(labels)), (labels, truth))).toarray()
@@ -62,13 +73,8 @@ def test_supervoxels_do_not_straddle_differently_coloured_boxes(touching, touchi
     assert np.mean(purities(segments.labels, touching.objects) < 0.75) <= 0.01
 
 
-def test_supervoxels_do_not_straddle_a_sharp_crease():
-    cloud = sampled_scene(
-        [Box((0.0, 0.0, 0.0), (0.3, 0.25, 0.2), (150, 150, 150))],
-        density=80_000,
-        noise=0.001,
-        seed=2,
-    )
+def test_supervoxels_do_not_straddle_a_sharp_crease(grey_box):
+    cloud = grey_box
     segments = supervoxels(cloud.points, cloud.colours)
     floor = impurity(segments.point_voxels, cloud.faces)
     assert impurity(segments.labels, cloud.faces) <= floor + 0.015
@@ -201,13 +207,8 @@ def test_grow_by_neighbours_stays_on_the_part(touching, touching_segments):
     assert np.mean(touching.objects[members] == 0) >= 0.98
 
 
-def test_supervoxels_without_colours_follow_geometry():
-    cloud = sampled_scene(
-        [Box((0.0, 0.0, 0.0), (0.3, 0.25, 0.2), (150, 150, 150))],
-        density=80_000,
-        noise=0.001,
-        seed=2,
-    )
+def test_supervoxels_without_colours_follow_geometry(grey_box):
+    cloud = grey_box
     segments = supervoxels(cloud.points)
     assert segments.colours is None
     assert (
