@@ -166,11 +166,14 @@ def _read_bytes(data: bytes, *, max_points: int, max_bytes: int) -> ScannedCloud
     if not data.strip():
         raise PointCloudFormatError(CloudProblem.NO_VALID_POINT, "the file is empty")
     family = detect_format_family(data)
-    if family == "ply":
-        return _read_ply(data, max_points)
-    if family == "pcd":
-        return _read_pcd(data, max_points, max_bytes)
-    return _read_text(data, max_points)
+    # Floating-point conditions are data, not faults: a value over float32's range in a
+    # float property reads as inf, a signalling NaN as NaN; both are dropped as invalid.
+    with np.errstate(all="ignore"):
+        if family == "ply":
+            return _read_ply(data, max_points)
+        if family == "pcd":
+            return _read_pcd(data, max_points, max_bytes)
+        return _read_text(data, max_points)
 
 
 def _finish(
@@ -303,9 +306,10 @@ def _parse_rows(
             f"{len(tokens)} values where {what} needs {width}",
             line=numbers[low],
         )
-    shown = " ".join(t.strip() for t in tokens)
     raise PointCloudFormatError(
-        CloudProblem.BAD_VALUE, f"a value that is not a number in '{shown[:80]}'", line=numbers[low]
+        CloudProblem.BAD_VALUE,
+        f"a value that is not a number in {lines[low].strip()[:80]!r}",
+        line=numbers[low],
     )
 
 
@@ -377,9 +381,11 @@ def _read_text(data: bytes, max_points: int) -> ScannedCloud:
 
 
 def _starts_with_number(line: str) -> bool:
-    token = line.replace(",", " ").split(None, 1)[0]
+    tokens = line.replace(",", " ").split(None, 1)
+    if not tokens:  # separators only
+        return False
     try:
-        float(token)
+        float(tokens[0])
     except ValueError:
         return False
     return True

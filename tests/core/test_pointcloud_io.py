@@ -326,6 +326,16 @@ def test_text_variants(text, points, colours):
     assert (cloud.colours.tolist() if cloud.colours is not None else None) == colours
 
 
+def test_values_out_of_float32_range_and_signalling_nans_are_invalid_points():
+    # under pytest -W error a floating-point warning would escape as an exception
+    props = ["float x", "float y", "float z"]
+    cloud = read_cloud(_ply("ascii", props, 2, b"1e100 0 0\n1 2 3\n"))
+    assert cloud.points.tolist() == [[1, 2, 3]] and cloud.dropped == 1
+    signalling = np.array([0x7F800001, 0, 0, 0x3F800000, 0, 0], dtype="<u4").tobytes()
+    cloud = read_cloud(_ply("binary_little_endian", props, 2, signalling))
+    assert cloud.points.tolist() == [[1, 0, 0]] and cloud.dropped == 1
+
+
 def test_read_from_path_and_errors_name_the_file(tmp_path: Path):
     xyz, rgb = float32_cloud(20)
     path = tmp_path / "scene.pcd"
@@ -375,6 +385,7 @@ BAD_FILES = [
     ("text: four columns", b"1,2,3,4\n", CloudProblem.BAD_COLUMNS, "line 1: 4 values"),
     ("text: ragged line", b"1,2,3\n4,5,6\n7,8\n", CloudProblem.BAD_COLUMNS, "line 3: 2 values"),
     ("text: a word", b"1,2,3\n4,five,6\n", CloudProblem.BAD_VALUE, "line 2"),
+    ("text: separators only", b",,,\n1,2,3\n,,\n", CloudProblem.BAD_VALUE, "line 3: a value"),
     ("text: colour 256", b"1,2,3,0,0,256\n", CloudProblem.BAD_VALUE, "line 1: colours"),
     ("text: colour 0.5", b"h\n1,2,3,0,0.5,9\n", CloudProblem.BAD_VALUE, "line 2: colours"),
     ("text: not UTF-8", b"1,2,3\n\xff\xfe,1,1\n", CloudProblem.BAD_VALUE, "line 2"),
