@@ -113,17 +113,26 @@ def plot(
     plane_colours = np.where(inlier[:, None], [0.75, 0.75, 0.75], [0.85, 0.15, 0.15])
     colours = np.full((len(world), 3), 0.5) if cloud.colours is None else cloud.colours / 255.0
     layers = [
-        ("the scene's colours", colours),
+        ("the scene's colours, supervoxel borders in black", colours),
         (f"{len(segments)} supervoxels", palette[segments.labels]),
         (f"support plane: {plane.inlier_count} inliers (grey)", plane_colours),
     ]
-    figure, axes = plt.subplots(1, 3, figsize=(18, 5.2), dpi=100)
-    for axis, (name, values) in zip(axes, layers, strict=True):
+    figure, axes = plt.subplots(1, 3, figsize=(18, 5.2), dpi=80)
+    for index, (axis, (name, values)) in enumerate(zip(axes, layers, strict=True)):
         if cloud.organized_shape is not None and cloud.pixel_indices is not None:
             width, height = cloud.organized_shape
-            image = np.ones((width * height, 3))
+            image = np.ones((height * width, 3))
             image[cloud.pixel_indices] = values
-            axis.imshow(image.reshape(height, width, 3), interpolation="nearest")
+            image = image.reshape(height, width, 3)
+            if index == 0:
+                labels = np.full(height * width, -1)
+                labels[cloud.pixel_indices] = segments.labels
+                grid = labels.reshape(height, width)
+                border = np.zeros((height, width), dtype=bool)
+                border[:, 1:] |= (grid[:, 1:] != grid[:, :-1]) & (grid[:, :-1] >= 0)
+                border[1:, :] |= (grid[1:, :] != grid[:-1, :]) & (grid[:-1, :] >= 0)
+                image[border & (grid >= 0)] = 0.0
+            axis.imshow(image, interpolation="nearest")
             axis.set_axis_off()
         else:
             order = np.argsort(world[:, 1])[::-1]

@@ -54,7 +54,6 @@ class CloudProblem(StrEnum):
     other value is a malformed file.
     """
 
-    UNKNOWN_FORMAT = "unknown_format"  # neither PLY, PCD nor x,y,z[,r,g,b] text
     BROKEN_HEADER = "broken_header"  # a header line is missing, unknown or unreadable
     HEADER_MISMATCH = "header_mismatch"  # the header's counts or sizes disagree with the data
     TRUNCATED = "truncated"  # the data ends before the header says it does
