@@ -121,9 +121,9 @@ def plot(
     for index, (axis, (name, values)) in enumerate(zip(axes, layers, strict=True)):
         if cloud.organized_shape is not None and cloud.pixel_indices is not None:
             width, height = cloud.organized_shape
-            image = np.ones((height * width, 3))
-            image[cloud.pixel_indices] = values
-            image = image.reshape(height, width, 3)
+            pixels = np.ones((height * width, 3))
+            pixels[cloud.pixel_indices] = values
+            image = pixels.reshape(height, width, 3)
             if index == 0:
                 labels = np.full(height * width, -1)
                 labels[cloud.pixel_indices] = segments.labels
