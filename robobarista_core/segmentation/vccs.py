@@ -27,6 +27,7 @@ statistics are vectorised numpy. The result is deterministic for a given input.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
@@ -150,6 +151,23 @@ class Supervoxels:
     def points_of(self, label: int) -> IntArray:
         """(k,) int64 indices of the input points of supervoxel ``label``."""
         return np.flatnonzero(self.labels == label).astype(np.int64)
+
+    def transformed(self, transform: ArrayLike) -> Supervoxels:
+        """The same supervoxels after a rigid ``transform`` (4, 4) of the points (e.g. a
+        flipped support plane's): centroids moved, normals turned; labels, sizes, colours
+        and adjacency unchanged (a rigid motion changes no neighbourhood)."""
+        matrix = np.asarray(transform, dtype=np.float64)
+        rotation = matrix[:3, :3] if matrix.shape == (4, 4) else np.zeros((3, 3))
+        if not np.allclose(rotation @ rotation.T, np.eye(3), atol=1e-9) or (
+            np.linalg.det(rotation) < 0
+        ):
+            raise SegmentationError("a rigid transform is a (4, 4) matrix with a rotation")
+        translation = matrix[:3, 3]
+        centroids = self.centroids @ rotation.T + translation
+        normals = self.normals @ rotation.T
+        centroids.setflags(write=False)
+        normals.setflags(write=False)
+        return dataclasses.replace(self, centroids=centroids, normals=normals)
 
 
 # --------------------------------------------------------------------------- the pipeline

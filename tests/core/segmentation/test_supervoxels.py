@@ -289,6 +289,21 @@ def test_supervoxels_refuse_bad_input(points, colours, message):
         supervoxels(points, colours)
 
 
+def test_transformed_supervoxels_follow_a_rigid_motion(touching, touching_segments):
+    flip = np.diag([1.0, -1.0, -1.0, 1.0])
+    flip[:3, 3] = (0.1, 0.2, 0.3)
+    moved = touching_segments.transformed(flip)
+    points = touching.points @ flip[:3, :3].T + flip[:3, 3]
+    members = moved.points_of(5)
+    np.testing.assert_allclose(moved.centroids[5], points[members].mean(axis=0))
+    np.testing.assert_allclose(moved.normals, touching_segments.normals * [1, -1, -1])
+    assert np.array_equal(moved.labels, touching_segments.labels)
+    assert np.array_equal(moved.edges, touching_segments.edges)
+    for bad in (np.diag([2.0, 1.0, 1.0, 1.0]), np.diag([-1.0, 1.0, 1.0, 1.0]), np.eye(3)):
+        with pytest.raises(SegmentationError, match="rigid"):
+            touching_segments.transformed(bad)
+
+
 def test_neighbours_of_an_unknown_supervoxel_is_an_index_error(touching_segments):
     with pytest.raises(IndexError):
         touching_segments.neighbours(len(touching_segments))
