@@ -10,6 +10,24 @@
     DATASET/objNNN/user_input/FILE     a trajectory (robobarista_core.trajectory_format)
     DATASET/objNNN/expert/...          the same layout, for expert demonstrations
 
+The optional *scene* extension adds the object's whole scan::
+
+    DATASET/objNNN/info.yaml           scene: {file: scene_objNNN.ply, frame: world_z_up}
+                                       part_poses: {part_1: {origin: [..], rotation: [[..]x3]}}
+    DATASET/objNNN/scene_objNNN.ply    binary PLY: x, y, z (float32), red, green, blue,
+                                       part (uchar: 0 no part, k the k-th of ``parts``)
+
+The scene is in the world frame (metres, z up, the first sensor at the origin);
+``part_poses`` (then required for every part) maps each part frame into it. Each
+part's point-cloud file holds exactly the scene's vertices of that part, in their
+order, in the part frame (to :data:`SCENE_TOLERANCE_M`); the reader checks it. A
+scene is 100k points or so: binary PLY keeps it exact (float32) at 16 bytes a point
+(text would take ~40) and every point-cloud tool reads it (see ``dataset/ply.py``).
+The writer names the file ``scene_objNNN.ply``. Other optional keys of ``info.yaml``
+describe the appliance's geometry and kinematics (``support``, ``primitives``,
+``joints``, ``operations``): see :mod:`robobarista_core.dataset.appliance`; when
+``primitives`` or ``operations`` is present they are checked on reading.
+
 Missing optional files are absent features. A malformed file raises
 :class:`DatasetFormatError` naming the file and line. Writing goes to a temporary
 folder that is renamed into place at the end, so a failure leaves nothing behind.
@@ -30,6 +48,11 @@ from typing import Any
 import numpy as np
 import yaml
 
+from robobarista_core.dataset.appliance import (
+    has_appliance_model,
+    object_appliance_model,
+    read_part_frames,
+)
 from robobarista_core.dataset.model import (
     Dataset,
     Demonstration,
@@ -39,13 +62,22 @@ from robobarista_core.dataset.model import (
     ObjectRecord,
     Part,
     PointCloud,
+    Scene,
 )
+from robobarista_core.dataset.ply import ply_bytes, read_ply
 from robobarista_core.errors import DatasetFormatError, RobobaristaError
+from robobarista_core.part_frame import PartFrame
 from robobarista_core.trajectory_format import format_trajectory, read_trajectory
 
 _SAFE_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.\-]*$")
 _ENTRY_KEYS = {"part", "uuid", "worker", "manual", "step"}
 _DEMO_DIRS: dict[DemonstrationSource, str] = {"crowd": "user_input", "expert": "expert"}
+#: Keys of info.yaml that the model holds elsewhere than ``ObjectRecord.info``.
+_RESERVED_INFO = ("parts", "part_labels", "scene")
+#: The scene's coordinate frame: metres, z up (against gravity), the first sensor at 0.
+SCENE_FRAME = "world_z_up"
+#: Largest distance (m) between a part's points mapped by its pose and its scene points.
+SCENE_TOLERANCE_M = 1e-4
 
 ProgressCallback = Callable[[str], None]
 
@@ -77,6 +109,27 @@ def _construct_sequence(loader: yaml.SafeLoader, node: yaml.SequenceNode) -> _Li
 
 _LineLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
 _LineLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_SEQUENCE_TAG, _construct_sequence)
+
+
+class _Dumper(yaml.SafeDumper):
+    """The safe YAML dumper, which also writes what :class:`_LineLoader` read; a list of
+    numbers (a vector) goes on one line."""
+
+
+def _represent_list(dumper: yaml.SafeDumper, data: list[Any]) -> yaml.Node:
+    vector = bool(data) and all(
+        isinstance(v, (int, float)) and not isinstance(v, bool) for v in data
+    )
+    return dumper.represent_sequence("tag:yaml.org,2002:seq", data, flow_style=vector or None)
+
+
+_Dumper.add_representer(_LineDict, yaml.representer.SafeRepresenter.represent_dict)
+_Dumper.add_representer(_LineList, _represent_list)
+_Dumper.add_representer(list, _represent_list)
+
+
+def _dump_yaml(data: Any) -> str:
+    return yaml.dump(data, Dumper=_Dumper, sort_keys=False)
 
 
 def _line(value: object) -> int | None:
@@ -316,8 +369,10 @@ def read_object(folder: Path) -> ObjectRecord:
     obj = ObjectRecord(
         id=folder.name,
         parts=parts,
-        info={k: v for k, v in info.items() if k not in ("parts", "part_labels")},
+        info={k: v for k, v in info.items() if k not in _RESERVED_INFO},
     )
+    if info.get("scene") is not None:
+        obj.scene = _read_scene(folder, info_path, info, obj)
     for manual_path in sorted(folder.glob("manual_*.yaml")):
         data = _load_yaml(manual_path)
         steps = _require_mapping(manual_path, data, "steps")
@@ -344,7 +399,90 @@ def read_object(folder: Path) -> ObjectRecord:
         obj.manuals.append(Manual(manual_path.stem, parsed))
     obj.crowd = _read_demonstrations(folder / _DEMO_DIRS["crowd"], obj, "crowd")
     obj.expert = _read_demonstrations(folder / _DEMO_DIRS["expert"], obj, "expert")
+    if has_appliance_model(obj.info):
+        object_appliance_model(obj, path=info_path)
     return obj
+
+
+# -- the scene extension ------------------------------------------------------------------
+def scene_file_name(object_id: str) -> str:
+    return f"scene_{object_id}.ply"
+
+
+def scene_entry(object_id: str) -> dict[str, str]:
+    """The ``scene`` key of ``info.yaml`` for an object with a scene."""
+    return {"file": scene_file_name(object_id), "frame": SCENE_FRAME}
+
+
+def _read_scene(folder: Path, info_path: Path, info: dict[str, Any], obj: ObjectRecord) -> Scene:
+    entry = info["scene"]
+    if not isinstance(entry, dict) or "file" not in entry:
+        raise DatasetFormatError(
+            info_path, "'scene' must be {file: NAME.ply, frame: world_z_up}", line=_line(entry)
+        )
+    if entry.get("frame") != SCENE_FRAME:
+        raise DatasetFormatError(
+            info_path,
+            f"scene frame must be {SCENE_FRAME!r}, got {entry.get('frame')!r}",
+            line=_line(entry),
+        )
+    name = _check_name(info_path, entry["file"], "scene file", _line(entry))
+    path = folder / name
+    if not path.is_file():
+        raise DatasetFormatError(info_path, f"scene file {name!r} is missing", line=_line(entry))
+    cloud = read_ply(path)
+    part_ids = list(obj.parts)
+    if cloud.part is None:
+        raise DatasetFormatError(
+            path, "vertices need a 'part' property (0: no part, k: the k-th part)"
+        )
+    too_big = np.flatnonzero(cloud.part > len(part_ids))
+    if too_big.size:
+        raise DatasetFormatError(
+            path,
+            f"vertex {int(too_big[0])}: part {int(cloud.part[too_big[0]])}, but info.yaml "
+            f"lists {len(part_ids)} parts",
+        )
+    indices = {pid: np.flatnonzero(cloud.part == k) for k, pid in enumerate(part_ids, start=1)}
+    for pid, idx in indices.items():
+        if idx.size == 0:
+            raise DatasetFormatError(path, f"no vertex belongs to {pid}")
+    scene = Scene.make(PointCloud.make(cloud.xyz, cloud.rgb), indices)
+    frames = read_part_frames(info, part_ids, path=info_path)
+    for pid, part in obj.parts.items():
+        problem = _scene_mismatch(scene, pid, part, frames[pid])
+        if problem is not None:
+            row, message = problem
+            raise DatasetFormatError(
+                folder / f"pointcloud_{obj.id}_{pid}",
+                message,
+                line=None if row is None else row + 1,
+            )
+    return scene
+
+
+def _scene_mismatch(
+    scene: Scene, part_id: str, part: Part, frame: PartFrame
+) -> tuple[int | None, str] | None:
+    """(0-based row or None, what is wrong) when a part's cloud is not its scene points."""
+    mine = scene.part_indices[part_id]
+    if len(mine) != len(part.points):
+        return None, (
+            f"{len(part.points)} points, but the scene has {len(mine)} points of {part_id}"
+        )
+    world = frame.points_to_world(part.points.xyz)
+    gap = np.linalg.norm(world - scene.points.xyz[mine], axis=1)
+    bad = np.flatnonzero(gap > SCENE_TOLERANCE_M)
+    if bad.size:
+        return int(bad[0]), (
+            f"this point lies {gap[bad[0]] * 1000:.3g} mm from its scene point (mapped by "
+            f"part_poses.{part_id}; tolerance {SCENE_TOLERANCE_M * 1000:g} mm)"
+        )
+    if part.points.rgb is not None and scene.points.rgb is not None:
+        differ = np.flatnonzero(np.any(part.points.rgb != scene.points.rgb[mine], axis=1))
+        if differ.size:
+            return int(differ[0]), "this point's colour differs from its scene point's"
+    return None
 
 
 def read_dataset(root: str | Path, *, progress: ProgressCallback | None = None) -> Dataset:
@@ -396,19 +534,59 @@ def _format_entries(demos: list[Demonstration]) -> str:
             entry["manual"] = demo.manual_id
             entry["step"] = demo.step
         entry.update(demo.extra)
-        body = yaml.safe_dump(entry, default_flow_style=True, width=10_000, sort_keys=False)
+        body = yaml.dump(
+            entry, Dumper=_Dumper, default_flow_style=True, width=10_000, sort_keys=False
+        )
         lines.append(f"  {k}: {body.strip()}")
     return "\n".join(lines) + "\n"
 
 
+def _check_scene(obj: ObjectRecord, scene: Scene) -> None:
+    """Refuse to write a scene that reading would refuse."""
+    if list(scene.part_indices) != list(obj.parts):
+        raise RobobaristaError(
+            f"{obj.id}: the scene marks parts {list(scene.part_indices)}, the object has "
+            f"{list(obj.parts)}"
+        )
+    try:
+        frames = read_part_frames(obj.info, list(obj.parts), path=f"{obj.id}/info.yaml")
+    except DatasetFormatError as error:
+        raise RobobaristaError(f"{obj.id}: a scene needs part_poses: {error.reason}") from None
+    for pid, part in obj.parts.items():
+        problem = _scene_mismatch(scene, pid, part, frames[pid])
+        if problem is not None:
+            row, message = problem
+            where = "" if row is None else f" (point {row})"
+            raise RobobaristaError(f"{obj.id}: the cloud of {pid}{where}: {message}")
+
+
 def _write_object(folder: Path, obj: ObjectRecord) -> None:
+    reserved = [k for k in _RESERVED_INFO if k in obj.info]
+    if reserved:
+        raise RobobaristaError(
+            f"{obj.id}: info may not hold {', '.join(reserved)} (the parts, their labels and "
+            "the scene are written from the object itself)"
+        )
+    if obj.scene is not None:
+        _check_scene(obj, obj.scene)
     folder.mkdir()
     info: dict[str, Any] = {"parts": list(obj.parts)}
     labels = {pid: p.label for pid, p in obj.parts.items() if p.label is not None}
     if labels:
         info["part_labels"] = labels
+    if obj.scene is not None:
+        info["scene"] = scene_entry(obj.id)
+        owners = obj.scene.owners(list(obj.parts))
+        (folder / scene_file_name(obj.id)).write_bytes(
+            ply_bytes(
+                obj.scene.points.xyz,
+                obj.scene.points.rgb,
+                owners,
+                comment="Robobarista scene: world frame, z up, metres",
+            )
+        )
     info.update(obj.info)
-    (folder / "info.yaml").write_text(yaml.safe_dump(info, sort_keys=False), encoding="utf-8")
+    (folder / "info.yaml").write_text(_dump_yaml(info), encoding="utf-8")
     for manual in obj.manuals:
         lines = ["steps:"] + [
             f"- [{step.part_id}, {_yaml_string(step.instruction)}]" for step in manual.steps

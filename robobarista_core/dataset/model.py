@@ -1,12 +1,13 @@
 """The in-memory Robobarista dataset: objects, parts, manuals, demonstrations, folds.
 
-Everything geometric is in the part frame: part point clouds and trajectories.
-A *task* is one (part, instruction) pair — one step of one manual.
+Part point clouds and trajectories are in the part frame. An object may also carry
+its whole scan, the :class:`Scene`, in the world frame (z up), with the points of
+each part marked. A *task* is one (part, instruction) pair — one step of one manual.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -50,6 +51,61 @@ class PointCloud:
         if not np.array_equal(self.xyz, other.xyz):
             return False
         return self.rgb is None or other.rgb is None or np.array_equal(self.rgb, other.rgb)
+
+    __hash__ = None  # type: ignore[assignment]
+
+
+@dataclass(frozen=True, eq=False)
+class Scene:
+    """An object's whole scan: ``points`` in the world frame (z up, metres), and for each
+    part the indices of its points, ``part_indices[part_id]`` (K,) int64, sorted, unique.
+
+    The parts' index sets are disjoint; points of no part are the appliance's body and
+    its support. A part's cloud is its scene points in its part frame, in this order.
+    """
+
+    points: PointCloud
+    part_indices: dict[str, NDArray[np.int64]]
+
+    @classmethod
+    def make(cls, points: PointCloud, part_indices: Mapping[str, ArrayLike]) -> Scene:
+        n = len(points)
+        seen = np.zeros(n, dtype=bool)
+        indices: dict[str, NDArray[np.int64]] = {}
+        for part_id, raw in part_indices.items():
+            idx = np.array(raw, dtype=np.int64, copy=True).reshape(-1)
+            if idx.size == 0:
+                raise RobobaristaError(f"scene: part {part_id} has no points")
+            if idx.min() < 0 or idx.max() >= n:
+                raise RobobaristaError(f"scene: part {part_id} indexes outside 0..{n - 1}")
+            if np.any(np.diff(idx) <= 0):
+                raise RobobaristaError(f"scene: indices of part {part_id} must increase")
+            if np.any(seen[idx]):
+                raise RobobaristaError(f"scene: part {part_id} shares points with another part")
+            seen[idx] = True
+            idx.setflags(write=False)
+            indices[part_id] = idx
+        return cls(points, indices)
+
+    def owners(self, part_ids: list[str]) -> NDArray[np.int64]:
+        """(N,) per point: 0 for no part, k for the k-th (1-based) of ``part_ids``."""
+        owner = np.zeros(len(self.points), dtype=np.int64)
+        for k, part_id in enumerate(part_ids, start=1):
+            owner[self.part_indices[part_id]] = k
+        return owner
+
+    def part_points(self, part_id: str) -> NDArray[np.float64]:
+        """(K, 3) world points of a part."""
+        return self.points.xyz[self.part_indices[part_id]]
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Scene):
+            return NotImplemented
+        return (
+            self.points == other.points
+            and list(self.part_indices) == list(other.part_indices)
+            and all(np.array_equal(v, other.part_indices[k]) for k, v in self.part_indices.items())
+        )
 
     __hash__ = None  # type: ignore[assignment]
 
@@ -111,9 +167,11 @@ class Demonstration:
 
 @dataclass(eq=True)
 class ObjectRecord:
-    """One appliance: its parts, manuals and demonstrations.
+    """One appliance: its parts, manuals and demonstrations, and its scan where known.
 
-    ``info`` keeps the keys of ``info.yaml`` other than ``parts`` and ``part_labels``.
+    ``info`` keeps the keys of ``info.yaml`` other than ``parts``, ``part_labels`` and
+    ``scene`` (the scene is ``scene``; the keys of the appliance model, such as
+    ``part_poses``, stay in ``info``: see :mod:`robobarista_core.dataset.appliance`).
     """
 
     id: str
@@ -122,6 +180,7 @@ class ObjectRecord:
     crowd: list[Demonstration] = field(default_factory=list)
     expert: list[Demonstration] = field(default_factory=list)
     info: dict[str, Any] = field(default_factory=dict)
+    scene: Scene | None = None
 
     def manual(self, manual_id: str) -> Manual:
         for manual in self.manuals:

@@ -43,13 +43,16 @@ class SynthConfig:
     with_labels: bool = field(default=True, metadata={"help": "store part labels"})
     with_colours: bool = field(default=True, metadata={"help": "store point colours"})
     with_experts: bool = field(default=True, metadata={"help": "store expert demonstrations"})
+    with_scenes: bool = field(
+        default=True, metadata={"help": "store each object's whole scanned scene"}
+    )
 
     def __post_init__(self) -> None:
         for name in ("seed", "objects", "parts", "instructions", "manuals", "crowd", "workers"):
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool):
                 raise ConfigError(f"{name} must be a whole number, got {value!r}")
-        for name in ("with_labels", "with_colours", "with_experts"):
+        for name in ("with_labels", "with_colours", "with_experts", "with_scenes"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(f"{name} must be true or false, got {getattr(self, name)!r}")
         if self.seed < 0:

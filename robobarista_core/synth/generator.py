@@ -4,12 +4,18 @@ from __future__ import annotations
 
 import sys
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 from tqdm import tqdm
 
+from robobarista_core.dataset.appliance import (
+    ApplianceModel,
+    Joint,
+    PartOperation,
+    Primitive,
+    round_decimal,
+)
 from robobarista_core.dataset.model import (
     Dataset,
     Demonstration,
@@ -18,26 +24,31 @@ from robobarista_core.dataset.model import (
     ObjectRecord,
     Part,
     PointCloud,
+    Scene,
 )
 from robobarista_core.part_frame import PartFrame, part_frame_from_points
 from robobarista_core.synth import demos
-from robobarista_core.synth.catalog import COLOURS, GLOSSY, KINDS, Kind, PartSpec, Slot
+from robobarista_core.synth.catalog import KINDS, Kind, PartSpec, Slot
 from robobarista_core.synth.config import SynthConfig
 from robobarista_core.synth.demos import BAD_MODES, Keyframe, Operation, Worker
-from robobarista_core.synth.geometry import PIXEL_RAD, F, drop_patches, observe, sample_part, shade
+from robobarista_core.synth.geometry import F
 from robobarista_core.synth.language import OPPOSITE, direction_tag, instruction
+from robobarista_core.synth.scenes import ApplianceScene, build_scene, scan_appliance
 from robobarista_core.trajectory import Trajectory
 
-
-def _round(values: NDArray[np.float64], decimals: int) -> NDArray[np.float64]:
-    """Round through the decimal text, so that writing and reading gives the same floats."""
-    text = np.char.mod(f"%.{decimals}f", np.asarray(values, dtype=np.float64))
-    return np.asarray(text.astype(np.float64)) + 0.0
+#: Decimals of part-frame point coordinates in the part cloud files (10 µm).
+POINT_DECIMALS = 5
+#: The scene's voxel (m) away from the parts, drawn per object; / sqrt(point_density).
+SCENE_CELL_M = (0.0026, 0.0034)
+#: At most this many points of the scene away from the parts; × point_density.
+SCENE_BUDGET = (60_000, 100_000)
+#: A small appliance's scene is thinned less, to keep at least this many; × point_density.
+SCENE_MINIMUM = 40_000
 
 
 def round_trajectory(trajectory: Trajectory) -> Trajectory:
     q = trajectory.rotations / np.linalg.norm(trajectory.rotations, axis=1, keepdims=True)
-    return trajectory.with_poses(_round(trajectory.translations, 6), _round(q, 6))
+    return trajectory.with_poses(round_decimal(trajectory.translations, 6), round_decimal(q, 6))
 
 
 @dataclass
@@ -59,6 +70,8 @@ class _Task:
     expert: list[Keyframe]
     expert_part: Trajectory
     fold: int
+    q_from: float
+    q_to: float
 
 
 def _distribute(rng: np.random.Generator, total: int, low: list[int], high: list[int]) -> list[int]:
@@ -218,6 +231,7 @@ def generate(config: SynthConfig | None = None, *, progress: bool = False) -> Da
     plans_by_object: dict[str, list[_PlannedPart]] = {}
     used_by_object: dict[str, list[int]] = {}
     poses: dict[str, tuple[F, F, Kind, str]] = {}
+    scenes: dict[str, ApplianceScene] = {}
     frames: dict[tuple[str, str], PartFrame] = {}
     bar = tqdm(
         total=n_obj, desc="synth objects", unit="object", file=sys.stderr, disable=not progress
@@ -241,13 +255,22 @@ def generate(config: SynthConfig | None = None, *, progress: bool = False) -> Da
         name = kind.names[int(rng.integers(len(kind.names)))]
         poses[oid] = (R, t, kind, name)
         plans_by_object[oid] = plans
-        parts = _scan(rng, plans, R, t, config, frames, oid)
+        # The scan has random streams of its own, so that it changes nothing else.
+        scene_rng = np.random.default_rng([config.seed, i, 11])
+        specs, colours = [p.spec for p in plans], [p.colour for p in plans]
+        scenes[oid] = build_scene(kind, size, specs, colours, R, t, scene_rng)  # type: ignore[arg-type]
+        parts, scene = _scan(scenes[oid], scene_rng, plans, config, frames, oid, i)
         unused_here = parts_per[i] - used_per[i]
         used_idx = sorted(
             rng.choice(len(plans), size=len(plans) - unused_here, replace=False).tolist()
         )
         used_by_object[oid] = used_idx
-        objects[oid] = ObjectRecord(id=oid, parts=parts, info={"kind": kind.name})
+        objects[oid] = ObjectRecord(
+            id=oid,
+            parts=parts,
+            info={"kind": kind.name},
+            scene=scene if config.with_scenes else None,
+        )
         bar.update()
     bar.close()
 
@@ -315,10 +338,13 @@ def generate(config: SynthConfig | None = None, *, progress: bool = False) -> Da
                         expert_frames,
                         expert_part,
                         folds[oid],
+                        op.q_from,
+                        op.q_to,
                     )
                 )
             obj.manuals.append(Manual(manual_id, steps))
-        obj.info.update(_joint_info(plans, frames, oid, R, t))
+        model = _appliance_model(scenes[oid], plans, frames, oid, R, t, tasks)
+        obj.info.update(model.info())
         if not config.with_labels:
             for part in obj.parts.values():
                 part.label = None
@@ -350,79 +376,89 @@ def _uuid(rng: np.random.Generator, part_id: str, obj: ObjectRecord) -> str:
 
 
 def _scan(
+    appliance: ApplianceScene,
     rng: np.random.Generator,
     plans: list[_PlannedPart],
-    R: F,
-    t: F,
     config: SynthConfig,
     frames: dict[tuple[str, str], PartFrame],
     oid: str,
-) -> dict[str, Part]:
-    """Simulated Kinect scan of an object's parts; each part's points in its own part frame."""
-    colour_rng = np.random.default_rng([config.seed, len(frames), 7])
-    pixel = PIXEL_RAD / (rng.uniform(1.3, 2.6) * np.sqrt(config.point_density))
-    centre = R @ np.mean([p.spec.mount for p in plans], axis=0) + t
-    spacing = 0.45 * float(np.linalg.norm(centre)) * pixel
-    points, normals, owner = [], [], []
-    for k, plan in enumerate(plans):
-        p, n = sample_part(plan.spec.prims, spacing, rng)
-        points.append(p @ R.T + t)
-        normals.append(n @ R.T)
-        owner.append(np.full(len(p), k, dtype=np.int64))
-    glossy = np.array([plan.spec.glossy for plan in plans])
-    seen, seen_normals, seen_owner = observe(
-        np.concatenate(points), np.concatenate(normals), np.concatenate(owner), glossy, pixel, rng
-    )
+    index: int,
+) -> tuple[dict[str, Part], Scene]:
+    """The simulated Kinect scan of an appliance; each part's points in its own part frame.
+
+    A part's cloud is the subset of the scene that belongs to it. The scene is kept as
+    float32, as its file stores it, so that parts are cut from exactly what is written.
+    """
+    colour_rng = np.random.default_rng([config.seed, index, 7])
+    low, high = SCENE_CELL_M
+    cell = float(rng.uniform(low, high)) / np.sqrt(config.point_density)
+    budget = round(float(rng.uniform(*SCENE_BUDGET)) * config.point_density)
+    minimum = round(SCENE_MINIMUM * config.point_density)
+    scan = scan_appliance(appliance, rng, colour_rng, cell=cell, budget=budget, minimum=minimum)
+    xyz = scan.points.astype(np.float32).astype(np.float64)
+    rgb = scan.rgb if config.with_colours else None
+    owner = scan.owner
     parts: dict[str, Part] = {}
+    indices: dict[str, NDArray[np.int64]] = {}
     for k, plan in enumerate(plans):
-        mask = seen_owner == k
-        xyz, nrm = seen[mask], seen_normals[mask]
-        if len(xyz) < 40:  # nearly hidden: keep the raw front samples instead
-            xyz, nrm = points[k][:400], normals[k][:400]
-        keep = np.ones(len(xyz), dtype=bool)
-        n_patches = int(rng.integers(0, 3)) if plan.spec.glossy else int(rng.integers(0, 2))
-        keep &= drop_patches(xyz, rng, n_patches)
-        xyz, nrm = xyz[keep], nrm[keep]
-        limit = int(rng.uniform(1500, 4000) * min(1.0, config.point_density))
-        if len(xyz) > limit:
-            pick = np.sort(rng.choice(len(xyz), size=limit, replace=False))
-            xyz, nrm = xyz[pick], nrm[pick]
-        frame = part_frame_from_points(xyz, viewpoint=(0.0, 0.0, 0.0))
+        mine = np.flatnonzero(owner == k)
+        world = xyz[mine]
+        frame = part_frame_from_points(world, viewpoint=(0.0, 0.0, 0.0))
         frames[(oid, plan.part_id)] = frame
-        local = _round(frame.points_to_part(xyz), 5)
-        rgb = None
-        if config.with_colours:
-            # Colour noise has a stream of its own, so the switch changes nothing else.
-            rgb = shade(np.asarray(COLOURS[plan.colour]), nrm, plan.colour in GLOSSY, colour_rng)
-        parts[plan.part_id] = Part(plan.part_id, PointCloud.make(local, rgb), plan.spec.label)
-    return parts
+        local = round_decimal(frame.points_to_part(world), POINT_DECIMALS)
+        colours = None if rgb is None else rgb[mine]
+        parts[plan.part_id] = Part(plan.part_id, PointCloud.make(local, colours), plan.spec.label)
+        indices[plan.part_id] = mine
+    return parts, Scene.make(PointCloud.make(xyz, rgb), indices)
 
 
-def _plain(values: F, decimals: int = 6) -> list[float]:
-    return [float(v) for v in _round(np.asarray(values, dtype=np.float64).reshape(-1), decimals)]
+def _part_frame_primitives(prims: list[Primitive], frame: PartFrame) -> tuple[Primitive, ...]:
+    """World primitives in a part frame."""
+    inverse = frame.matrix.T
+    return tuple(p.moved(inverse, -inverse @ frame.origin_array) for p in prims)
 
 
-def _joint_info(
-    plans: list[_PlannedPart], frames: dict[tuple[str, str], PartFrame], oid: str, R: F, t: F
-) -> dict[str, Any]:
-    joints: dict[str, Any] = {}
-    part_poses: dict[str, Any] = {}
-    for plan in plans:
+def _appliance_model(
+    appliance: ApplianceScene,
+    plans: list[_PlannedPart],
+    frames: dict[tuple[str, str], PartFrame],
+    oid: str,
+    R: F,
+    t: F,
+    tasks: list[_Task],
+) -> ApplianceModel:
+    """What the object is made of and how its parts move (the ``info.yaml`` keys)."""
+    joints: dict[str, Joint] = {}
+    part_prims: dict[str, tuple[Primitive, ...]] = {}
+    for k, plan in enumerate(plans):
         frame = frames[(oid, plan.part_id)]
         spec = plan.spec
         axis = (R @ spec.axis) @ frame.matrix
         origin = frame.points_to_part((R @ spec.origin + t)[None, :])[0]
-        entry: dict[str, Any] = {"type": spec.joint, "axis": _plain(axis), "origin": _plain(origin)}
         if spec.joint == "revolute":
-            entry["range"] = _plain(np.array(sorted([0.0, spec.target])))
+            lower, upper = sorted([0.0, spec.target])
         else:
-            entry["travel"] = _plain(np.array([spec.target]))[0]
-        joints[plan.part_id] = entry
-        part_poses[plan.part_id] = {
-            "origin": _plain(frame.origin_array),
-            "rotation": [_plain(row) for row in frame.matrix],
-        }
-    return {"joints": joints, "part_poses": part_poses}
+            lower, upper = 0.0, spec.target
+        joints[plan.part_id] = Joint(
+            spec.joint, (axis[0], axis[1], axis[2]), (origin[0], origin[1], origin[2]), lower, upper
+        )
+        part_prims[plan.part_id] = _part_frame_primitives(appliance.parts[k], frame)
+    operations = tuple(
+        PartOperation(
+            task.part_id, task.manual_id, task.step, task.q_from, task.q_to, joints[task.part_id]
+        )
+        for task in tasks
+        if task.object_id == oid
+    )
+    return ApplianceModel(
+        support=appliance.support,
+        body=tuple(appliance.body),
+        surroundings=tuple(appliance.surroundings),
+        parts=part_prims,
+        part_frames={plan.part_id: frames[(oid, plan.part_id)] for plan in plans},
+        joints=joints,
+        operations=operations,
+    )
 
 
 def _crowd(

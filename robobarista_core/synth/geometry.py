@@ -1,57 +1,28 @@
-"""Procedural part shapes and a simulated Kinect-like depth sensor.
+"""Shapes as unions of primitives (boxes, cylinders, spheres): surface samples, distances.
 
-Shapes are unions of primitives (cylinders, boxes, spheres) sampled on their
-surface with normals. The sensor sits at the world origin; it sees a surface
-point only if it is the nearest one along its pixel ray (self-occlusion and
-occlusion by other parts) and faces the sensor; it adds depth noise that grows
-with range, flying-pixel outliers, and drops patches of glossy surfaces.
+The primitives themselves are the dataset's (:mod:`robobarista_core.dataset.appliance`),
+so that what the generator builds is what ``info.yaml`` describes.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 from numpy.typing import NDArray
 
+from robobarista_core.dataset.appliance import Box, Cylinder, Primitive, Sphere
+
 F = NDArray[np.float64]
 
-#: Angular size of one Kinect pixel (≈ 1 / 580 rad).
-PIXEL_RAD = 1.0 / 580.0
+__all__ = ["Box", "Cylinder", "F", "Primitive", "Sphere"]
 
 
-@dataclass(frozen=True)
-class Cylinder:
-    center: F
-    axis: F  # unit
-    radius: float
-    length: float
+def rotate(points: F, rotation: F) -> F:
+    """``points`` (N, 3) times ``rotation.T`` (3, 3): each point rotated.
 
-    def area(self) -> float:
-        return 2 * np.pi * self.radius * self.length + 2 * np.pi * self.radius**2
-
-
-@dataclass(frozen=True)
-class Box:
-    center: F
-    axes: F  # (3, 3), columns are the box axes
-    half: F  # (3,)
-
-    def area(self) -> float:
-        hx, hy, hz = self.half
-        return float(8 * (hx * hy + hy * hz + hx * hz))
-
-
-@dataclass(frozen=True)
-class Sphere:
-    center: F
-    radius: float
-
-    def area(self) -> float:
-        return 4 * np.pi * self.radius**2
-
-
-Primitive = Cylinder | Box | Sphere
+    einsum rather than ``@``: for (N, 3) by (3, 3), BLAS threads cost more than they
+    save (4× slower on a busy machine).
+    """
+    return np.einsum("ij,kj->ik", points, rotation)
 
 
 def _perpendicular(axis: F) -> tuple[F, F]:
@@ -67,7 +38,7 @@ def sample_surface(prim: Primitive, n: int, rng: np.random.Generator) -> tuple[F
     if isinstance(prim, Sphere):
         normals = rng.normal(size=(n, 3))
         normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-        return prim.center + prim.radius * normals, normals
+        return prim.centre + prim.radius * normals, normals
     if isinstance(prim, Cylinder):
         u, v = _perpendicular(prim.axis)
         side = 2 * np.pi * prim.radius * prim.length
@@ -78,7 +49,7 @@ def sample_surface(prim: Primitive, n: int, rng: np.random.Generator) -> tuple[F
         h = rng.uniform(-0.5, 0.5, n) * prim.length
         r = np.where(kind == 0, prim.radius, prim.radius * np.sqrt(rng.uniform(0, 1, n)))
         h = np.where(kind == 1, 0.5 * prim.length, np.where(kind == 2, -0.5 * prim.length, h))
-        points = prim.center + r[:, None] * radial + h[:, None] * prim.axis
+        points = prim.centre + r[:, None] * radial + h[:, None] * prim.axis
         normals = np.where(
             (kind == 0)[:, None], radial, np.where((kind == 1)[:, None], prim.axis, -prim.axis)
         )
@@ -92,131 +63,119 @@ def sample_surface(prim: Primitive, n: int, rng: np.random.Generator) -> tuple[F
     local[np.arange(n), axis_of_face] = sign * prim.half[axis_of_face]
     normals_local = np.zeros((n, 3))
     normals_local[np.arange(n), axis_of_face] = sign
-    return prim.center + local @ prim.axes.T, normals_local @ prim.axes.T
+    return prim.centre + local @ prim.axes.T, normals_local @ prim.axes.T
 
 
-def total_area(prims: list[Primitive]) -> float:
-    return float(sum(p.area() for p in prims))
-
-
-def sample_part(
-    prims: list[Primitive], spacing: float, rng: np.random.Generator, cap: int = 60_000
-) -> tuple[F, F]:
-    """Surface samples of a union of primitives at about ``spacing`` metres apart."""
-    area = total_area(prims)
-    n_total = min(cap, max(200, int(area / spacing**2)))
-    pts, nrm = [], []
-    for prim in prims:
-        k = max(20, int(n_total * prim.area() / area))
-        p, nn = sample_surface(prim, k, rng)
-        pts.append(p)
-        nrm.append(nn)
-    points = np.concatenate(pts)
-    normals = np.concatenate(nrm)
-    # Drop samples buried inside another primitive of the same part (joints of a union).
-    inside = np.zeros(len(points), dtype=bool)
-    offsets = np.cumsum([0] + [len(p) for p in pts])
-    for k, prim in enumerate(prims):
-        mine = np.zeros(len(points), dtype=bool)
-        mine[offsets[k] : offsets[k + 1]] = True
-        inside |= _inside(prim, points, 1e-4) & ~mine
-    return points[~inside], normals[~inside]
-
-
-def _inside(prim: Primitive, points: F, margin: float) -> NDArray[np.bool_]:
+def signed_distance(prim: Primitive, points: F) -> F:
+    """(N,) signed distance (m) of world ``points`` (N, 3) to ``prim``: < 0 inside."""
+    rel = np.asarray(points, dtype=np.float64) - prim.centre
     if isinstance(prim, Sphere):
-        return np.asarray(np.linalg.norm(points - prim.center, axis=1) < prim.radius - margin)
+        return np.asarray(np.linalg.norm(rel, axis=1) - prim.radius)
     if isinstance(prim, Cylinder):
-        rel = points - prim.center
-        h = rel @ prim.axis
+        h = np.einsum("ij,j->i", rel, prim.axis)
         radial = np.linalg.norm(rel - h[:, None] * prim.axis, axis=1)
-        return np.asarray(
-            (np.abs(h) < 0.5 * prim.length - margin) & (radial < prim.radius - margin)
+        d = np.column_stack([radial - prim.radius, np.abs(h) - 0.5 * prim.length])
+    else:
+        d = np.abs(rotate(rel, prim.axes.T)) - prim.half
+    outside = np.linalg.norm(np.maximum(d, 0.0), axis=1)
+    return np.asarray(outside + np.minimum(d.max(axis=1), 0.0))
+
+
+def surface_distance(prims: list[Primitive] | tuple[Primitive, ...], points: F) -> F:
+    """(N,) distance (m) of ``points`` to the nearest surface of any of ``prims``."""
+    return np.asarray(np.min([np.abs(signed_distance(p, points)) for p in prims], axis=0))
+
+
+def bounds(prim: Primitive) -> tuple[F, F]:
+    """The axis-aligned bounding box (lower (3,), upper (3,)) of a primitive."""
+    if isinstance(prim, Sphere):
+        extent = np.full(3, prim.radius)
+    elif isinstance(prim, Cylinder):
+        a = prim.axis
+        extent = 0.5 * prim.length * np.abs(a) + prim.radius * np.sqrt(np.clip(1 - a**2, 0, 1))
+    else:
+        extent = np.abs(prim.axes) @ prim.half
+    return prim.centre - extent, prim.centre + extent
+
+
+def _segments(radius: float) -> int:
+    """Facets around a circle: about 3 mm each, 24 to 96 (the chord sags < 0.1 mm)."""
+    return int(np.clip(np.ceil(2 * np.pi * radius / 0.003), 24, 96))
+
+
+def tessellate(prim: Primitive) -> tuple[NDArray[np.float32], NDArray[np.int32]]:
+    """A closed triangle mesh of ``prim``: vertices (V, 3) and triangles (T, 3)."""
+    if isinstance(prim, Box):
+        corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)])
+        vertices = prim.centre + (corners * prim.half) @ prim.axes.T
+        quads = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
+        box_faces = [t for a, b, c, d in quads for t in ((a, b, c), (a, c, d))]
+        return vertices.astype(np.float32), np.asarray(box_faces, dtype=np.int32)
+    n = _segments(prim.radius)
+    if isinstance(prim, Cylinder):
+        u, v = _perpendicular(prim.axis)
+        phi = np.linspace(0, 2 * np.pi, n, endpoint=False)
+        ring = prim.radius * (np.cos(phi)[:, None] * u + np.sin(phi)[:, None] * v)
+        half = 0.5 * prim.length * prim.axis
+        vertices = np.concatenate(
+            [prim.centre - half + ring, prim.centre + half + ring, [prim.centre - half],
+             [prim.centre + half]]
+        )  # fmt: skip
+        k = np.arange(n)
+        nxt = (k + 1) % n
+        faces = np.concatenate(
+            [
+                np.column_stack([k, nxt, n + nxt]),
+                np.column_stack([k, n + nxt, n + k]),
+                np.column_stack([np.full(n, 2 * n), nxt, k]),
+                np.column_stack([np.full(n, 2 * n + 1), n + k, n + nxt]),
+            ]
         )
-    local = (points - prim.center) @ prim.axes
-    return np.asarray(np.all(np.abs(local) < prim.half - margin, axis=1))
+        return vertices.astype(np.float32), faces.astype(np.int32)
+    rings = max(12, n // 2)
+    theta = np.linspace(0, np.pi, rings + 1)[1:-1]
+    phi = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    sphere = np.stack(
+        [
+            np.sin(theta)[:, None] * np.cos(phi)[None, :],
+            np.sin(theta)[:, None] * np.sin(phi)[None, :],
+            np.repeat(np.cos(theta)[:, None], n, axis=1),
+        ],
+        axis=-1,
+    ).reshape(-1, 3)
+    vertices = prim.centre + prim.radius * np.concatenate([[[0, 0, 1]], sphere, [[0, 0, -1]]])
+    last = len(vertices) - 1
+    faces_list = []
+    k = np.arange(n)
+    nxt = (k + 1) % n
+    faces_list.append(np.column_stack([np.zeros(n, dtype=int), 1 + k, 1 + nxt]))
+    for r in range(rings - 2):
+        a, b = 1 + r * n, 1 + (r + 1) * n
+        faces_list.append(np.column_stack([a + k, b + k, b + nxt]))
+        faces_list.append(np.column_stack([a + k, b + nxt, a + nxt]))
+    base = 1 + (rings - 2) * n
+    faces_list.append(np.column_stack([base + k, np.full(n, last), base + nxt]))
+    return vertices.astype(np.float32), np.concatenate(faces_list).astype(np.int32)
 
 
-def depth_sigma(distance: F) -> F:
-    """Kinect depth noise (m) at range ``distance`` (m): grows with the square of range."""
-    return 0.0012 + 0.0019 * (distance - 0.4) ** 2
-
-
-def observe(
-    points: F,
-    normals: F,
-    owner: NDArray[np.int64],
-    glossy: NDArray[np.bool_],
-    pixel: float,
-    rng: np.random.Generator,
-) -> tuple[F, F, NDArray[np.int64]]:
-    """What a depth sensor at the origin sees of world ``points`` owned by parts ``owner``.
-
-    One point per pixel (the nearest along the ray), back faces culled, glossy
-    highlights dropped, depth noise along the ray and flying-pixel outliers added.
-    Returns the observed points, their true normals and owners.
-    """
-    distance = np.linalg.norm(points, axis=1)
-    rays = points / distance[:, None]
-    facing = -np.sum(rays * normals, axis=1)
-    keep = facing > 0.05
-    # Glossy surfaces: specular highlights saturate the sensor and go missing.
-    keep &= ~(glossy[owner] & (facing > 0.93) & (rng.uniform(size=len(points)) < 0.85))
-    points, normals, owner, distance, rays = (
-        points[keep],
-        normals[keep],
-        owner[keep],
-        distance[keep],
-        rays[keep],
-    )
-    azimuth = np.arctan2(rays[:, 1], rays[:, 0])
-    elevation = np.arcsin(np.clip(rays[:, 2], -1, 1))
-    ia = np.floor(azimuth / pixel).astype(np.int64)
-    ie = np.floor(elevation / pixel).astype(np.int64)
-    key = (ia - ia.min()) * (ie.max() - ie.min() + 1) + (ie - ie.min())
-    order = np.lexsort((distance, key))
-    first = np.ones(len(order), dtype=bool)
-    first[1:] = key[order][1:] != key[order][:-1]
-    chosen = order[first]
-    points, normals, owner, distance, rays = (
-        points[chosen],
-        normals[chosen],
-        owner[chosen],
-        distance[chosen],
-        rays[chosen],
-    )
-    noisy = points + (rng.normal(size=len(points)) * depth_sigma(distance))[:, None] * rays
-    noisy += rng.normal(scale=0.0004, size=noisy.shape)
-    outliers = rng.uniform(size=len(points)) < rng.uniform(0.004, 0.025)
-    shift = rng.choice([-1.0, 1.0], size=len(points)) * rng.uniform(0.01, 0.08, len(points))
-    noisy[outliers] += (shift[:, None] * rays)[outliers]
-    return noisy, normals, owner
-
-
-def drop_patches(points: F, rng: np.random.Generator, count: int) -> NDArray[np.bool_]:
-    """A mask that removes ``count`` roughly spherical patches (missing glossy/dark spots)."""
-    keep = np.ones(len(points), dtype=bool)
-    for _ in range(count):
-        if keep.sum() < 150:
-            break
-        centre = points[rng.integers(len(points))]
-        radius = rng.uniform(0.004, 0.015)
-        keep &= np.linalg.norm(points - centre, axis=1) > radius
-    return keep
-
-
-def shade(
-    base: NDArray[np.int64], normals: F, glossy: bool, rng: np.random.Generator
-) -> NDArray[np.uint8]:
-    """Colours: base colour lit by a light near the sensor, plus sensor noise."""
-    light = np.array([0.3, 0.2, 0.93])
-    light /= np.linalg.norm(light)
-    lambert = np.abs(normals @ light)
-    rgb = base[None, :] * (0.55 + 0.45 * lambert)[:, None]
-    if glossy:
-        rgb += (200.0 * lambert**12)[:, None]
-    rgb += rng.normal(scale=7.0, size=rgb.shape)
-    return np.clip(np.round(rgb), 0, 255).astype(np.uint8)
+def normals_at(prim: Primitive, points: F) -> F:
+    """(N, 3) outward unit normals of ``prim``'s surface at (or near) ``points``."""
+    rel = np.asarray(points, dtype=np.float64) - prim.centre
+    if isinstance(prim, Sphere):
+        out = rel
+    elif isinstance(prim, Cylinder):
+        h = np.einsum("ij,j->i", rel, prim.axis)
+        radial = rel - h[:, None] * prim.axis
+        rho = np.linalg.norm(radial, axis=1)
+        on_cap = (0.5 * prim.length - np.abs(h)) < (prim.radius - rho)
+        out = np.where(on_cap[:, None], np.sign(h)[:, None] * prim.axis, radial)
+    else:
+        local = rotate(rel, prim.axes.T) / prim.half
+        face = np.argmax(np.abs(local), axis=1)
+        rows = np.arange(len(local))
+        out = prim.axes[:, face].T * np.sign(local[rows, face])[:, None]
+    norm = np.linalg.norm(out, axis=1, keepdims=True)
+    return np.asarray(out / np.where(norm > 0, norm, 1.0))
 
 
 def frame_from(approach: F, finger: F) -> F:
