@@ -254,8 +254,11 @@ class _Reader:
     def __init__(self, path: Path) -> None:
         self.path = path
 
-    def fail(self, node: object, message: str) -> DatasetFormatError:
-        return DatasetFormatError(self.path, message, line=getattr(node, "line", None))
+    def fail(self, node: object, message: str, key: object = None) -> DatasetFormatError:
+        """An error at ``node`` (a mapping or list read with lines), or at its ``key``."""
+        lines = getattr(node, "key_lines", None)
+        line = lines.get(key) if key is not None and lines else None
+        return DatasetFormatError(self.path, message, line=line or getattr(node, "line", None))
 
     def mapping(self, node: object, where: str, keys: Sequence[str] = ()) -> Mapping[str, Any]:
         if not isinstance(node, Mapping):
@@ -327,7 +330,9 @@ class _Reader:
     def per_part(
         self, info: Mapping[str, Any], key: str, parts: Sequence[str]
     ) -> Mapping[str, Any]:
-        node = self.mapping(info.get(key), key)
+        node = info.get(key)
+        if not isinstance(node, Mapping):
+            raise self.fail(info, f"{key} must be a mapping of parts", key)
         unknown = [p for p in node if p not in parts]
         if unknown:
             raise self.fail(node, f"{key} names unknown part {unknown[0]!r}")
@@ -395,9 +400,11 @@ def appliance_model(
     support = info.get("support")
     if support not in SUPPORT_TYPES:
         raise reader.fail(
-            info, f"support must be one of {', '.join(SUPPORT_TYPES)}, got {support!r}"
+            info, f"support must be one of {', '.join(SUPPORT_TYPES)}, got {support!r}", "support"
         )
-    prims = reader.mapping(info.get("primitives"), "primitives", ("body", "support", "parts"))
+    if not isinstance(info.get("primitives"), Mapping):
+        raise reader.fail(info, "primitives must be a mapping", "primitives")
+    prims = reader.mapping(info["primitives"], "primitives", ("body", "support", "parts"))
     part_prims = reader.per_part(prims, "parts", parts)
     poses = reader.per_part(info, "part_poses", parts)
     joints_node = reader.per_part(info, "joints", parts)

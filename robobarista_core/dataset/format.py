@@ -85,6 +85,7 @@ ProgressCallback = Callable[[str], None]
 # -- YAML with line numbers ------------------------------------------------------------
 class _LineDict(dict[Any, Any]):
     line: int = 0
+    key_lines: dict[Any, int]
 
 
 class _LineList(list[Any]):
@@ -98,6 +99,10 @@ class _LineLoader(getattr(yaml, "CSafeLoader", yaml.SafeLoader)):  # type: ignor
 def _construct_mapping(loader: yaml.SafeLoader, node: yaml.MappingNode) -> _LineDict:
     out = _LineDict(loader.construct_mapping(node, deep=True))
     out.line = node.start_mark.line + 1
+    out.key_lines = {}
+    for key_node, _ in node.value:
+        if isinstance(key_node, yaml.ScalarNode):
+            out.key_lines[loader.construct_object(key_node)] = key_node.start_mark.line + 1
     return out
 
 
@@ -132,7 +137,11 @@ def _dump_yaml(data: Any) -> str:
     return yaml.dump(data, Dumper=_Dumper, sort_keys=False)
 
 
-def _line(value: object) -> int | None:
+def _line(value: object, key: object = None) -> int | None:
+    """The 1-based line of a mapping's ``key`` (where known), else of the node itself."""
+    lines = getattr(value, "key_lines", None)
+    if key is not None and lines and key in lines:
+        return int(lines[key])
     return getattr(value, "line", None)
 
 
@@ -366,11 +375,9 @@ def read_object(folder: Path) -> ObjectRecord:
             raise DatasetFormatError(
                 info_path, f"'part_labels' names unknown part {labelled!r}", line=_line(labels)
             )
-    obj = ObjectRecord(
-        id=folder.name,
-        parts=parts,
-        info={k: v for k, v in info.items() if k not in _RESERVED_INFO},
-    )
+    kept = _LineDict({k: v for k, v in info.items() if k not in _RESERVED_INFO})
+    kept.line, kept.key_lines = info.line, info.key_lines
+    obj = ObjectRecord(id=folder.name, parts=parts, info=kept)
     if info.get("scene") is not None:
         obj.scene = _read_scene(folder, info_path, info, obj)
     for manual_path in sorted(folder.glob("manual_*.yaml")):
@@ -418,18 +425,22 @@ def _read_scene(folder: Path, info_path: Path, info: dict[str, Any], obj: Object
     entry = info["scene"]
     if not isinstance(entry, dict) or "file" not in entry:
         raise DatasetFormatError(
-            info_path, "'scene' must be {file: NAME.ply, frame: world_z_up}", line=_line(entry)
+            info_path,
+            "'scene' must be {file: NAME.ply, frame: world_z_up}",
+            line=_line(info, "scene"),
         )
     if entry.get("frame") != SCENE_FRAME:
         raise DatasetFormatError(
             info_path,
             f"scene frame must be {SCENE_FRAME!r}, got {entry.get('frame')!r}",
-            line=_line(entry),
+            line=_line(entry, "frame"),
         )
-    name = _check_name(info_path, entry["file"], "scene file", _line(entry))
+    name = _check_name(info_path, entry["file"], "scene file", _line(entry, "file"))
     path = folder / name
     if not path.is_file():
-        raise DatasetFormatError(info_path, f"scene file {name!r} is missing", line=_line(entry))
+        raise DatasetFormatError(
+            info_path, f"scene file {name!r} is missing", line=_line(entry, "file")
+        )
     cloud = read_ply(path)
     part_ids = list(obj.parts)
     if cloud.part is None:

@@ -534,11 +534,10 @@ def _support(
         for x in (x0 + 0.05, x1 - 0.05):
             for y in (-front + 0.05, D + behind - 0.05):
                 b.box((x - 0.02, x + 0.02), (y - 0.02, y + 0.02), (-0.72, -0.03), "leg")
-        back = D + behind + 0.3
-        if b.rng.uniform() < 0.6:  # against a wall
-            back = D + behind + b.u(0.0, 0.1)
-            high = H + b.u(0.15, 0.3) + taller
-            b.box((x0 - 0.3, x1 + 0.3), (back, back + 0.02), (-0.75, high), "wall")
+        # Against a wall, or a little way in front of one.
+        back = D + behind + (b.u(0.0, 0.1) if b.rng.uniform() < 0.6 else b.u(0.3, 0.6))
+        high = H + b.u(0.15, 0.3) + taller
+        b.box((x0 - 0.3, x1 + 0.3), (back, back + 0.02), (-0.75, high), "wall")
         b.box((x0 - 0.3, x1 + 0.3), (-front - 0.5, back), (-0.75, -0.72), "floor")
 
 
@@ -560,7 +559,7 @@ class ApplianceScene:
     centre: F
 
 
-def _swept_bounds(spec: PartSpec) -> tuple[F, F]:
+def swept_bounds(spec: PartSpec) -> tuple[F, F]:
     """Bounds (object frame) of a part at rest, half-way and at its target, plus clearance."""
     lows, highs = [], []
     for fraction in (0.0, 0.5, 1.0):
@@ -588,7 +587,7 @@ def build_scene(
 ) -> ApplianceScene:
     """The appliance of ``kind`` with its parts ``specs`` (object frame), placed by (R, t)."""
     kind_scene = KIND_SCENES[kind.name]
-    keepout = [_swept_bounds(spec) for spec in specs]
+    keepout = [swept_bounds(spec) for spec in specs]
     body = _Builder(size, rng, keepout)
     kind_scene.body(body)
     support: SupportType = kind_scene.supports[int(rng.integers(len(kind_scene.supports)))]
