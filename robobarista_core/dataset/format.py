@@ -552,8 +552,9 @@ def _format_entries(demos: list[Demonstration]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _check_scene(obj: ObjectRecord, scene: Scene) -> None:
-    """Refuse to write a scene that reading would refuse."""
+def check_scene(obj: ObjectRecord, scene: Scene) -> None:
+    """Raise :class:`RobobaristaError` unless ``scene`` fits ``obj`` as reading requires:
+    the same parts, a pose for each, and each part's cloud its scene points."""
     if list(scene.part_indices) != list(obj.parts):
         raise RobobaristaError(
             f"{obj.id}: the scene marks parts {list(scene.part_indices)}, the object has "
@@ -579,7 +580,7 @@ def _write_object(folder: Path, obj: ObjectRecord) -> None:
             "the scene are written from the object itself)"
         )
     if obj.scene is not None:
-        _check_scene(obj, obj.scene)
+        check_scene(obj, obj.scene)
     folder.mkdir()
     info: dict[str, Any] = {"parts": list(obj.parts)}
     labels = {pid: p.label for pid, p in obj.parts.items() if p.label is not None}

@@ -3,8 +3,13 @@
 ``export_dataset(import_dataset(d))`` equals ``d``: part-frame points and colours are
 stored as exact ``.npy`` blobs, trajectories as exact JSON floats, ``info.yaml`` keys
 and entry extras verbatim, and every order (objects, folds.json, parts, manuals,
-steps, demonstrations) is kept. The scene of an object is all its parts' points
-mapped to the world by ``info["part_poses"]`` (identity where a pose is absent).
+steps, demonstrations) is kept.
+
+The scene of an object is its scan where the dataset has one (the format's scene
+extension: the whole appliance in the world frame), each part's indices pointing at
+its points in it, and ``info["scene"]`` recording that it is one. Without a scan, the
+scene is all the parts' points mapped to the world by ``info["part_poses"]``
+(identity where a pose is absent), each part a run of consecutive indices.
 """
 
 from __future__ import annotations
@@ -14,9 +19,11 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
+from robobarista_core.dataset.format import check_scene, scene_entry
 from robobarista_core.dataset.model import (
     Dataset,
     Demonstration,
@@ -25,6 +32,7 @@ from robobarista_core.dataset.model import (
     ObjectRecord,
     Part,
     PointCloud,
+    Scene,
 )
 from robobarista_core.errors import RobobaristaError
 from robobarista_core.part_frame import PartFrame
@@ -35,6 +43,8 @@ from server.pointcloud import decode_array, encode_array
 from server.services.trajectories import trajectory_from_rows, trajectory_rows
 
 DATASET_MARKETPLACE = "dataset"
+#: The key of an object's ``info`` that says its scene is a scan (``info.yaml``'s own).
+SCENE_KEY = "scene"
 #: Position of demonstrations submitted on the platform: after every imported one.
 SUBMITTED_POSITION = 1_000_000_000
 
@@ -119,14 +129,18 @@ def import_dataset(*, db: Session, blobs: BlobStore, dataset: Dataset) -> Import
     counts = [0, 0, 0, 0]
     for k, (oid, obj) in enumerate(dataset.objects.items()):
         info = _verbatim_json(obj.info, f"{oid}: info.yaml")
+        if SCENE_KEY in info:
+            raise ImportRejectedError(f"{oid}: info may not hold {SCENE_KEY!r}; set the scene")
         frames = {pid: _part_frame(obj, pid) for pid in obj.parts}
-        world = [frames[pid].points_to_world(p.points.xyz) for pid, p in obj.parts.items()]
-        xyz = np.concatenate(world, axis=0)
-        coloured = all(p.points.rgb is not None for p in obj.parts.values())
-        rgb = (
-            np.concatenate([p.points.rgb for p in obj.parts.values()], axis=0) if coloured else None
-        )
-        scene = models.Scene(
+        if obj.scene is not None:
+            try:
+                check_scene(obj, obj.scene)
+            except RobobaristaError as error:
+                raise ImportRejectedError(str(error)) from None
+            info = {**info, SCENE_KEY: scene_entry(oid)}
+        scene = _scene_of(obj, frames)
+        xyz, rgb = scene.points.xyz, scene.points.rgb
+        scene_row = models.Scene(
             points_hash=blobs.put(encode_array(xyz)),
             colours_hash=None if rgb is None else blobs.put(encode_array(rgb)),
             n_points=len(xyz),
@@ -137,13 +151,12 @@ def import_dataset(*, db: Session, blobs: BlobStore, dataset: Dataset) -> Import
             position=base + 1 + k,
             fold_id=dataset.folds.get(oid),
             fold_position=fold_order.get(oid),
-            scene=scene,
+            scene=scene_row,
             kind=kind if isinstance(kind, str) else None,
             info=info,
         )
         db.add(row)
         parts: dict[str, models.Part] = {}
-        offset = 0
         for j, (pid, part) in enumerate(obj.parts.items()):
             n = len(part.points)
             frame = frames[pid]
@@ -152,7 +165,7 @@ def import_dataset(*, db: Session, blobs: BlobStore, dataset: Dataset) -> Import
                 name=pid,
                 position=j,
                 label=part.label,
-                indices_hash=blobs.put(encode_array(np.arange(offset, offset + n))),
+                indices_hash=blobs.put(encode_array(scene.part_indices[pid])),
                 points_hash=blobs.put(encode_array(part.points.xyz)),
                 colours_hash=None
                 if part.points.rgb is None
@@ -162,7 +175,6 @@ def import_dataset(*, db: Session, blobs: BlobStore, dataset: Dataset) -> Import
                 frame_rotation=[list(r) for r in frame.rotation],
                 joint=_joint(obj, pid),
             )
-            offset += n
             db.add(parts[pid])
         steps: dict[tuple[str, int], models.ManualStep] = {}
         for j, manual in enumerate(obj.manuals):
@@ -206,6 +218,24 @@ def import_dataset(*, db: Session, blobs: BlobStore, dataset: Dataset) -> Import
     return ImportSummary(len(dataset.objects), counts[0], counts[1], counts[2], counts[3])
 
 
+def _scene_of(obj: ObjectRecord, frames: dict[str, PartFrame]) -> Scene:
+    """The object's scan, or else the union of its parts in the world."""
+    if obj.scene is not None:
+        return obj.scene
+    world = [frames[pid].points_to_world(p.points.xyz) for pid, p in obj.parts.items()]
+    coloured = all(p.points.rgb is not None for p in obj.parts.values())
+    rgb = np.concatenate([p.points.rgb for p in obj.parts.values()]) if coloured else None
+    indices: dict[str, NDArray[np.int64]] = {}
+    offset = 0
+    for pid, part in obj.parts.items():
+        indices[pid] = np.arange(offset, offset + len(part.points))
+        offset += len(part.points)
+    try:
+        return Scene.make(PointCloud.make(np.concatenate(world, axis=0), rgb), indices)
+    except RobobaristaError as error:
+        raise ImportRejectedError(f"{obj.id}: {error}") from None
+
+
 def _cloud(blobs: BlobStore, points_hash: str, colours_hash: str | None) -> PointCloud:
     xyz = decode_array(blobs.get(points_hash))
     rgb = None if colours_hash is None else decode_array(blobs.get(colours_hash))
@@ -234,7 +264,13 @@ def export_dataset(*, db: Session, blobs: BlobStore) -> Dataset:
             )
             for s in manual.steps:
                 steps_by_id[s.id] = (manual.name, s.position)
-        record = ObjectRecord(id=row.name, parts=parts, manuals=manuals, info=dict(row.info))
+        info = dict(row.info)
+        scene = None
+        if info.pop(SCENE_KEY, None) is not None:
+            indices = {p.name: decode_array(blobs.get(p.indices_hash)) for p in row.parts}
+            cloud = _cloud(blobs, row.scene.points_hash, row.scene.colours_hash)
+            scene = Scene.make(cloud, indices)
+        record = ObjectRecord(id=row.name, parts=parts, manuals=manuals, info=info, scene=scene)
         objects[row.name] = record
         by_object_id[row.id] = record
         if row.fold_id is not None:
