@@ -74,31 +74,6 @@ SURFACE_COLOURS: dict[str, tuple[int, int, int]] = {
 }
 _METALLIC = {"silver", "chrome", "steel"}
 
-#: Each kind's body colours (the first role, "shell").
-SHELLS: dict[str, tuple[str, ...]] = {
-    "espresso machine": ("silver", "black", "red", "white"),
-    "coffee dispenser": ("steel", "black", "silver"),
-    "soda dispenser": ("black", "steel", "red", "white"),
-    "cereal dispenser": ("black", "white", "grey"),
-    "toaster": ("chrome", "white", "black", "red", "cream"),
-    "rice cooker": ("white", "cream", "silver", "black"),
-    "stove": ("white", "steel", "black"),
-    "sink": ("white", "wood", "grey"),
-    "urinal": ("ceramic",),
-    "soap dispenser": ("white", "grey", "black", "chrome"),
-    "lamp": ("black", "white", "wood", "silver"),
-    "power supply": ("grey", "black", "blue"),
-    "kettle": ("white", "steel", "black", "red"),
-    "microwave": ("white", "black", "steel"),
-    "blender": ("black", "white", "silver", "red"),
-    "water cooler": ("white", "grey", "black"),
-    "fridge door": ("white", "steel", "black"),
-    "cabinet": ("wood", "oak", "white", "grey"),
-    "dishwasher": ("white", "steel", "black"),
-    "washing machine": ("white", "grey", "silver"),
-    "door": ("wood", "oak", "white", "grey"),
-    "hand dryer": ("white", "steel", "black"),
-}
 _ROLE_COLOURS: dict[str, tuple[str, ...]] = {
     "trim": ("black", "grey", "silver"),
     "dark": ("dark",),
@@ -447,6 +422,8 @@ class KindScene:
 
     body: Body
     supports: tuple[SupportType, ...]
+    #: The body's colours (one is drawn per object).
+    shells: tuple[str, ...]
     #: The counter's top is level with the body's top (a sink set into the counter).
     inset: bool = False
     #: A counter runs over the body's top (an under-counter dishwasher).
@@ -454,28 +431,32 @@ class KindScene:
 
 
 KIND_SCENES: dict[str, KindScene] = {
-    "espresso machine": KindScene(_espresso, ("counter",)),
-    "coffee dispenser": KindScene(_coffee_dispenser, ("counter",)),
-    "soda dispenser": KindScene(_soda_dispenser, ("counter",)),
-    "cereal dispenser": KindScene(_cereal_dispenser, ("counter",)),
-    "toaster": KindScene(_toaster, ("counter",)),
-    "rice cooker": KindScene(_rice_cooker, ("counter",)),
-    "stove": KindScene(_stove, ("counter",)),
-    "sink": KindScene(_sink, ("counter",), inset=True),
-    "urinal": KindScene(_urinal, ("wall",)),
-    "soap dispenser": KindScene(_soap_dispenser, ("wall", "counter")),
-    "lamp": KindScene(_lamp, ("table",)),
-    "power supply": KindScene(_power_supply, ("table",)),
-    "kettle": KindScene(_kettle, ("counter",)),
-    "microwave": KindScene(_microwave, ("counter",)),
-    "blender": KindScene(_blender, ("counter",)),
-    "water cooler": KindScene(_water_cooler, ("floor",)),
-    "fridge door": KindScene(_fridge, ("floor",)),
-    "cabinet": KindScene(_cabinet, ("floor",)),
-    "dishwasher": KindScene(_dishwasher, ("floor",), under_counter=True),
-    "washing machine": KindScene(_washing_machine, ("floor",)),
-    "door": KindScene(_door, ("wall",)),
-    "hand dryer": KindScene(_hand_dryer, ("wall",)),
+    "espresso machine": KindScene(_espresso, ("counter",), ("silver", "black", "red", "white")),
+    "coffee dispenser": KindScene(_coffee_dispenser, ("counter",), ("steel", "black", "silver")),
+    "soda dispenser": KindScene(_soda_dispenser, ("counter",), ("black", "steel", "red", "white")),
+    "cereal dispenser": KindScene(_cereal_dispenser, ("counter",), ("black", "white", "grey")),
+    "toaster": KindScene(_toaster, ("counter",), ("chrome", "white", "black", "red", "cream")),
+    "rice cooker": KindScene(_rice_cooker, ("counter",), ("white", "cream", "silver", "black")),
+    "stove": KindScene(_stove, ("counter",), ("white", "steel", "black")),
+    "sink": KindScene(_sink, ("counter",), ("white", "wood", "grey"), inset=True),
+    "urinal": KindScene(_urinal, ("wall",), ("ceramic",)),
+    "soap dispenser": KindScene(
+        _soap_dispenser, ("wall", "counter"), ("white", "grey", "black", "chrome")
+    ),
+    "lamp": KindScene(_lamp, ("table",), ("black", "white", "wood", "silver")),
+    "power supply": KindScene(_power_supply, ("table",), ("grey", "black", "blue")),
+    "kettle": KindScene(_kettle, ("counter",), ("white", "steel", "black", "red")),
+    "microwave": KindScene(_microwave, ("counter",), ("white", "black", "steel")),
+    "blender": KindScene(_blender, ("counter",), ("black", "white", "silver", "red")),
+    "water cooler": KindScene(_water_cooler, ("floor",), ("white", "grey", "black")),
+    "fridge door": KindScene(_fridge, ("floor",), ("white", "steel", "black")),
+    "cabinet": KindScene(_cabinet, ("floor",), ("wood", "oak", "white", "grey")),
+    "dishwasher": KindScene(
+        _dishwasher, ("floor",), ("white", "steel", "black"), under_counter=True
+    ),
+    "washing machine": KindScene(_washing_machine, ("floor",), ("white", "grey", "silver")),
+    "door": KindScene(_door, ("wall",), ("wood", "oak", "white", "grey")),
+    "hand dryer": KindScene(_hand_dryer, ("wall",), ("white", "steel", "black")),
 }
 
 
@@ -593,7 +574,7 @@ def build_scene(
     support: SupportType = kind_scene.supports[int(rng.integers(len(kind_scene.supports)))]
     around = _Builder(size, rng, keepout)
     _support(around, support, kind_scene, door=kind.name == "door")
-    shell = SHELLS[kind.name]
+    shell = kind_scene.shells
     palette = {"shell": shell[int(rng.integers(len(shell)))]}
     for role, names in _ROLE_COLOURS.items():
         palette[role] = names[int(rng.integers(len(names)))]
