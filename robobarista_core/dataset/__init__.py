@@ -9,6 +9,7 @@ from robobarista_core.dataset.model import (
     ObjectRecord,
     Part,
     PointCloud,
+    Scene,
     Task,
     TaskKey,
 )
@@ -21,6 +22,7 @@ __all__ = [
     "ObjectRecord",
     "Part",
     "PointCloud",
+    "Scene",
     "Task",
     "TaskKey",
     "read_dataset",
