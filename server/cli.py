@@ -4,7 +4,7 @@
     db import DATASET_DIR       load a Robobarista-format dataset
     db export OUT_DIR [--include-rejected]
                                 write the database back as a Robobarista-format dataset
-    scene add FILE --object NAME [--segment]
+    scene add FILE --object NAME [--segment] [--up auto|camera|z]
                                 a scan (PLY, PCD, x,y,z[,r,g,b] text) as a new object's
                                 scene, z up from its support plane; its supervoxels queued
                                 for the worker, or computed now with --segment
@@ -97,7 +97,7 @@ def cmd_db_export(
 
 
 def cmd_scene_add(
-    settings: Settings, path: Path, *, object_name: str, segment: bool
+    settings: Settings, path: Path, *, object_name: str, segment: bool, up: str = "auto"
 ) -> dict[str, object]:
     """Store a scan as a new object's scene (as the dashboard's upload does); with
     ``segment``, compute its supervoxels here (progress on stderr), else queue the job."""
@@ -119,6 +119,7 @@ def cmd_scene_add(
                 object_name=object_name,
                 admin=None,
                 segment=not segment,
+                up=up,  # type: ignore[arg-type]
             )
             scene = obj.scene
             out: dict[str, object] = {
@@ -273,7 +274,7 @@ def _handle(args: argparse.Namespace) -> int:
             print(json.dumps(exported))
         elif args.command == "scene":
             added = cmd_scene_add(
-                settings, args.file, object_name=args.object, segment=args.segment
+                settings, args.file, object_name=args.object, segment=args.segment, up=args.up
             )
             print(json.dumps(added))
         elif args.command == "admin":
@@ -325,6 +326,13 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     add.add_argument("--object", required=True, help="the new object's name (e.g. obj200)")
     add.add_argument(
         "--segment", action="store_true", help="compute the supervoxels now, not in the worker"
+    )
+    add.add_argument(
+        "--up",
+        choices=("auto", "camera", "z"),
+        default="auto",
+        help="camera: one depth frame (y down); z: a scan about z up; auto: camera for an "
+        "organized PCD, else the largest plane",
     )
     admin = sub.add_parser("admin", help="admin accounts: create, set-password, list")
     admin.set_defaults(handler=_handle)

@@ -6,14 +6,16 @@ patches = supervoxels(world, cloud.colours)         # thousands of connected pat
 """
 
 from robobarista_core.segmentation.plane import (
+    SENSOR_FRAME_UP,
     PlaneConfig,
     SupportPlane,
     estimate_support_plane,
     rotation_to_z,
 )
-from robobarista_core.segmentation.supervoxels import SupervoxelConfig, Supervoxels, supervoxels
+from robobarista_core.segmentation.vccs import SupervoxelConfig, Supervoxels, supervoxels
 
 __all__ = [
+    "SENSOR_FRAME_UP",
     "PlaneConfig",
     "SupervoxelConfig",
     "Supervoxels",

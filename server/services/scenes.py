@@ -17,17 +17,18 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
-from robobarista_core.dataset.format import SAFE_NAME
+from robobarista_core.dataset.format import SAFE_NAME, scene_entry
 from robobarista_core.errors import CloudProblem, PointCloudFormatError, SegmentationError
 from robobarista_core.pointcloud_io import DEFAULT_MAX_POINTS, read_cloud
 from robobarista_core.segmentation import (
+    SENSOR_FRAME_UP,
     SupervoxelConfig,
     SupportPlane,
     estimate_support_plane,
@@ -45,7 +46,14 @@ from server.errors import (
 )
 from server.pointcloud import decode_array, downsample_indices, encode_array
 from server.services import audit, jobs
+from server.services.datasets import SCENE_KEY
 
+#: Where up roughly is in an uploaded file (see :func:`add_scene`).
+UpHint = Literal["auto", "camera", "z"]
+UP_HINTS: dict[str, tuple[float, float, float]] = {
+    "camera": SENSOR_FRAME_UP,
+    "z": (0.0, 0.0, 1.0),
+}
 #: The kind of the background job that over-segments a scene into supervoxels.
 SEGMENT_JOB = "scene.segment"
 MAX_OBJECT_NAME = 100
@@ -96,6 +104,19 @@ def _plane_json(plane: SupportPlane | None, n_points: int) -> dict[str, Any] | N
     }
 
 
+def _estimate(
+    points: NDArray[np.float64], hint: tuple[float, ...] | None, sensor: tuple[float, ...]
+) -> SupportPlane | None:
+    """The support plane near ``hint``, else the largest; None when there is none (too
+    few points): the scan is kept as read, and the admin sets the plane by hand."""
+    for up in (hint, None) if hint is not None else (None,):
+        try:
+            return estimate_support_plane(points, up_hint=up, sensor_origin=sensor)
+        except SegmentationError:
+            continue
+    return None
+
+
 def _world(points: NDArray[np.float64], plane: SupportPlane | None) -> NDArray[np.float64]:
     return points.copy() if plane is None else plane.to_world(points)
 
@@ -110,9 +131,14 @@ def add_scene(
     object_name: str,
     admin: models.Admin | None,
     segment: bool = True,
+    up: UpHint = "auto",
 ) -> models.Object:
     """Read a scan, find its support plane, store it as the scene of a new object (commits).
 
+    ``up`` says where up roughly is: ``camera`` — one depth frame in the camera's optical
+    frame (y down: up is −y; the wall behind a counter is often the larger plane, so the
+    hint decides); ``z`` — a scan already about z up; ``auto`` — ``camera`` for an
+    organized frame, else the largest plane, its up the side holding the appliance.
     ``segment``: queue the ``scene.segment`` job. Raises :class:`InvalidInputError` (the
     file's fault, named), :class:`TooLargeError` or :class:`ConflictError` (the name is
     taken) before anything is stored.
@@ -120,10 +146,12 @@ def add_scene(
     check_object_name(db=db, name=object_name)
     cloud = _read(settings, data, filename)
     sensor = cloud.viewpoint.origin if cloud.viewpoint is not None else (0.0, 0.0, 0.0)
-    try:
-        plane: SupportPlane | None = estimate_support_plane(cloud.points, sensor_origin=sensor)
-    except SegmentationError:
-        plane = None  # fewer than three points: kept as read, set by hand later
+    hint = (
+        UP_HINTS[up]
+        if up != "auto"
+        else (SENSOR_FRAME_UP if cloud.organized_shape is not None else None)
+    )
+    plane = _estimate(cloud.points, hint, sensor)
     world = _world(cloud.points, plane)
     scene = models.Scene(
         points_hash=blobs.put(encode_array(world)),
@@ -138,7 +166,10 @@ def add_scene(
         plane=_plane_json(plane, len(cloud)),
     )
     position = db.scalar(select(func.coalesce(func.max(models.Object.position), -1)))
-    obj = models.Object(name=object_name, position=(position or 0) + 1, scene=scene, info={})
+    # The scan is the object's scene in the dataset format (its scene extension): the
+    # export writes it whole, with each part's points marked in it.
+    info = {SCENE_KEY: scene_entry(object_name)}
+    obj = models.Object(name=object_name, position=(position or 0) + 1, scene=scene, info=info)
     db.add(obj)
     db.flush()
     audit.record(

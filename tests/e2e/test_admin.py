@@ -1,8 +1,9 @@
 """The admin dashboard in real headless Chromium against the real app under uvicorn.
 
 An owner signs in; every page renders (a screenshot of each under test-artifacts/e2e/);
-a labeller invited from the accounts page sees no owner page. A scan (a simulated Kinect
-frame of an espresso machine on a counter) is dropped in with a progress bar, segmented
+a labeller invited from the accounts page sees no owner page. A scan (a 640×480 Kinect frame of
+an espresso machine on a counter, made with the synthetic generator's sensor model) is
+dropped in with a progress bar, segmented
 by its job, two parts are picked from supervoxels in 3D, a two-step manual is written,
 the object is put in a fold — each write in the audit log. In the quality view a
 demonstration is rejected and the export leaves it out unless asked.
@@ -30,14 +31,13 @@ from server.db import make_engine
 from server.harness import LocalPlatform
 from server.pointcloud import decode_array
 from server.services import jobs, scenes
-from tests.core.segmentation.scenes import KITCHEN
 from tests.e2e.conftest import shot
 from tests.server.scans import full_frame, scan_bytes, valid
 
 PASSWORD = "owner-password-e2e"
 TIMEOUT_MS = 60_000
-HANDLE = 8  # KITCHEN's portafilter handle
-KNOB = 9  # KITCHEN's knob
+LEVER = 0  # the espresso machine's parts in the synthetic scan: lever, steam wand, knob, button
+BUTTON = 3
 
 
 @pytest.fixture(scope="module")
@@ -146,27 +146,24 @@ def test_every_page_renders_and_a_labeller_sees_no_owner_page(
 
 
 # -- scenes in, parts and a manual ----------------------------------------------------------------
-def _primitive_of_points(indices: np.ndarray) -> np.ndarray:
-    """The kitchen primitive each scene point of the uploaded frame shows."""
+def _owners(indices: np.ndarray) -> np.ndarray:
+    """The part (0, 1, ...; negative: body, support) each scene point of the upload shows."""
     frame = full_frame()
-    return frame.objects[valid(frame)][indices]
+    return frame.owner[valid(frame)][indices]
 
 
-def _pick(page: Any, world_from_sensor: np.ndarray, primitive: int) -> list[dict[str, Any]]:
-    """Visible supervoxels whose centroid lies on ``primitive`` (mapped back to the sensor
-    and then to the kitchen, where the primitives are), nearest the middle first."""
-    frame = full_frame()
-    to_kitchen = frame.camera_to_world @ np.linalg.inv(world_from_sensor)
-    box = KITCHEN[primitive]
+def _pick(page: Any, labels: np.ndarray, part: int) -> list[dict[str, Any]]:
+    """Visible supervoxels that are mostly points of synthetic part ``part``, most first."""
+    owners = _owners(np.arange(len(labels)))
     found = []
     for sv in page.evaluate("window.__admin.supervoxels()"):
         if sv["screen"] is None:
             continue
-        x, y, z, _ = to_kitchen @ np.array([*sv["centroid"], 1.0])
-        low, high = np.array(box.low) - 0.004, np.array(box.high) + 0.004  # type: ignore[union-attr]
-        if np.all(low <= [x, y, z]) and np.all([x, y, z] <= high):
-            found.append(sv)
-    return sorted(found, key=lambda s: -s["points"])
+        mine = owners[labels == sv["id"]]
+        share = float(np.mean(mine == part)) if len(mine) else 0.0
+        if share > 0.6:
+            found.append((int(np.sum(mine == part)), sv))
+    return [sv for _, sv in sorted(found, key=lambda x: -x[0])]
 
 
 def _part_points(platform: LocalPlatform, name: str, part: str) -> tuple[np.ndarray, models.Part]:
@@ -204,9 +201,10 @@ def test_a_scan_is_uploaded_segmented_and_labelled(
     error.wait_for(timeout=TIMEOUT_MS)
     assert "broken.csv: line 1: 2 values" in error.inner_text()
     # the whole frame, as a binary PLY
-    scan = tmp_path / "espresso_counter.ply"
+    scan = tmp_path / "espresso_machine_frame.ply"
     scan.write_bytes(scan_bytes(CloudFormat.PLY_BINARY_LITTLE_ENDIAN, full_frame()))
     page.get_by_test_id("upload-file").set_input_files(str(scan))
+    page.get_by_test_id("upload-up").select_option("camera")  # one depth frame
     page.get_by_test_id("upload-start").click()
     page.get_by_test_id("upload-open").wait_for(timeout=TIMEOUT_MS)
     assert page.get_by_test_id("upload-progress").get_attribute("aria-valuenow") == "100"
@@ -223,28 +221,29 @@ def test_a_scan_is_uploaded_segmented_and_labelled(
         timeout=TIMEOUT_MS
     )
     page.wait_for_function("window.__admin.supervoxels().length > 1000", timeout=TIMEOUT_MS)
-    # the finest level of detail shows 64k of the 303k points: all but the tiniest supervoxels
-    shown = len(page.evaluate("window.__admin.supervoxels()"))
-    assert 0.99 * result["supervoxels"] <= shown <= result["supervoxels"]
-    engine, _ = database(admin_platform)
+    shown = {sv["id"] for sv in page.evaluate("window.__admin.supervoxels()")}
+    assert len(shown) <= result["supervoxels"]
+    engine, blobs = database(admin_platform)
     with engine.connect() as c:
-        scene_id, world_from_sensor = c.execute(
-            sa.select(models.Object.scene_id, models.Scene.world_from_sensor)
+        scene_id, labels_hash = c.execute(
+            sa.select(models.Object.scene_id, models.Scene.supervoxels_hash)
             .join(models.Scene, models.Object.scene_id == models.Scene.id)
             .where(models.Object.name == "obj950")
         ).one()
     engine.dispose()
+    assert labels_hash is not None, "the segmentation stored no labels"
+    labels = np.asarray(decode_array(blobs.get(labels_hash)))
+    # the finest level of detail (64k of the frame's 247k points) shows every supervoxel
+    # but specks: those it shows hold nearly all the points
+    assert np.isin(labels, list(shown)).mean() > 0.95
     anonymous = page.evaluate(
         "async id => (await fetch('/api/v1/admin/scenes/' + id)).status", scene_id
     )
     assert anonymous == 401  # the token lives in the page's memory only
-    transform = np.asarray(
-        world_from_sensor if isinstance(world_from_sensor, list) else json.loads(world_from_sensor)
-    )
 
-    for name, primitive, label in (("part_1", HANDLE, "handle"), ("part_2", KNOB, "knob")):
-        targets = _pick(page, transform, primitive)
-        assert targets, f"no visible supervoxel on primitive {primitive}"
+    for name, target, label in (("part_1", LEVER, "lever"), ("part_2", BUTTON, "button")):
+        targets = _pick(page, labels, target)
+        assert targets, f"no visible supervoxel on part {target} of the scan"
         first = targets[0]
         page.mouse.click(first["screen"]["x"], first["screen"]["y"])
         page.wait_for_function("window.__admin.selection().length === 1")
@@ -266,7 +265,7 @@ def test_a_scan_is_uploaded_segmented_and_labelled(
         page.get_by_test_id("create-part").click()
         page.get_by_test_id(f"part-row-{name}").wait_for(timeout=TIMEOUT_MS)
         indices, part = _part_points(admin_platform, "obj950", name)
-        on_target = float(np.mean(_primitive_of_points(indices) == primitive))
+        on_target = float(np.mean(_owners(indices) == target))
         assert on_target > 0.5, f"{name}: {on_target:.0%} of its points on the {label}"
         assert part.label == label
         page.get_by_test_id(f"part-row-{name}").click()  # deselect: back to a new part
@@ -278,13 +277,13 @@ def test_a_scan_is_uploaded_segmented_and_labelled(
     # a two-step manual
     page.get_by_test_id("new-manual").click()
     page.get_by_test_id("manual-add-step-0").click()
-    page.get_by_test_id("manual-0-step-0-part").select_option(label="part_1 (handle)")
+    page.get_by_test_id("manual-0-step-0-part").select_option(label="part_1 (lever)")
     page.get_by_test_id("manual-0-step-0-text").fill(
-        "Lock the portafilter by turning its handle to the right."
+        "Pull the lever down to brew a shot."
     )
     page.get_by_test_id("manual-add-step-0").click()
-    page.get_by_test_id("manual-0-step-1-part").select_option(label="part_2 (knob)")
-    page.get_by_test_id("manual-0-step-1-text").fill("Turn the knob to start the pump.")
+    page.get_by_test_id("manual-0-step-1-part").select_option(label="part_2 (button)")
+    page.get_by_test_id("manual-0-step-1-text").fill("Press the button to start the pump.")
     page.get_by_test_id("manual-save-0").click()
     page.get_by_test_id("manual-0").locator("text=manual_001").wait_for(timeout=TIMEOUT_MS)
     # the fold (an owner's select)
@@ -301,8 +300,8 @@ def test_a_scan_is_uploaded_segmented_and_labelled(
             assert obj is not None and obj.fold_id == 2
             steps = [(s.part.name, s.instruction) for s in obj.manuals[0].steps]
             assert steps == [
-                ("part_1", "Lock the portafilter by turning its handle to the right."),
-                ("part_2", "Turn the knob to start the pump."),
+                ("part_1", "Pull the lever down to brew a shot."),
+                ("part_2", "Press the button to start the pump."),
             ]
             actions = db.scalars(
                 sa.select(models.AuditEntry.action).where(models.AuditEntry.actor == "admin")

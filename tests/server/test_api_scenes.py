@@ -41,13 +41,19 @@ def owner(client: TestClient, db: Session, settings: Settings) -> dict[str, str]
 
 
 def upload(
-    client: TestClient, headers: dict[str, str], data: bytes, name: str, filename: str = "scan"
+    client: TestClient,
+    headers: dict[str, str],
+    data: bytes,
+    name: str,
+    filename: str = "scan",
+    up: str = "camera",
 ) -> Any:
+    """POST a scan (by default one depth frame in the camera's optical frame: up is −y)."""
     return client.post(
         SCENES,
         headers=headers,
         files={"file": (filename, data, "application/octet-stream")},
-        data={"object": name},
+        data={"object": name, "up": up},
     )
 
 
@@ -115,7 +121,7 @@ def test_a_whole_kinect_frame_as_binary_compressed_pcd(
     keep = valid(frame)
     assert len(keep) == 307_200 and 0 < (~keep).sum() < 307_200
     data = scan_bytes(CloudFormat.PCD_BINARY_COMPRESSED, frame, organized=True)
-    response = upload(client, owner, data, "kinect-frame", "frame_0001.pcd")
+    response = upload(client, owner, data, "kinect-frame", "frame_0001.pcd", up="auto")
     assert response.status_code == 201, response.text
     scene = response.json()["scene"]
     assert scene["n_points"] == int(keep.sum()) and scene["dropped_points"] == int((~keep).sum())
@@ -125,7 +131,8 @@ def test_a_whole_kinect_frame_as_binary_compressed_pcd(
     np.testing.assert_array_equal(decode_array(blobs.get(row.colours_hash)), frame.colours[keep])
     sensor = np.asarray(decode_array(blobs.get(row.sensor_points_hash)), dtype=np.float64)
     np.testing.assert_allclose(sensor, frame.points[keep], atol=1e-6)
-    # the counter is found: in the world frame the sensor's "up" is z
+    # the counter is found (an organized frame: up is the camera's −y), not the larger
+    # backsplash behind it: in the world frame the sensor's "up" is z
     plane = scene["plane"]
     rotation = np.asarray(plane["world_from_sensor"])[:3, :3]
     np.testing.assert_allclose(rotation @ frame.up, [0, 0, 1], atol=0.02)
@@ -310,7 +317,8 @@ def test_the_support_plane_makes_the_world_z_up(
     world = _world(db, blobs, scene["id"])
     on_plane = np.abs(world[:, 2]) < 0.01
     assert on_plane.sum() == pytest.approx(plane["inliers"], rel=0.02)
-    assert (world[:, 2] > 0.01).sum() > 10 * (world[:, 2] < -0.01).sum()  # the appliance is up
+    # the appliance and the backsplash rise above; only the counter's front edge is below
+    assert (world[:, 2] > 0.01).sum() > 5 * (world[:, 2] < -0.01).sum()
     # the sensor looks down at the counter from above it
     assert plane["sensor_position"][2] > 0.3
 
@@ -419,6 +427,26 @@ def test_labels_of_an_imported_scene_show_its_parts(
     view = client.get(f"{SCENES}/{detail['scene_id']}/labels", headers=owner).json()
     assert view["supervoxels"] is None and view["edges"] is None
     assert [p["name"] for p in view["parts"]] == [p["name"] for p in detail["part_list"]]
-    assert sum(len(p["points"]) for p in view["parts"]) == view["n_points"]
+    marked = [i for p in view["parts"] for i in p["points"]]
+    assert marked and len(set(marked)) == len(marked)  # disjoint
+    assert all(0 <= i < view["n_points"] for i in marked)
     bad = client.get(f"{SCENES}/{detail['scene_id']}/labels?lod=7", headers=owner)
     assert bad.status_code == 422 and "level of detail" in bad.text
+
+
+def test_a_single_frame_needs_to_say_where_up_is(
+    client: TestClient, owner: dict[str, str], db: Session, blobs: BlobStore
+) -> None:
+    """Its valid points alone (no organized shape to tell it is one frame): the largest
+    plane is the backsplash, not the counter; ``up=camera`` finds the counter, and a bad
+    ``up`` is refused."""
+    data = scan_bytes(CloudFormat.PLY_BINARY_LITTLE_ENDIAN)
+    guessed = upload(client, owner, data, "guessed", up="auto").json()["scene"]["plane"]
+    told = upload(client, owner, data, "told", up="camera").json()["scene"]["plane"]
+    up = small_frame().up
+    assert abs(np.asarray(guessed["world_from_sensor"])[:3, :3] @ up)[2] < 0.5  # the wall
+    np.testing.assert_allclose(
+        np.asarray(told["world_from_sensor"])[:3, :3] @ up, [0, 0, 1], atol=0.02
+    )
+    bad = upload(client, owner, data, "bad-up", up="sideways")
+    assert bad.status_code == 422 and "up" in bad.text

@@ -104,6 +104,11 @@ def test_an_exported_part_reads_back_as_it_was_picked(
     assert back.info["part_poses"]["part_1"]["rotation"] == part.frame_rotation
     assert back.info["joints"]["part_1"] == part.joint
     assert back.manuals[0].steps[0].instruction == "Turn the knob"
+    # the whole scan goes with it (the format's scene extension), the part marked in it
+    assert back.scene is not None and len(back.scene.points) == scanned.scene.n_points
+    np.testing.assert_array_equal(
+        back.scene.part_indices["part_1"], decode_array(blobs.get(part.indices_hash))
+    )
 
 
 def test_part_mistakes_are_refused(db: Session, blobs: BlobStore, scanned: models.Object) -> None:
@@ -253,9 +258,18 @@ def test_editing_a_demonstrated_manual_makes_a_new_version(
     write_dataset(export_dataset(db=db, blobs=blobs), tmp_path / "out")
     back = read_dataset(tmp_path / "out").objects[obj.name]
     assert [m.id for m in back.manuals] == [m.name for m in obj.manuals]
-    for demo in back.crowd:
-        task = back.task_of(demo)
-        assert task.manual_id == old.name
+    old_steps = {s.id for s in old.steps}
+    old_uuids = {
+        d.uuid
+        for d in db.scalars(
+            sa.select(models.CrowdDemonstration).where(
+                models.CrowdDemonstration.step_id.in_(old_steps)
+            )
+        )
+    }
+    paired = [back.task_of(d).manual_id for d in back.crowd if d.uuid in old_uuids]
+    assert paired and set(paired) == {old.name}  # never re-paired with the new version
+    assert new.name not in {back.task_of(d).manual_id for d in back.crowd}
     message = manuals.delete_manual(db=db, manual_id=new.id, admin=None)
     assert message == f"{new.name} deleted"
 

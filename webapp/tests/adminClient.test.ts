@@ -64,16 +64,17 @@ describe("AdminClient", () => {
     };
     const seen: number[] = [];
     const ok = new AdminClient({ session, uploader: () => make(201, JSON.stringify({ scene: { id: 3 }, object: { id: 9 } })) });
-    const answer = await ok.uploadScene(new Blob(["1,2,3\n"]), "a.csv", "obj900", (s, t) => seen.push(s / t));
+    const answer = await ok.uploadScene(new Blob(["1,2,3\n"]), "a.csv", "obj900", "camera", (s, t) => seen.push(s / t));
     expect(answer.object.id).toBe(9);
     expect(seen).toEqual([0.5]);
     expect(sent.headers.Authorization).toBe("Bearer tok");
     expect(sent.body?.get("object")).toBe("obj900");
+    expect(sent.body?.get("up")).toBe("camera");
     const bad = new AdminClient({
       session,
       uploader: () => make(422, JSON.stringify({ detail: [{ loc: ["body", "file"], msg: "a.csv: line 1: 2 values", type: "value_error" }] })),
     });
-    await expect(bad.uploadScene(new Blob(["1,2\n"]), "a.csv", "obj901")).rejects.toThrow("file: a.csv: line 1: 2 values");
+    await expect(bad.uploadScene(new Blob(["1,2\n"]), "a.csv", "obj901", "auto")).rejects.toThrow("file: a.csv: line 1: 2 values");
     expect(session.signedIn).toBe(true);
   });
 });

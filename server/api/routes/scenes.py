@@ -18,6 +18,10 @@ def upload_scene(
     admin: AdminUser,
     file: Annotated[UploadFile, File(description="PLY, PCD or x,y,z[,r,g,b] text")],
     object: Annotated[str, Form(min_length=1, max_length=100, description="the new object")],
+    up: Annotated[
+        scenes.UpHint,
+        Form(description="camera: one depth frame (y down); z: about z up; auto: guess"),
+    ] = "auto",
 ) -> schemas.SceneUploadPublic:
     """A scan of a new appliance: read (invalid points dropped and counted), its support
     plane found (the world frame z up), stored as a new object's scene; its supervoxels
@@ -30,6 +34,7 @@ def upload_scene(
         filename=file.filename or "upload",
         object_name=object,
         admin=admin,
+        up=up,
     )
     return schemas.SceneUploadPublic(
         scene=scenes.scene_detail(db=db, blobs=blobs, settings=settings, scene_id=obj.scene_id),

@@ -16,6 +16,7 @@ Both are deterministic for a given seed.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -54,7 +55,7 @@ class LabelledCloud:
 
 
 def sampled_scene(
-    primitives: list[Primitive],
+    primitives: Sequence[Primitive],
     *,
     density: float = 40_000.0,
     noise: float = 0.0,
@@ -62,13 +63,20 @@ def sampled_scene(
     seed: int = 0,
     skip_bottoms: bool = True,
 ) -> LabelledCloud:
-    """Every primitive's surface sampled at ``density`` points per m² (bottom faces left
-    out when ``skip_bottoms``: they stand on something), plus N(0, ``noise``) metres."""
+    """Every primitive's visible surface sampled at ``density`` points per m² (bottom
+    faces left out when ``skip_bottoms``: they stand on something; surface inside or on
+    another primitive left out: two boxes that touch share no hidden face), plus
+    N(0, ``noise``) metres."""
     rng = np.random.default_rng(seed)
     points, colours, objects, faces = [], [], [], []
     face_id = 0
     for index, prim in enumerate(primitives):
-        for face_points in _faces(prim, density, rng, skip_bottoms):
+        for sampled in _faces(prim, density, rng, skip_bottoms):
+            hidden = np.zeros(len(sampled), dtype=bool)
+            for other_index, other in enumerate(primitives):
+                if other_index != index:
+                    hidden |= _inside(sampled, other, 1e-6)
+            face_points = sampled[~hidden]
             if len(face_points):
                 points.append(face_points)
                 colours.append(np.tile(prim.colour, (len(face_points), 1)))
@@ -85,6 +93,19 @@ def sampled_scene(
         np.clip(np.rint(rgb), 0, 255).astype(np.uint8),
         np.concatenate(objects).astype(np.int64),
         np.concatenate(faces).astype(np.int64),
+    )
+
+
+def _inside(points: F, prim: Primitive, margin: float) -> NDArray[np.bool_]:
+    """Points inside ``prim`` or within ``margin`` of its surface."""
+    if isinstance(prim, Box):
+        low, high = np.array(prim.low) - margin, np.array(prim.high) + margin
+        return np.asarray(((points >= low) & (points <= high)).all(axis=1))
+    base = np.array(prim.base)
+    radial = np.linalg.norm(points[:, :2] - base[:2], axis=1)
+    height = points[:, 2] - base[2]
+    return np.asarray(
+        (radial <= prim.radius + margin) & (height >= -margin) & (height <= prim.height + margin)
     )
 
 
@@ -195,9 +216,9 @@ def kinect_frame(
     width: int = 640,
     height: int = 480,
     seed: int = 0,
-    eye: tuple[float, float, float] = (0.15, -1.0, 1.5),
-    target: tuple[float, float, float] = (0.05, 0.1, 1.02),
-    scene: list[Primitive] | None = None,
+    eye: tuple[float, float, float] = (0.12, -0.7, 1.5),
+    target: tuple[float, float, float] = (0.0, 0.15, 1.05),
+    scene: Sequence[Primitive] | None = None,
 ) -> KinectFrame:
     """The kitchen scene (:data:`KITCHEN`) as a simulated Kinect sees it (see the module)."""
     import open3d as o3d

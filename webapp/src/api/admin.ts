@@ -40,6 +40,8 @@ export type ReviewIn = S["ReviewIn"];
 export type AdminCreate = Body<"invite_admin_api_v1_admin_admins_post">;
 export type AdminUpdate = Body<"update_admin_api_v1_admin_admins__admin_id__patch">;
 export type Role = AdminPublic["role"];
+/** Where up roughly is in an uploaded scan: one depth frame (camera), about z up, or a guess. */
+export type UpHint = NonNullable<S["Body_upload_scene_api_v1_admin_scenes_post"]["up"]>;
 
 export interface ExportQuery {
   fold?: number | null;
@@ -101,7 +103,7 @@ export class AdminClient {
 
   // -- scenes -------------------------------------------------------------------------------
   /** ``POST /admin/scenes`` as multipart form data, reporting upload progress. */
-  uploadScene(file: Blob, name: string, objectName: string, progress?: UploadProgress): Promise<SceneUpload> {
+  uploadScene(file: Blob, name: string, objectName: string, up: UpHint, progress?: UploadProgress): Promise<SceneUpload> {
     return new Promise((resolve, reject) => {
       const xhr = this.uploader();
       xhr.open("POST", `${this.http.baseUrl}/admin/scenes`);
@@ -126,6 +128,7 @@ export class AdminClient {
       xhr.onerror = () => reject(new ApiError(0, null, "no answer from the server (the upload was interrupted)"));
       const form = new FormData();
       form.append("object", objectName);
+      form.append("up", up);
       form.append("file", file, name);
       xhr.send(form);
     });

@@ -905,6 +905,13 @@ export interface components {
              * @description the new object
              */
             object: string;
+            /**
+             * Up
+             * @description camera: one depth frame (y down); z: about z up; auto: guess
+             * @default auto
+             * @enum {string}
+             */
+            up: "auto" | "camera" | "z";
         };
         /** CompletionPublic */
         CompletionPublic: {

@@ -3,7 +3,7 @@
  * upload with a progress bar; the answer says what was read (points, invalid ones dropped,
  * the support plane) and links to the labelling page. Below, every object.
  */
-import type { ObjectPublic } from "../../api/admin";
+import type { ObjectPublic, UpHint } from "../../api/admin";
 import { nextObjectName } from "../../model/tables";
 import { h } from "../../ui/dom";
 import { describe, type Page, type PageContext } from "../page";
@@ -15,6 +15,13 @@ export function objectsPage(ctx: PageContext): Page {
   const input = h("input", { type: "file", class: "visually-hidden", "data-testid": "upload-file", accept: ".ply,.pcd,.csv,.txt,.xyz" });
   const chosen = h("span", { class: "muted", "data-testid": "upload-chosen" }, "No file chosen");
   const name = h("input", { type: "text", "data-testid": "upload-name", "aria-label": "New object's name", pattern: "[A-Za-z0-9][A-Za-z0-9_.-]*", maxlength: 100 });
+  const up = h(
+    "select",
+    { "data-testid": "upload-up", "aria-label": "Where up is in the scan" },
+    h("option", { value: "auto" }, "guess (an organized PCD is one depth frame)"),
+    h("option", { value: "camera" }, "one depth frame, camera frame (y down)"),
+    h("option", { value: "z" }, "a stitched scan, about z up"),
+  );
   const start = h("button", { type: "button", class: "primary", "data-testid": "upload-start", disabled: true }, "Upload");
   const progress = new ProgressBar("upload-progress");
   progress.el.hidden = true;
@@ -58,7 +65,7 @@ export function objectsPage(ctx: PageContext): Page {
     progress.set(0);
     status.replaceChildren(h("span", { class: "muted" }, `Uploading ${file.name}…`));
     api
-      .uploadScene(file, file.name, objectName, (sent, total) => {
+      .uploadScene(file, file.name, objectName, up.value as UpHint, (sent, total) => {
         progress.set(sent / total);
         if (sent >= total) status.replaceChildren(h("span", { class: "muted" }, "Reading the scan and finding its support plane…"));
       })
@@ -117,7 +124,13 @@ export function objectsPage(ctx: PageContext): Page {
       h("h2", {}, "Bring a new appliance in"),
       drop,
       input,
-      h("div", { class: "upload-row" }, h("label", { class: "field inline" }, h("span", { class: "field-label" }, "New object"), name), start),
+      h(
+        "div",
+        { class: "upload-row" },
+        h("label", { class: "field inline" }, h("span", { class: "field-label" }, "New object"), name),
+        h("label", { class: "field inline" }, h("span", { class: "field-label" }, "Up"), up),
+        start,
+      ),
       progress.el,
       status,
     ),
