@@ -15,6 +15,7 @@ from server.config import Settings
 from server.errors import ConflictError, FieldError, InvalidInputError, NotFoundError
 from server.security import hash_password, verify_password
 from server.services import audit
+from server.services.rows import get_row
 from server.services.sessions import utcnow
 
 ROLES: tuple[str, ...] = get_args(schemas.AdminRole)
@@ -114,9 +115,7 @@ def update_admin(
 ) -> models.Admin:
     """Re-role or disable/enable an account (commits). An owner cannot demote or disable
     themselves, and the last active owner stays an active owner."""
-    admin = db.get(models.Admin, admin_id)
-    if admin is None:
-        raise NotFoundError(f"no admin {admin_id}")
+    admin = get_row(db, models.Admin, admin_id, "admin")
     if role is not None and role not in ROLES:
         raise InvalidInputError(
             [FieldError(("body", "role"), f"must be one of {', '.join(ROLES)}")]

@@ -9,9 +9,9 @@ from sqlalchemy import Select, func, select
 from sqlalchemy.orm import Session
 
 from server import models, schemas
-from server.errors import NotFoundError
 from server.services.folds import crowd_counts, not_practice, pinned_objects
 from server.services.payloads import waypoints_public
+from server.services.rows import get_row
 
 
 def list_folds(*, db: Session) -> list[schemas.FoldPublic]:
@@ -78,10 +78,7 @@ def _add(*counts: dict[int, int]) -> dict[int, int]:
 
 
 def get_object(*, db: Session, object_id: int) -> models.Object:
-    obj = db.get(models.Object, object_id)
-    if obj is None:
-        raise NotFoundError(f"no object {object_id}")
-    return obj
+    return get_row(db, models.Object, object_id, "object")
 
 
 def part_public(part: models.Part, demonstrations: int) -> schemas.PartPublic:

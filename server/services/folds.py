@@ -15,8 +15,9 @@ from sqlalchemy import ColumnElement, func, select
 from sqlalchemy.orm import Session
 
 from server import models, schemas
-from server.errors import ConflictError, NotFoundError
+from server.errors import ConflictError
 from server.services import audit
+from server.services.rows import get_row
 
 #: Folds used when the database has none yet (5-fold cross-validation by object).
 DEFAULT_FOLDS = (1, 2, 3, 4, 5)
@@ -86,9 +87,7 @@ def set_fold(
     *, db: Session, object_id: int, fold: int | None, admin: models.Admin | None
 ) -> models.Object:
     """Put an object in ``fold`` (None: no fold) unless its seeds crossed (commits)."""
-    obj = db.get(models.Object, object_id)
-    if obj is None:
-        raise NotFoundError(f"no object {object_id}")
+    obj = get_row(db, models.Object, object_id, "object")
     if obj.fold_id == fold:
         return obj
     others = pinned_objects(db=db).get(object_id)

@@ -16,17 +16,15 @@ from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
 from server import models, schemas
-from server.errors import ConflictError, FieldError, InvalidInputError, NotFoundError
+from server.errors import ConflictError, FieldError, InvalidInputError
 from server.services import audit
+from server.services.rows import get_row, next_position
 
 MANUAL_NAME = re.compile(r"^manual_(\d+)$")
 
 
 def get_manual(*, db: Session, manual_id: int) -> models.Manual:
-    manual = db.get(models.Manual, manual_id)
-    if manual is None:
-        raise NotFoundError(f"no manual {manual_id}")
-    return manual
+    return get_row(db, models.Manual, manual_id, "manual")
 
 
 def _checked_steps(
@@ -83,22 +81,21 @@ def manual_uses(*, db: Session, manual_id: int) -> int:
 def _new_manual(
     db: Session, obj: models.Object, steps: list[tuple[models.Part, str]], **fields: Any
 ) -> models.Manual:
-    position = db.scalar(
-        select(func.coalesce(func.max(models.Manual.position), -1)).where(
-            models.Manual.object_id == obj.id
-        )
-    )
     manual = models.Manual(
         object=obj,
         name=_next_name(db, obj.id),
-        position=(position if position is not None else -1) + 1,
+        position=next_position(db, models.Manual.position, models.Manual.object_id == obj.id),
         **fields,
     )
     db.add(manual)
+    _add_steps(db, manual, steps)
+    return manual
+
+
+def _add_steps(db: Session, manual: models.Manual, steps: list[tuple[models.Part, str]]) -> None:
     for k, (part, text) in enumerate(steps):
         db.add(models.ManualStep(manual=manual, position=k, part=part, instruction=text))
     db.flush()
-    return manual
 
 
 def create_manual(
@@ -109,9 +106,7 @@ def create_manual(
     admin: models.Admin | None,
 ) -> models.Manual:
     """A new manual of the object, named ``manual_NNN`` (the next free number; commits)."""
-    obj = db.get(models.Object, object_id)
-    if obj is None:
-        raise NotFoundError(f"no object {object_id}")
+    obj = get_row(db, models.Object, object_id, "object")
     manual = _new_manual(db, obj, _checked_steps(obj, body.steps))
     db.refresh(manual)
     audit.record(
@@ -160,9 +155,7 @@ def update_manual(
     for step in list(manual.steps):
         db.delete(step)
     db.flush()
-    for k, (part, text) in enumerate(steps):
-        db.add(models.ManualStep(manual=manual, position=k, part=part, instruction=text))
-    db.flush()
+    _add_steps(db, manual, steps)
     db.refresh(manual)
     audit.record(
         db=db,

@@ -22,18 +22,16 @@ from sqlalchemy.orm import Session
 from robobarista_core.part_frame import PartFrame, part_frame_from_points
 from server import models, schemas
 from server.blobstore import BlobStore
-from server.errors import ConflictError, FieldError, InvalidInputError, NotFoundError
+from server.errors import ConflictError, FieldError, InvalidInputError
 from server.pointcloud import decode_array, encode_array
 from server.services import audit
+from server.services.rows import get_row, next_position
 
 PART_NAME = re.compile(r"^part_(\d+)$")
 
 
 def get_part(*, db: Session, part_id: int) -> models.Part:
-    part = db.get(models.Part, part_id)
-    if part is None:
-        raise NotFoundError(f"no part {part_id}")
-    return part
+    return get_row(db, models.Part, part_id, "part")
 
 
 def joint_json(joint: schemas.JointIn) -> dict[str, Any]:
@@ -187,21 +185,14 @@ def create_part(
     admin: models.Admin | None,
 ) -> models.Part:
     """A new part of ``object_id`` from supervoxels of its scene (commits)."""
-    obj = db.get(models.Object, object_id)
-    if obj is None:
-        raise NotFoundError(f"no object {object_id}")
+    obj = get_row(db, models.Object, object_id, "object")
     joint = None if body.joint is None else joint_json(body.joint)
     label = _label(body.label)
     indices = _indices(db, blobs, obj, body.supervoxels, None)
-    position = db.scalar(
-        select(func.coalesce(func.max(models.Part.position), -1)).where(
-            models.Part.object_id == obj.id
-        )
-    )
     part = models.Part(
         object=obj,
         name=_next_name(obj),
-        position=(position if position is not None else -1) + 1,
+        position=next_position(db, models.Part.position, models.Part.object_id == obj.id),
         label=label,
         joint=joint,
         supervoxels=sorted(set(body.supervoxels)),

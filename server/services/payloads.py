@@ -55,13 +55,7 @@ def assignment_payload(
             lod_points=[min(obj.scene.n_points, b) for b in settings.scene_lod_points],
             n_points=obj.scene.n_points,
         ),
-        part=schemas.PartPayload(
-            name=part.name,
-            label=part.label,
-            frame=schemas.PartFramePublic(origin=part.frame_origin, rotation=part.frame_rotation),
-            points=part_points(blobs, part.points_hash, settings.part_max_points),
-            joint=part.joint,
-        ),
+        part=part_payload(blobs=blobs, settings=settings, part=part),
         manual=schemas.ManualPublic(
             name=manual.name,
             steps=[
@@ -79,6 +73,17 @@ def assignment_payload(
             max_waypoints=settings.max_waypoints,
             workspace_half_extent_m=settings.workspace_half_extent_m,
         ),
+    )
+
+
+def part_payload(*, blobs: BlobStore, settings: Settings, part: models.Part) -> schemas.PartPayload:
+    """A part as the 3D views draw it: frame, downsampled part-frame points, joint."""
+    return schemas.PartPayload(
+        name=part.name,
+        label=part.label,
+        frame=schemas.PartFramePublic(origin=part.frame_origin, rotation=part.frame_rotation),
+        points=part_points(blobs, part.points_hash, settings.part_max_points),
+        joint=part.joint,
     )
 
 

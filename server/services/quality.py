@@ -34,7 +34,8 @@ from server.config import Settings
 from server.errors import FieldError, InvalidInputError, NotFoundError
 from server.services import audit
 from server.services.folds import not_practice
-from server.services.payloads import part_points, waypoints_public
+from server.services.payloads import part_payload, waypoints_public
+from server.services.rows import get_row
 from server.services.sessions import utcnow
 from server.services.trajectories import poses_from_rows
 
@@ -303,13 +304,7 @@ def task_quality(
     return schemas.TaskQualityDetail(
         task=_task_quality(rows[0], snap),
         scene_id=obj.scene_id,
-        part=schemas.PartPayload(
-            name=part.name,
-            label=part.label,
-            frame=schemas.PartFramePublic(origin=part.frame_origin, rotation=part.frame_rotation),
-            points=part_points(blobs, part.points_hash, settings.part_max_points),
-            joint=part.joint,
-        ),
+        part=part_payload(blobs=blobs, settings=settings, part=part),
         demonstrations=[
             schemas.DemonstrationQuality(
                 id=d.id,
@@ -407,9 +402,7 @@ def review_demonstration(
 ) -> schemas.ReviewedPublic:
     """Accept or reject one crowd demonstration, with the reason (commits)."""
     reason = _check_review(body)
-    demo = db.get(models.CrowdDemonstration, demonstration_id)
-    if demo is None:
-        raise NotFoundError(f"no crowd demonstration {demonstration_id}")
+    demo = get_row(db, models.CrowdDemonstration, demonstration_id, "crowd demonstration")
     before = {"review": demo.review, "reason": demo.review_reason}
     changed = _apply([demo], body.review, reason, admin, utcnow())
     if changed:
@@ -430,9 +423,7 @@ def review_worker(
 ) -> schemas.ReviewedPublic:
     """Accept or reject every crowd demonstration of a worker (commits)."""
     reason = _check_review(body)
-    worker = db.get(models.Worker, worker_id)
-    if worker is None:
-        raise NotFoundError(f"no worker {worker_id}")
+    get_row(db, models.Worker, worker_id, "worker")
     demos = db.scalars(
         select(models.CrowdDemonstration).where(models.CrowdDemonstration.worker_id == worker_id)
     ).all()
@@ -451,9 +442,7 @@ def review_worker(
 def flag_worker(
     *, db: Session, worker_id: int, body: schemas.FlagIn, admin: models.Admin
 ) -> models.Worker:
-    worker = db.get(models.Worker, worker_id)
-    if worker is None:
-        raise NotFoundError(f"no worker {worker_id}")
+    worker = get_row(db, models.Worker, worker_id, "worker")
     before = {"flagged": worker.flagged, "reason": worker.flag_reason}
     worker.flagged = body.flagged
     worker.flag_reason = (" ".join(body.reason.split()) or None) if body.reason else None

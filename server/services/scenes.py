@@ -41,12 +41,12 @@ from server.errors import (
     ConflictError,
     FieldError,
     InvalidInputError,
-    NotFoundError,
     TooLargeError,
 )
 from server.pointcloud import decode_array, downsample_indices, encode_array
 from server.services import audit, jobs
 from server.services.datasets import SCENE_KEY
+from server.services.rows import get_row, next_position
 
 #: Where up roughly is in an uploaded file (see :func:`add_scene`).
 UpHint = Literal["auto", "camera", "z"]
@@ -165,11 +165,11 @@ def add_scene(
         world_from_sensor=(np.eye(4) if plane is None else plane.transform).tolist(),
         plane=_plane_json(plane, len(cloud)),
     )
-    position = db.scalar(select(func.coalesce(func.max(models.Object.position), -1)))
     # The scan is the object's scene in the dataset format (its scene extension): the
     # export writes it whole, with each part's points marked in it.
     info = {SCENE_KEY: scene_entry(object_name)}
-    obj = models.Object(name=object_name, position=(position or 0) + 1, scene=scene, info=info)
+    position = next_position(db, models.Object.position)
+    obj = models.Object(name=object_name, position=position, scene=scene, info=info)
     db.add(obj)
     db.flush()
     audit.record(
@@ -349,10 +349,7 @@ def segment_scene_job(
 
 # -- reading --------------------------------------------------------------------------------------
 def get_scene(*, db: Session, scene_id: int) -> models.Scene:
-    scene = db.get(models.Scene, scene_id)
-    if scene is None:
-        raise NotFoundError(f"no scene {scene_id}")
-    return scene
+    return get_row(db, models.Scene, scene_id, "scene")
 
 
 def scene_detail(

@@ -278,9 +278,7 @@ def test_a_scan_is_uploaded_segmented_and_labelled(
     page.get_by_test_id("new-manual").click()
     page.get_by_test_id("manual-add-step-0").click()
     page.get_by_test_id("manual-0-step-0-part").select_option(label="part_1 (lever)")
-    page.get_by_test_id("manual-0-step-0-text").fill(
-        "Pull the lever down to brew a shot."
-    )
+    page.get_by_test_id("manual-0-step-0-text").fill("Pull the lever down to brew a shot.")
     page.get_by_test_id("manual-add-step-0").click()
     page.get_by_test_id("manual-0-step-1-part").select_option(label="part_2 (button)")
     page.get_by_test_id("manual-0-step-1-text").fill("Press the button to start the pump.")

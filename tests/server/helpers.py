@@ -6,6 +6,7 @@ from typing import Any
 
 import sqlalchemy as sa
 from fastapi.testclient import TestClient
+from sqlalchemy.orm import Session
 
 from server import models
 from server.config import Settings
@@ -87,3 +88,45 @@ def enter(client: TestClient, entry: dict[str, Any]) -> tuple[dict[str, str], di
     data = response.json()
     assert data["mode"] == "session"
     return {"Authorization": f"Bearer {data['token']}"}, data["session"]
+
+
+def submit_session(
+    db: Session,
+    settings: Settings,
+    participant: str,
+    *,
+    study: str = "pilot",
+    keep_seed: frozenset[int] = frozenset(),
+) -> models.WorkSession:
+    """A worker's session through the services, every assignment submitted: the seed as
+    it was at the positions in ``keep_seed``, else :func:`good_waypoints`; each taking
+    30 s + its position."""
+    from server.schemas import DemonstrationStats, WaypointIn
+    from server.services.demonstrations import submit_demonstration
+    from server.services.payloads import GRIPPER_NAMES
+    from server.services.sessions import invite_entry as entry_of
+    from server.services.sessions import start_session
+
+    code = make_invite(settings=settings, study=study)
+    entry = entry_of(settings=settings, invite=code, participant=participant)
+    session = start_session(db=db, settings=settings, entry=entry)
+    for a in session.assignments:
+        rows = a.seed_trajectory if a.position in keep_seed else None
+        waypoints = (
+            [WaypointIn(**w) for w in good_waypoints()]
+            if rows is None
+            else [
+                WaypointIn(gripper=GRIPPER_NAMES[int(r[0])], translation=r[1:4], rotation=r[4:8])
+                for r in rows
+            ]
+        )
+        submit_demonstration(
+            db=db,
+            settings=settings,
+            worker_id=session.worker_id,
+            assignment_id=a.id,
+            idempotency_key=f"{participant}-{a.id:06d}",
+            waypoints=waypoints,
+            stats=DemonstrationStats(duration_s=30.0 + a.position, edit_count=3),
+        )
+    return session

@@ -24,13 +24,11 @@ from server.config import Settings
 from server.db import make_engine
 from server.errors import ConflictError, InvalidInputError
 from server.pointcloud import decode_array
-from server.schemas import DemonstrationStats, WaypointIn
 from server.services import catalog, folds, manuals, parts
 from server.services.datasets import export_dataset
-from server.services.demonstrations import submit_demonstration
-from server.services.sessions import invite_entry, select_steps, start_session, utcnow
+from server.services.sessions import select_steps, utcnow
 from tests.server.conftest import EmptyDatabases
-from tests.server.helpers import good_waypoints
+from tests.server.helpers import submit_session
 from tests.server.scans import segmented_object
 
 
@@ -284,30 +282,6 @@ def test_deleting_a_used_manual_retires_it(db: Session) -> None:
 
 
 # -- folds ----------------------------------------------------------------------------------------
-def _submit(db: Session, settings: Settings, worker: str) -> None:
-    session = start_session(
-        db=db,
-        settings=settings,
-        entry=invite_entry(settings=settings, invite=_invite(settings), participant=worker),
-    )
-    for k, a in enumerate(session.assignments):
-        submit_demonstration(
-            db=db,
-            settings=settings,
-            worker_id=session.worker_id,
-            assignment_id=a.id,
-            idempotency_key=f"{worker}-key-{k:04d}",
-            waypoints=[WaypointIn(**w) for w in good_waypoints()],
-            stats=DemonstrationStats(duration_s=10, edit_count=1),
-        )
-
-
-def _invite(settings: Settings) -> str:
-    from server.security import make_invite
-
-    return make_invite(settings=settings, study="folds")
-
-
 def crossing_seeds(db: Session) -> list[tuple[int, int, Any, Any]]:
     """Stored seeds whose two objects are not in one fold (must always be empty)."""
     bad = []
@@ -329,7 +303,7 @@ def crossing_seeds(db: Session) -> list[tuple[int, int, Any, Any]]:
 
 
 def test_a_fold_change_is_refused_once_seeds_crossed(db: Session, settings: Settings) -> None:
-    _submit(db, settings, "alice")
+    submit_session(db, settings, "alice", study="folds")
     pinned = folds.pinned_objects(db=db)
     assert pinned, "the session was seeded from other objects of each fold"
     obj_id = next(iter(pinned))
@@ -406,7 +380,7 @@ def test_no_stored_seed_ever_crosses_folds(
             for k, op in enumerate(operations):
                 try:
                     if op[0] == "session":
-                        _submit(db, settings, f"w{op[1]}-{k}")
+                        submit_session(db, settings, f"w{op[1]}-{k}", study="folds")
                     elif op[0] == "move":
                         folds.set_fold(db=db, object_id=object_ids[op[1]], fold=op[2], admin=None)
                     else:

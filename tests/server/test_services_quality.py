@@ -15,15 +15,10 @@ from server import models, schemas
 from server.blobstore import BlobStore
 from server.config import Settings
 from server.errors import InvalidInputError, NotFoundError
-from server.schemas import DemonstrationStats, WaypointIn
-from server.security import make_invite
 from server.services import quality
 from server.services.datasets import export_dataset
-from server.services.demonstrations import submit_demonstration
-from server.services.payloads import GRIPPER_NAMES
-from server.services.sessions import invite_entry, start_session
 from server.services.trajectories import trajectory_from_rows
-from tests.server.helpers import good_waypoints
+from tests.server.helpers import submit_session
 
 
 def _owner(db: Session) -> models.Admin:
@@ -101,41 +96,6 @@ def test_a_rejected_demonstration_leaves_the_consensus_but_keeps_its_distance(db
     assert demo.reviewed_by == owner.id and demo.reviewed_at is not None
 
 
-def _session_submitting(
-    db: Session, settings: Settings, participant: str, *, keep_seed: set[int]
-) -> models.WorkSession:
-    """A worker's session, submitting the seed unchanged at ``keep_seed`` positions."""
-    code = make_invite(settings=settings, study="quality")
-    session = start_session(
-        db=db,
-        settings=settings,
-        entry=invite_entry(settings=settings, invite=code, participant=participant),
-    )
-    for assignment in session.assignments:
-        if assignment.position in keep_seed:
-            rows = assignment.seed_trajectory
-            waypoints = [
-                WaypointIn(
-                    gripper=GRIPPER_NAMES[int(r[0])],
-                    translation=r[1:4],
-                    rotation=r[4:8],
-                )
-                for r in rows
-            ]
-        else:
-            waypoints = [WaypointIn(**w) for w in good_waypoints()]
-        submit_demonstration(
-            db=db,
-            settings=settings,
-            worker_id=session.worker_id,
-            assignment_id=assignment.id,
-            idempotency_key=f"{participant}-{assignment.id:06d}",
-            waypoints=waypoints,
-            stats=DemonstrationStats(duration_s=30.0 + assignment.position, edit_count=3),
-        )
-    return session
-
-
 def test_the_cache_recomputes_exactly_the_tasks_that_changed(
     db: Session, settings: Settings
 ) -> None:
@@ -145,7 +105,7 @@ def test_the_cache_recomputes_exactly_the_tasks_that_changed(
     quality.workers_quality(db=db, cache=cache)
     quality.tasks_quality(db=db, cache=cache)
     assert cache.computed == n  # nothing changed: nothing computed
-    session = _session_submitting(db, settings, "cache-worker", keep_seed=set())
+    session = submit_session(db, settings, "cache-worker", study="quality")
     tasks = {a.step_id for a in session.assignments if a.kind == "task"}
     quality.tasks_quality(db=db, cache=cache)
     assert cache.computed == n + len(tasks)  # the tutorial is practice: not a change
@@ -168,7 +128,9 @@ def test_the_cache_recomputes_exactly_the_tasks_that_changed(
 
 
 def test_a_workers_row(db: Session, settings: Settings) -> None:
-    session = _session_submitting(db, settings, "half-lazy", keep_seed={1, 2})
+    session = submit_session(
+        db, settings, "half-lazy", study="quality", keep_seed=frozenset({1, 2})
+    )
     cache = quality.QualityCache()
     row = next(w for w in quality.workers_quality(db=db, cache=cache) if w.id == session.worker_id)
     tasks = [a for a in session.assignments if a.kind == "task"]
