@@ -3,7 +3,10 @@
  * allows (``GET /admin/me``), and one page per hash route. Pages share the API client, the
  * toast and the error banner; a page is disposed (its 3D view too) when another opens.
  */
+import type * as THREE from "three";
 import { AdminClient, type AdminPublic } from "../api/admin";
+import { ProgramKeeper } from "../view/programKeeper";
+import { Viewer, createRenderer } from "../view/viewer";
 import { navFor, mayOpen } from "../model/roles";
 import { ErrorBanner, Toast } from "../ui/banners";
 import { h, icon } from "../ui/dom";
@@ -33,6 +36,8 @@ export class AdminApp {
   private readonly nav = h("nav", { class: "admin-nav", "aria-label": "Dashboard" });
   private readonly user = h("div", { class: "admin-user" });
   private afterLogin: Route | null = null;
+  private renderer: THREE.WebGLRenderer | null = null;
+  private keeper: ProgramKeeper | null = null;
 
   constructor(private readonly root: HTMLElement) {
     this.api = new AdminClient({
@@ -118,6 +123,13 @@ export class AdminApp {
       toast: this.toast,
       navigate: (r) => this.go(r),
       fail: (error, retry) => this.error.show(describe(error), retry),
+      viewer: (container) => {
+        this.renderer ??= createRenderer();
+        const renderer = this.renderer;
+        const keeper = (this.keeper ??= new ProgramKeeper(renderer));
+        const viewer = new Viewer(container, { renderer });
+        return { viewer, shown: () => keeper.keep(viewer.camera, viewer.scene, viewer.scene, viewer.staticLayer.scene) };
+      },
     };
     const pages: Record<Exclude<Route["page"], "login">, () => Page> = {
       objects: () => objectsPage(ctx),

@@ -8,7 +8,7 @@ import * as THREE from "three";
 import type { SceneLabels } from "../api/admin";
 import { FrameAxes, type PartFrame } from "../view/frames";
 import { LabelCloud, type LabelStyle } from "../view/labelCloud";
-import { Viewer, type ScreenPoint } from "../view/viewer";
+import type { ScreenPoint, Viewer } from "../view/viewer";
 import type { SupervoxelInfo } from "./hooks";
 
 const CLICK_PX = 5;
@@ -22,7 +22,6 @@ export interface StageEvents {
 }
 
 export class LabelStage {
-  readonly viewer: Viewer;
   cloud: LabelCloud | null = null;
   floorMode = false;
   private labels: Int32Array | null = null;
@@ -33,10 +32,9 @@ export class LabelStage {
   private readonly cleanups: (() => void)[] = [];
 
   constructor(
-    container: HTMLElement,
+    readonly viewer: Viewer,
     private readonly events: StageEvents,
   ) {
-    this.viewer = new Viewer(container);
     this.bindPointer();
     this.bindKeys();
   }

@@ -1,5 +1,6 @@
 /** What every dashboard page gets, and what it gives back. */
 import type { AdminClient, AdminPublic } from "../api/admin";
+import type { Viewer } from "../view/viewer";
 import type { Toast } from "../ui/banners";
 import type { Route } from "./router";
 
@@ -10,6 +11,9 @@ export interface PageContext {
   navigate(route: Route): void;
   /** Show an error (a failed call) in the banner; with ``retry``, a button that runs it. */
   fail(error: unknown, retry?: () => void): void;
+  /** A 3D viewer in ``container`` on the dashboard's one renderer (its compiled shaders
+   * stay from page to page); call ``shown`` after the page's first frame. */
+  viewer(container: HTMLElement): { viewer: Viewer; shown: () => void };
 }
 
 export interface Page {

@@ -10,6 +10,22 @@ export interface ScreenPoint {
   y: number;
 }
 
+/** The renderer every viewer uses (one may be shared by several viewers, one at a time). */
+export function createRenderer(): THREE.WebGLRenderer {
+  const renderer = new THREE.WebGLRenderer({ antialias: true, powerPreference: "high-performance" });
+  renderer.setPixelRatio(Math.min(window.devicePixelRatio, 2));
+  renderer.setClearColor(BACKGROUND);
+  renderer.domElement.setAttribute("aria-label", "3D view of the appliance and the gripper");
+  renderer.domElement.tabIndex = 0;
+  return renderer;
+}
+
+export interface ViewerOptions {
+  /** Draw with this renderer (its WebGL context, with the shader programs it compiled)
+   * instead of a new one; the viewer then leaves it undisposed. */
+  renderer?: THREE.WebGLRenderer;
+}
+
 export class Viewer {
   readonly renderer: THREE.WebGLRenderer;
   readonly scene = new THREE.Scene();
@@ -29,13 +45,15 @@ export class Viewer {
   private readonly afterRender: Array<() => void> = [];
   private home = { target: new THREE.Vector3(), position: new THREE.Vector3(0, -1, 0.5) };
   private readonly resizeObserver: ResizeObserver;
+  private readonly ownsRenderer: boolean;
+  private disposed = false;
 
-  constructor(readonly container: HTMLElement) {
-    this.renderer = new THREE.WebGLRenderer({ antialias: true, powerPreference: "high-performance" });
-    this.renderer.setPixelRatio(Math.min(window.devicePixelRatio, 2));
-    this.renderer.setClearColor(BACKGROUND);
-    this.renderer.domElement.setAttribute("aria-label", "3D view of the appliance and the gripper");
-    this.renderer.domElement.tabIndex = 0;
+  constructor(
+    readonly container: HTMLElement,
+    options: ViewerOptions = {},
+  ) {
+    this.ownsRenderer = options.renderer === undefined;
+    this.renderer = options.renderer ?? createRenderer();
     container.appendChild(this.renderer.domElement);
 
     this.camera.up.set(0, 0, 1); // the world frame is z up
@@ -116,12 +134,13 @@ export class Viewer {
   }
 
   dispose(): void {
+    this.disposed = true;
     this.resizeObserver.disconnect();
     this.animators.clear();
     this.orbit.dispose();
     this.detail.dispose();
     this.staticLayer.dispose();
-    this.renderer.dispose();
+    if (this.ownsRenderer) this.renderer.dispose();
     this.renderer.domElement.remove();
   }
 
@@ -139,6 +158,7 @@ export class Viewer {
   private frame(now: number): void {
     const started = performance.now();
     this.frameRequested = false;
+    if (this.disposed) return; // a frame asked for before the viewer went (a shared renderer draws on)
     for (const step of [...this.animators]) {
       if (!step(now)) this.animators.delete(step);
     }

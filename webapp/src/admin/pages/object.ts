@@ -41,7 +41,8 @@ export function objectPage(ctx: PageContext, objectId: number): Page {
   const loading = h("div", { class: "loading", role: "status" }, h("div", { class: "spinner", "aria-hidden": "true" }), h("span", {}, "Loading the scene…"));
   const el = h("div", { class: "page-3d", "data-testid": "page-object" }, side, h("div", { class: "stage" }, viewerBox, hint, loading));
 
-  const stage = new LabelStage(viewerBox, {
+  const view = ctx.viewer(viewerBox);
+  const stage = new LabelStage(view.viewer, {
     pick: (ids, remove) => {
       if (remove) selection.remove(...ids);
       else selection.add(...ids);
@@ -393,6 +394,7 @@ export function objectPage(ctx: PageContext, objectId: number): Page {
     watchSegmentation();
     loading.hidden = true;
     await firstFrame();
+    view.shown();
   })();
 
   return {

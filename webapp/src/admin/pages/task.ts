@@ -13,7 +13,6 @@ import { parseJoint } from "../../view/jointDrive";
 import { distanceColour } from "../../view/palette";
 import { TaskScene } from "../../view/taskScene";
 import { TrajectoryOverlay } from "../../view/trajectoryOverlay";
-import { Viewer } from "../../view/viewer";
 import { adminHooks } from "../hooks";
 import { describe, type Page, type PageContext } from "../page";
 import { SortableTable, badge, formatNumber } from "../widgets";
@@ -49,7 +48,8 @@ export function taskPage(ctx: PageContext, stepId: number): Page {
   );
   const loading = h("div", { class: "loading", role: "status" }, h("div", { class: "spinner", "aria-hidden": "true" }), h("span", {}, "Loading the demonstrations…"));
   const el = h("div", { class: "page-3d", "data-testid": "page-task" }, side, h("div", { class: "stage" }, viewerBox, h("div", { class: "view-tools" }, play), legend, loading));
-  const viewer = new Viewer(viewerBox);
+  const view = ctx.viewer(viewerBox);
+  const viewer = view.viewer;
   adminHooks.framesRendered = () => viewer.framesRendered;
 
   const table = new SortableTable<DemonstrationQuality>(
@@ -187,6 +187,7 @@ export function taskPage(ctx: PageContext, stepId: number): Page {
       });
       viewer.requestRender();
     });
+    view.shown();
   })();
 
   return {
