@@ -239,6 +239,7 @@ def cmd_serve(settings: Settings, *, host: str, port: int, demo: bool) -> None:
     base = f"http://{host}:{port}"
     print(f"Robobarista at {base}/?invite={invite}")
     print(f"  the worker's entry link above (a plain invite; study 'demo'); API docs {base}/docs")
+    print(f"Admin dashboard at {base}/admin/ (sign in as {admin_name!r})")
     if first.new_password is not None:
         print(f"  admin {admin_name!r} created with the password {first.new_password}")
         print(

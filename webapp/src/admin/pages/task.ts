@@ -35,7 +35,7 @@ export function taskPage(ctx: PageContext, stepId: number): Page {
   let started = 0;
   let disposed = false;
 
-  const side = h("aside", { class: "side wide", "aria-label": "Demonstrations" });
+  const side = h("aside", { class: "side wide wider", "aria-label": "Demonstrations" });
   const viewerBox = h("div", { class: "viewer", "data-testid": "viewer" });
   const play = h("button", { type: "button", class: "tool tool-text", "data-testid": "play", "aria-pressed": "false" }, "▶ Play");
   const legend = h(
@@ -72,7 +72,7 @@ export function taskPage(ctx: PageContext, stepId: number): Page {
       d.review === "rejected"
         ? h("button", { type: "button", class: "secondary small-button", "data-testid": `accept-${d.id}`, onclick: () => void review(d, "accepted", null) }, "Accept")
         : h("button", { type: "button", class: "secondary danger small-button", "data-testid": `reject-${d.id}`, onclick: () => void review(d, "rejected", reason.value) }, "Reject");
-    return h("span", { class: "review-cell", title: d.review_reason ?? "" }, state, d.review === "accepted" ? reason : null, button);
+    return h("span", { class: "review-cell", title: d.review_reason ?? "" }, d.review === "accepted" ? reason : state, button);
   };
 
   const review = async (d: DemonstrationQuality, verdict: "accepted" | "rejected", reason: string | null): Promise<void> => {
