@@ -8,7 +8,10 @@
     admin set-password NAME [--password-stdin]
                                 change an admin's password
     admin list                  the admin accounts, one JSON object a line
-    invite STUDY                print the code of a plain invite link for STUDY
+    invite STUDY [--participant P] [--expires-in-days N]
+                                print the code of an invite link for STUDY (personal
+                                with --participant); it expires
+    prolific-code STUDY_ID      the completion code to enter in a Prolific study
     openapi [OUT]               write the OpenAPI schema as JSON (stdout by default)
     serve [--demo]              upgrade, create the first admin, (import the demo data,)
                                 print the URL and run uvicorn
@@ -163,9 +166,11 @@ def cmd_serve(settings: Settings, *, host: str, port: int, demo: bool) -> None:
     import uvicorn
 
     from server.main import create_app
-    from server.security import make_invite
     from server.services.admins import ensure_first_admin
+    from server.services.invites import issue_invite
 
+    key_is_new = settings.secret_key is None and not settings.secret_key_path.exists()
+    settings.signing_key()  # made now if missing, so that a bad key file stops the start
     _alembic_upgrade(settings)
     engine, scope = _session(settings)
     try:
@@ -176,17 +181,27 @@ def cmd_serve(settings: Settings, *, host: str, port: int, demo: bool) -> None:
         engine.dispose()
     if demo:
         _import_demo_if_empty(settings)
-    invite = make_invite(settings=settings, study="demo")
+    invite = issue_invite(settings=settings, study="demo")
     base = f"http://{host}:{port}"
-    print(f"Robobarista at {base}/?invite={invite}")
-    print(f"  the worker's entry link above (a plain invite; study 'demo'); API docs {base}/docs")
+    print(f"Robobarista at {base}{invite.link}")
+    docs = f"API docs {base}/docs" if settings.docs_served else "API docs off (production)"
+    print(
+        f"  the worker's entry link above (a plain invite; study 'demo'; expires "
+        f"{invite.expires_at:%Y-%m-%d}); {docs}"
+    )
+    if key_is_new:
+        print(f"  a new secret key signs tokens: kept in {settings.secret_key_path} (mode 0600)")
+    change = f"change it with: robobarista admin set-password {admin_name}"
     if first.new_password is not None:
         print(f"  admin {admin_name!r} created with the password {first.new_password}")
-        print(
-            f"  (shown only this once; change it with: robobarista admin set-password {admin_name})"
-        )
+        print(f"  (shown only this once; {change})")
     elif first.created:
-        print(f"  admin {admin_name!r} created with ROBOBARISTA_FIRST_ADMIN_PASSWORD")
+        print(f"  admin {admin_name!r} created with ROBOBARISTA_FIRST_ADMIN_PASSWORD ({change})")
+    elif settings.first_admin_password is not None:
+        print(
+            f"  admin {admin_name!r} exists: ROBOBARISTA_FIRST_ADMIN_PASSWORD applies only when "
+            f"the account is created and was not used; {change}"
+        )
     if not (settings.webapp_dir / "index.html").is_file():
         print(f"  the editor is not built ({settings.webapp_dir}): run ./scripts/start")
     app = create_app(settings)
@@ -194,7 +209,10 @@ def cmd_serve(settings: Settings, *, host: str, port: int, demo: bool) -> None:
     # the collector's way, so that full collections stay short under load.
     gc.collect()
     gc.freeze()
-    uvicorn.run(app, host=host, port=port, log_level="info")
+    # Proxy headers are the app's to judge (server.proxy: only the configured header,
+    # only from the trusted proxies); uvicorn's would believe X-Forwarded-For from any
+    # local client.
+    uvicorn.run(app, host=host, port=port, log_level="info", proxy_headers=False)
 
 
 def _handle(args: argparse.Namespace) -> int:
@@ -210,9 +228,21 @@ def _handle(args: argparse.Namespace) -> int:
         elif args.command == "admin":
             cmd_admin(settings, args)
         elif args.command == "invite":
-            from server.security import make_invite
+            from server.services.invites import issue_invite
 
-            print(make_invite(settings=settings, study=args.study))
+            issued = issue_invite(
+                settings=settings,
+                study=args.study,
+                participant=args.participant,
+                expires_in_days=args.expires_in_days,
+            )
+            kind = f"personal, for {issued.participant}" if issued.participant else "plain"
+            print(issued.code)
+            print(f"{kind}; expires {issued.expires_at:%Y-%m-%d %H:%M} UTC", file=sys.stderr)
+        elif args.command == "prolific-code":
+            from server.security import prolific_completion_code
+
+            print(prolific_completion_code(settings=settings, study=args.study_id))
         elif args.command == "openapi":
             cmd_openapi(args.out)
         elif args.command == "serve":
@@ -255,9 +285,18 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
             "--password-stdin", action="store_true", help="read the password from stdin"
         )
     admin_sub.add_parser("list", help="the admin accounts")
-    invite = sub.add_parser("invite", help="print the code of a plain invite link")
+    invite = sub.add_parser("invite", help="print the code of an invite link (it expires)")
     invite.add_argument("study")
+    invite.add_argument("--participant", help="a personal invite: the code names this participant")
+    invite.add_argument(
+        "--expires-in-days", type=float, help="default: ROBOBARISTA_INVITE_EXPIRY_DAYS (30)"
+    )
     invite.set_defaults(handler=_handle)
+    prolific = sub.add_parser(
+        "prolific-code", help="the completion code to enter in a Prolific study"
+    )
+    prolific.add_argument("study_id")
+    prolific.set_defaults(handler=_handle)
     openapi = sub.add_parser("openapi", help="write the OpenAPI schema as JSON")
     openapi.add_argument("out", type=Path, nargs="?", help="file to write (default: stdout)")
     openapi.set_defaults(handler=_handle)

@@ -1,19 +1,116 @@
 """The one configuration object of the server, read from ``ROBOBARISTA_*`` variables.
 
 Nothing else in the server reads ``os.environ``. Alembic's ``env.py`` uses it too.
+
+The secret key signs every token (worker, admin, invite, CSRF). Without
+``ROBOBARISTA_SECRET_KEY`` the first start generates a random key and keeps it in
+``data_dir/secret_key`` (mode 0600), in every environment; ``Settings.signing_key()``
+gives the one in force. No key ships in the code: the old placeholder is refused.
 """
 
 from __future__ import annotations
 
+import ipaddress
+import math
+import os
+import secrets
+import stat
+from collections import Counter
 from functools import lru_cache
 from pathlib import Path
 from typing import Literal
 
-from pydantic import Field, SecretStr, model_validator
+from limits import parse_many
+from pydantic import Field, SecretStr, field_validator, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
-#: Secrets that ship in the code; refused unless ``environment == "development"``.
-DEFAULT_SECRET = "changethis"
+#: The placeholder secret of old versions and of many templates; refused everywhere.
+PLACEHOLDER_SECRET = "changethis"
+#: Where the generated secret key is kept, inside ``data_dir``.
+SECRET_KEY_FILE = "secret_key"
+#: The shortest secret key production accepts, in bytes (256 bits of a random key).
+MIN_SECRET_BYTES = 32
+#: Below this estimated entropy (bits) a secret key is refused in production.
+MIN_SECRET_ENTROPY_BITS = 100
+#: The shortest password an admin account may have (in every environment).
+MIN_PASSWORD_LENGTH = 12
+#: The MTurk worker sites that frame the editor (ExternalQuestion), by default.
+MTURK_WORKER_SITES = (
+    "https://worker.mturk.com",
+    "https://workersandbox.mturk.com",
+    "https://www.mturk.com",
+)
+
+
+def estimated_entropy_bits(secret: str) -> float:
+    """Shannon entropy of the secret's characters times its length: a cheap upper
+    estimate that exposes repeated characters and tiny alphabets ("aaaa...", "abab...")."""
+    if not secret:
+        return 0.0
+    counts = Counter(secret)
+    per_char = -sum(n / len(secret) * math.log2(n / len(secret)) for n in counts.values())
+    return per_char * len(secret)
+
+
+def _is_periodic(secret: str) -> bool:
+    """Whether the secret repeats a shorter unit ("0123abcd0123abcd...")."""
+    n = len(secret)
+    return any(n % p == 0 and secret == secret[:p] * (n // p) for p in range(1, n // 2 + 1))
+
+
+def secret_problem(secret: str) -> str | None:
+    """Why ``secret`` is too weak to sign tokens in production, or None."""
+    size = len(secret.encode())
+    if size < MIN_SECRET_BYTES:
+        return f"is {size} bytes long; at least {MIN_SECRET_BYTES} are needed"
+    bits = estimated_entropy_bits(secret)
+    if bits < MIN_SECRET_ENTROPY_BITS or _is_periodic(secret):
+        return (
+            f"has low entropy (about {bits:.0f} bits, repeated characters or patterns); "
+            f"use a random value"
+        )
+    return None
+
+
+def is_placeholder(secret: str) -> bool:
+    return secret.strip().lower() == PLACEHOLDER_SECRET
+
+
+def generate_secret() -> str:
+    """A fresh random secret key (256 bits, URL-safe text)."""
+    return secrets.token_urlsafe(MIN_SECRET_BYTES)
+
+
+@lru_cache(maxsize=64)
+def stored_secret(path: Path) -> str:
+    """The secret key kept in ``path``, created (mode 0600, atomically) if missing.
+
+    Created by linking a complete temporary file into place, so that two processes
+    starting at once agree on one key and none reads a half-written file.
+    """
+    if not path.exists():
+        path.parent.mkdir(parents=True, exist_ok=True)
+        temporary = path.with_name(f".{path.name}.{secrets.token_hex(8)}")
+        descriptor = os.open(temporary, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+        with os.fdopen(descriptor, "w") as handle:
+            handle.write(generate_secret() + "\n")
+        try:
+            os.link(temporary, path)
+        except FileExistsError:
+            pass  # another process made it first: use theirs
+        finally:
+            temporary.unlink()
+    mode = stat.S_IMODE(path.stat().st_mode)
+    if mode & 0o077:
+        raise ValueError(
+            f"the secret key file {path} is readable by others (mode {mode:o}); "
+            f"run: chmod 600 {path}"
+        )
+    secret = path.read_text().strip()
+    problem = secret_problem(secret) or ("is the placeholder" if is_placeholder(secret) else None)
+    if problem is not None:
+        raise ValueError(f"the secret key in {path} {problem}; delete the file to make a new one")
+    return secret
 
 
 class Settings(BaseSettings):
@@ -36,7 +133,10 @@ class Settings(BaseSettings):
     #: one GIL, and more threads in it only add switching (benchmarks/api_load.py:
     #: ~110 requests/s at 32, ~125 at 3-8 on the 2-core machine).
     max_concurrent_requests: int = Field(default=8, ge=1, le=39)
-    secret_key: SecretStr = SecretStr(DEFAULT_SECRET)
+    #: Signs every token. None: generated at the first start and kept in
+    #: ``data_dir/secret_key`` (see :meth:`signing_key`). Several hosts serving one
+    #: database must share it (set it, or share the data folder).
+    secret_key: SecretStr | None = None
     first_admin_username: str = "admin"
     #: The first admin's password, used only when that account is created; without it
     #: the password is random and printed once by ``serve``.
@@ -46,15 +146,46 @@ class Settings(BaseSettings):
         default=Path(__file__).resolve().parents[1] / "webapp" / "dist",
         description="the built editor (npm run build), served at /",
     )
+    #: Swagger UI at /docs (served from the app's own files). None: on, except in
+    #: production.
+    docs_enabled: bool | None = None
+
+    # -- behind a proxy ------------------------------------------------------------------
+    #: The header in which the trusted proxy names the client's address (e.g.
+    #: "X-Forwarded-For", "X-Real-IP"). None: the address of the TCP peer is the
+    #: client's. Read only from the peers in ``trusted_proxies``; the rightmost
+    #: address that is not a trusted proxy wins (the ones before it are the client's
+    #: own claims). With it, ``X-Forwarded-Proto: https`` from a trusted proxy counts
+    #: as TLS (HSTS, see ``hsts_max_age_s``).
+    forwarded_header: str | None = Field(default=None, pattern=r"^[A-Za-z0-9\-]{1,100}$")
+    #: Addresses or networks (CIDR) of the proxies whose ``forwarded_header`` is believed.
+    trusted_proxies: list[str] = Field(default_factory=lambda: ["127.0.0.1", "::1"])
+
+    # -- browser security ----------------------------------------------------------------
+    #: Sites that may frame the editor besides itself (CSP frame-ancestors): the
+    #: marketplaces' worker sites (an MTurk ExternalQuestion is an iframe).
+    frame_ancestors: list[str] = Field(default_factory=lambda: list(MTURK_WORKER_SITES))
+    #: Strict-Transport-Security max-age on responses to requests that came over TLS
+    #: (directly, or per the trusted proxy); 0: never sent.
+    hsts_max_age_s: int = Field(default=365 * 24 * 3600, ge=0)
 
     # -- tokens ------------------------------------------------------------------------
     worker_token_max_age_s: int = Field(default=7 * 24 * 3600, ge=60)
     admin_token_max_age_s: int = Field(default=12 * 3600, ge=60)
+    #: Invite links (plain and personal) expire this many days after they are made,
+    #: unless the command or the admin route says otherwise.
+    invite_expiry_days: int = Field(default=30, ge=1, le=3650)
 
     # -- sessions ------------------------------------------------------------------------
     assignments_per_session: int = Field(default=10, ge=1, le=100)
     target_demonstrations_per_task: int = Field(default=10, ge=1)
-    assignment_ttl_s: int = Field(default=2 * 3600, ge=60)
+    #: An open assignment reserves its task this long after the editor's last sign of
+    #: activity (loading it, its heartbeat); then the reservation lapses. The worker can
+    #: still submit it later; the target counts stored demonstrations.
+    assignment_lease_s: int = Field(default=15 * 60, ge=60, le=24 * 3600)
+    #: New sessions one client address may open per hour (resuming does not count);
+    #: 0: no limit.
+    new_sessions_per_address_per_hour: int = Field(default=60, ge=0)
 
     # -- payloads --------------------------------------------------------------------------
     #: Point budget of the scene PLY at each level of detail, coarse to fine.
@@ -67,15 +198,57 @@ class Settings(BaseSettings):
     workspace_half_extent_m: float = Field(default=1.5, gt=0)
     max_duration_s: float = Field(default=4 * 3600, gt=0)
     max_request_bytes: int = Field(default=1_000_000, ge=1_000)
-    #: Requests per minute per caller (bearer token, else client address); 0: no limit.
+
+    # -- rate limits ---------------------------------------------------------------------------
+    #: Requests per minute per client address (see ``forwarded_header``); 0: no limit.
     rate_limit_per_minute: int = Field(default=1_200, ge=0)
+    #: Admin logins: attempts per client address, and failed attempts per account name
+    #: (existing or not): the windows grow, so does the wait (``limits`` notation).
+    login_limits_per_address: str = "20/minute;200/hour"
+    login_limits_per_account: str = "5/minute;20/hour;50/day"
+    #: Where the counters live: "memory" (this process only), "database" (a table of
+    #: the database: every process of a deployment shares it), a Redis URL
+    #: ("redis://host:6379", needs the ``redis`` package), or "auto": memory on
+    #: SQLite (one process), the database otherwise.
+    rate_limit_storage: str = "auto"
 
     # -- marketplaces ------------------------------------------------------------------------
     mturk_submit_hosts: list[str] = Field(
         default_factory=lambda: ["https://www.mturk.com", "https://workersandbox.mturk.com"]
     )
     prolific_completion_url: str = "https://app.prolific.com/submissions/complete"
-    prolific_completion_code: str = "ROBOBARISTA"
+    #: One completion code for every Prolific study; None: each study's own code,
+    #: derived from the secret key (``robobarista prolific-code STUDY_ID`` prints it).
+    prolific_completion_code: SecretStr | None = None
+
+    @field_validator("login_limits_per_address", "login_limits_per_account")
+    @classmethod
+    def _parse_limits(cls, value: str) -> str:
+        try:
+            parse_many(value)
+        except ValueError as error:
+            raise ValueError(f"{value!r} is not a rate limit such as '5/minute;20/hour'") from error
+        return value
+
+    @field_validator("trusted_proxies")
+    @classmethod
+    def _networks(cls, values: list[str]) -> list[str]:
+        for value in values:
+            try:
+                ipaddress.ip_network(value, strict=False)
+            except ValueError:
+                raise ValueError(f"{value!r} is not an IP address or network (CIDR)") from None
+        return values
+
+    @field_validator("rate_limit_storage")
+    @classmethod
+    def _storage(cls, value: str) -> str:
+        if value not in ("auto", "memory", "database") and "://" not in value:
+            raise ValueError(
+                f"{value!r}: rate_limit_storage is 'auto', 'memory', 'database' or a URL "
+                "such as redis://host:6379"
+            )
+        return value
 
     @model_validator(mode="after")
     def _concurrency_below_connections(self) -> Settings:
@@ -89,18 +262,50 @@ class Settings(BaseSettings):
         return self
 
     @model_validator(mode="after")
-    def _refuse_default_secrets(self) -> Settings:
-        if self.environment == "development":
-            return self
-        if self.secret_key.get_secret_value() == DEFAULT_SECRET:
-            raise ValueError(
-                f"secret_key is the default {DEFAULT_SECRET!r}; set ROBOBARISTA_SECRET_KEY "
-                f"to a secret value (allowed only when environment is 'development', "
-                f"not {self.environment!r})"
-            )
-        if len(self.secret_key.get_secret_value()) < 16:
-            raise ValueError("ROBOBARISTA_SECRET_KEY must be at least 16 characters")
+    def _refuse_weak_secrets(self) -> Settings:
+        if self.secret_key is not None:
+            key = self.secret_key.get_secret_value()
+            if is_placeholder(key):
+                raise ValueError(
+                    f"ROBOBARISTA_SECRET_KEY is the placeholder {PLACEHOLDER_SECRET!r}, which "
+                    "anyone can sign tokens with; unset it (a random key is then generated "
+                    "and kept in the data folder) or set a random value"
+                )
+            problem = secret_problem(key)
+            if problem is not None and self.environment == "production":
+                raise ValueError(
+                    f"ROBOBARISTA_SECRET_KEY {problem} (production); e.g. python -c "
+                    "'import secrets; print(secrets.token_urlsafe(32))'"
+                )
+        if self.first_admin_password is not None:
+            password = self.first_admin_password.get_secret_value()
+            if is_placeholder(password) or len(password) < MIN_PASSWORD_LENGTH:
+                raise ValueError(
+                    f"ROBOBARISTA_FIRST_ADMIN_PASSWORD must be at least {MIN_PASSWORD_LENGTH} "
+                    "characters and not the placeholder (unset it: a random password is "
+                    "then printed once)"
+                )
+        code = self.prolific_completion_code
+        if code is not None and len(code.get_secret_value().strip()) < 6:
+            raise ValueError("ROBOBARISTA_PROLIFIC_COMPLETION_CODE must be at least 6 characters")
         return self
+
+    def signing_key(self) -> str:
+        """The secret key that signs tokens: the one set, else the one kept in the data
+        folder (generated at the first call)."""
+        if self.secret_key is not None:
+            return self.secret_key.get_secret_value()
+        return stored_secret(self.secret_key_path.resolve())
+
+    @property
+    def secret_key_path(self) -> Path:
+        return self.data_dir / SECRET_KEY_FILE
+
+    @property
+    def docs_served(self) -> bool:
+        return (
+            self.docs_enabled if self.docs_enabled is not None else self.environment != "production"
+        )
 
     @property
     def sqlalchemy_url(self) -> str:

@@ -7,6 +7,7 @@ stay short and no domain error becomes a 500::
     ├── NotFoundError         404  no such scene, assignment, session...
     ├── ForbiddenError        403  the caller may not touch this resource
     ├── ConflictError         409  the resource is not in a state that allows this
+    ├── RateLimitedError      429  too many requests of one kind; ``retry_after_s``
     ├── InvalidInputError      422  the body is well-formed JSON but its values are wrong;
     │                              ``errors`` name the field (e.g. waypoint 3, rotation)
     └── ImportRejectedError        400  a dataset cannot be imported (names the object/file)
@@ -35,6 +36,14 @@ class ForbiddenError(ServiceError):
 
 class ConflictError(ServiceError):
     status_code = 409
+
+
+class RateLimitedError(ServiceError):
+    status_code = 429
+
+    def __init__(self, message: str, retry_after_s: int) -> None:
+        super().__init__(message)
+        self.retry_after_s = max(1, retry_after_s)
 
 
 class ImportRejectedError(ServiceError):

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import asyncio
-import time
-from collections import defaultdict, deque
 from pathlib import Path
 
 from fastapi import FastAPI, Request
@@ -17,17 +15,26 @@ from fastapi.staticfiles import StaticFiles
 from sqlalchemy.exc import DataError
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
+from server.api.docs import mount_docs
 from server.api.main import api_router
+from server.api.security_headers import SecurityHeaders
 from server.blobstore import BlobNotFoundError, BlobStore
 from server.config import Settings, get_settings
 from server.db import make_engine, make_session_factory
-from server.errors import InvalidInputError, ServiceError
+from server.errors import InvalidInputError, RateLimitedError, ServiceError
+from server.proxy import TrustedProxy
+from server.ratelimit import Limiter, RequestRateLimit, make_storage
 
 API_PREFIX = "/api/v1"
 
 
 class BodyLimit:
-    """Refuse request bodies over ``limit`` bytes with 413, before they are read whole."""
+    """Refuse request bodies over ``limit`` bytes with 413, before they are read whole.
+
+    A declared Content-Length over the limit is refused at once; a body without one
+    (chunked) is read up to the limit here, then handed on, so that reading more than
+    the limit is a 413 and never a parse error inside the app.
+    """
 
     def __init__(self, app: ASGIApp, limit: int) -> None:
         self.app = app
@@ -38,23 +45,36 @@ class BodyLimit:
             await self.app(scope, receive, send)
             return
         declared = dict(scope.get("headers", [])).get(b"content-length")
-        if declared is not None and (not declared.isdigit() or int(declared) > self.limit):
-            await _too_large(self.limit)(scope, receive, send)
+        if declared is not None:
+            if not declared.isdigit() or int(declared) > self.limit:
+                await _too_large(self.limit)(scope, receive, send)
+                return
+            await self.app(scope, receive, send)  # the server holds the body to its length
             return
-        seen = 0
-
-        async def limited() -> Message:
-            nonlocal seen
+        chunks: list[bytes] = []
+        size = 0
+        while True:
             message = await receive()
-            seen += len(message.get("body", b""))
-            if seen > self.limit:
-                raise _BodyTooLargeError
-            return message
+            if message["type"] != "http.request":  # the client went away
+                return
+            chunk = message.get("body", b"")
+            size += len(chunk)
+            if size > self.limit:
+                await _too_large(self.limit)(scope, receive, send)
+                return
+            chunks.append(chunk)
+            if not message.get("more_body", False):
+                break
+        whole: Message | None = {"type": "http.request", "body": b"".join(chunks)}
 
-        try:
-            await self.app(scope, limited, send)
-        except _BodyTooLargeError:
-            await _too_large(self.limit)(scope, receive, send)
+        async def replay() -> Message:
+            nonlocal whole
+            if whole is not None:
+                message, whole = whole, None
+                return message
+            return await receive()
+
+        await self.app(scope, replay, send)
 
 
 class ConcurrencyLimit:
@@ -80,50 +100,6 @@ class ConcurrencyLimit:
             await self.app(scope, receive, send)
 
 
-class RateLimit:
-    """At most ``per_minute`` requests per caller in any sliding minute, else 429.
-
-    The caller is the bearer token when there is one (workers behind one address
-    stay apart), else the client address. In-process: one limiter per app process.
-    """
-
-    def __init__(self, app: ASGIApp, per_minute: int) -> None:
-        self.app = app
-        self.per_minute = per_minute
-        self.window = 60.0
-        self.calls: dict[bytes, deque[float]] = defaultdict(deque)
-
-    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
-        if scope["type"] != "http" or self.per_minute == 0:
-            await self.app(scope, receive, send)
-            return
-        headers = dict(scope.get("headers", []))
-        client = scope.get("client") or ("?", 0)
-        key = headers.get(b"authorization") or str(client[0]).encode()
-        now = time.monotonic()
-        calls = self.calls[key]
-        while calls and calls[0] <= now - self.window:
-            calls.popleft()
-        if len(calls) >= self.per_minute:
-            retry = max(1, int(calls[0] + self.window - now) + 1)
-            response = JSONResponse(
-                {"detail": f"too many requests: at most {self.per_minute} a minute"},
-                status_code=429,
-                headers={"Retry-After": str(retry)},
-            )
-            await response(scope, receive, send)
-            return
-        calls.append(now)
-        if len(self.calls) > 100_000:  # forget idle callers
-            for stale in [k for k, v in self.calls.items() if not v or v[-1] <= now - self.window]:
-                del self.calls[stale]
-        await self.app(scope, receive, send)
-
-
-class _BodyTooLargeError(Exception):
-    pass
-
-
 def _too_large(limit: int) -> JSONResponse:
     return JSONResponse({"detail": f"request body over {limit} bytes"}, status_code=413)
 
@@ -134,7 +110,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         title="Robobarista",
         summary="Crowd-sourced manipulation demonstrations for household object parts",
         openapi_url=f"{API_PREFIX}/openapi.json",
-        docs_url="/docs",
+        docs_url=None,  # server.api.docs: from the app's own files
+        redoc_url=None,
     )
     engine = make_engine(
         settings.sqlalchemy_url,
@@ -145,6 +122,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.engine = engine
     app.state.session_factory = make_session_factory(engine)
     app.state.blobs = BlobStore(settings.blob_path)
+    app.state.proxy = proxy = TrustedProxy(settings)
+    app.state.limiter = limiter = Limiter(make_storage(settings, engine))
 
     @app.exception_handler(InvalidInputError)
     async def _invalid(_request: Request, error: InvalidInputError) -> JSONResponse:
@@ -162,7 +141,14 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     @app.exception_handler(ServiceError)
     async def _service(_request: Request, error: ServiceError) -> JSONResponse:
-        return JSONResponse({"detail": error.message}, status_code=error.status_code)
+        headers = (
+            {"Retry-After": str(error.retry_after_s)}
+            if isinstance(error, RateLimitedError)
+            else None
+        )
+        return JSONResponse(
+            {"detail": error.message}, status_code=error.status_code, headers=headers
+        )
 
     @app.exception_handler(DataError)
     async def _data(_request: Request, error: DataError) -> JSONResponse:
@@ -183,8 +169,15 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         )
     app.add_middleware(ConcurrencyLimit, limit=settings.max_concurrent_requests)
     app.add_middleware(BodyLimit, limit=settings.max_request_bytes)
-    app.add_middleware(RateLimit, per_minute=settings.rate_limit_per_minute)
+    app.add_middleware(
+        RequestRateLimit,
+        limiter=limiter,
+        proxy=proxy,
+        per_minute=settings.rate_limit_per_minute,
+    )
+    app.add_middleware(SecurityHeaders, settings=settings, proxy=proxy)  # outermost: on all
     app.include_router(api_router, prefix=API_PREFIX)
+    mount_docs(app, settings)
     _serve_webapp(app, settings.webapp_dir)
     return app
 
@@ -204,6 +197,7 @@ def _serve_webapp(app: FastAPI, webapp_dir: Path) -> None:
         return HTMLResponse(
             "<h1>Robobarista</h1><p>The editor is not built: run <code>./scripts/start</code> "
             f"(or <code>npm ci && npm run build</code> in <code>webapp/</code>); expected "
-            f"<code>{webapp_dir}/index.html</code>. The API is at <a href='/docs'>/docs</a>.</p>",
+            f"<code>{webapp_dir}/index.html</code>. The API's schema: "
+            "<a href='/api/v1/openapi.json'>/api/v1/openapi.json</a>.</p>",
             status_code=503,
         )

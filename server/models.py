@@ -148,16 +148,22 @@ class ManualStep(Base):
 
 
 class Worker(Timestamped, Base):
-    """A marketplace identity: (``marketplace``, ``external_id``) is unique.
+    """A marketplace identity as held by one browser: (``marketplace``, ``external_id``,
+    ``browser``) is unique.
 
-    ``public_name`` is the pseudonym written to exports (``worker:`` in entries).
+    ``browser`` is the SHA-256 of the random id in the browser's worker cookie: a
+    marketplace id claimed from another browser is another worker, so that nobody
+    borrows a worker's session, token or tasks by typing their ids into a URL. It is
+    "" where what the worker holds is the code itself (a personal invite) and for
+    imported workers. ``public_name`` is the pseudonym written to exports.
     """
 
     __tablename__ = "workers"
-    __table_args__ = (UniqueConstraint("marketplace", "external_id"),)
+    __table_args__ = (UniqueConstraint("marketplace", "external_id", "browser"),)
     id: Mapped[int] = mapped_column(primary_key=True)
     marketplace: Mapped[str] = mapped_column(String(20))
     external_id: Mapped[str] = mapped_column(String(200))
+    browser: Mapped[str] = mapped_column(String(64), default="", server_default="")
     public_name: Mapped[str] = mapped_column(String(100), unique=True)
 
 
@@ -235,7 +241,9 @@ class Assignment(Timestamped, Base):
     position: Mapped[int]
     kind: Mapped[str] = mapped_column(String(20))  # "tutorial" | "task"
     status: Mapped[str] = mapped_column(String(20), default="open")  # open | submitted
-    expires_at: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True))
+    #: An open assignment reserves its task until then (a lease renewed by the
+    #: editor's activity); a lapsed one no longer holds a place, but may be submitted.
+    reserved_until: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True))
     seed_case: Mapped[str] = mapped_column(String(40))
     seed_source: Mapped[str | None] = mapped_column(String(20))
     seed_demonstration_id: Mapped[int | None]
@@ -268,6 +276,9 @@ class CrowdDemonstration(Timestamped, Base):
     worker_id: Mapped[int | None] = mapped_column(ForeignKey("workers.id"), index=True)
     assignment_id: Mapped[int | None] = mapped_column(ForeignKey("assignments.id"), unique=True)
     idempotency_key: Mapped[str | None] = mapped_column(String(100), unique=True)
+    #: SHA-256 of the submitted body (waypoints and stats): a retry with the same key
+    #: must carry the same body.
+    request_hash: Mapped[str | None] = mapped_column(Hash)
     waypoints: Mapped[list[Any]]
     duration_s: Mapped[float | None] = mapped_column(Float)
     edit_count: Mapped[int | None]
@@ -331,3 +342,13 @@ class Job(Timestamped, Base):
     claimed_by: Mapped[str | None] = mapped_column(String(200))
     claimed_at: Mapped[dt.datetime | None] = mapped_column(DateTime(timezone=True))
     finished_at: Mapped[dt.datetime | None] = mapped_column(DateTime(timezone=True))
+
+
+class RateLimitCounter(Base):
+    """A rate limit's counter in its fixed window (``server.ratelimit.DatabaseStorage``):
+    shared by every process of a deployment. ``expires_at`` in seconds since the epoch."""
+
+    __tablename__ = "rate_limits"
+    key: Mapped[str] = mapped_column(String(255), primary_key=True)
+    count: Mapped[int]
+    expires_at: Mapped[float] = mapped_column(Float, index=True)

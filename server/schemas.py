@@ -9,7 +9,7 @@ from __future__ import annotations
 import datetime as dt
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 #: A marketplace id: letters, digits, '_', '-', '.', ':' (no slashes, no spaces).
 ExternalId = Annotated[str, Field(min_length=1, max_length=100, pattern=r"^[A-Za-z0-9_.:\-]+$")]
@@ -21,9 +21,10 @@ SeedCase = Literal["other_object_same_fold", "expert_same_object", "crowd_same_o
 
 
 class Strict(BaseModel):
-    """A request body: unknown fields refused, no NUL characters (PostgreSQL refuses them)."""
+    """A request body: unknown fields refused, no NUL characters (PostgreSQL refuses them),
+    strict types (no string or boolean where a number is due: ``"0.01"``, ``true``)."""
 
-    model_config = ConfigDict(extra="forbid", populate_by_name=True)
+    model_config = ConfigDict(extra="forbid", populate_by_name=True, strict=True)
 
     @field_validator("*", mode="after")
     @classmethod
@@ -35,11 +36,21 @@ class Strict(BaseModel):
 
 # -- entry -------------------------------------------------------------------------------
 class InviteEntryCreate(Strict):
-    """A plain invite link ``?invite=CODE[&participant=ID]``; ends with a completion code."""
+    """An invite link ``?invite=CODE`` (plain, or personal: the code names the
+    participant); ends with a completion code."""
 
     marketplace: Literal["invite"]
     invite: str = Field(min_length=1, max_length=500)
-    participant: ExternalId | None = None
+
+    @model_validator(mode="before")
+    @classmethod
+    def _no_participant(cls, data: Any) -> Any:
+        if isinstance(data, dict) and "participant" in data:
+            raise ValueError(
+                "participant is not accepted: a personal invite link's code names its "
+                "participant (ask the study's owner for one)"
+            )
+        return data
 
 
 class MTurkEntryCreate(Strict):
@@ -82,10 +93,18 @@ class SessionPublic(BaseModel):
 
 
 class EntryPublic(BaseModel):
-    """``mode`` "preview": MTurk preview, nothing stored; else a worker token and session."""
+    """``mode`` "preview": MTurk preview, nothing stored; else the session, whose
+    credential is in the session cookie set by this answer."""
 
     mode: Literal["preview", "session"]
-    token: str | None = None
+    token: str | None = Field(
+        default=None,
+        description="a bearer token, only when asked for (?bearer=true): for clients "
+        "without cookies; browsers use the cookie",
+    )
+    csrf_token: str | None = Field(
+        default=None, description="send it as X-CSRF-Token with requests that change state"
+    )
     session: SessionPublic | None = None
     message: str
 
@@ -177,6 +196,16 @@ class AssignmentPayload(BaseModel):
     manual: ManualPublic
     seed: SeedPublic
     limits: LimitsPublic
+    lease_s: int = Field(
+        description="the task stays reserved this long after the editor's last activity; "
+        "the editor renews it (POST .../heartbeat) while the worker edits"
+    )
+
+
+class LeasePublic(BaseModel):
+    assignment_id: int
+    status: Literal["open", "submitted"]
+    reserved_until: dt.datetime
 
 
 class DemonstrationStats(Strict):
@@ -193,7 +222,7 @@ class DemonstrationCreate(Strict):
         pattern=r"^[A-Za-z0-9_\-]+$",
         description="the same key on a retry returns the stored demonstration",
     )
-    waypoints: list[WaypointIn] = Field(min_length=1)
+    waypoints: list[WaypointIn] = Field(min_length=2, description="at least two distinct")
     stats: DemonstrationStats
 
 
@@ -208,6 +237,24 @@ class DemonstrationPublic(BaseModel):
 class AdminLogin(Strict):
     username: str = Field(min_length=1, max_length=100)
     password: str = Field(min_length=1, max_length=200)
+
+
+class InviteCreate(Strict):
+    """A plain invite (anyone with the link) or, with ``participant``, a personal one."""
+
+    study: ExternalId
+    participant: ExternalId | None = None
+    expires_in_days: int | None = Field(
+        default=None, ge=1, le=3650, description="default: the settings' invite_expiry_days"
+    )
+
+
+class InvitePublic(BaseModel):
+    code: str
+    link: str = Field(description="the entry link's path and query")
+    study: str
+    participant: str | None
+    expires_at: dt.datetime
 
 
 class Token(BaseModel):

@@ -10,6 +10,7 @@ from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from sqlalchemy.orm import Session
 
 from server import models
+from server.api.cookies import WORKER_COOKIE, require_csrf
 from server.blobstore import BlobStore
 from server.config import Settings
 from server.security import read_admin_token, read_worker_token
@@ -58,13 +59,23 @@ def _unauthorized(message: str) -> HTTPException:
     )
 
 
-def get_current_worker(db: SessionDep, settings: SettingsDep, creds: Credentials) -> models.Worker:
-    if creds is None:
-        raise _unauthorized("missing worker token (Authorization: Bearer <token>)")
-    worker_id = read_worker_token(settings=settings, token=creds.credentials)
-    worker = None if worker_id is None else db.get(models.Worker, worker_id)
-    if worker is None:
+def get_current_worker(
+    request: Request, db: SessionDep, settings: SettingsDep, creds: Credentials
+) -> models.Worker:
+    """The worker of the bearer token, else of the session cookie (whose state-changing
+    requests must carry the CSRF token, see ``server.api.cookies``)."""
+    token = creds.credentials if creds is not None else request.cookies.get(WORKER_COOKIE)
+    if token is None:
+        raise _unauthorized(
+            "missing worker token (the session cookie, or Authorization: Bearer <token>); "
+            "open the entry link"
+        )
+    credential = read_worker_token(settings=settings, token=token)
+    worker = None if credential is None else db.get(models.Worker, credential.worker_id)
+    if worker is None or credential is None:
         raise _unauthorized("invalid or expired worker token; open the entry link again")
+    if creds is None:
+        require_csrf(request, settings=settings, session_id=credential.browser)
     return worker
 
 

@@ -11,15 +11,13 @@ from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
 from server import models, schemas
-from server.config import Settings
+from server.config import MIN_PASSWORD_LENGTH, Settings
 from server.errors import ConflictError, FieldError, InvalidInputError, NotFoundError
 from server.security import hash_password, verify_password
 from server.services import audit
 from server.services.sessions import utcnow
 
 ROLES: tuple[str, ...] = get_args(schemas.AdminRole)
-#: The shortest password an account may have (in every environment).
-MIN_PASSWORD_LENGTH = 12
 USERNAME = re.compile(r"^[A-Za-z0-9_.@\-]{1,100}$")
 
 
@@ -119,8 +117,11 @@ def ensure_first_admin(*, db: Session, settings: Settings) -> FirstAdmin:
 
 
 def authenticate(*, db: Session, username: str, password: str) -> models.Admin | None:
+    """The active admin with these credentials, else None. The password is verified
+    (Argon2) whether or not the account exists, so both answers take the same time."""
     admin = db.scalar(select(models.Admin).where(models.Admin.username == username))
-    if admin is None or not admin.active or not verify_password(password, admin.password_hash):
+    matches = verify_password(password, admin.password_hash if admin is not None else None)
+    if admin is None or not admin.active or not matches:
         return None
     return admin
 
@@ -137,7 +138,7 @@ def progress(*, db: Session) -> list[schemas.TaskProgress]:
     pending = dict(
         db.execute(
             select(models.Assignment.step_id, func.count())
-            .where(models.Assignment.status == "open", models.Assignment.expires_at > utcnow())
+            .where(models.Assignment.status == "open", models.Assignment.reserved_until > utcnow())
             .group_by(models.Assignment.step_id)
         ).all()
     )

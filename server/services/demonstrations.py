@@ -1,14 +1,20 @@
 """Validate and store a submitted crowd demonstration.
 
-Checks, each error naming the waypoint and field: the number of waypoints, finite
-numbers (the schema), unit quaternions, the workspace bounds around the part, and
-that the trajectory is one the core accepts. A retried POST with the same
-idempotency key returns the stored demonstration; only the assigned worker may
-submit, only while the assignment is open and unexpired, the tutorial first.
+Checks, each error naming the waypoint and field: the number of waypoints (at least
+two distinct ones), finite numbers (the schema), unit quaternions, the workspace
+bounds around the part, and that the trajectory is one the core accepts. A retried
+POST with the same idempotency key and the same body returns the stored
+demonstration; the same key with another body is a 409 naming the key. Only the
+assigned worker may submit (another worker's assignment is "not found", as a missing
+one), only while the assignment is open, the tutorial first. An assignment whose
+lease lapsed (the worker went away, then came back) can still be submitted: the
+target counts stored demonstrations, so a task may end with a few more.
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
 import uuid
 from collections.abc import Sequence
@@ -25,13 +31,11 @@ from server.config import Settings
 from server.errors import (
     ConflictError,
     FieldError,
-    ForbiddenError,
     InvalidInputError,
     NotFoundError,
 )
 from server.schemas import DemonstrationStats, WaypointIn
 from server.services.datasets import SUBMITTED_POSITION
-from server.services.sessions import as_utc, utcnow
 from server.services.trajectories import trajectory_rows
 
 GRIPPER = {"open": "open", "closed": "close", "holding": "hold"}
@@ -70,6 +74,17 @@ def validate_waypoints(*, settings: Settings, waypoints: Sequence[WaypointIn]) -
             )
     if errors:
         raise InvalidInputError(errors)
+    distinct = {(wp.gripper, *wp.translation, *wp.rotation) for wp in waypoints}
+    if len(distinct) < 2:
+        raise InvalidInputError(
+            [
+                FieldError(
+                    where,
+                    f"{len(waypoints)} waypoint(s), {len(distinct)} distinct; a demonstration "
+                    "needs at least two distinct waypoints",
+                )
+            ]
+        )
     try:
         return Trajectory.from_waypoints(
             Waypoint.make(GRIPPER[wp.gripper], wp.translation, wp.rotation) for wp in waypoints
@@ -84,14 +99,27 @@ class Submitted:
     created: bool
 
 
-def _by_key(db: Session, key: str, worker_id: int, assignment_id: int) -> Submitted | None:
+def request_hash(waypoints: Sequence[WaypointIn], stats: DemonstrationStats) -> str:
+    """SHA-256 of a submission's body (its parsed values, so formatting does not count)."""
+    body = {"waypoints": [w.model_dump() for w in waypoints], "stats": stats.model_dump()}
+    return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()
+
+
+def _by_key(
+    db: Session, key: str, worker_id: int, assignment_id: int, body_hash: str
+) -> Submitted | None:
     demo = db.scalar(
         select(models.CrowdDemonstration).where(models.CrowdDemonstration.idempotency_key == key)
     )
     if demo is None:
         return None
     if demo.worker_id != worker_id or demo.assignment_id != assignment_id:
-        raise ConflictError("this idempotency key was already used for another submission")
+        raise ConflictError(f"idempotency key {key!r} was already used for another submission")
+    if demo.request_hash is not None and demo.request_hash != body_hash:
+        raise ConflictError(
+            f"idempotency key {key!r} was already used with a different body: the stored "
+            "demonstration is unchanged; a new demonstration needs a new key"
+        )
     return Submitted(demo, created=False)
 
 
@@ -106,21 +134,18 @@ def submit_demonstration(
     stats: DemonstrationStats,
 ) -> Submitted:
     """Store the demonstration of an assignment (commits), or return the stored one."""
-    again = _by_key(db, idempotency_key, worker_id, assignment_id)
+    body_hash = request_hash(waypoints, stats)
+    again = _by_key(db, idempotency_key, worker_id, assignment_id, body_hash)
     if again is not None:
         return again
     assignment = db.get(models.Assignment, assignment_id)
-    if assignment is None:
+    if assignment is None or assignment.worker_id != worker_id:
         raise NotFoundError(f"no assignment {assignment_id}")
-    if assignment.worker_id != worker_id:
-        raise ForbiddenError(f"assignment {assignment_id} belongs to another worker")
     if assignment.status != "open":
-        again = _by_key(db, idempotency_key, worker_id, assignment_id)  # a retry just stored it
+        again = _by_key(db, idempotency_key, worker_id, assignment_id, body_hash)  # a retry
         if again is not None:
             return again
         raise ConflictError(f"assignment {assignment_id} is already submitted")
-    if as_utc(assignment.expires_at) <= utcnow():
-        raise ConflictError(f"assignment {assignment_id} has expired; start a new session")
     if assignment.kind == "task":
         tutorial_open = db.scalar(
             select(models.Assignment.id).where(
@@ -147,6 +172,7 @@ def submit_demonstration(
         worker_id=worker_id,
         assignment_id=assignment.id,
         idempotency_key=idempotency_key,
+        request_hash=body_hash,
         waypoints=trajectory_rows(trajectory),
         duration_s=stats.duration_s,
         edit_count=stats.edit_count,
@@ -158,7 +184,7 @@ def submit_demonstration(
         db.commit()
     except IntegrityError:
         db.rollback()  # a concurrent retry stored it first
-        again = _by_key(db, idempotency_key, worker_id, assignment_id)
+        again = _by_key(db, idempotency_key, worker_id, assignment_id, body_hash)
         if again is not None:
             return again
         raise ConflictError(f"assignment {assignment_id} is already submitted") from None

@@ -11,18 +11,18 @@ from sqlalchemy.orm import Session
 from server import models, schemas
 from server.blobstore import BlobStore
 from server.config import Settings
-from server.errors import FieldError, ForbiddenError, InvalidInputError, NotFoundError
+from server.errors import FieldError, InvalidInputError, NotFoundError
 from server.pointcloud import decode_array, downsample_indices, gzip_bytes, ply_bytes
 
 GRIPPER_NAMES: list[schemas.GripperName] = ["open", "closed", "holding"]
 
 
 def get_assignment(*, db: Session, worker_id: int, assignment_id: int) -> models.Assignment:
+    """The worker's assignment; another worker's is "not found", exactly like a missing one
+    (the answer does not tell which ids exist)."""
     assignment = db.get(models.Assignment, assignment_id)
-    if assignment is None:
+    if assignment is None or assignment.worker_id != worker_id:
         raise NotFoundError(f"no assignment {assignment_id}")
-    if assignment.worker_id != worker_id:
-        raise ForbiddenError(f"assignment {assignment_id} belongs to another worker")
     return assignment
 
 
@@ -79,6 +79,7 @@ def assignment_payload(
             max_waypoints=settings.max_waypoints,
             workspace_half_extent_m=settings.workspace_half_extent_m,
         ),
+        lease_s=settings.assignment_lease_s,
     )
 
 

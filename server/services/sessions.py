@@ -1,19 +1,29 @@
 """Marketplace entry, sessions, assignment selection and completion.
 
 A worker's first session starts with the tutorial; every session then holds up to
-``assignments_per_session`` steps, least-demonstrated first, only steps below the
-target count, never a step the worker already had (a unique constraint holds it).
+``assignments_per_session`` steps that the worker never had (a unique constraint holds
+it), below the target of *stored* demonstrations, least loaded first (stored plus
+reserved). An open assignment reserves its task only for a short lease that the
+editor's activity renews (``renew_lease``); when every slot is reserved a task is
+over-assigned rather than refused, so no pattern of reservations (a flood of entries)
+leaves a real worker without work. Resuming a session does not renew its leases.
+
+Identity: a worker is a marketplace identity as held by one browser (``Entry.browser``,
+the fingerprint of the id in its cookie); the same ids from another browser are
+another worker with its own session. A personal invite's code is itself what its
+participant holds. An MTurk assignmentId (a Prolific SESSION_ID) belongs to one
+workerId (PID) and one HIT (study).
 """
 
 from __future__ import annotations
 
 import datetime as dt
 import secrets
-import uuid
+from collections.abc import Callable
 from dataclasses import dataclass
 from urllib.parse import urlencode, urlsplit
 
-from sqlalchemy import func, select
+from sqlalchemy import Select, func, select
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session, selectinload
 
@@ -22,11 +32,10 @@ from server.config import Settings
 from server.errors import (
     ConflictError,
     FieldError,
-    ForbiddenError,
     InvalidInputError,
     NotFoundError,
 )
-from server.security import read_invite
+from server.security import prolific_completion_code, read_invite
 from server.services.seeding import seed_candidates, seed_trajectory_for, seed_waypoints
 
 MTURK_PREVIEW = "ASSIGNMENT_ID_NOT_AVAILABLE"
@@ -43,21 +52,46 @@ def as_utc(moment: dt.datetime) -> dt.datetime:
 
 @dataclass(frozen=True)
 class Entry:
-    """Who arrives, from where: a marketplace identity and the visit's id."""
+    """Who arrives, from where: a marketplace identity, the visit's id, and the browser.
+
+    ``browser``: the fingerprint of the browser's cookie id ("" when the identity is a
+    code the worker holds, a personal invite). ``external_session``: the marketplace's
+    id of the visit (MTurk assignmentId, Prolific SESSION_ID), which belongs to one
+    ``external_worker`` and one ``study`` (MTurk hitId, Prolific STUDY_ID).
+    """
 
     marketplace: str
     external_worker: str
     external_session: str | None
     study: str | None
     submit_to: str | None = None
+    browser: str = ""
 
 
-def invite_entry(*, settings: Settings, invite: str, participant: str | None) -> Entry:
-    study = read_invite(settings=settings, code=invite)
-    if study is None:
+#: The entry parameter that names a marketplace's visit, for error messages.
+VISIT_PARAMETER = {"mturk": ("assignmentId", "workerId", "hitId"),
+                   "prolific": ("SESSION_ID", "PROLIFIC_PID", "STUDY_ID")}  # fmt: skip
+
+
+def invite_entry(*, settings: Settings, invite: str, browser: str, now: dt.datetime) -> Entry:
+    """A plain invite: an anonymous worker per browser; a personal invite: its
+    participant, whichever browser opens it."""
+    decoded = read_invite(settings=settings, code=invite)
+    if decoded is None:
         raise InvalidInputError([FieldError(("body", "invite"), "unknown or tampered invite code")])
-    worker = f"{study}:{participant}" if participant else f"{study}:anon-{uuid.uuid4().hex}"
-    return Entry("invite", worker, None, study)
+    if decoded.expires_at <= now:
+        raise InvalidInputError(
+            [
+                FieldError(
+                    ("body", "invite"),
+                    f"this invite link expired on {decoded.expires_at:%Y-%m-%d %H:%M} UTC; "
+                    "ask the study's organisers for a new one",
+                )
+            ]
+        )
+    if decoded.participant is not None:
+        return Entry("invite", f"{decoded.study}:{decoded.participant}", None, decoded.study)
+    return Entry("invite", f"{decoded.study}:anonymous", None, decoded.study, browser=browser)
 
 
 def mturk_entry(
@@ -67,6 +101,7 @@ def mturk_entry(
     assignment_id: str,
     hit_id: str,
     turk_submit_to: str | None,
+    browser: str,
 ) -> Entry:
     errors = []
     if worker_id is None:
@@ -78,19 +113,49 @@ def mturk_entry(
     if errors:
         raise InvalidInputError(errors)
     assert worker_id is not None
-    return Entry("mturk", worker_id, assignment_id, hit_id, submit_to)
+    return Entry("mturk", worker_id, assignment_id, hit_id, submit_to, browser=browser)
 
 
-def prolific_entry(*, pid: str, study_id: str, session_id: str) -> Entry:
-    return Entry("prolific", pid, session_id, study_id)
+def prolific_entry(*, pid: str, study_id: str, session_id: str, browser: str) -> Entry:
+    return Entry("prolific", pid, session_id, study_id, browser=browser)
+
+
+def _check_visit(db: Session, entry: Entry) -> None:
+    """An assignmentId (SESSION_ID) belongs to one workerId (PID) and one HIT (study)."""
+    if entry.external_session is None:
+        return
+    visit, worker_name, study_name = VISIT_PARAMETER.get(entry.marketplace, ("visit", "", ""))
+    claims = db.execute(
+        select(models.Worker.external_id, models.WorkSession.study)
+        .join(models.Worker, models.WorkSession.worker_id == models.Worker.id)
+        .where(
+            models.WorkSession.marketplace == entry.marketplace,
+            models.WorkSession.external_session == entry.external_session,
+        )
+        .limit(20)
+    ).all()
+    for external_worker, study in claims:
+        if external_worker != entry.external_worker:
+            raise ConflictError(
+                f"{visit} {entry.external_session!r} belongs to another {worker_name}"
+            )
+        if study != entry.study:
+            raise ConflictError(
+                f"{visit} {entry.external_session!r} belongs to another {study_name}"
+            )
+
+
+def _worker_query(entry: Entry) -> Select[models.Worker]:
+    return select(models.Worker).where(
+        models.Worker.marketplace == entry.marketplace,
+        models.Worker.external_id == entry.external_worker,
+        models.Worker.browser == entry.browser,
+    )
 
 
 def _worker_for(db: Session, entry: Entry) -> models.Worker:
-    query = select(models.Worker).where(
-        models.Worker.marketplace == entry.marketplace,
-        models.Worker.external_id == entry.external_worker,
-    )
-    worker = db.scalar(query)
+    """The entry's worker, created if new (in a savepoint: a concurrent twin may win)."""
+    worker = db.scalar(_worker_query(entry))
     if worker is not None:
         return worker
     try:
@@ -98,11 +163,12 @@ def _worker_for(db: Session, entry: Entry) -> models.Worker:
             worker = models.Worker(
                 marketplace=entry.marketplace,
                 external_id=entry.external_worker,
+                browser=entry.browser,
                 public_name=f"{entry.marketplace}-{secrets.token_hex(6)}",
             )
             db.add(worker)
     except IntegrityError:  # created meanwhile by a concurrent request
-        worker = db.scalar(query)
+        worker = db.scalar(_worker_query(entry))
         assert worker is not None
     return worker
 
@@ -130,8 +196,13 @@ def select_steps(
     now: dt.datetime,
     exclude: set[int] = frozenset(),  # type: ignore[assignment]
 ) -> list[models.ManualStep]:
-    """Up to ``count`` steps for the worker: below ``target`` demonstrations + open
-    assignments, least first (ties by id), none the worker already had."""
+    """Up to ``count`` steps for the worker, none it already had: steps below ``target``
+    stored demonstrations, least loaded first (stored + reserved, ties by id).
+
+    Reservations only order the choice: a step whose slots are all reserved is still
+    given (over-assigned) when nothing less loaded is left, so reservations alone never
+    refuse a worker.
+    """
     demos = dict(
         db.execute(
             select(models.CrowdDemonstration.step_id, func.count())
@@ -144,23 +215,17 @@ def select_steps(
             .group_by(models.CrowdDemonstration.step_id)
         ).all()
     )
-    pending = dict(
-        db.execute(
-            select(models.Assignment.step_id, func.count())
-            .where(models.Assignment.status == "open", models.Assignment.kind == "task")
-            .where(models.Assignment.expires_at > now)
-            .group_by(models.Assignment.step_id)
-        ).all()
-    )
+    reserved = reservations(db=db, now=now)
     had = set(
         db.scalars(
             select(models.Assignment.step_id).where(models.Assignment.worker_id == worker_id)
         )
     )
     step_ids = db.scalars(select(models.ManualStep.id)).all()
-    load = {i: demos.get(i, 0) + pending.get(i, 0) for i in step_ids}
-    eligible = [i for i in step_ids if i not in had and i not in exclude and load[i] < target]
-    chosen = sorted(eligible, key=lambda i: (load[i], i))[:count]
+    eligible = [
+        i for i in step_ids if i not in had and i not in exclude and demos.get(i, 0) < target
+    ]
+    chosen = sorted(eligible, key=lambda i: (demos.get(i, 0) + reserved.get(i, 0), i))[:count]
     by_id = {
         step.id: step
         for step in db.scalars(
@@ -175,25 +240,60 @@ def select_steps(
     return [by_id[i] for i in chosen]
 
 
+def reservations(*, db: Session, now: dt.datetime) -> dict[int, int]:
+    """Per step: open task assignments whose lease has not lapsed."""
+    return {
+        int(step): int(n)
+        for step, n in db.execute(
+            select(models.Assignment.step_id, func.count())
+            .where(models.Assignment.status == "open", models.Assignment.kind == "task")
+            .where(models.Assignment.reserved_until > now)
+            .group_by(models.Assignment.step_id)
+        ).all()
+    }
+
+
 def _open_session(db: Session, worker: models.Worker, entry: Entry) -> models.WorkSession | None:
     query = select(models.WorkSession).where(models.WorkSession.worker_id == worker.id)
     if entry.external_session is not None:
-        return db.scalar(query.where(models.WorkSession.external_session == entry.external_session))
+        return db.scalar(
+            query.where(
+                models.WorkSession.external_session == entry.external_session,
+                models.WorkSession.study == entry.study,
+            )
+        )
     return db.scalar(
         query.where(
-            models.WorkSession.external_session.is_(None), models.WorkSession.status == "open"
+            models.WorkSession.external_session.is_(None),
+            models.WorkSession.study == entry.study,
+            models.WorkSession.status == "open",
         ).order_by(models.WorkSession.id.desc())
     )
 
 
-def start_session(*, db: Session, settings: Settings, entry: Entry) -> models.WorkSession:
-    """The worker's session for this visit: resumed if it exists, else created. Commits."""
+def start_session(
+    *,
+    db: Session,
+    settings: Settings,
+    entry: Entry,
+    admit: Callable[[], None] | None = None,
+) -> models.WorkSession:
+    """The worker's session for this visit: resumed if it exists, else created. Commits.
+
+    ``admit`` is called before a session is created (not when one is resumed) and may
+    refuse by raising (the routes count new sessions per client address). Resuming
+    leaves the leases as they are: an abandoned reservation is not renewed by a visit.
+    """
+    _check_visit(db, entry)
+    known = db.scalar(_worker_query(entry))
+    existing = None if known is None else _open_session(db, known, entry)
+    if existing is not None:
+        return existing
+    if admit is not None:
+        admit()  # before anything is written
     worker = _worker_for(db, entry)
     now = utcnow()
-    expires = now + dt.timedelta(seconds=settings.assignment_ttl_s)
-    existing = _open_session(db, worker, entry)
-    if existing is not None:
-        return _renewed(db, existing, now=now, expires=expires)
+    reserved_until = now + dt.timedelta(seconds=settings.assignment_lease_s)
     had_tutorial = db.scalar(
         select(func.count())
         .select_from(models.Assignment)
@@ -238,7 +338,7 @@ def start_session(*, db: Session, settings: Settings, entry: Entry) -> models.Wo
                 position=position,
                 kind=kind,
                 status="open",
-                expires_at=expires,
+                reserved_until=reserved_until,
                 seed_case=choice.case,
                 seed_source=None if choice.candidate is None else choice.candidate.source,
                 seed_demonstration_id=(
@@ -256,7 +356,7 @@ def start_session(*, db: Session, settings: Settings, entry: Entry) -> models.Wo
         submit_to=entry.submit_to,
         status="open",
         completion_code=(
-            settings.prolific_completion_code
+            prolific_completion_code(settings=settings, study=entry.study or "")
             if entry.marketplace == "prolific"
             else secrets.token_hex(5).upper()
         ),
@@ -276,28 +376,24 @@ def start_session(*, db: Session, settings: Settings, entry: Entry) -> models.Wo
     return session
 
 
-def _renewed(
-    db: Session, session: models.WorkSession, *, now: dt.datetime, expires: dt.datetime
-) -> models.WorkSession:
-    """A resumed session: its open assignments that expired are the worker's again.
-
-    Expiry frees an abandoned assignment's place in the coverage count; a worker who
-    comes back (an MTurk assignment reopened hours later) must still be able to finish.
-    """
-    lapsed = [a for a in session.assignments if a.status == "open" and as_utc(a.expires_at) <= now]
-    for assignment in lapsed:
-        assignment.expires_at = expires
-    if lapsed:
+def renew_lease(*, db: Session, settings: Settings, assignment: models.Assignment) -> None:
+    """The editor is working on ``assignment``: its task stays reserved for another
+    lease. Writes only once half the lease has passed (most calls write nothing).
+    Commits when it writes."""
+    if assignment.status != "open":
+        return
+    now = utcnow()
+    lease = dt.timedelta(seconds=settings.assignment_lease_s)
+    if as_utc(assignment.reserved_until) - now < lease / 2:
+        assignment.reserved_until = now + lease
         db.commit()
-    return session
 
 
 def get_session(*, db: Session, worker_id: int, session_id: int) -> models.WorkSession:
+    """The worker's session; another worker's is "not found", exactly like a missing one."""
     session = db.get(models.WorkSession, session_id)
-    if session is None:
+    if session is None or session.worker_id != worker_id:
         raise NotFoundError(f"no session {session_id}")
-    if session.worker_id != worker_id:
-        raise ForbiddenError(f"session {session_id} belongs to another worker")
     return session
 
 

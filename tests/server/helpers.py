@@ -52,13 +52,10 @@ def demonstration_body(key: str, **changes: Any) -> dict[str, Any]:
 
 
 def invite_entry(settings: Settings, participant: str | None = None) -> dict[str, Any]:
-    body: dict[str, Any] = {
-        "marketplace": "invite",
-        "invite": make_invite(settings=settings, study="pilot"),
-    }
-    if participant:
-        body["participant"] = participant
-    return body
+    """A plain invite's entry (a new anonymous worker each time, without a cookie), or a
+    personal invite's for ``participant``."""
+    code = make_invite(settings=settings, study="pilot", participant=participant)
+    return {"marketplace": "invite", "invite": code}
 
 
 def mturk_entry(worker: str = "A1WORKER", assignment: str = "ASSIGN1") -> dict[str, Any]:
@@ -80,9 +77,15 @@ def prolific_entry(pid: str = "5f0prolific", session: str = "SESS1") -> dict[str
     }
 
 
-def enter(client: TestClient, entry: dict[str, Any]) -> tuple[dict[str, str], dict[str, Any]]:
-    """(auth headers, session) after opening the entry link."""
-    response = client.post("/api/v1/sessions", json=entry)
+def enter(
+    client: TestClient, entry: dict[str, Any], headers: dict[str, str] | None = None
+) -> tuple[dict[str, str], dict[str, Any]]:
+    """(bearer auth headers, session) after opening the entry link, as a client without
+    cookies (the test client keeps no Secure cookie over http://testserver): a new
+    browser, unless ``headers`` carry the bearer token of an earlier entry."""
+    response = client.post(
+        "/api/v1/sessions", params={"bearer": "true"}, json=entry, headers=headers
+    )
     assert response.status_code == 200, response.text
     data = response.json()
     assert data["mode"] == "session"

@@ -69,7 +69,12 @@ ADMIN_ROUTES = _admin_routes()
 #: A request that an allowed admin can make successfully, for every admin route that a
 #: bare GET of ``_concrete(path)`` would not satisfy: (method, path) → (url, JSON body).
 #: A new write route must add its sample here (the matrix test fails without one).
-SAMPLES: dict[tuple[str, str], tuple[str, Any]] = {}
+SAMPLES: dict[tuple[str, str], tuple[str, Any]] = {
+    ("POST", "/api/v1/admin/invites"): (
+        "/api/v1/admin/invites",
+        {"study": "pilot", "participant": "p-01", "expires_in_days": 7},
+    ),
+}
 
 
 def _concrete(path: str) -> str:

@@ -159,8 +159,8 @@ CASES = [
         "payload: another worker's",
         "GET",
         lambda w: f"/api/v1/assignments/{w.task}",
-        403,
-        "belongs to another worker",
+        404,
+        "no assignment",
         auth="other",
     ),
     Case(
@@ -197,8 +197,8 @@ CASES = [
         "session: another worker's",
         "GET",
         lambda w: f"/api/v1/sessions/{w.session}",
-        403,
-        "belongs to another worker",
+        404,
+        "no session",
         auth="other",
     ),
     Case(
@@ -226,8 +226,8 @@ CASES = [
         "submit: another worker",
         "POST",
         _tutorial,
-        403,
-        "belongs to another worker",
+        404,
+        "no assignment",
         body=_demo(),
         auth="other",
     ),
@@ -410,11 +410,12 @@ def test_validation_error_names_waypoint_and_field(client: TestClient, world: Wo
     assert response.json()["detail"][0]["loc"] == ["body", "waypoints", 3, "rotation"]
 
 
-def test_rate_limit_answers_429(tmp_path: Path, db_url: str, blob_dir: Path) -> None:
+def test_rate_limit_answers_429_per_address(tmp_path: Path, db_url: str, blob_dir: Path) -> None:
     app = create_app(make_settings(tmp_path, db_url, blob_dir, rate_limit_per_minute=5))
     with TestClient(app) as limited:
         codes = [limited.get("/api/v1/utils/health").status_code for _ in range(7)]
         other = limited.get("/api/v1/utils/health", headers={"Authorization": "Bearer x"})
     app.state.engine.dispose()
     assert codes == [200] * 5 + [429] * 2
-    assert other.status_code == 200
+    assert other.status_code == 429  # a header of the client's choosing changes nothing
+    assert int(other.headers["retry-after"]) >= 1

@@ -12,6 +12,7 @@ from fastapi.testclient import TestClient
 
 from server import models
 from server.config import Settings
+from server.security import prolific_completion_code
 from tests.server.helpers import (
     demonstration_body,
     enter,
@@ -100,7 +101,7 @@ def test_crowd_flow_mturk(client: TestClient, engine: sa.Engine) -> None:
             == 0
         )
     headers, session = enter(client, mturk_entry())
-    reload_headers, reloaded = enter(client, mturk_entry())
+    reload_headers, reloaded = enter(client, mturk_entry(), headers=headers)  # a reload
     assert reloaded["id"] == session["id"]
     _walk_session(client, reload_headers, session, engine)
     done = client.post(f"/api/v1/sessions/{session['id']}/complete", headers=headers).json()
@@ -113,10 +114,9 @@ def test_crowd_flow_prolific(client: TestClient, settings: Settings, engine: sa.
     headers, session = enter(client, prolific_entry())
     _walk_session(client, headers, session, engine)
     done = client.post(f"/api/v1/sessions/{session['id']}/complete", headers=headers).json()
-    assert done["completion_code"] == settings.prolific_completion_code
-    assert done["redirect_url"] == (
-        f"https://app.prolific.com/submissions/complete?cc={settings.prolific_completion_code}"
-    )
+    code = prolific_completion_code(settings=settings, study="STUDY1")
+    assert done["completion_code"] == code
+    assert done["redirect_url"] == f"https://app.prolific.com/submissions/complete?cc={code}"
 
 
 def test_second_session_has_no_tutorial_and_no_repeats(
@@ -130,10 +130,10 @@ def test_second_session_has_no_tutorial_and_no_repeats(
             headers=headers,
         )
         assert response.status_code == 201
-    _, second = enter(client, prolific_entry(session="S2"))
+    _, second = enter(client, prolific_entry(session="S2"), headers=headers)
     # 17 steps: tutorial + 10 in the first session, the 6 others now.
     assert [a["kind"] for a in second["assignments"]] == ["task"] * 6
-    blocked = client.post("/api/v1/sessions", json=prolific_entry(session="S3"))
+    blocked = client.post("/api/v1/sessions", json=prolific_entry(session="S3"), headers=headers)
     assert blocked.status_code == 409 and "no task is left" in blocked.json()["detail"]
 
 

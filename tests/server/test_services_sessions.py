@@ -10,13 +10,15 @@ from sqlalchemy.orm import Session
 
 from server import models
 from server.config import Settings
-from server.errors import ConflictError, ForbiddenError, InvalidInputError
+from server.errors import ConflictError, InvalidInputError, NotFoundError
 from server.schemas import DemonstrationStats, WaypointIn
 from server.services.demonstrations import Submitted, submit_demonstration, validate_waypoints
 from server.services.sessions import (
     Entry,
     as_utc,
     complete_session,
+    renew_lease,
+    reservations,
     select_steps,
     start_session,
     utcnow,
@@ -108,16 +110,12 @@ def test_submit_stores_once_and_retries_return_it(db: Session, settings: Setting
     assert len(done.demonstration.waypoints) == 5
 
 
-def test_submit_refuses_other_worker_and_expired(db: Session, settings: Settings) -> None:
+def test_submit_refuses_other_workers_as_not_found(db: Session, settings: Settings) -> None:
     mine = start_session(db=db, settings=settings, entry=_entry("w1"))
     theirs = start_session(db=db, settings=settings, entry=_entry("w2"))
     tutorial = mine.assignments[0]
-    with pytest.raises(ForbiddenError, match="another worker"):
+    with pytest.raises(NotFoundError, match=f"no assignment {tutorial.id}"):
         _submit(db, settings, theirs.worker_id, tutorial.id, "idem-key-0002")
-    tutorial.expires_at = utcnow() - dt.timedelta(seconds=1)
-    db.commit()
-    with pytest.raises(ConflictError, match="expired"):
-        _submit(db, settings, mine.worker_id, tutorial.id, "idem-key-0003")
 
 
 def test_complete_session_requires_every_submission(db: Session, settings: Settings) -> None:
@@ -149,15 +147,32 @@ def test_validate_waypoints_collects_every_error(settings: Settings) -> None:
     assert "x, z outside the workspace" in caught.value.errors[1].msg
 
 
-def test_resuming_a_session_renews_its_expired_assignments(db: Session, settings: Settings) -> None:
+def test_resuming_leaves_lapsed_leases_but_they_can_be_submitted(
+    db: Session, settings: Settings
+) -> None:
     session = start_session(db=db, settings=settings, entry=_entry("w-back"))
     tutorial, task = session.assignments[0], session.assignments[1]
+    lapsed = utcnow() - dt.timedelta(hours=3)
     for assignment in session.assignments:
-        assignment.expires_at = utcnow() - dt.timedelta(hours=3)
+        assignment.reserved_until = lapsed
     db.commit()
     resumed = start_session(db=db, settings=settings, entry=_entry("w-back"))
     assert resumed.id == session.id
-    assert all(as_utc(a.expires_at) > utcnow() for a in resumed.assignments)
+    # a visit renews nothing: an abandoned session holds no task ...
+    assert all(as_utc(a.reserved_until) <= utcnow() for a in resumed.assignments)
+    assert task.step_id not in reservations(db=db, now=utcnow())
+    # ... but the worker who came back can still finish it
     for assignment, key in ((tutorial, "idem-key-back-1"), (task, "idem-key-back-2")):
         done = _submit(db, settings, session.worker_id, assignment.id, key)
         assert done.created
+
+
+def test_editor_activity_renews_the_lease(db: Session, settings: Settings) -> None:
+    session = start_session(db=db, settings=settings, entry=_entry("w-active"))
+    task = session.assignments[1]
+    task.reserved_until = utcnow() + dt.timedelta(seconds=10)
+    db.commit()
+    renew_lease(db=db, settings=settings, assignment=task)
+    left = as_utc(task.reserved_until) - utcnow()
+    assert left > dt.timedelta(seconds=settings.assignment_lease_s - 60)
+    assert reservations(db=db, now=utcnow()).get(task.step_id, 0) >= 1

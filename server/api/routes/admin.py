@@ -1,21 +1,62 @@
 from typing import Annotated
 
-from fastapi import APIRouter, HTTPException, Query, status
+from fastapi import APIRouter, HTTPException, Query, Request, status
 
 from server import schemas
 from server.api.deps import AdminUser, OwnerUser, SessionDep, SettingsDep
+from server.ratelimit import client_address, enforce, limiter_of, parse_limit, refusal
 from server.security import make_admin_token
-from server.services import admins, audit
+from server.services import admins, audit, invites
 
 router = APIRouter(prefix="/admin", tags=["admin"])
 
 
 @router.post("/login")
-def login(body: schemas.AdminLogin, db: SessionDep, settings: SettingsDep) -> schemas.Token:
+def login(
+    body: schemas.AdminLogin, request: Request, db: SessionDep, settings: SettingsDep
+) -> schemas.Token:
+    """An admin token. Attempts are limited per client address, and failed ones per
+    account name (existing or not) in growing windows: 429 with Retry-After."""
+    enforce(
+        request,
+        scope="admin logins",
+        key=client_address(request),
+        limit=settings.login_limits_per_address,
+    )
+    account = parse_limit(settings.login_limits_per_account)
+    limiter = limiter_of(request)
+    wait = limiter.check("admin login failures", body.username, account)
+    if wait is not None:
+        raise refusal("failed logins of this account", settings.login_limits_per_account, wait)
     admin = admins.authenticate(db=db, username=body.username, password=body.password)
     if admin is None:
+        limiter.hit("admin login failures", body.username, account)
         raise HTTPException(status_code=status.HTTP_401_UNAUTHORIZED, detail="wrong credentials")
+    limiter.clear("admin login failures", body.username, account)
     return schemas.Token(access_token=make_admin_token(settings=settings, admin_id=admin.id))
+
+
+@router.post("/invites", status_code=status.HTTP_201_CREATED)
+def create_invite(
+    body: schemas.InviteCreate, db: SessionDep, settings: SettingsDep, owner: OwnerUser
+) -> schemas.InvitePublic:
+    """An invite link's code: plain (anyone with the link) or personal (``participant``:
+    the code names them, so nobody else can enter as them). Every code expires."""
+    issued = invites.create_invite(
+        db=db,
+        settings=settings,
+        actor=owner,
+        study=body.study,
+        participant=body.participant,
+        expires_in_days=body.expires_in_days,
+    )
+    return schemas.InvitePublic(
+        code=issued.code,
+        link=issued.link,
+        study=issued.study,
+        participant=issued.participant,
+        expires_at=issued.expires_at,
+    )
 
 
 @router.get("/me")

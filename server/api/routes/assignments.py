@@ -5,7 +5,7 @@ from fastapi import APIRouter, Query, Response, status
 from server import schemas
 from server.api.deps import BlobsDep, CurrentWorker, RowId, SessionDep, SettingsDep
 from server.api.responses import PLY_RESPONSES, ply_response
-from server.services import demonstrations, payloads
+from server.services import demonstrations, payloads, sessions
 
 router = APIRouter(prefix="/assignments", tags=["assignments"])
 
@@ -18,9 +18,27 @@ def read_assignment(
     settings: SettingsDep,
     worker: CurrentWorker,
 ) -> schemas.AssignmentPayload:
-    """The scene link, target part, manual, joint and seeded trajectory of an assignment."""
+    """The scene link, target part, manual, joint and seeded trajectory of an assignment.
+
+    Loading it renews the task's reservation (``lease_s``)."""
     assignment = payloads.get_assignment(db=db, worker_id=worker.id, assignment_id=assignment_id)
+    sessions.renew_lease(db=db, settings=settings, assignment=assignment)
     return payloads.assignment_payload(db=db, blobs=blobs, settings=settings, assignment=assignment)
+
+
+@router.post("/{assignment_id}/heartbeat")
+def heartbeat(
+    assignment_id: RowId, db: SessionDep, settings: SettingsDep, worker: CurrentWorker
+) -> schemas.LeasePublic:
+    """The worker is editing: the task stays reserved for another ``lease_s``. The
+    editor calls it while the worker is active; an abandoned task's reservation lapses."""
+    assignment = payloads.get_assignment(db=db, worker_id=worker.id, assignment_id=assignment_id)
+    sessions.renew_lease(db=db, settings=settings, assignment=assignment)
+    return schemas.LeasePublic(
+        assignment_id=assignment.id,
+        status=assignment.status,  # type: ignore[arg-type]
+        reserved_until=sessions.as_utc(assignment.reserved_until),
+    )
 
 
 @router.get(

@@ -1,8 +1,18 @@
-from fastapi import APIRouter, status
+from typing import Annotated
+
+from fastapi import APIRouter, Query, Request, Response, status
 
 from server import models, schemas
-from server.api.deps import CurrentWorker, RowId, SessionDep, SettingsDep
-from server.security import make_worker_token
+from server.api.cookies import WORKER_COOKIE, set_session_cookie
+from server.api.deps import Credentials, CurrentWorker, RowId, SessionDep, SettingsDep
+from server.ratelimit import client_address, enforce
+from server.security import (
+    browser_fingerprint,
+    csrf_token,
+    make_worker_token,
+    new_browser_id,
+    read_worker_token,
+)
 from server.services import sessions as service
 
 router = APIRouter(prefix="/sessions", tags=["sessions"])
@@ -25,35 +35,76 @@ def _public(session: models.WorkSession) -> schemas.SessionPublic:
 
 
 @router.post("", status_code=status.HTTP_200_OK)
-def enter(body: schemas.EntryCreate, db: SessionDep, settings: SettingsDep) -> schemas.EntryPublic:
+def enter(
+    body: schemas.EntryCreate,
+    request: Request,
+    response: Response,
+    db: SessionDep,
+    settings: SettingsDep,
+    creds: Credentials,
+    bearer: Annotated[bool, Query(description="also return a bearer token")] = False,
+) -> schemas.EntryPublic:
     """Open (or resume) a session from a marketplace's entry link.
 
-    MTurk preview (``assignmentId=ASSIGNMENT_ID_NOT_AVAILABLE``) stores nothing.
+    The answer sets the session cookie (HttpOnly, Secure; partitioned for MTurk's
+    cross-site frame). The same marketplace ids from a browser without that cookie
+    open a separate session of their own. MTurk preview
+    (``assignmentId=ASSIGNMENT_ID_NOT_AVAILABLE``) stores nothing. New sessions per
+    client address and hour are limited (429).
     """
+    if isinstance(body, schemas.MTurkEntryCreate) and body.assignment_id == service.MTURK_PREVIEW:
+        return schemas.EntryPublic(
+            mode="preview", message="preview: accept the HIT to start the tutorial"
+        )
+    # The browser id travels in the cookie (or, for a client without cookies, in the
+    # bearer token it was given): the same ids from elsewhere are another worker.
+    held = creds.credentials if creds is not None else request.cookies.get(WORKER_COOKIE)
+    credential = read_worker_token(settings=settings, token=held) if held else None
+    browser_id = credential.browser if credential and credential.browser else new_browser_id()
+    browser = browser_fingerprint(browser_id)
     if isinstance(body, schemas.MTurkEntryCreate):
-        if body.assignment_id == service.MTURK_PREVIEW:
-            return schemas.EntryPublic(
-                mode="preview", message="preview: accept the HIT to start the tutorial"
-            )
         entry = service.mturk_entry(
             settings=settings,
             worker_id=body.worker_id,
             assignment_id=body.assignment_id,
             hit_id=body.hit_id,
             turk_submit_to=body.turk_submit_to,
+            browser=browser,
         )
     elif isinstance(body, schemas.ProlificEntryCreate):
         entry = service.prolific_entry(
-            pid=body.prolific_pid, study_id=body.study_id, session_id=body.session_id
+            pid=body.prolific_pid,
+            study_id=body.study_id,
+            session_id=body.session_id,
+            browser=browser,
         )
     else:
         entry = service.invite_entry(
-            settings=settings, invite=body.invite, participant=body.participant
+            settings=settings, invite=body.invite, browser=browser, now=service.utcnow()
         )
-    session = service.start_session(db=db, settings=settings, entry=entry)
+
+    def admit() -> None:
+        if settings.new_sessions_per_address_per_hour:
+            enforce(
+                request,
+                scope="new sessions",
+                key=client_address(request),
+                limit=f"{settings.new_sessions_per_address_per_hour}/hour",
+            )
+
+    session = service.start_session(db=db, settings=settings, entry=entry, admit=admit)
+    token = make_worker_token(settings=settings, worker_id=session.worker_id, browser=browser_id)
+    set_session_cookie(
+        response,
+        name=WORKER_COOKIE,
+        value=token,
+        max_age_s=settings.worker_token_max_age_s,
+        cross_site=entry.marketplace == "mturk",
+    )
     return schemas.EntryPublic(
         mode="session",
-        token=make_worker_token(settings=settings, worker_id=session.worker_id),
+        token=token if bearer else None,
+        csrf_token=csrf_token(settings=settings, session_id=browser_id),
         session=_public(session),
         message="the tutorial comes first" if session.assignments[0].kind == "tutorial" else "",
     )
