@@ -162,10 +162,9 @@ def cmd_openapi(out: Path | None) -> None:
         out.write_text(text)
 
 
-def cmd_serve(settings: Settings, *, host: str, port: int, demo: bool) -> None:
-    import uvicorn
-
-    from server.main import create_app
+def start_up(settings: Settings, *, host: str, port: int, demo: bool) -> list[str]:
+    """What ``serve`` does before uvicorn starts: the secret key (made if missing), the
+    migrations, the first admin, (the demo data); the lines to print."""
     from server.services.admins import ensure_first_admin
     from server.services.invites import issue_invite
 
@@ -183,27 +182,41 @@ def cmd_serve(settings: Settings, *, host: str, port: int, demo: bool) -> None:
         _import_demo_if_empty(settings)
     invite = issue_invite(settings=settings, study="demo")
     base = f"http://{host}:{port}"
-    print(f"Robobarista at {base}{invite.link}")
     docs = f"API docs {base}/docs" if settings.docs_served else "API docs off (production)"
-    print(
+    lines = [
+        f"Robobarista at {base}{invite.link}",
         f"  the worker's entry link above (a plain invite; study 'demo'; expires "
-        f"{invite.expires_at:%Y-%m-%d}); {docs}"
-    )
+        f"{invite.expires_at:%Y-%m-%d}); {docs}",
+    ]
     if key_is_new:
-        print(f"  a new secret key signs tokens: kept in {settings.secret_key_path} (mode 0600)")
+        lines.append(
+            f"  a new secret key signs tokens: kept in {settings.secret_key_path} (mode 0600)"
+        )
     change = f"change it with: robobarista admin set-password {admin_name}"
     if first.new_password is not None:
-        print(f"  admin {admin_name!r} created with the password {first.new_password}")
-        print(f"  (shown only this once; {change})")
+        lines.append(f"  admin {admin_name!r} created with the password {first.new_password}")
+        lines.append(f"  (shown only this once; {change})")
     elif first.created:
-        print(f"  admin {admin_name!r} created with ROBOBARISTA_FIRST_ADMIN_PASSWORD ({change})")
+        lines.append(
+            f"  admin {admin_name!r} created with ROBOBARISTA_FIRST_ADMIN_PASSWORD ({change})"
+        )
     elif settings.first_admin_password is not None:
-        print(
+        lines.append(
             f"  admin {admin_name!r} exists: ROBOBARISTA_FIRST_ADMIN_PASSWORD applies only when "
             f"the account is created and was not used; {change}"
         )
     if not (settings.webapp_dir / "index.html").is_file():
-        print(f"  the editor is not built ({settings.webapp_dir}): run ./scripts/start")
+        lines.append(f"  the editor is not built ({settings.webapp_dir}): run ./scripts/start")
+    return lines
+
+
+def cmd_serve(settings: Settings, *, host: str, port: int, demo: bool) -> None:
+    import uvicorn
+
+    from server.main import create_app
+
+    for line in start_up(settings, host=host, port=port, demo=demo):
+        print(line)
     app = create_app(settings)
     # What start-up made (imports, the app, caches) lives as long as the process: out of
     # the collector's way, so that full collections stay short under load.

@@ -30,7 +30,9 @@ from server.blobstore import BlobStore
 from server.config import Settings
 from server.db import make_engine
 from server.main import create_app
+from server.services.admins import ensure_first_admin
 from server.services.datasets import import_dataset
+from tests.server.helpers import login
 from tests.server.postgres import Cluster, find_bindir, start_cluster
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -215,3 +217,11 @@ def empty_db(databases: EmptyDatabases, empty_template_url: str) -> Iterator[Ses
         yield session
     engine.dispose()
     databases.drop(url)
+
+
+@pytest.fixture
+def admin_headers(client: TestClient, db: Session, settings: Settings) -> dict[str, str]:
+    """The first admin's (an owner's) bearer headers."""
+    ensure_first_admin(db=db, settings=settings)
+    assert settings.first_admin_password is not None
+    return login(client, "admin", settings.first_admin_password.get_secret_value())

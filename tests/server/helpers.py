@@ -90,3 +90,10 @@ def enter(
     data = response.json()
     assert data["mode"] == "session"
     return {"Authorization": f"Bearer {data['token']}"}, data["session"]
+
+
+def login(client: TestClient, username: str, password: str) -> dict[str, str]:
+    """Bearer auth headers of an admin."""
+    response = client.post("/api/v1/admin/login", json={"username": username, "password": password})
+    assert response.status_code == 200, response.text
+    return {"Authorization": f"Bearer {response.json()['access_token']}"}

@@ -25,7 +25,7 @@ from server.api.main import api_router
 from server.config import Settings
 from server.main import API_PREFIX, create_app
 from server.services.admins import create_admin, ensure_first_admin
-from tests.server.helpers import demonstration_body, enter, invite_entry
+from tests.server.helpers import demonstration_body, enter, invite_entry, login
 
 
 def _api_routes(router: APIRouter) -> Iterator[APIRoute]:
@@ -88,23 +88,10 @@ def _sample(method: str, path: str) -> tuple[str, Any]:
     return _concrete(path), None
 
 
-def _login(client: TestClient, username: str, password: str) -> dict[str, str]:
-    response = client.post("/api/v1/admin/login", json={"username": username, "password": password})
-    assert response.status_code == 200, response.text
-    return {"Authorization": f"Bearer {response.json()['access_token']}"}
-
-
-@pytest.fixture
-def admin_headers(client: TestClient, db: Session, settings: Settings) -> dict[str, str]:
-    ensure_first_admin(db=db, settings=settings)
-    assert settings.first_admin_password is not None
-    return _login(client, "admin", settings.first_admin_password.get_secret_value())
-
-
 @pytest.fixture
 def labeller_headers(client: TestClient, db: Session) -> dict[str, str]:
     create_admin(db=db, username="lab", password="labeller-password", role="labeller")
-    return _login(client, "lab", "labeller-password")
+    return login(client, "lab", "labeller-password")
 
 
 def test_admin_routes_are_listed() -> None:

@@ -43,12 +43,28 @@ def test_cli_import_missing_folder(data_dir: Path, capsys: pytest.CaptureFixture
     assert "no such dataset folder" in capsys.readouterr().err
 
 
-def test_cli_refuses_default_secret_in_production(
+def test_cli_refuses_a_weak_secret_in_production(
     data_dir: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
     monkeypatch.setenv("ROBOBARISTA_ENVIRONMENT", "production")
+    monkeypatch.setenv("ROBOBARISTA_SECRET_KEY", "short-but-not-the-placeholder")
     assert main(["invite", "pilot"]) == 2
-    assert "ROBOBARISTA_SECRET_KEY" in capsys.readouterr().err
+    assert "ROBOBARISTA_SECRET_KEY is 29 bytes long" in capsys.readouterr().err
+
+
+def test_cli_invite_codes_are_personal_and_expire(
+    data_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from server.config import Settings
+    from server.security import read_invite
+
+    assert main(["invite", "pilot", "--participant", "p-07", "--expires-in-days", "2"]) == 0
+    out, err = capsys.readouterr()
+    invite = read_invite(settings=Settings(), code=out.strip())
+    assert invite is not None and (invite.study, invite.participant) == ("pilot", "p-07")
+    assert "personal, for p-07; expires" in err
+    assert main(["invite", "pilot", "--participant", "a b"]) == 2
+    assert "participant" in capsys.readouterr().err
 
 
 def test_robobarista_command_runs_the_server_commands(

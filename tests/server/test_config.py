@@ -8,16 +8,24 @@ from pydantic import ValidationError
 from server.config import Settings
 
 
-def test_settings_default_secret_allowed_in_development() -> None:
-    settings = Settings(environment="development")
+def test_settings_default_database_is_sqlite_in_data_dir(tmp_path: Path) -> None:
+    settings = Settings(environment="development", data_dir=tmp_path)
     assert settings.sqlalchemy_url.startswith("sqlite:///")
     assert settings.sqlalchemy_url.endswith("robobarista.sqlite3")
+    assert settings.secret_key is None  # a key is made in data_dir when first needed
 
 
-@pytest.mark.parametrize("environment", ["test", "production"])
-def test_settings_default_secret_refused_outside_development(environment: str) -> None:
-    with pytest.raises(ValidationError, match="ROBOBARISTA_SECRET_KEY"):
-        Settings(environment=environment)  # type: ignore[arg-type]
+@pytest.mark.parametrize(
+    ("name", "value", "message"),
+    [
+        ("trusted_proxies", ["10.0.0.0/8", "proxy.local"], "not an IP address or network"),
+        ("rate_limit_storage", "disk", "rate_limit_storage is"),
+        ("login_limits_per_account", "five a minute", "is not a rate limit"),
+    ],
+)
+def test_settings_refuse_malformed_values(name: str, value: object, message: str) -> None:
+    with pytest.raises(ValidationError, match=message):
+        Settings(**{name: value})  # type: ignore[arg-type]
 
 
 def test_settings_read_from_environment(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
