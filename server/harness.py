@@ -87,8 +87,9 @@ class LocalPlatform:
             raise RuntimeError(f"robobarista {' '.join(args)} failed: {done.stderr.strip()}")
         return done.stdout.strip()
 
-    def invite(self, study: str) -> str:
-        return self.run("invite", study)
+    def invite(self, study: str, participant: str | None = None) -> str:
+        """The code of an invite link for ``study``: personal with ``participant``."""
+        return self.run("invite", study, *(["--participant", participant] if participant else []))
 
     def __enter__(self) -> LocalPlatform:
         if self.dataset is not None:

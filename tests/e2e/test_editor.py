@@ -26,7 +26,8 @@ TIMEOUT_MS = 60_000
 
 # -- driving the editor -------------------------------------------------------------------------
 def open_link(page: Any, platform: LocalPlatform, participant: str) -> None:
-    page.goto(f"{platform.base_url}/?invite={platform.invite('e2e')}&participant={participant}")
+    """Open the participant's personal invite link."""
+    page.goto(f"{platform.base_url}/?invite={platform.invite('e2e', participant)}")
 
 
 def wait_ready(page: Any) -> int:

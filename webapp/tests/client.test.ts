@@ -6,6 +6,7 @@ interface Call {
   method: string;
   headers: Record<string, string>;
   body: string | undefined;
+  credentials: RequestCredentials | undefined;
 }
 
 type Reply = Response | Error;
@@ -21,6 +22,7 @@ function fakeFetch(replies: Reply[]): { fetch: typeof fetch; calls: Call[] } {
       method: init?.method ?? "GET",
       headers: { ...(init?.headers as Record<string, string>) },
       body: init?.body as string | undefined,
+      credentials: init?.credentials,
     });
     const reply = replies.shift();
     if (!reply) throw new Error("no more replies scripted");
@@ -54,26 +56,36 @@ const stored = { id: 9, uuid: "u", assignment_id: 4, waypoints: body.waypoints }
 const session = { id: 3, marketplace: "invite", status: "open", assignments: [], remaining: 0 };
 
 describe("ApiClient", () => {
-  it("enters, keeps the token and sends it afterwards", async () => {
+  it("enters with the cookie, then sends the CSRF token with what changes state", async () => {
     const { api, calls } = client([
-      json(200, { mode: "session", token: "tok-1", session, message: "welcome" }),
+      json(200, { mode: "session", csrf_token: "csrf-1", session, message: "welcome" }),
       json(200, session),
+      json(200, { assignment_id: 4, status: "open", reserved_until: "2030-01-01T00:00:00Z" }),
+      json(200, stored),
     ]);
     const entry = await api.enter({ marketplace: "invite", invite: "code" });
     expect(entry.session?.id).toBe(3);
-    expect(api.token).toBe("tok-1");
+    expect(api.csrfToken).toBe("csrf-1");
     await api.session(3);
-    expect(calls.map((c) => `${c.method} ${c.url}`)).toEqual(["POST /api/v1/sessions", "GET /api/v1/sessions/3"]);
+    await api.heartbeat(4);
+    await api.submit(4, body);
+    expect(calls.map((c) => `${c.method} ${c.url}`)).toEqual([
+      "POST /api/v1/sessions",
+      "GET /api/v1/sessions/3",
+      "POST /api/v1/assignments/4/heartbeat",
+      "POST /api/v1/assignments/4/demonstration",
+    ]);
     expect(JSON.parse(calls[0]!.body!)).toEqual({ marketplace: "invite", invite: "code" });
-    expect(calls[0]!.headers.Authorization).toBeUndefined();
-    expect(calls[1]!.headers.Authorization).toBe("Bearer tok-1");
+    expect(calls.every((c) => c.credentials === "same-origin")).toBe(true);
+    expect(calls.every((c) => c.headers.Authorization === undefined)).toBe(true);
+    expect(calls.map((c) => c.headers["X-CSRF-Token"])).toEqual([undefined, undefined, "csrf-1", "csrf-1"]);
   });
 
-  it("keeps no token for an MTurk preview", async () => {
+  it("keeps no CSRF token for an MTurk preview", async () => {
     const { api } = client([json(200, { mode: "preview", message: "preview: accept the HIT" })]);
     const entry = await api.enter({ marketplace: "mturk", assignmentId: "ASSIGNMENT_ID_NOT_AVAILABLE", hitId: "h" });
     expect(entry.mode).toBe("preview");
-    expect(api.token).toBeNull();
+    expect(api.csrfToken).toBeNull();
   });
 
   it("retries network errors, 5xx and 429 with the same body and idempotency key, backing off", async () => {

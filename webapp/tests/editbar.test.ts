@@ -104,12 +104,12 @@ describe("EditBarModel: remove", () => {
     expect(m.stats()).toEqual({ edit_count: 2, waypoints_added: 0, waypoints_removed: 2 });
   });
 
-  it("refuses to remove the last waypoint, with a clear message", () => {
-    const m = new EditBarModel([wp("open", 0), wp("open", 0.1)], LIMITS);
-    m.remove(1);
+  it("keeps at least two waypoints, with a clear message", () => {
+    const m = new EditBarModel([wp("open", 0), wp("open", 0.1), wp("open", 0.2)], LIMITS);
+    m.remove(2);
     expect(() => m.remove(0)).toThrow(EditError);
-    expect(() => m.remove(0)).toThrow(/at least one waypoint/);
-    expect(m.waypoints).toHaveLength(1);
+    expect(() => m.remove(0)).toThrow(/at least 2 waypoints/);
+    expect(m.waypoints).toHaveLength(2);
     expect(m.stats().waypoints_removed).toBe(1);
   });
 

@@ -2,9 +2,9 @@ import { describe, expect, it } from "vitest";
 import { MTURK_PREVIEW, isPreview, parseEntry, readEntry } from "../src/model/entry";
 
 describe("parseEntry", () => {
-  it("reads a plain invite, with and without a participant", () => {
+  it("reads an invite; a participant beside it is never sent (a personal code names its own)", () => {
     expect(parseEntry("?invite=abc.DEF-123")).toEqual({ marketplace: "invite", invite: "abc.DEF-123" });
-    expect(parseEntry("invite=abc&participant=p-7")).toEqual({ marketplace: "invite", invite: "abc", participant: "p-7" });
+    expect(parseEntry("invite=abc&participant=victim")).toEqual({ marketplace: "invite", invite: "abc" });
   });
 
   it("reads MTurk's ExternalQuestion parameters", () => {
@@ -47,7 +47,6 @@ describe("parseEntry", () => {
       ["?assignmentId=A&hitId=H&workerId=W&turkSubmitTo=javascript:alert(1)", /turkSubmitTo/],
       ["?PROLIFIC_PID=p&STUDY_ID=s", /missing SESSION_ID/],
       ["?PROLIFIC_PID=p%20q&STUDY_ID=s&SESSION_ID=x", /PROLIFIC_PID must be/],
-      ["?invite=abc&participant=a%20b", /participant must be/],
       [`?invite=${"x".repeat(501)}`, /too long/],
       [`?PROLIFIC_PID=${"p".repeat(101)}&STUDY_ID=s&SESSION_ID=x`, /PROLIFIC_PID must be/],
     ];

@@ -2,6 +2,11 @@
  * The crowd API client, typed with the generated schema (src/api/schema.d.ts; regenerate
  * with `npm run gen:api`, never by hand).
  *
+ * The worker's credential is the session cookie the server sets on entry (HttpOnly: no
+ * script of the page can read it); requests send it (``credentials: "same-origin"``),
+ * and those that change state carry the CSRF token the entry answered with
+ * (``X-CSRF-Token``). Nothing secret is kept in the page's storage.
+ *
  * Every crowd call is idempotent on the server (entering resumes the session, a
  * demonstration carries its idempotency key, completing twice gives the same code), so
  * every call retries network errors, 408, 429 and 5xx with exponential backoff, sending
@@ -17,6 +22,7 @@ export type AssignmentPayload = Schemas["AssignmentPayload"];
 export type DemonstrationCreate = Schemas["DemonstrationCreate"];
 export type DemonstrationPublic = Schemas["DemonstrationPublic"];
 export type CompletionPublic = Schemas["CompletionPublic"];
+export type LeasePublic = Schemas["LeasePublic"];
 type ValidationError = Schemas["ValidationError"];
 
 /** One wrong value of a 422: ``path`` such as ["waypoints", 3, "rotation"] (without "body"). */
@@ -97,10 +103,12 @@ export interface ApiClientOptions {
 }
 
 const MAX_RETRY_AFTER_MS = 60_000;
+const SAFE_METHODS = new Set(["GET", "HEAD", "OPTIONS"]);
+export const CSRF_HEADER = "X-CSRF-Token";
 
 export class ApiClient {
-  /** the worker token; set by {@link enter} */
-  token: string | null = null;
+  /** the CSRF token of the session cookie; set by {@link enter} */
+  csrfToken: string | null = null;
   private readonly baseUrl: string;
   private readonly fetchFn: typeof fetch;
   private readonly retries: number;
@@ -120,10 +128,11 @@ export class ApiClient {
     this.timeoutMs = options.timeoutMs ?? 30_000;
   }
 
-  /** ``POST /sessions``: opens or resumes a session; stores the worker token. */
+  /** ``POST /sessions``: opens or resumes a session (the cookie is the browser's to keep);
+   * stores the CSRF token for the requests that follow. */
   async enter(body: EntryCreate): Promise<EntryPublic> {
     const entry = await this.json<EntryPublic>("POST", "/sessions", body);
-    if (entry.token) this.token = entry.token;
+    if (entry.csrf_token) this.csrfToken = entry.csrf_token;
     return entry;
   }
 
@@ -147,6 +156,11 @@ export class ApiClient {
     return this.json("POST", `/assignments/${assignmentId}/demonstration`, body);
   }
 
+  /** ``POST /assignments/{id}/heartbeat``: the worker is editing; keep the task reserved. */
+  heartbeat(assignmentId: number): Promise<LeasePublic> {
+    return this.json("POST", `/assignments/${assignmentId}/heartbeat`);
+  }
+
   complete(sessionId: number): Promise<CompletionPublic> {
     return this.json("POST", `/sessions/${sessionId}/complete`);
   }
@@ -163,14 +177,20 @@ export class ApiClient {
   private async request(method: string, path: string, body: string | undefined, accept: string, timeoutMs: number): Promise<Response> {
     const headers: Record<string, string> = { Accept: accept };
     if (body !== undefined) headers["Content-Type"] = "application/json";
-    if (this.token) headers.Authorization = `Bearer ${this.token}`;
+    if (this.csrfToken && !SAFE_METHODS.has(method)) headers[CSRF_HEADER] = this.csrfToken;
     for (let attempt = 0; ; attempt++) {
       let error: ApiError;
       let retryAfterMs = 0;
       const controller = typeof AbortController === "function" ? new AbortController() : null;
       const timer = controller ? setTimeout(() => controller.abort(), timeoutMs) : null;
       try {
-        const response = await this.fetchFn(this.baseUrl + path, { method, headers, body, signal: controller?.signal ?? null });
+        const response = await this.fetchFn(this.baseUrl + path, {
+          method,
+          headers,
+          body,
+          credentials: "same-origin",
+          signal: controller?.signal ?? null,
+        });
         if (response.ok) return response;
         error = new ApiError(response.status, await errorDetail(response));
         retryAfterMs = retryAfter(response);

@@ -96,6 +96,27 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/v1/admin/invites": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Create Invite
+         * @description An invite link's code: plain (anyone with the link) or personal (``participant``:
+         *     the code names them, so nobody else can enter as them). Every code expires.
+         */
+        post: operations["create_invite_api_v1_admin_invites_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/v1/admin/login": {
         parameters: {
             query?: never;
@@ -105,7 +126,11 @@ export interface paths {
         };
         get?: never;
         put?: never;
-        /** Login */
+        /**
+         * Login
+         * @description An admin token. Attempts are limited per client address, and failed ones per
+         *     account name (existing or not) in growing windows: 429 with Retry-After.
+         */
         post: operations["login_api_v1_admin_login_post"];
         delete?: never;
         options?: never;
@@ -237,6 +262,8 @@ export interface paths {
         /**
          * Read Assignment
          * @description The scene link, target part, manual, joint and seeded trajectory of an assignment.
+         *
+         *     Loading it renews the task's reservation (``lease_s``).
          */
         get: operations["read_assignment_api_v1_assignments__assignment_id__get"];
         put?: never;
@@ -261,6 +288,27 @@ export interface paths {
          * @description Submit the demonstration (part frame). A retry with the same key answers 200.
          */
         post: operations["submit_api_v1_assignments__assignment_id__demonstration_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/assignments/{assignment_id}/heartbeat": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Heartbeat
+         * @description The worker is editing: the task stays reserved for another ``lease_s``. The
+         *     editor calls it while the worker is active; an abandoned task's reservation lapses.
+         */
+        post: operations["heartbeat_api_v1_assignments__assignment_id__heartbeat_post"];
         delete?: never;
         options?: never;
         head?: never;
@@ -297,7 +345,11 @@ export interface paths {
          * Enter
          * @description Open (or resume) a session from a marketplace's entry link.
          *
-         *     MTurk preview (``assignmentId=ASSIGNMENT_ID_NOT_AVAILABLE``) stores nothing.
+         *     The answer sets the session cookie (HttpOnly, Secure; partitioned for MTurk's
+         *     cross-site frame). The same marketplace ids from a browser without that cookie
+         *     open a separate session of their own. MTurk preview
+         *     (``assignmentId=ASSIGNMENT_ID_NOT_AVAILABLE``) stores nothing. New sessions per
+         *     client address and hour are limited (429).
          */
         post: operations["enter_api_v1_sessions_post"];
         delete?: never;
@@ -411,6 +463,11 @@ export interface components {
              * @enum {string}
              */
             kind: "tutorial" | "task";
+            /**
+             * Lease S
+             * @description the task stays reserved this long after the editor's last activity; the editor renews it (POST .../heartbeat) while the worker edits
+             */
+            lease_s: number;
             limits: components["schemas"]["LimitsPublic"];
             manual: components["schemas"]["ManualPublic"];
             part: components["schemas"]["PartPayload"];
@@ -498,7 +555,10 @@ export interface components {
              */
             idempotency_key: string;
             stats: components["schemas"]["DemonstrationStats"];
-            /** Waypoints */
+            /**
+             * Waypoints
+             * @description at least two distinct
+             */
             waypoints: components["schemas"]["WaypointIn"][];
         };
         /** DemonstrationPublic */
@@ -585,9 +645,15 @@ export interface components {
         };
         /**
          * EntryPublic
-         * @description ``mode`` "preview": MTurk preview, nothing stored; else a worker token and session.
+         * @description ``mode`` "preview": MTurk preview, nothing stored; else the session, whose
+         *     credential is in the session cookie set by this answer.
          */
         EntryPublic: {
+            /**
+             * Csrf Token
+             * @description send it as X-CSRF-Token with requests that change state
+             */
+            csrf_token?: string | null;
             /** Message */
             message: string;
             /**
@@ -596,7 +662,10 @@ export interface components {
              */
             mode: "preview" | "session";
             session?: components["schemas"]["SessionPublic"] | null;
-            /** Token */
+            /**
+             * Token
+             * @description a bearer token, only when asked for (?bearer=true): for clients without cookies; browsers use the cookie
+             */
             token?: string | null;
         };
         /** FoldPublic */
@@ -619,8 +688,24 @@ export interface components {
             detail?: components["schemas"]["ValidationError"][];
         };
         /**
+         * InviteCreate
+         * @description A plain invite (anyone with the link) or, with ``participant``, a personal one.
+         */
+        InviteCreate: {
+            /**
+             * Expires In Days
+             * @description default: the settings' invite_expiry_days
+             */
+            expires_in_days?: number | null;
+            /** Participant */
+            participant?: string | null;
+            /** Study */
+            study: string;
+        };
+        /**
          * InviteEntryCreate
-         * @description A plain invite link ``?invite=CODE[&participant=ID]``; ends with a completion code.
+         * @description An invite link ``?invite=CODE`` (plain, or personal: the code names the
+         *     participant); ends with a completion code.
          */
         InviteEntryCreate: {
             /** Invite */
@@ -630,8 +715,40 @@ export interface components {
              * @enum {string}
              */
             marketplace: "invite";
+        };
+        /** InvitePublic */
+        InvitePublic: {
+            /** Code */
+            code: string;
+            /**
+             * Expires At
+             * Format: date-time
+             */
+            expires_at: string;
+            /**
+             * Link
+             * @description the entry link's path and query
+             */
+            link: string;
             /** Participant */
-            participant?: string | null;
+            participant: string | null;
+            /** Study */
+            study: string;
+        };
+        /** LeasePublic */
+        LeasePublic: {
+            /** Assignment Id */
+            assignment_id: number;
+            /**
+             * Reserved Until
+             * Format: date-time
+             */
+            reserved_until: string;
+            /**
+             * Status
+             * @enum {string}
+             */
+            status: "open" | "submitted";
         };
         /** LimitsPublic */
         LimitsPublic: {
@@ -1095,6 +1212,39 @@ export interface operations {
             };
         };
     };
+    create_invite_api_v1_admin_invites_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["InviteCreate"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            201: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["InvitePublic"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
     login_api_v1_admin_login_post: {
         parameters: {
             query?: never;
@@ -1371,6 +1521,37 @@ export interface operations {
             };
         };
     };
+    heartbeat_api_v1_assignments__assignment_id__heartbeat_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                assignment_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["LeasePublic"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
     read_scene_api_v1_assignments__assignment_id__scene_ply_get: {
         parameters: {
             query?: {
@@ -1406,7 +1587,10 @@ export interface operations {
     };
     enter_api_v1_sessions_post: {
         parameters: {
-            query?: never;
+            query?: {
+                /** @description also return a bearer token */
+                bearer?: boolean;
+            };
             header?: never;
             path?: never;
             cookie?: never;

@@ -58,6 +58,8 @@ export class EditError extends Error {
 
 /** At most this many undo steps are kept (and {@link DRAFT_HISTORY} in a draft). */
 export const UNDO_LIMIT = 500;
+/** The fewest waypoints a demonstration has (the server's DemonstrationCreate: two distinct). */
+export const MIN_WAYPOINTS = 2;
 export const DRAFT_HISTORY = 50;
 
 export function limitsFromPayload(limits: LimitsPublic): Limits {
@@ -205,11 +207,11 @@ export class EditBarModel {
     return segment + 1;
   }
 
-  /** "−": removes waypoint ``i``; refuses to remove the last one. */
+  /** "−": removes waypoint ``i``; keeps at least two (a demonstration moves). */
   remove(i: number): void {
     this.index(i);
-    if (this.current.length <= 1) {
-      throw new EditError("a trajectory needs at least one waypoint: this is the last one");
+    if (this.current.length <= MIN_WAYPOINTS) {
+      throw new EditError(`a trajectory needs at least ${MIN_WAYPOINTS} waypoints: add one before removing this one`);
     }
     const next = this.current.filter((_, k) => k !== i);
     const s = this._selected;

@@ -1,7 +1,7 @@
 /**
  * The entry link's URL query → the body of ``POST /sessions``.
  *
- *   ?invite=CODE[&participant=ID]                                  plain invite
+ *   ?invite=CODE                                                   invite (plain or personal)
  *   ?assignmentId=&hitId=&workerId=&turkSubmitTo=                  MTurk ExternalQuestion
  *   ?PROLIFIC_PID=&STUDY_ID=&SESSION_ID=                           Prolific
  *
@@ -67,11 +67,8 @@ export function readEntry(search: string): EntryResult {
   const invite = get("invite");
   if (invite !== null) {
     if (invite.length > 500) return bad("the invite code is too long");
-    const participant = get("participant");
-    if (participant !== null && !EXTERNAL_ID.test(participant)) {
-      return bad("participant must be 1–100 letters, digits, '_', '-', '.' or ':'");
-    }
-    return { ok: true, entry: { marketplace: "invite", invite, ...(participant !== null ? { participant } : {}) } };
+    // A personal invite's code names its participant: a participant= beside it is not sent.
+    return { ok: true, entry: { marketplace: "invite", invite } };
   }
   return bad("this page needs an entry link: an invite code, or an MTurk or Prolific link");
 }

@@ -7,6 +7,7 @@ import { ApiClient, ApiError, type AssignmentPayload, type EntryCreate, type Ses
 import { DraftStore, MemoryStorage, Outbox, flushOutbox, isPermanentFailure, submitThroughOutbox, type StorageLike } from "../model/drafts";
 import { EditBarModel, EditError, limitsFromPayload } from "../model/editbar";
 import { isPreview, readEntry } from "../model/entry";
+import { LeaseKeeper } from "../model/lease";
 import type { Waypoint } from "../model/trajectory";
 import { TutorialChecklist, type TutorialMove } from "../model/tutorial";
 import { Viewer } from "../view/viewer";
@@ -24,16 +25,9 @@ import { exposeHooks, hooks } from "./testHooks";
 import { chooseLod, maxSceneBytes } from "./sceneLod";
 
 const NS = "robobarista";
-const SESSION_KEY = `${NS}:session`;
 const INTRO_KEY = `${NS}:intro-seen`;
 const AUTO_RETRY_MS = 8000;
-
-interface StoredSession {
-  search: string;
-  entry: EntryCreate;
-  token: string;
-  sessionId: number;
-}
+const ACTIVITY_EVENTS = ["pointerdown", "pointermove", "keydown", "wheel"] as const;
 
 function storage(kind: "localStorage" | "sessionStorage"): Storage | null {
   try {
@@ -68,6 +62,8 @@ export class App {
   private introOpen = false;
   /** The current editor's scene has been rendered. */
   private shown = false;
+  /** The open task's reservation, renewed while the worker is active. */
+  private lease: LeaseKeeper | null = null;
 
   constructor(private readonly root: HTMLElement) {
     const local = storage("localStorage");
@@ -79,24 +75,25 @@ export class App {
         this.shell.error.show(`Connection problem (${describe(error)}). Retrying… (attempt ${attempt + 1}). Your work is saved.`),
     });
     exposeHooks();
+    for (const name of ACTIVITY_EVENTS) {
+      window.addEventListener(name, () => this.lease?.noteActivity(Date.now()), { passive: true, capture: true });
+    }
   }
 
   async start(): Promise<void> {
-    const search = window.location.search;
-    const read = readEntry(search);
-    const stored = readJson<StoredSession>(this.session, SESSION_KEY);
-    const entry = read.ok ? read.entry : (stored?.entry ?? null);
-    if (!entry) {
-      this.page("This link is incomplete", read.ok ? "" : read.problem);
+    const read = readEntry(window.location.search);
+    if (!read.ok) {
+      this.page("This link is incomplete", read.problem);
       return;
     }
+    const entry = read.entry;
     this.mountShell();
     this.shell.setLoading("Opening your session…");
     if (isPreview(entry)) {
       await this.runPreview();
       return;
     }
-    let session = await this.resume(stored, search, entry);
+    let session = await this.resume(entry);
     if (!session) return;
     if (session.status !== "completed" && session.assignments.some((a) => a.kind === "tutorial" && a.status === "open")) {
       if (!this.session?.getItem(INTRO_KEY)) {
@@ -121,27 +118,13 @@ export class App {
   }
 
   // -- session ----------------------------------------------------------------------------
-  private async resume(stored: StoredSession | null, search: string, entry: EntryCreate): Promise<SessionPublic | null> {
-    if (stored && (stored.search === search || !readEntry(search).ok)) {
-      this.api.token = stored.token;
-      try {
-        return await this.api.session(stored.sessionId);
-      } catch (error) {
-        if (!(error instanceof ApiError) || error.retryable) throw error;
-        this.api.token = null; // expired or not ours: enter again
-      }
-    }
+  /** Enter (or, with the browser's session cookie, resume) the session of the link. */
+  private async resume(entry: EntryCreate): Promise<SessionPublic | null> {
     const answer = await this.persist("Opening your session", () => this.api.enter(entry), false);
     if (!answer) return null;
-    if (answer.mode === "preview" || !answer.session || !answer.token) {
+    if (answer.mode === "preview" || !answer.session) {
       await this.runPreview();
       return null;
-    }
-    const keep: StoredSession = { search, entry, token: answer.token, sessionId: answer.session.id };
-    try {
-      this.session?.setItem(SESSION_KEY, JSON.stringify(keep));
-    } catch {
-      // private mode: the session still works until the tab closes
     }
     return answer.session;
   }
@@ -163,6 +146,22 @@ export class App {
     this.showProgress(session, id);
     this.shell.setLoading("Loading the task…");
     const payload = await this.persist("Loading the task", () => this.api.assignment(id));
+    const lease = new LeaseKeeper(payload.lease_s, Date.now());
+    this.lease = lease;
+    const heartbeat = window.setInterval(() => {
+      if (this.lease !== lease || !lease.due()) return;
+      lease.renewed(Date.now());
+      this.api.heartbeat(id).catch(() => undefined); // a missed beat only shortens the hold
+    }, lease.intervalMs);
+    try {
+      await this.editAssignment(id, payload);
+    } finally {
+      window.clearInterval(heartbeat);
+      if (this.lease === lease) this.lease = null;
+    }
+  }
+
+  private async editAssignment(id: number, payload: AssignmentPayload): Promise<void> {
     this.shell.setLoading("Loading the scene…");
     const ply = await this.persist("Loading the scene", () => this.api.scene(id, chooseLod(payload.scene, maxSceneBytes(window.location.search))));
     const limits = limitsFromPayload(payload.limits);

@@ -13,6 +13,9 @@ export function h<K extends keyof HTMLElementTagNameMap>(
     if (value === null || value === undefined || value === false) continue;
     if (typeof value === "function") {
       el.addEventListener(name.replace(/^on/, ""), value);
+    } else if (name === "style") {
+      // Through the CSSOM: the CSP (style-src 'self') refuses inline style attributes.
+      el.style.cssText = String(value);
     } else if (value === true) {
       el.setAttribute(name, "");
     } else {

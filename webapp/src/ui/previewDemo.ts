@@ -95,6 +95,7 @@ export function previewAssignment(): { payload: AssignmentPayload; ply: ArrayBuf
       ],
     },
     limits: { max_waypoints: 200, workspace_half_extent_m: 1.5 },
+    lease_s: 900, // a preview reserves nothing: the editor never renews it
   };
   return { payload, ply: ply(xyz, rgb) };
 }
