@@ -4,12 +4,20 @@ Starts the real platform (``robobarista serve --demo``: migrations, the default
 synthetic dataset, uvicorn on 127.0.0.1, one process) on a throw-away data folder,
 then runs ``--workers`` concurrent simulated workers (arriving evenly over ``--ramp-s``,
 as when a batch of HITs is published), each through a whole session:
-enter with an invite link, then for the tutorial and every assignment fetch the
-payload and the scene, "edit" for a think time drawn from an exponential with mean
+enter with its personal invite link, then for the tutorial and every assignment fetch
+the payload and the scene, "edit" for a think time drawn from an exponential with mean
 ``--think-s`` (a real worker edits for minutes; the mean is shortened so a run
 takes a minute), submit the seeded trajectory slightly moved, and finally complete
 the session. ``--retry-share`` of the submissions are sent twice with the same
-idempotency key, as a browser whose first answer was lost would.
+idempotency key, as a browser whose first answer was lost would. Each worker has its
+own client address (named in the trusted proxy's header, as behind a reverse proxy),
+so the per-address limits apply to each as to a real worker.
+
+A request that gets no answer (connection refused or cut) is retried with backoff,
+the very same request (a submission with its idempotency key), for up to
+``--retry-s``, as the editor does. With ``--kill-at S`` the server is killed with
+SIGKILL S seconds into the run and started again on the same data folder and port;
+the workers ride it out by those retries.
 
 A probe requests the trivial endpoint (``/utils/health``) every 100 ms meanwhile,
 so each endpoint's latency is also given as a ratio to it on the same server
@@ -18,15 +26,17 @@ under the same load.
 After the run the database is read directly: every acknowledged submission must
 be stored exactly once. The table goes to stdout; the LAST line is one JSON
 object (``workers``, ``p99_ms_fetch``, ``p99_ms_submit``, ``acknowledged``,
-``stored``, ``duplicates``, ``lost``, ...).
+``stored``, ``duplicates``, ``lost``, ``killed_at_s``, ``downtime_s``, ...).
 
-    python benchmarks/api_load.py [--workers 200] [--think-s 15] [--ramp-s 60] [--retry-share 0.1]
+    python benchmarks/api_load.py [--workers 200] [--think-s 15] [--ramp-s 60]
+                                  [--retry-share 0.1] [--kill-at 15]
 """
 
 from __future__ import annotations
 
 import argparse
 import asyncio
+import itertools
 import json
 import random
 import sys
@@ -41,7 +51,7 @@ import httpx2 as httpx
 import numpy as np
 import sqlalchemy as sa
 
-from server.harness import LocalPlatform
+from server.harness import FORWARDED_HEADER, LocalPlatform, simulated_address
 
 API = "/api/v1"
 
@@ -56,28 +66,41 @@ class Recorder:
     acknowledged: dict[str, str] = field(default_factory=dict)  # idempotency key -> uuid
     retries_answered_same: int = 0
     transport_retries: int = 0
-    last_was_transport_error: bool = False
     sessions_completed: int = 0
 
     async def call(
-        self, client: httpx.AsyncClient, endpoint: str, method: str, url: str, **kwargs: Any
+        self,
+        client: httpx.AsyncClient,
+        endpoint: str,
+        method: str,
+        url: str,
+        *,
+        retry_s: float = 0.0,
+        **kwargs: Any,
     ) -> httpx.Response | None:
-        start = time.perf_counter()
-        self.last_was_transport_error = False
-        try:
-            response = await client.request(method, url, **kwargs)
-        except httpx.TransportError as error:  # no answer: the caller may retry
-            self.last_was_transport_error = True
-            self.transport_errors[endpoint].append(f"{type(error).__name__}: {error}")
-            return None
-        except httpx.HTTPError as error:
-            self.errors[endpoint].append(f"{type(error).__name__}: {error}")
-            return None
-        self.latencies[endpoint].append(time.perf_counter() - start)
-        if response.status_code >= 400:
-            self.errors[endpoint].append(f"{response.status_code}: {response.text[:200]}")
-            return None
-        return response
+        """One request; without an answer, the same request again (backing off) for up to
+        ``retry_s``. Latency is that of the attempt that was answered."""
+        deadline = time.monotonic() + retry_s
+        for attempt in itertools.count():
+            start = time.perf_counter()
+            try:
+                response = await client.request(method, url, **kwargs)
+            except httpx.TransportError as error:  # no answer: try the same again
+                self.transport_errors[endpoint].append(f"{type(error).__name__}: {error}")
+                if time.monotonic() >= deadline:
+                    return None
+                self.transport_retries += 1
+                await asyncio.sleep(min(2.0, 0.05 * 2**attempt))
+                continue
+            except httpx.HTTPError as error:
+                self.errors[endpoint].append(f"{type(error).__name__}: {error}")
+                return None
+            self.latencies[endpoint].append(time.perf_counter() - start)
+            if response.status_code >= 400:
+                self.errors[endpoint].append(f"{response.status_code}: {response.text[:200]}")
+                return None
+            return response
+        raise AssertionError("unreachable")
 
 
 def _moved(waypoints: list[dict[str, Any]], rng: random.Random) -> list[dict[str, Any]]:
@@ -97,61 +120,70 @@ async def simulated_worker(
     client: httpx.AsyncClient,
     invite: str,
     recorder: Recorder,
-    think_s: float,
-    ramp_s: float,
-    retry_share: float,
-    seed: int,
+    args: argparse.Namespace,
 ) -> None:
-    rng = random.Random(seed * 100_003 + index)
-    await asyncio.sleep(rng.uniform(0, ramp_s))  # arrivals spread over the ramp
+    rng = random.Random(args.seed * 100_003 + index)
+    await asyncio.sleep(rng.uniform(0, args.ramp_s))  # arrivals spread over the ramp
+    address = {FORWARDED_HEADER: simulated_address(index)}
+    retry = args.retry_s
     entry = await recorder.call(
         client,
         "enter",
         "POST",
         f"{API}/sessions",
-        json={"marketplace": "invite", "invite": invite, "participant": f"load-{index}"},
+        params={"bearer": "true"},
+        json={"marketplace": "invite", "invite": invite},
+        headers=address,
+        retry_s=retry,
     )
     if entry is None:
         return
     body = entry.json()
-    headers = {"Authorization": f"Bearer {body['token']}"}
+    headers = {"Authorization": f"Bearer {body['token']}", **address}
     session = body["session"]
     for summary in session["assignments"]:
         aid = summary["id"]
         fetched = await recorder.call(
-            client, "fetch", "GET", f"{API}/assignments/{aid}", headers=headers
+            client, "fetch", "GET", f"{API}/assignments/{aid}", headers=headers, retry_s=retry
         )
         if fetched is None:
             return
         payload = fetched.json()
         await recorder.call(
-            client, "scene", "GET", f"{API}/assignments/{aid}/scene.ply?lod=0", headers=headers
+            client,
+            "scene",
+            "GET",
+            f"{API}/assignments/{aid}/scene.ply?lod=0",
+            headers=headers,
+            retry_s=retry,
         )
-        await asyncio.sleep(rng.expovariate(1 / think_s))
+        await asyncio.sleep(rng.expovariate(1 / args.think_s))
         key = uuid.uuid4().hex
         demo = {
             "idempotency_key": key,
             "waypoints": _moved(payload["seed"]["waypoints"], rng),
-            "stats": {"duration_s": think_s, "edit_count": 3},
+            "stats": {"duration_s": args.think_s, "edit_count": 3},
         }
         url = f"{API}/assignments/{aid}/demonstration"
-        submitted = None
-        for _attempt in range(3):  # as the editor does: a lost connection is retried, same key
-            submitted = await recorder.call(
-                client, "submit", "POST", url, json=demo, headers=headers
-            )
-            if submitted is not None or not recorder.last_was_transport_error:
-                break
-            recorder.transport_retries += 1
+        submitted = await recorder.call(
+            client, "submit", "POST", url, json=demo, headers=headers, retry_s=retry
+        )
         if submitted is None:
             return
         recorder.acknowledged[key] = submitted.json()["uuid"]
-        if rng.random() < retry_share:  # the answer was "lost": the browser sends it again
-            again = await recorder.call(client, "submit", "POST", url, json=demo, headers=headers)
+        if rng.random() < args.retry_share:  # the answer was "lost": the browser sends it again
+            again = await recorder.call(
+                client, "submit", "POST", url, json=demo, headers=headers, retry_s=retry
+            )
             if again is not None and again.json()["uuid"] == recorder.acknowledged[key]:
                 recorder.retries_answered_same += 1
     done = await recorder.call(
-        client, "complete", "POST", f"{API}/sessions/{session['id']}/complete", headers=headers
+        client,
+        "complete",
+        "POST",
+        f"{API}/sessions/{session['id']}/complete",
+        headers=headers,
+        retry_s=retry,
     )
     if done is not None and done.json().get("completion_code"):
         recorder.sessions_completed += 1
@@ -163,32 +195,49 @@ async def probe_trivial(client: httpx.AsyncClient, recorder: Recorder, stop: asy
         await asyncio.sleep(0.1)
 
 
-async def run_load(base_url: str, invite: str, args: argparse.Namespace) -> tuple[Recorder, float]:
+@dataclass
+class Kill:
+    """When the server was killed (seconds into the run) and how long it was down."""
+
+    at_s: float | None = None
+    downtime_s: float | None = None
+
+
+async def kill_and_restart(platform: LocalPlatform, at_s: float, kill: Kill) -> None:
+    await asyncio.sleep(at_s)
+    start = time.perf_counter()
+    platform.kill()
+    kill.at_s = at_s
+    print(f"killed the server (SIGKILL) at {at_s:.0f} s; restarting", file=sys.stderr)
+    await asyncio.to_thread(platform.restart)
+    kill.downtime_s = time.perf_counter() - start
+    print(f"serving again after {kill.downtime_s:.1f} s", file=sys.stderr)
+
+
+async def run_load(
+    platform: LocalPlatform, invites: list[str], args: argparse.Namespace
+) -> tuple[Recorder, float, Kill]:
     recorder = Recorder()
+    kill = Kill()
     limits = httpx.Limits(max_connections=args.workers + 10, max_keepalive_connections=None)
-    async with httpx.AsyncClient(base_url=base_url, timeout=60.0, limits=limits) as client:
+    async with httpx.AsyncClient(base_url=platform.base_url, timeout=60.0, limits=limits) as client:
         stop = asyncio.Event()
         probe = asyncio.create_task(probe_trivial(client, recorder, stop))
+        killer = (
+            asyncio.create_task(kill_and_restart(platform, args.kill_at, kill))
+            if args.kill_at is not None
+            else None
+        )
         start = time.perf_counter()
         await asyncio.gather(
-            *(
-                simulated_worker(
-                    i,
-                    client,
-                    invite,
-                    recorder,
-                    args.think_s,
-                    args.ramp_s,
-                    args.retry_share,
-                    args.seed,
-                )
-                for i in range(args.workers)
-            )
+            *(simulated_worker(i, client, invites[i], recorder, args) for i in range(args.workers))
         )
         wall = time.perf_counter() - start
         stop.set()
         await probe
-    return recorder, wall
+        if killer is not None:
+            await killer
+    return recorder, wall, kill
 
 
 def stored_submissions(database_url: str) -> dict[str, int]:
@@ -212,7 +261,9 @@ def _percentiles_ms(values: list[float]) -> tuple[float, float]:
     return float(np.percentile(array, 50)), float(np.percentile(array, 99))
 
 
-def report(recorder: Recorder, wall: float, args: argparse.Namespace, database_url: str) -> int:
+def report(
+    recorder: Recorder, wall: float, kill: Kill, args: argparse.Namespace, database_url: str
+) -> int:
     trivial_p50, trivial_p99 = _percentiles_ms(recorder.latencies["trivial"])
     print(
         f"{args.workers} simulated workers arriving over {args.ramp_s} s, think time "
@@ -251,7 +302,10 @@ def report(recorder: Recorder, wall: float, args: argparse.Namespace, database_u
     transport = {k: len(v) for k, v in recorder.transport_errors.items() if v}
     for endpoint, messages in recorder.transport_errors.items():
         if messages:
-            print(f"no answer at {endpoint}: {len(messages)}, e.g. {messages[0]}", file=sys.stderr)
+            print(
+                f"no answer at {endpoint}: {len(messages)} attempts, e.g. {messages[0]}",
+                file=sys.stderr,
+            )
     for endpoint, messages in recorder.errors.items():
         if messages:
             print(f"errors at {endpoint}: {len(messages)}, e.g. {messages[0]}", file=sys.stderr)
@@ -264,6 +318,8 @@ def report(recorder: Recorder, wall: float, args: argparse.Namespace, database_u
         retries_answered_same=recorder.retries_answered_same,
         transport_retries=recorder.transport_retries,
         sessions_completed=recorder.sessions_completed,
+        killed_at_s=kill.at_s,
+        downtime_s=None if kill.downtime_s is None else round(kill.downtime_s, 1),
         errors=errors,
         transport_errors=transport,
         wall_s=round(wall, 1),
@@ -285,7 +341,16 @@ def main(argv: list[str] | None = None) -> int:
         "--ramp-s", type=float, default=60.0, help="workers arrive evenly over this time"
     )
     parser.add_argument("--retry-share", type=float, default=0.1, help="submissions sent twice")
+    parser.add_argument(
+        "--rate-limit-storage", help="ROBOBARISTA_RATE_LIMIT_STORAGE (default: auto)"
+    )
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--retry-s", type=float, default=120.0, help="how long a request without answer is retried"
+    )
+    parser.add_argument(
+        "--kill-at", type=float, help="kill -9 the server this many seconds in, then restart it"
+    )
     parser.add_argument("--server-log", type=Path, help="keep the server's log in this file")
     args = parser.parse_args(argv)
 
@@ -293,14 +358,18 @@ def main(argv: list[str] | None = None) -> int:
         "ROBOBARISTA_WEBAPP_DIR": "/nonexistent",  # the API only
         # the demo set already holds ~5 crowd demonstrations per task: room for all
         "ROBOBARISTA_TARGET_DEMONSTRATIONS_PER_TASK": "30",
-    }
+        # each simulated worker names its own address, as a reverse proxy would
+        "ROBOBARISTA_FORWARDED_HEADER": FORWARDED_HEADER,
+        **({"ROBOBARISTA_RATE_LIMIT_STORAGE": args.rate_limit_storage}
+           if args.rate_limit_storage else {}),
+    }  # fmt: skip
     platform = LocalPlatform(demo=True, settings=settings, log_path=args.server_log)
     with platform:
-        invite = platform.invite("load")
-        recorder, wall = asyncio.run(run_load(platform.base_url, invite, args))
+        invites = platform.personal_invites("load", [f"load-{i}" for i in range(args.workers)])
+        recorder, wall, kill = asyncio.run(run_load(platform, invites, args))
         if recorder.errors:
             print("server log (last lines):", platform.log_tail(), sep="\n", file=sys.stderr)
-        return report(recorder, wall, args, platform.database_url)
+        return report(recorder, wall, kill, args, platform.database_url)
 
 
 if __name__ == "__main__":

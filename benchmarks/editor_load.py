@@ -55,7 +55,7 @@ from robobarista_core.dataset.format import write_dataset
 from robobarista_core.dataset.model import Dataset, ObjectRecord, Part, PointCloud
 from robobarista_core.part_frame import PartFrame
 from robobarista_core.synth import SynthConfig, generate
-from server.harness import LocalPlatform, launch_chromium, pass_intro
+from server.harness import LocalPlatform, launch_chromium, pass_intro, wait_until
 
 FIRST_RENDER = "robobarista:first-render"
 BIG_SCENE_POINTS = 300_000
@@ -78,8 +78,10 @@ def first_render(browser: Any, url: str, timeout_ms: float) -> dict[str, float]:
     try:
         page = context.new_page()
         page.goto(url)
-        page.wait_for_function(
-            f"performance.getEntriesByName({FIRST_RENDER!r}).length > 0", timeout=timeout_ms
+        wait_until(
+            page,
+            f"performance.getEntriesByName({FIRST_RENDER!r}).length > 0",
+            timeout_ms=timeout_ms,
         )
         ms = float(page.evaluate(f"performance.getEntriesByName({FIRST_RENDER!r})[0].startTime"))
         sizes = _encoded_sizes(page)
@@ -95,8 +97,10 @@ def baseline(browser: Any, url: str) -> float:
     try:
         page = context.new_page()
         page.goto(url, wait_until="load")
-        page.wait_for_function(
-            "performance.getEntriesByName('first-contentful-paint').length > 0", timeout=30_000
+        wait_until(
+            page,
+            "performance.getEntriesByName('first-contentful-paint').length > 0",
+            timeout_ms=30_000,
         )
         return float(
             page.evaluate("performance.getEntriesByName('first-contentful-paint')[0].startTime")
@@ -237,7 +241,7 @@ def motion(browser: Any, url: str, seconds: float, timeout_ms: float) -> dict[st
         page = context.new_page()
         page.goto(url)
         pass_intro(page, timeout_ms)
-        page.wait_for_function(READY, timeout=timeout_ms)
+        wait_until(page, READY, timeout_ms=timeout_ms)
         out: dict[str, Any] = {
             "points": int(page.evaluate("window.__robobarista.scenePoints()")),
             "first_render_ms": float(

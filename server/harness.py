@@ -18,7 +18,7 @@ import tempfile
 import time
 import urllib.error
 import urllib.request
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from types import TracebackType
 from typing import IO, Any
@@ -87,6 +87,23 @@ class LocalPlatform:
             raise RuntimeError(f"robobarista {' '.join(args)} failed: {done.stderr.strip()}")
         return done.stdout.strip()
 
+    def personal_invites(self, study: str, participants: Sequence[str]) -> list[str]:
+        """Personal invite codes for ``participants``, signed here with the platform's key
+        (the one kept in its data folder, or the one its settings set): as fast as
+        ``robobarista invite`` is slow for hundreds."""
+        from pydantic import SecretStr
+
+        from server.config import Settings
+        from server.security import make_invite
+
+        key = self.env.get("ROBOBARISTA_SECRET_KEY")
+        settings = Settings(
+            environment="development",
+            data_dir=self.data_dir,
+            secret_key=None if key is None else SecretStr(key),
+        )
+        return [make_invite(settings=settings, study=study, participant=p) for p in participants]
+
     def invite(self, study: str, participant: str | None = None) -> str:
         """The code of an invite link for ``study``: personal with ``participant``."""
         return self.run("invite", study, *(["--participant", participant] if participant else []))
@@ -95,16 +112,31 @@ class LocalPlatform:
         if self.dataset is not None:
             self.run("db", "import", str(self.dataset))
         self._log = self.log_path.open("wb")
-        serve = ["serve", "--port", str(self.port), *(["--demo"] if self.demo else [])]
-        self._server = subprocess.Popen(
-            [*COMMAND, *serve], cwd=ROOT, env=self.env, stdout=self._log, stderr=subprocess.STDOUT
-        )
         try:
-            self._wait_healthy()
+            self._start()
         except BaseException:
             self.__exit__(None, None, None)
             raise
         return self
+
+    def _start(self) -> None:
+        assert self._log is not None
+        serve = ["serve", "--port", str(self.port), *(["--demo"] if self.demo else [])]
+        self._server = subprocess.Popen(
+            [*COMMAND, *serve], cwd=ROOT, env=self.env, stdout=self._log, stderr=subprocess.STDOUT
+        )
+        self._wait_healthy()
+
+    def kill(self) -> None:
+        """``kill -9`` the server (no clean-up of any kind), and wait for it to be gone."""
+        assert self._server is not None
+        self._server.kill()
+        self._server.wait()
+
+    def restart(self) -> None:
+        """Serve again on the same data folder and port (after :meth:`kill`); healthy."""
+        assert self._server is not None and self._server.poll() is not None
+        self._start()
 
     def _wait_healthy(self) -> None:
         assert self._server is not None
@@ -148,6 +180,18 @@ class LocalPlatform:
             self._tmp.cleanup()
 
 
+#: The header in which the benchmarks' clients name their address (their "proxy" is the
+#: loopback peer, which the platform trusts: ``ROBOBARISTA_FORWARDED_HEADER``).
+FORWARDED_HEADER = "X-Forwarded-For"
+
+
+def simulated_address(index: int, network: int = 0) -> str:
+    """A distinct client address for simulated client ``index``, in the benchmarking
+    range 198.18.0.0/15 (RFC 2544): it only ever travels in ``FORWARDED_HEADER``, no
+    packet goes there. ``network`` 0..1 keeps two populations apart."""
+    return f"198.{18 + network}.{index // 250}.{index % 250 + 1}"
+
+
 def launch_chromium(playwright: Any, **options: Any) -> Any:
     """Debian's headless Chromium through Playwright's ``chromium.launch``."""
     if not CHROMIUM.exists():
@@ -155,6 +199,21 @@ def launch_chromium(playwright: Any, **options: Any) -> Any:
     return playwright.chromium.launch(
         executable_path=str(CHROMIUM), headless=True, args=list(CHROMIUM_ARGS), **options
     )
+
+
+def wait_until(page: Any, expression: str, timeout_ms: float = 60_000) -> Any:
+    """Poll a JavaScript expression in a Playwright page (or frame) until it is truthy;
+    its value. Playwright's ``wait_for_function`` evaluates its predicate with ``eval``
+    inside the page, which the app's CSP (no 'unsafe-eval') forbids; ``evaluate`` runs
+    through the DevTools protocol, which the CSP does not govern."""
+    deadline = time.monotonic() + timeout_ms / 1000
+    while True:
+        value = page.evaluate(expression)
+        if value:
+            return value
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"not true within {timeout_ms / 1000:.0f} s: {expression}")
+        time.sleep(0.05)
 
 
 def pass_intro(page: Any, timeout_ms: float = 60_000) -> None:

@@ -64,11 +64,18 @@ def page(browser: Any, request: pytest.FixtureRequest) -> Iterator[Any]:
     page = context.new_page()
     errors: list[str] = []
     page.on("pageerror", lambda error: errors.append(str(error)))
+    # The editor works under the app's CSP (no inline script or style, no eval).
+    violations: list[str] = []
+    page.on(
+        "console",
+        lambda m: violations.append(m.text) if "Content Security Policy" in m.text else None,
+    )
     yield page
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
     page.screenshot(path=str(ARTIFACTS / f"{request.node.name}-last.png"))
     context.close()
     assert not errors, f"uncaught errors in the page: {errors}"
+    assert not violations, f"Content Security Policy violations: {violations}"
 
 
 def shot(page: Any, name: str) -> Path:

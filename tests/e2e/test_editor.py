@@ -16,7 +16,7 @@ import pytest
 import sqlalchemy as sa
 
 from robobarista_core.trajectory import Trajectory, Waypoint
-from server.harness import LocalPlatform, pass_intro
+from server.harness import LocalPlatform, pass_intro, wait_until
 from server.services.trajectories import trajectory_rows
 from tests.e2e.conftest import shot
 
@@ -32,10 +32,11 @@ def open_link(page: Any, platform: LocalPlatform, participant: str) -> None:
 
 def wait_ready(page: Any) -> int:
     """Wait until the editor is interactive; the open assignment's id."""
-    page.wait_for_function(
+    wait_until(
+        page,
         "window.__robobarista && window.__robobarista.ready && "
         "window.__robobarista.assignmentId() !== null",
-        timeout=TIMEOUT_MS,
+        timeout_ms=TIMEOUT_MS,
     )
     return int(page.evaluate("window.__robobarista.assignmentId()"))
 
@@ -70,7 +71,7 @@ def orbit(page: Any) -> None:
 
 def select_waypoint(page: Any, index: int) -> None:
     page.get_by_test_id(f"timeline-waypoint-{index}").click()
-    page.wait_for_function(f"window.__robobarista.model().selected === {index}")
+    wait_until(page, f"window.__robobarista.model().selected === {index}")
 
 
 def drag_with_gizmo(page: Any, index: int) -> None:
@@ -112,7 +113,7 @@ def play(page: Any) -> None:
     frames = int(page.evaluate("window.__robobarista.framesRendered"))
     page.get_by_test_id("play").click()
     assert page.get_by_test_id("play").get_attribute("aria-pressed") == "true"
-    page.wait_for_function("window.__robobarista.model().playhead > 0.2", timeout=TIMEOUT_MS)
+    wait_until(page, "window.__robobarista.model().playhead > 0.2", timeout_ms=TIMEOUT_MS)
     assert int(page.evaluate("window.__robobarista.framesRendered")) > frames
     page.get_by_test_id("play").click()  # pause
     assert page.get_by_test_id("play").get_attribute("aria-pressed") == "false"
@@ -133,10 +134,11 @@ def do_the_tutorial(page: Any) -> None:
 
 def submit_and_wait(page: Any, assignment: int) -> None:
     page.get_by_test_id("submit").click()
-    page.wait_for_function(
+    wait_until(
+        page,
         f"window.__robobarista.assignmentId() !== {assignment} || "
         "document.querySelector('[data-testid=completion]') !== null",
-        timeout=TIMEOUT_MS,
+        timeout_ms=TIMEOUT_MS,
     )
 
 
@@ -257,8 +259,8 @@ def test_a_failed_submission_is_shown_and_retried_with_the_same_key(
     page.get_by_test_id("submit").click()
     page.get_by_test_id("error-banner").wait_for(timeout=TIMEOUT_MS)
     shot(page, "06-network-error")
-    page.wait_for_function(
-        f"window.__robobarista.assignmentId() !== {assignment}", timeout=2 * TIMEOUT_MS
+    wait_until(
+        page, f"window.__robobarista.assignmentId() !== {assignment}", timeout_ms=2 * TIMEOUT_MS
     )
     assert len(keys) >= 3 and len(set(keys)) == 1, keys
     records = stored(platform, assignment)
