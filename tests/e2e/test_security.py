@@ -126,9 +126,12 @@ def _sessions_of(platform: LocalPlatform, assignment: str) -> list[tuple[int, in
 
 
 def _no_credential_in_reach(frame: Any) -> None:
+    """Nothing a script of the page can read holds the credential (a third-party frame
+    may have no storage at all: blocked with third-party cookies)."""
     reach = frame.evaluate(
-        "JSON.stringify({cookie: document.cookie, local: {...localStorage}, "
-        "session: {...sessionStorage}})"
+        "(() => { const read = (f) => { try { return f(); } catch (e) { return String(e); } };"
+        " return JSON.stringify({cookie: document.cookie, local: read(() => ({...localStorage})),"
+        " session: read(() => ({...sessionStorage}))}); })()"
     )
     assert "robobarista-worker" not in reach and '"token"' not in reach, reach
 
