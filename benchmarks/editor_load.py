@@ -282,7 +282,7 @@ def big_scene(browser: Any, seconds: float, timeout_ms: float) -> dict[str, Any]
         settings = {"ROBOBARISTA_SCENE_LOD_POINTS": BIG_LEVELS}
         with LocalPlatform(dataset=dataset, settings=settings) as platform:
             link = f"{platform.base_url}/?invite={platform.invite('editor-big')}"
-            return motion(browser, f"{link}&participant=big&detail=full", seconds, timeout_ms)
+            return motion(browser, f"{link}&detail=full", seconds, timeout_ms)
 
 
 def _summary(small: dict[str, Any], big: dict[str, Any]) -> dict[str, Any]:
@@ -324,21 +324,14 @@ def main(argv: list[str] | None = None) -> int:
         browser = launch_chromium(playwright)
         try:
             with LocalPlatform(demo=True) as platform:
-                invite = platform.invite("editor-load")
+                # a plain invite: each cold context (no cookie) is a new worker
+                link = f"{platform.base_url}/?invite={platform.invite('editor-load')}"
                 baseline(browser, f"{platform.base_url}/")  # warm-up: the browser's own start
-                runs = [
-                    first_render(
-                        browser,
-                        f"{platform.base_url}/?invite={invite}&participant=load-{i}",
-                        timeout_ms,
-                    )
-                    for i in range(args.runs)
-                ]
+                runs = [first_render(browser, link, timeout_ms) for _ in range(args.runs)]
                 base = statistics.median(
                     baseline(browser, f"{platform.base_url}/") for _ in range(args.runs)
                 )
-                small_link = f"{platform.base_url}/?invite={invite}&participant=small"
-                small = motion(browser, small_link, args.motion_s, timeout_ms)
+                small = motion(browser, link, args.motion_s, timeout_ms)
             big = big_scene(browser, args.motion_s, timeout_ms)
         finally:
             browser.close()
