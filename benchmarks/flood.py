@@ -35,7 +35,6 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import httpx2 as httpx
-import sqlalchemy as sa
 
 from server.harness import FORWARDED_HEADER, LocalPlatform, simulated_address
 
@@ -152,22 +151,15 @@ async def run(platform: LocalPlatform, args: argparse.Namespace) -> Tally:
     return tally
 
 
-def reservations(database_url: str) -> dict[str, int]:
+def reservations(platform: LocalPlatform) -> dict[str, int]:
     """Sessions and open task assignments of the flood and of the honest workers."""
-    engine = sa.create_engine(database_url)
-    try:
-        with engine.connect() as connection:
-            rows = connection.execute(
-                sa.text(
-                    "SELECT CASE WHEN w.external_id LIKE 'open-study:honest-%' THEN 'honest' "
-                    "ELSE 'flood' END, count(DISTINCT s.id), "
-                    "sum(CASE WHEN a.status = 'open' AND a.kind = 'task' THEN 1 ELSE 0 END) "
-                    "FROM sessions s JOIN workers w ON s.worker_id = w.id "
-                    "JOIN assignments a ON a.session_id = s.id GROUP BY 1"
-                )
-            ).all()
-    finally:
-        engine.dispose()
+    rows = platform.query(
+        "SELECT CASE WHEN w.external_id LIKE 'open-study:honest-%' THEN 'honest' "
+        "ELSE 'flood' END, count(DISTINCT s.id), "
+        "sum(CASE WHEN a.status = 'open' AND a.kind = 'task' THEN 1 ELSE 0 END) "
+        "FROM sessions s JOIN workers w ON s.worker_id = w.id "
+        "JOIN assignments a ON a.session_id = s.id GROUP BY 1"
+    )
     out: dict[str, int] = {}
     for who, sessions, open_tasks in rows:
         out[f"{who}_sessions"] = int(sessions)
@@ -195,7 +187,7 @@ def main(argv: list[str] | None = None) -> int:
         start = time.perf_counter()
         tally = asyncio.run(run(platform, args))
         wall = time.perf_counter() - start
-        held = reservations(platform.database_url)
+        held = reservations(platform)
     created = tally.flood[200]
     summary: dict[str, Any] = {
         "flood_entries": args.flood,

@@ -104,6 +104,18 @@ class LocalPlatform:
         )
         return [make_invite(settings=settings, study=study, participant=p) for p in participants]
 
+    def query(self, sql: str, **params: Any) -> list[Any]:
+        """The rows of one SQL query on the platform's database, read directly (checks of
+        what was stored)."""
+        import sqlalchemy as sa
+
+        engine = sa.create_engine(self.database_url)
+        try:
+            with engine.connect() as connection:
+                return list(connection.execute(sa.text(sql), params).all())
+        finally:
+            engine.dispose()
+
     def invite(self, study: str, participant: str | None = None) -> str:
         """The code of an invite link for ``study``: personal with ``participant``."""
         return self.run("invite", study, *(["--participant", participant] if participant else []))

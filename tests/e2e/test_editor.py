@@ -13,7 +13,6 @@ import math
 from typing import Any
 
 import pytest
-import sqlalchemy as sa
 
 from robobarista_core.trajectory import Trajectory, Waypoint
 from server.harness import LocalPlatform, pass_intro, wait_until
@@ -145,18 +144,10 @@ def submit_and_wait(page: Any, assignment: int) -> None:
 # -- reading what was stored ------------------------------------------------------------------
 def stored(platform: LocalPlatform, assignment: int) -> list[dict[str, Any]]:
     """Every crowd demonstration of an assignment: idempotency key and waypoint rows."""
-    engine = sa.create_engine(platform.database_url)
-    try:
-        with engine.connect() as connection:
-            rows = connection.execute(
-                sa.text(
-                    "SELECT idempotency_key, waypoints FROM crowd_demonstrations "
-                    "WHERE assignment_id = :a"
-                ),
-                {"a": assignment},
-            ).all()
-    finally:
-        engine.dispose()
+    rows = platform.query(
+        "SELECT idempotency_key, waypoints FROM crowd_demonstrations WHERE assignment_id = :a",
+        a=assignment,
+    )
     return [
         {"key": key, "rows": json.loads(rows) if isinstance(rows, str) else rows}
         for key, rows in rows
@@ -309,18 +300,11 @@ def test_the_session_ends_with_the_completion_code(
     page.get_by_test_id("completion").wait_for(timeout=TIMEOUT_MS)
     code = page.get_by_test_id("completion-code").inner_text().strip()
     shot(page, "09-completion")
-    engine = sa.create_engine(short_platform.database_url)
-    try:
-        with engine.connect() as connection:
-            stored_code, status = connection.execute(
-                sa.text(
-                    "SELECT s.completion_code, s.status FROM sessions s "
-                    "JOIN workers w ON w.id = s.worker_id WHERE w.external_id LIKE :who"
-                ),
-                {"who": "%:e2e-complete"},
-            ).one()
-    finally:
-        engine.dispose()
+    ((stored_code, status),) = short_platform.query(
+        "SELECT s.completion_code, s.status FROM sessions s "
+        "JOIN workers w ON w.id = s.worker_id WHERE w.external_id LIKE :who",
+        who="%:e2e-complete",
+    )
     assert code == stored_code and status == "completed"
 
 

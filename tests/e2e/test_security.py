@@ -10,13 +10,13 @@ import http.client
 import json
 import threading
 from collections.abc import Iterator
+from contextlib import contextmanager
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
 from typing import Any
 from urllib.parse import parse_qs, urlencode, urlsplit
 
 import pytest
-import sqlalchemy as sa
 
 from server.harness import LocalPlatform, free_port, pass_intro, wait_until
 from tests.e2e.conftest import VIEWPORT, shot
@@ -113,16 +113,24 @@ def _mturk_link(platform: LocalPlatform, worker: str, assignment: str) -> str:
 
 
 def _sessions_of(platform: LocalPlatform, assignment: str) -> list[tuple[int, int]]:
-    engine = sa.create_engine(platform.database_url)
-    try:
-        with engine.connect() as connection:
-            rows = connection.execute(
-                sa.text("SELECT id, worker_id FROM sessions WHERE external_session = :a"),
-                {"a": assignment},
-            ).all()
-    finally:
-        engine.dispose()
+    rows = platform.query(
+        "SELECT id, worker_id FROM sessions WHERE external_session = :a", a=assignment
+    )
     return [(int(i), int(w)) for i, w in rows]
+
+
+@contextmanager
+def _framed(
+    browser: Any, framer: Framer, platform: LocalPlatform, link: str
+) -> Iterator[tuple[Any, Framed]]:
+    """A fresh browser (no cookies) on the framer's page around ``link``: (page, frame)."""
+    context = browser.new_context(viewport=VIEWPORT)
+    try:
+        page = context.new_page()
+        page.goto(framer.url(link))
+        yield page, _app_frame(page, platform)
+    finally:
+        context.close()
 
 
 def _no_credential_in_reach(frame: Any) -> None:
@@ -140,11 +148,7 @@ def test_mturk_in_a_cross_site_frame_keeps_its_session_by_a_partitioned_cookie(
     browser: Any, framed_platform: LocalPlatform, framer: Framer
 ) -> None:
     link = _mturk_link(framed_platform, "A1FRAMED", "ASSIGN-FRAMED")
-    context = browser.new_context(viewport=VIEWPORT)
-    try:
-        page = context.new_page()
-        page.goto(framer.url(link))
-        frame = _app_frame(page, framed_platform)
+    with _framed(browser, framer, framed_platform, link) as (page, frame):
         pass_intro(frame)
         tutorial = wait_ready(frame)
         do_the_tutorial(frame)  # every edit, then a submission that needs the CSRF token
@@ -152,42 +156,27 @@ def test_mturk_in_a_cross_site_frame_keeps_its_session_by_a_partitioned_cookie(
         task = wait_ready(frame)
         assert task != tutorial and len(stored(framed_platform, tutorial)) == 1
         _no_credential_in_reach(frame)
-        cookies = [c for c in context.cookies() if c["name"] == "__Host-robobarista-worker"]
+        cookies = [c for c in page.context.cookies() if c["name"] == "__Host-robobarista-worker"]
         assert cookies and cookies[0]["httpOnly"] and cookies[0]["secure"], cookies
         assert cookies[0]["sameSite"] == "None"
         shot(page, "10-mturk-framed")
         page.reload()  # the HIT reopened: the same session, by the partitioned cookie
-        frame = _app_frame(page, framed_platform)
-        assert wait_ready(frame) == task
-    finally:
-        context.close()
-    sessions = _sessions_of(framed_platform, "ASSIGN-FRAMED")
-    assert len(sessions) == 1
+        assert wait_ready(_app_frame(page, framed_platform)) == task
+    assert len(_sessions_of(framed_platform, "ASSIGN-FRAMED")) == 1
 
     # Another browser with the very same ids has no cookie: a separate session.
-    other = browser.new_context(viewport=VIEWPORT)
-    try:
-        page = other.new_page()
-        page.goto(framer.url(link))
-        frame = _app_frame(page, framed_platform)
+    with _framed(browser, framer, framed_platform, link) as (_, frame):
         pass_intro(frame)
         assert wait_ready(frame) not in (tutorial, task)
-    finally:
-        other.close()
     sessions = _sessions_of(framed_platform, "ASSIGN-FRAMED")
     assert len(sessions) == 2 and len({worker for _, worker in sessions}) == 2
 
     # The assignmentId belongs to A1FRAMED: another workerId is refused.
-    stranger = browser.new_context(viewport=VIEWPORT)
-    try:
-        page = stranger.new_page()
-        page.goto(framer.url(_mturk_link(framed_platform, "A2STRANGER", "ASSIGN-FRAMED")))
-        frame = _app_frame(page, framed_platform)
+    stranger = _mturk_link(framed_platform, "A2STRANGER", "ASSIGN-FRAMED")
+    with _framed(browser, framer, framed_platform, stranger) as (_, frame):
         banner = frame.get_by_test_id("error-banner")
         banner.wait_for(timeout=TIMEOUT_MS)
         assert "belongs to another workerId" in banner.inner_text()
-    finally:
-        stranger.close()
 
 
 def test_a_site_not_among_the_frame_ancestors_cannot_frame_the_editor(
