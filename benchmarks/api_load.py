@@ -67,6 +67,7 @@ class Recorder:
     retries_answered_same: int = 0
     transport_retries: int = 0
     sessions_completed: int = 0
+    server_cpu_s: float = 0.0
 
     async def call(
         self,
@@ -229,10 +230,12 @@ async def run_load(
             else None
         )
         start = time.perf_counter()
+        cpu = platform.cpu_seconds()
         await asyncio.gather(
             *(simulated_worker(i, client, invites[i], recorder, args) for i in range(args.workers))
         )
         wall = time.perf_counter() - start
+        recorder.server_cpu_s = platform.cpu_seconds() - cpu
         stop.set()
         await probe
         if killer is not None:
@@ -290,6 +293,10 @@ def report(
         summary[f"p99_ratio_{endpoint}"] = round(p99 / trivial_p99, 2)
     requests = sum(len(v) for k, v in recorder.latencies.items() if k != "trivial")
     summary["throughput_rps"] = round(requests / wall, 1)
+    # CPU of the server per answered request (the probe's included; with --kill-at, also
+    # the restart's start-up): little changed by other load on a shared machine
+    answered = sum(len(v) for v in recorder.latencies.values())
+    summary["server_cpu_ms_per_request"] = round(recorder.server_cpu_s / answered * 1000, 2)
 
     per_key = stored_submissions(database_url)
     acknowledged = recorder.acknowledged

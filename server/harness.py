@@ -77,6 +77,7 @@ class LocalPlatform:
         self.base_url = f"http://127.0.0.1:{self.port}"
         self._server: subprocess.Popen[bytes] | None = None
         self._log: IO[bytes] | None = None
+        self._cpu_of_killed = 0.0
 
     def run(self, *args: str) -> str:
         """Run one ``robobarista`` command with this platform's settings; its stdout."""
@@ -142,8 +143,15 @@ class LocalPlatform:
     def kill(self) -> None:
         """``kill -9`` the server (no clean-up of any kind), and wait for it to be gone."""
         assert self._server is not None
+        self._cpu_of_killed += _cpu_seconds(self._server.pid)
         self._server.kill()
         self._server.wait()
+
+    def cpu_seconds(self) -> float:
+        """CPU time (user + system) the server has used, killed processes included: a cost
+        per request that other load on the machine hardly changes (Linux ``/proc``)."""
+        assert self._server is not None
+        return self._cpu_of_killed + _cpu_seconds(self._server.pid)
 
     def restart(self) -> None:
         """Serve again on the same data folder and port (after :meth:`kill`); healthy."""
@@ -202,6 +210,11 @@ def simulated_address(index: int, network: int = 0) -> str:
     range 198.18.0.0/15 (RFC 2544): it only ever travels in ``FORWARDED_HEADER``, no
     packet goes there. ``network`` 0..1 keeps two populations apart."""
     return f"198.{18 + network}.{index // 250}.{index % 250 + 1}"
+
+
+def _cpu_seconds(pid: int) -> float:
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def launch_chromium(playwright: Any, **options: Any) -> Any:
