@@ -5,6 +5,7 @@ completion code defaulted to a word that is public in the source."""
 from __future__ import annotations
 
 import secrets
+from collections.abc import Callable
 
 import pytest
 from pydantic import ValidationError
@@ -28,8 +29,9 @@ def test_production_refuses_weak_secret_keys(key: str) -> None:
         Settings(environment="production", secret_key=key)  # type: ignore[arg-type]
 
 
-@pytest.mark.parametrize("key", [secrets.token_urlsafe(32), secrets.token_hex(32)])
-def test_production_takes_random_keys(key: str) -> None:
+@pytest.mark.parametrize("make", [secrets.token_urlsafe, secrets.token_hex], ids=["urlsafe", "hex"])
+def test_production_takes_random_keys(make: Callable[[int], str]) -> None:
+    key = make(32)
     assert Settings(environment="production", secret_key=key).signing_key() == key  # type: ignore[arg-type]
 
 
