@@ -9,6 +9,7 @@ import re
 from pathlib import Path
 
 import pytest
+from pydantic import SecretStr
 from sqlalchemy.orm import Session
 
 from server.config import Settings
@@ -45,8 +46,8 @@ def test_the_first_password_is_random_and_the_start_says_how_to_change_it(
     later = Settings(
         environment="production",
         data_dir=data,
-        secret_key=STRONG_KEY,
-        first_admin_password="a-strong-new-password",
+        secret_key=SecretStr(STRONG_KEY),
+        first_admin_password=SecretStr("a-strong-new-password"),
     )
     lines = "\n".join(start_up(later, host="127.0.0.1", port=8000, demo=False))
     assert "ROBOBARISTA_FIRST_ADMIN_PASSWORD applies only when the account is created" in lines
@@ -66,6 +67,6 @@ def test_a_weak_first_admin_password_is_refused(environment: str, password: str)
     with pytest.raises(ValueError, match="FIRST_ADMIN_PASSWORD must be at least 12"):
         Settings(
             environment=environment,  # type: ignore[arg-type]
-            secret_key=STRONG_KEY,
-            first_admin_password=password,
+            secret_key=SecretStr(STRONG_KEY),
+            first_admin_password=SecretStr(password),
         )

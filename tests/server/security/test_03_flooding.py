@@ -6,6 +6,7 @@ secret at all, and re-entering renewed the reservations."""
 from __future__ import annotations
 
 import uuid
+from typing import Any
 
 import sqlalchemy as sa
 from fastapi.testclient import TestClient
@@ -61,7 +62,10 @@ def test_a_flood_of_entries_never_leaves_a_real_worker_without_work(
 
 
 def test_new_sessions_per_client_address_are_bounded(settings: Settings) -> None:
-    limited = {"new_sessions_per_address_per_hour": 3, "forwarded_header": "X-Forwarded-For"}
+    limited: dict[str, Any] = {
+        "new_sessions_per_address_per_hour": 3,
+        "forwarded_header": "X-Forwarded-For",
+    }
     flooder = {"X-Forwarded-For": "203.0.113.7"}
     with app_client(settings, **limited) as client:
         plain = invite_entry(settings)
@@ -83,7 +87,7 @@ def test_new_sessions_per_client_address_are_bounded(settings: Settings) -> None
 
 
 def test_an_address_named_by_an_untrusted_peer_is_not_believed(settings: Settings) -> None:
-    changes = {
+    changes: dict[str, Any] = {
         "new_sessions_per_address_per_hour": 2,
         "forwarded_header": "X-Forwarded-For",
         "trusted_proxies": ["192.0.2.1"],  # not the test client's 127.0.0.1

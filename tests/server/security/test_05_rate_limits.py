@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import time
 import uuid
+from typing import Any
 
 from fastapi.testclient import TestClient
 from sqlalchemy.orm import Session
@@ -38,7 +39,10 @@ def _guess(client: TestClient, username: str, address: str, password: str = "gue
 
 
 def test_admin_logins_are_limited_per_address(settings: Settings) -> None:
-    changes = {"login_limits_per_address": "10/minute", "forwarded_header": "X-Forwarded-For"}
+    changes: dict[str, Any] = {
+        "login_limits_per_address": "10/minute",
+        "forwarded_header": "X-Forwarded-For",
+    }
     with app_client(settings, **changes) as client:
         codes = [_guess(client, f"user{i}", "203.0.113.5") for i in range(15)]
         elsewhere = _guess(client, "user0", "198.51.100.5")
@@ -54,7 +58,7 @@ def test_failed_logins_of_an_account_wait_longer_and_longer(
     ensure_first_admin(db=db, settings=settings)
     assert settings.first_admin_password is not None
     right = settings.first_admin_password.get_secret_value()
-    changes = {
+    changes: dict[str, Any] = {
         "login_limits_per_account": "2/2second;3/minute",
         "forwarded_header": "X-Forwarded-For",
     }
@@ -74,7 +78,7 @@ def test_failed_logins_of_an_account_wait_longer_and_longer(
 
 def test_database_counters_are_shared_by_every_process(settings: Settings) -> None:
     """Two apps on one database (two server processes) count the same requests."""
-    shared = {"rate_limit_per_minute": 4, "rate_limit_storage": "database"}
+    shared: dict[str, Any] = {"rate_limit_per_minute": 4, "rate_limit_storage": "database"}
     with app_client(settings, **shared) as first, app_client(settings, **shared) as second:
         codes = [first.get("/api/v1/utils/health").status_code for _ in range(3)]
         codes += [second.get("/api/v1/utils/health").status_code for _ in range(2)]

@@ -7,9 +7,11 @@ from __future__ import annotations
 
 import re
 from pathlib import Path
+from typing import Any
 
 import pytest
 from fastapi.testclient import TestClient
+from pydantic import SecretStr
 
 from server.config import Settings
 from tests.server.helpers import invite_entry, mturk_entry
@@ -55,11 +57,11 @@ def test_every_response_carries_the_security_headers(settings: Settings, webapp:
 def test_hsts_only_over_tls_directly_or_per_the_trusted_proxy(settings: Settings) -> None:
     with app_client(settings, https=True) as client:
         assert "max-age=" in client.get("/api/v1/utils/health").headers["strict-transport-security"]
-    proxied = {"forwarded_header": "X-Forwarded-For"}
+    proxied: dict[str, Any] = {"forwarded_header": "X-Forwarded-For"}
     with app_client(settings, **proxied) as client:
         tls = client.get("/api/v1/utils/health", headers={"X-Forwarded-Proto": "https"})
         assert "strict-transport-security" in tls.headers
-    untrusted = {**proxied, "trusted_proxies": ["192.0.2.1"]}
+    untrusted: dict[str, Any] = {**proxied, "trusted_proxies": ["192.0.2.1"]}
     with app_client(settings, **untrusted) as client:
         claimed = client.get("/api/v1/utils/health", headers={"X-Forwarded-Proto": "https"})
         assert "strict-transport-security" not in claimed.headers
@@ -82,7 +84,7 @@ def test_docs_come_from_the_apps_own_files_and_are_off_in_production(
         assert client.get("/redoc").status_code == 404
     production = Settings(
         environment="production",
-        secret_key="rP0d-7q2Lk9vX4zB8nW1yT6mH3cF5gJ0sA_eUiQo",
+        secret_key=SecretStr("rP0d-7q2Lk9vX4zB8nW1yT6mH3cF5gJ0sA_eUiQo"),
         data_dir=settings.data_dir,
         database_url=settings.database_url,
         blob_dir=settings.blob_dir,
