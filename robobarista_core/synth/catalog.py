@@ -147,8 +147,8 @@ def lever_side_down(rng: np.random.Generator, m: F, label: str = "lever") -> Par
     return _spec(
         label, ["lever", "handle", "flush lever"] if label == "lever" else ["handle", "lever"],
         prims, joint="revolute", axis=side * Y, origin=pivot, target=_deg(rng, 25, 45),
-        contact=tip - side * 0.01 * X + np.array([0, 0, r]), approach=-Z, finger=Y,
-        grasp=grasp, describe="move", reversible=False,
+        contact=tip - side * 0.01 * X + np.array([0, 0, r]), approach=-Z,
+        finger=Y if grasp == "hold" else X, grasp=grasp, describe="move", reversible=False,
     )  # fmt: skip
 
 
@@ -301,7 +301,10 @@ def switch_toggle(rng: np.random.Generator, m: F) -> PartSpec:
     prims: list[Primitive] = [_box(m - Y * 0.003, (0.012, 0.003, 0.018)), _cyl(m, tip, r)]
     # Flip up from down (rotation about −x) or down from up (about +x).
     target = -np.radians(50) if rest_down else np.radians(50)
-    approach = Z if rest_down else -Z
+    # From below (or above) and in front: a gripper under a toggle on a front face would
+    # run into the face, or into the counter below it.
+    approach = (Z if rest_down else -Z) + Y
+    approach /= np.linalg.norm(approach)
     return _spec(
         "switch", ["switch", "toggle switch", "toggle"], prims, joint="revolute", axis=X,
         origin=m, target=float(target), contact=tip - approach * r, approach=approach,
@@ -317,7 +320,8 @@ def switch_slide(rng: np.random.Generator, m: F) -> PartSpec:
         "switch", ["switch", "slide switch", "slider"],
         [_box(centre, half), _box(m - Y * 0.001, (half[0] * 3, 0.001, half[2] * 1.5))],
         joint="prismatic", axis=s * X, origin=centre, target=_u(rng, 0.012, 0.025),
-        contact=centre - s * half[0] * X, approach=s * X, finger=Z, grasp="push",
+        contact=centre - s * half[0] * X, approach=(s * X + Y) / np.sqrt(2), finger=Z,
+        grasp="push",
         describe="move", reversible=True,
     )  # fmt: skip
 

@@ -1,0 +1,1 @@
+"""Simulated execution of trajectories on the synthetic appliances, in MuJoCo."""
