@@ -137,9 +137,74 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     result = cross_validate(
         dataset, names or model_names(), jobs=args.jobs, progress=True, n_folds=args.folds
     )
-    written = write_report(result, args.out)
+    written = _evaluate_extras(args, dataset, result)
+    written = write_report(result, args.out) + written
     sys.stdout.write(markdown_table(result))
     for path in written:
+        print(f"wrote {path}", file=sys.stderr)
+    return 0
+
+
+def _evaluate_extras(args: argparse.Namespace, dataset: Any, result: Any) -> list[Path]:
+    """``tasks.json`` (every test task's result) and, with ``--simulate``, the simulated
+    success of every transfer and its plot."""
+    from robobarista_core.learning.task_results import task_records, write_task_results
+
+    if not args.simulate:
+        return [write_task_results(task_records(result), args.out)]
+    from robobarista_core.sim import simulate_results, write_simulation_report
+
+    records = simulate_results(result, dataset, progress=True)
+    threshold = float(result.params.get("accuracy_threshold", 10.0))
+    return [
+        write_task_results(records, args.out),
+        write_simulation_report(records, args.out, threshold),
+    ]
+
+
+#: Exit status of ``simulate`` when the execution ran but its video could not be made.
+EXIT_NO_VIDEO = 3
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    if args.video is not None:
+        from robobarista_core.sim.video import use_offscreen_rendering
+
+        use_offscreen_rendering()
+    from robobarista_core.dataset.format import read_object
+    from robobarista_core.sim import ApplianceSimulator, SimulationError
+    from robobarista_core.trajectory_format import read_trajectory
+
+    trajectory = read_trajectory(args.trajectory)
+    folder = Path(args.dataset) / args.object
+    if not folder.is_dir():
+        raise RobobaristaError(f"{args.dataset} has no object {args.object!r} (no folder {folder})")
+    obj = read_object(folder)
+    if args.part not in obj.parts:
+        raise RobobaristaError(
+            f"{args.object} has no part {args.part!r}; its parts: {', '.join(obj.parts)}"
+        )
+    tasks = [key for key, step in obj.tasks() if step.part_id == args.part]
+    if not tasks:
+        raise SimulationError(f"no instruction of {args.object} uses {args.part}")
+    if not 0 <= args.instruction_index < len(tasks):
+        raise RobobaristaError(
+            f"--instruction-index {args.instruction_index} is out of range: {args.part} has "
+            f"{len(tasks)} instruction(s), 0..{len(tasks) - 1}"
+        )
+    task = tasks[args.instruction_index]
+    simulator = ApplianceSimulator(obj)
+    result = simulator.execute(trajectory, task, record=args.video is not None)
+    step = obj.manual(task.manual_id).steps[task.step]
+    print(json.dumps({"task": str(task), "instruction": step.instruction, **result.to_json()}))
+    if args.video is not None:
+        from robobarista_core.sim import VideoUnavailableError, render_video
+
+        try:
+            path = render_video(simulator, result, args.video, args.part)
+        except VideoUnavailableError as error:
+            print(f"robobarista: no video: {error}", file=sys.stderr)
+            return EXIT_NO_VIDEO
         print(f"wrote {path}", file=sys.stderr)
     return 0
 
@@ -243,7 +308,37 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument(
         "--folds", type=int, default=5, help="folds by object when the dataset has no folds.json"
     )
+    evaluate.add_argument(
+        "--simulate",
+        action="store_true",
+        help="also execute every transfer in MuJoCo: success rates and success_vs_dtw.png",
+    )
     evaluate.set_defaults(handler=_cmd_evaluate)
+
+    simulate = sub.add_parser(
+        "simulate",
+        help="execute a trajectory on an object's part in MuJoCo and say whether it operates it",
+    )
+    simulate.add_argument("dataset", type=Path, help="a Robobarista-format dataset folder")
+    simulate.add_argument(
+        "trajectory", type=Path, help="trajectory file (text format, in the part frame)"
+    )
+    simulate.add_argument("--object", required=True, help="object id, e.g. obj001")
+    simulate.add_argument("--part", required=True, help="part id, e.g. part_1")
+    simulate.add_argument(
+        "--instruction-index",
+        type=int,
+        default=0,
+        help="which of the part's instructions (0-based, in manual order; default 0)",
+    )
+    simulate.add_argument(
+        "--video",
+        type=Path,
+        default=None,
+        help=f"also write an MP4 of the execution (offscreen EGL/OSMesa; exit {EXIT_NO_VIDEO} "
+        "when this machine cannot render)",
+    )
+    simulate.set_defaults(handler=_cmd_simulate)
     for plugin in entry_points(group=COMMANDS_GROUP):
         plugin.load()(sub)
     return parser

@@ -39,10 +39,15 @@ CURVE_THRESHOLDS = tuple(float(x) for x in np.arange(0.0, 30.5, 0.5))
 
 @dataclass(frozen=True)
 class TaskResult:
+    """One test task: its key (``str(TaskKey)``), manual, DTW-MT to the ground truth, and
+    the model's predicted trajectory (part frame) and test fold, to simulate or show it."""
+
     task: str
     manual: str
     dtw: float
     ground_truth: GroundTruthKind
+    fold: int = 0
+    prediction: Trajectory | None = field(default=None, repr=False, compare=False)
 
 
 @dataclass
@@ -74,6 +79,8 @@ class ModelSummary:
     folds: list[dict[str, float]]
     accuracy_curve: list[float]
     train_seconds_per_fold: float
+    #: Simulated success (%, mean and std over folds), once ``sim.simulate_results`` ran.
+    success_rate: dict[str, float] | None = None
 
 
 @dataclass
@@ -82,6 +89,8 @@ class EvaluationResult:
     params: dict[str, Any]
     models: dict[str, ModelSummary] = field(default_factory=dict)
     skipped: dict[str, str] = field(default_factory=dict)
+    #: Every test task's result per model (not in results.json; see learning.task_results).
+    tasks: dict[str, list[TaskResult]] = field(default_factory=dict, repr=False)
 
     @classmethod
     def from_json(cls, data: dict[str, Any]) -> EvaluationResult:
@@ -166,9 +175,16 @@ def evaluate_fold(
                 fold=fold,
                 tasks=[
                     TaskResult(
-                        str(task.key), f"{task.key.object_id}/{task.key.manual_id}", float(d), kind
+                        str(task.key),
+                        f"{task.key.object_id}/{task.key.manual_id}",
+                        float(d),
+                        kind,
+                        fold,
+                        prediction,
                     )
-                    for (task, _, kind), d in zip(targets, distances, strict=True)
+                    for (task, _, kind), d, prediction in zip(
+                        targets, distances, predictions, strict=True
+                    )
                 ],
                 train_seconds=trained - start,
                 predict_seconds=(predicted - trained) / len(targets),
@@ -305,4 +321,5 @@ def cross_validate(
         if name in by_model:
             folds = sorted(by_model[name], key=lambda r: r.fold)
             result.models[name] = _summarise(name, folds, config.accuracy_threshold)
+            result.tasks[name] = [t for f in folds for t in f.tasks]
     return result

@@ -43,14 +43,18 @@ def markdown_table(result: EvaluationResult | dict[str, Any]) -> str:
     """The paper's results table: per-manual and per-instruction DTW-MT, accuracy (%)."""
     data = result.to_json() if isinstance(result, EvaluationResult) else result
     threshold = data["params"].get("accuracy_threshold", 10.0)
+    simulated = any(s.get("success_rate") for s in data["models"].values())
     lines = [
-        "| Model | per manual DTW-MT | per instruction DTW-MT | Accuracy (%) |",
-        "| --- | ---: | ---: | ---: |",
+        "| Model | per manual DTW-MT | per instruction DTW-MT | Accuracy (%) |"
+        + (" Simulated success (%) |" if simulated else ""),
+        "| --- | ---: | ---: | ---: |" + (" ---: |" if simulated else ""),
     ]
     for name, summary in data["models"].items():
+        success = summary.get("success_rate")
         lines.append(
             f"| {_title(name)} | {_cell(summary['per_manual_dtw'])} | "
             f"{_cell(summary['per_instruction_dtw'])} | {_cell(summary['accuracy'])} |"
+            + ((f" {_cell(success)} |" if success else " – |") if simulated else "")
         )
     folds = data["params"].get("folds", {})
     notes = [
@@ -70,6 +74,13 @@ def markdown_table(result: EvaluationResult | dict[str, Any]) -> str:
             "Noise handling (DTW-MT to the training task's crowd consensus): "
             + "; ".join(thresholds)
             + "."
+        )
+    sim = data["params"].get("simulation")
+    if simulated and isinstance(sim, dict):
+        notes.append(
+            "Simulated success: in MuJoCo, the part's joint ends at least "
+            f"{100 * sim['success_fraction']:g} % of the way the instruction asks, without the "
+            "gripper driven into the appliance (`robobarista_core.sim`)."
         )
     for name, reason in data.get("skipped", {}).items():
         notes.append(f"Skipped `{name}`: {reason}")

@@ -307,6 +307,17 @@ class ApplianceSimulator:
             frames=tuple(frames),
         )
 
+    def pose(self, frame: SimFrame) -> None:
+        """Put the model's gripper and parts where ``frame`` has them (for rendering)."""
+        d, a = self.data, self._gripper_qpos
+        d.qpos[a : a + 3] = frame.position
+        x, y, z, w = frame.rotation
+        d.qpos[a + 3 : a + 7] = (w, x, y, z)
+        for adr in self._finger_qpos:
+            d.qpos[adr] = frame.gap / 2
+        for pid, value in frame.joints.items():
+            d.qpos[self._joint_qpos[pid]] = value
+
     def _frame(self, time: float, state: GripperState) -> SimFrame:
         d = self.data
         p = d.xpos[self._gripper_body]
@@ -320,3 +331,26 @@ class ApplianceSimulator:
             state,
             {pid: float(d.qpos[adr]) for pid, adr in self._joint_qpos.items()},
         )
+
+
+class Simulators:
+    """One :class:`ApplianceSimulator` per object of a dataset, built on first use.
+
+    ``Simulators(dataset.objects).execute(task, trajectory)`` runs a trajectory for any
+    task; objects without kinematics raise :class:`SimulationError`.
+    """
+
+    def __init__(self, objects: dict[str, ObjectRecord], config: SimConfig | None = None) -> None:
+        self.objects = objects
+        self.config = config or SimConfig()
+        self._built: dict[str, ApplianceSimulator] = {}
+
+    def simulator(self, object_id: str) -> ApplianceSimulator:
+        if object_id not in self._built:
+            if object_id not in self.objects:
+                raise SimulationError(f"no object {object_id!r} in the dataset")
+            self._built[object_id] = ApplianceSimulator(self.objects[object_id], self.config)
+        return self._built[object_id]
+
+    def execute(self, task: TaskKey, trajectory: Trajectory, *, record: bool = False) -> SimResult:
+        return self.simulator(task.object_id).execute(trajectory, task, record=record)

@@ -45,7 +45,10 @@ F = NDArray[np.float64]
 
 #: Collision bits: appliance geoms collide with the gripper's, never with each other.
 _APPLIANCE_BITS = {"contype": "1", "conaffinity": "0"}
-_GRIPPER_BITS = {"contype": "0", "conaffinity": "1"}
+_GRIPPER_BITS = {"contype": "0", "conaffinity": "1", "rgba": "0.23 0.25 0.31 1"}
+#: Colours of the rendered video: the body and support, the parts.
+_FIXED_RGBA = "0.72 0.73 0.76 1"
+_PART_RGBA = "0.95 0.55 0.15 1"
 #: Pieces of a cloud for data without primitives.
 _PART_PIECES_MAX = 4
 _BODY_CELL_M = 0.08
@@ -100,8 +103,8 @@ def _z_to(axis: F) -> F:
     return rotations.from_axis_angle(cross / sin, np.arctan2(sin, cos))
 
 
-def _geom(parent: ET.Element, geometry: Geometry, name: str, assets: ET.Element) -> None:
-    attributes = {"name": name, **_APPLIANCE_BITS}
+def _geom(parent: ET.Element, geometry: Geometry, name: str, assets: ET.Element, rgba: str) -> None:
+    attributes = {"name": name, "rgba": rgba, **_APPLIANCE_BITS}
     if isinstance(geometry, Box):
         attributes |= {
             "type": "box",
@@ -219,10 +222,13 @@ def build_mjcf(appliance: SimAppliance, config: SimConfig, name: str = "applianc
         solref=f"{config.contact_timeconst_s:.9g} 1",
         solimp="0.95 0.99 0.001",
     )
+    visual = ET.SubElement(root, "visual")
+    ET.SubElement(visual, "global", offwidth="1280", offheight="960")
+    ET.SubElement(visual, "headlight", ambient="0.35 0.35 0.35", diffuse="0.6 0.6 0.6")
     assets = ET.SubElement(root, "asset")
     world = ET.SubElement(root, "worldbody")
     for k, geometry in enumerate(appliance.fixed):
-        _geom(world, geometry, f"fixed_{k}", assets)
+        _geom(world, geometry, f"fixed_{k}", assets, _FIXED_RGBA)
     for part_id, pieces in appliance.parts.items():
         frame = appliance.part_frames[part_id]
         body = ET.SubElement(
@@ -234,7 +240,7 @@ def build_mjcf(appliance: SimAppliance, config: SimConfig, name: str = "applianc
         )
         _joint(body, part_id, appliance.joints[part_id], config)
         for k, geometry in enumerate(pieces):
-            _geom(body, geometry, f"{part_id}_{k}", assets)
+            _geom(body, geometry, f"{part_id}_{k}", assets, _PART_RGBA)
     _gripper(world, config)
     ET.SubElement(
         ET.SubElement(root, "equality"),
