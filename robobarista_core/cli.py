@@ -209,6 +209,28 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_view(args: argparse.Namespace) -> int:
+    import time
+
+    from robobarista_core.viewer import serve
+
+    server, app = serve(
+        args.dataset,
+        model_dir=args.model,
+        results_dir=args.results,
+        host=args.host,
+        port=args.port,
+    )
+    print(f"Robobarista viewer at http://{args.host}:{server.get_port()}", flush=True)
+    try:
+        while True:
+            app.tick()
+            time.sleep(1 / 30)
+    except KeyboardInterrupt:
+        server.stop()
+    return 0
+
+
 def _add_synth_options(parser: argparse.ArgumentParser) -> None:
     """One option per field of :class:`SynthConfig`, so sizes are never listed twice."""
     from robobarista_core.synth import SynthConfig
@@ -339,6 +361,20 @@ def build_parser() -> argparse.ArgumentParser:
         "when this machine cannot render)",
     )
     simulate.set_defaults(handler=_cmd_simulate)
+
+    view = sub.add_parser(
+        "view", help="a viser viewer of the tasks, demonstrations, transfers and simulations"
+    )
+    view.add_argument("dataset", type=Path, help="a Robobarista-format dataset folder")
+    view.add_argument("--model", type=Path, default=None, help="a model folder: its top transfers")
+    view.add_argument(
+        "--results", type=Path, default=None, help="an `evaluate --out` folder: per-task results"
+    )
+    view.add_argument(
+        "--host", default="127.0.0.1", help="address to serve on (default: %(default)s)"
+    )
+    view.add_argument("--port", type=int, default=8080, help="port (default: %(default)s)")
+    view.set_defaults(handler=_cmd_view)
     for plugin in entry_points(group=COMMANDS_GROUP):
         plugin.load()(sub)
     return parser

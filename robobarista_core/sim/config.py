@@ -46,7 +46,7 @@ class SimConfig:
     gripper_dwell_s: float = 0.25
     settle_s: float = 0.25
     success_fraction: float = SUCCESS_FRACTION
-    collision_m: float = 0.015
+    collision_m: float = 0.02
     touched_fraction: float = 0.05
     #: Finger actuators: stiffness (N/m) and the grip force limit (N) of each finger.
     finger_kp: float = 1500.0

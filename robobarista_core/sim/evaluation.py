@@ -9,6 +9,7 @@ how well the paper's "DTW-MT < 10 is likely to succeed" predicts real operation.
 
 from __future__ import annotations
 
+import itertools
 import sys
 from pathlib import Path
 from typing import Any
@@ -41,8 +42,13 @@ def by_threshold(records: list[TaskRecord], threshold: float) -> dict[str, dict[
     """Success rate (%) and count of the simulated records below and at/above ``threshold``."""
     out: dict[str, dict[str, float]] = {}
     for side, keep in (("below", True), ("above", False)):
-        chosen = [r for r in records if r.simulation is not None and (r.dtw < threshold) == keep]
-        rate = 100.0 * float(np.mean([r.simulation["success"] for r in chosen])) if chosen else 0.0
+        outcomes = [
+            bool(r.simulation["success"])
+            for r in records
+            if r.simulation is not None and (r.dtw < threshold) == keep
+        ]
+        rate = 100.0 * float(np.mean(outcomes)) if outcomes else 0.0
+        chosen = outcomes
         out[side] = {"tasks": float(len(chosen)), "success_rate": rate}
     return out
 
@@ -126,7 +132,7 @@ def write_simulation_report(
         top = max(30.0, float(np.ceil(np.percentile(dtw, 98) / _BIN) * _BIN))
         edges = np.arange(0.0, top + _BIN, _BIN)
         centres, rates, counts = [], [], []
-        for lo, hi in zip(edges[:-1], edges[1:], strict=True):
+        for lo, hi in itertools.pairwise(edges):
             inside = (dtw >= lo) & (dtw < hi) if hi < edges[-1] else dtw >= lo
             if inside.any():
                 centres.append((lo + hi) / 2)

@@ -88,13 +88,13 @@ class SimResult:
 
     def to_json(self) -> dict[str, Any]:
         return {
-            "success": self.success,
+            "success": bool(self.success),
             "reason": None if self.reason is None else str(self.reason),
             "fraction": self.fraction,
             "displacement": self.displacement,
             "q_final": self.q_final,
-            "touched": self.touched,
-            "blocked_m": self.blocked_m,
+            "touched": bool(self.touched),
+            "blocked_m": float(self.blocked_m),
             "seconds": self.seconds,
         }
 
@@ -214,7 +214,7 @@ class ApplianceSimulator:
         frame = self.appliance.part_frames[op.part_id]
         plan = schedule(frame.trajectory_to_world(trajectory), config)
         n_steps = max(1, math.ceil(plan.duration / config.timestep_s))
-        times = (np.arange(n_steps) + 1) * config.timestep_s
+        times = (np.arange(n_steps, dtype=np.float64) + 1.0) * config.timestep_s
         positions, quats, states = plan.at(times)
         wxyz = quats[:, [3, 0, 1, 2]]
         half_gap = np.array([GAP_M[GripperState(s)] / 2 for s in range(3)])[states]
@@ -281,7 +281,7 @@ class ApplianceSimulator:
         displacement = deepest if op.joint.type == "press" else final
         fraction = displacement / span
         collided = blocked > config.collision_m
-        success = fraction >= config.success_fraction and not collided
+        success = bool(fraction >= config.success_fraction and not collided)
         reason: FailureReason | None = None
         if not success:
             if collided:

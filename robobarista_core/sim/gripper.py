@@ -12,11 +12,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-from numpy.typing import NDArray
-
-from robobarista_core.dataset.appliance import Box
-from robobarista_core.synth.geometry import tessellate
 from robobarista_core.trajectory import GripperState
 
 #: How far (m) the fingertips reach beyond the tool point, along the approach (+z).
@@ -76,16 +71,3 @@ BOXES: tuple[GripperBox, ...] = (
 def gap_of(state: GripperState | int) -> float:
     """The finger gap (m) that ``state`` commands."""
     return GAP_M[GripperState(int(state))]
-
-
-def gripper_mesh(gap: float) -> tuple[NDArray[np.float32], NDArray[np.int32]]:
-    """The gripper at finger gap ``gap`` (m) as a triangle mesh in its own frame:
-    vertices (V, 3) float32 metres and triangles (T, 3) int32."""
-    vertices, faces, offset = [], [], 0
-    for box in BOXES:
-        centre = np.asarray(box.centre) + np.array([box.finger * gap / 2, 0.0, 0.0])
-        v, f = tessellate(Box(centre, np.eye(3), np.asarray(box.half)))
-        vertices.append(v)
-        faces.append(f + offset)
-        offset += len(v)
-    return np.concatenate(vertices), np.concatenate(faces)

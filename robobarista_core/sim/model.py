@@ -163,16 +163,9 @@ def _gripper(world: ET.Element, config: SimConfig) -> None:
     for box in BOXES:
         if box.finger:
             continue
-        ET.SubElement(
-            body,
-            "geom",
-            name=box.name,
-            type="box",
-            pos=_numbers(box.centre),
-            size=_numbers(box.half),
-            friction=friction,
-            **_GRIPPER_BITS,
-        )
+        attributes = {"name": box.name, "type": "box", "pos": _numbers(box.centre)}
+        attributes |= {"size": _numbers(box.half), "friction": friction, **_GRIPPER_BITS}
+        ET.SubElement(body, "geom", attributes)
     for box in BOXES:
         if not box.finger:
             continue
@@ -188,18 +181,9 @@ def _gripper(world: ET.Element, config: SimConfig) -> None:
             damping="4",
             armature="0.001",
         )
-        ET.SubElement(
-            finger,
-            "geom",
-            name=box.name,
-            type="box",
-            pos=_numbers(box.centre),
-            size=_numbers(box.half),
-            friction=friction,
-            mass="0.05",
-            condim="4",
-            **_GRIPPER_BITS,
-        )
+        attributes = {"name": box.name, "type": "box", "pos": _numbers(box.centre)}
+        attributes |= {"size": _numbers(box.half), "friction": friction, "mass": "0.05"}
+        ET.SubElement(finger, "geom", {**attributes, "condim": "4", **_GRIPPER_BITS})
 
 
 def build_mjcf(appliance: SimAppliance, config: SimConfig, name: str = "appliance") -> str:
@@ -326,7 +310,7 @@ def sim_appliance(obj: ObjectRecord) -> SimAppliance:
         fixed: tuple[Geometry, ...] = model.body + model.surroundings
         return SimAppliance(fixed, dict(model.parts), model.part_frames, model.joints, model, True)
     model = _kinematics_only(obj)
-    parts = {
+    parts: dict[str, tuple[Geometry, ...]] = {
         pid: tuple(_convex_pieces(part.points.xyz, _PART_PIECES_MAX))
         for pid, part in obj.parts.items()
     }

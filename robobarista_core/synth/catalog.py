@@ -256,6 +256,8 @@ def knob_pull(rng: np.random.Generator, m: F) -> PartSpec:
 
 # -- buttons, pumps, switches -------------------------------------------------------------------
 def button_front(rng: np.random.Generator, m: F) -> PartSpec:
+    # A button travels at most 80 % of how far it stands out (a finger on a deeper press
+    # would hit the face around it).
     depth = _u(rng, 0.005, 0.015)
     if rng.uniform() < 0.6:
         r = _u(rng, 0.009, 0.022)
@@ -264,7 +266,8 @@ def button_front(rng: np.random.Generator, m: F) -> PartSpec:
         prims = [_box(m - Y * depth / 2, (_u(rng, 0.01, 0.025), depth / 2, _u(rng, 0.008, 0.02)))]
     return _spec(
         "button", ["button", "push button", "key"], prims, joint="press", axis=Y,
-        origin=m - Y * depth, target=_u(rng, 0.005, 0.015), contact=m - Y * depth, approach=Y,
+        origin=m - Y * depth, target=min(_u(rng, 0.005, 0.015), 0.8 * depth),
+        contact=m - Y * depth, approach=Y,
         finger=X, grasp="push", describe="press", reversible=False,
     )  # fmt: skip
 
@@ -273,7 +276,7 @@ def button_top(rng: np.random.Generator, m: F) -> PartSpec:
     h, r = _u(rng, 0.005, 0.012), _u(rng, 0.01, 0.025)
     return _spec(
         "button", ["button", "push button"], [Cylinder(m + Z * h / 2, Z, r, h)], joint="press",
-        axis=-Z, origin=m + Z * h, target=_u(rng, 0.006, 0.015), contact=m + Z * h,
+        axis=-Z, origin=m + Z * h, target=min(_u(rng, 0.006, 0.015), 0.8 * h), contact=m + Z * h,
         approach=-Z, finger=X, grasp="push", describe="press", reversible=False,
     )  # fmt: skip
 
@@ -303,7 +306,7 @@ def switch_toggle(rng: np.random.Generator, m: F) -> PartSpec:
     target = -np.radians(50) if rest_down else np.radians(50)
     # From below (or above) and in front: a gripper under a toggle on a front face would
     # run into the face, or into the counter below it.
-    approach = (Z if rest_down else -Z) + Y
+    approach = (Z if rest_down else -Z) + 2 * Y
     approach /= np.linalg.norm(approach)
     return _spec(
         "switch", ["switch", "toggle switch", "toggle"], prims, joint="revolute", axis=X,
