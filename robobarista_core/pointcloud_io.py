@@ -7,7 +7,8 @@ reads any of them into a :class:`ScannedCloud`; :func:`encode_cloud` and
 :func:`write_cloud` write the same formats (round trips are exact for float32 data).
 
 Reading follows the point-cloud tools: points with a NaN or infinite coordinate
-(the invalid pixels of an organized depth frame) are dropped and counted. Anything
+(the invalid pixels of an organized depth frame) are dropped and counted (or, on
+request, refused as an error naming the first of them). Anything
 else that is wrong — a broken or lying header, truncated data, wrong columns, an
 unsupported field type, a corrupt LZF stream, no valid point at all, more points or
 bytes than the caller's limit — raises one :class:`~robobarista_core.errors.PointCloudFormatError`
@@ -18,9 +19,10 @@ exception escapes for any input bytes.
 Formats, as read:
 
 - **PLY**: the ``vertex`` element's ``x y z`` (float or double), optional
-  ``red green blue`` (integers 0..255, or float/double 0..1); other vertex properties
-  are ignored; other elements (faces, edges, ...) are skipped, list properties
-  included, and must be complete.
+  ``red green blue`` (integers 0..255, or float/double 0..1); the other scalar vertex
+  properties (normals, a label...) come back by name in ``ScannedCloud.properties``, in
+  their declared type (ascii values must fit it); other elements (faces, edges, ...)
+  are skipped, list properties included, and must be complete.
 - **PCD v0.7**: ``FIELDS x y z`` (TYPE F, SIZE 4 or 8, COUNT 1) with an optional
   ``rgb`` or ``rgba`` (SIZE 4, packed ``0x00RRGGBB`` / ``0xAARRGGBB`` in the bits of a
   float32 or a uint32); other fields (and PCL's ``_`` padding) are skipped with their
@@ -35,13 +37,16 @@ Formats, as read:
 
 from __future__ import annotations
 
+import dataclasses
 import io
 import math
 import os
-from collections.abc import Sequence
+import re
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from enum import StrEnum
 from pathlib import Path
+from types import MappingProxyType
 from typing import Literal, Required, TypedDict, Unpack
 
 import lzf  # python-neo-lzf: liblzf, the same LZF that PCL vendors
@@ -60,6 +65,8 @@ MAX_HEADER_BYTES = 64 * 1024
 
 FloatArray = NDArray[np.float64]
 ColourArray = NDArray[np.uint8]
+#: What :func:`read_cloud` does with a point whose coordinates are not all finite.
+InvalidPoints = Literal["drop", "refuse"]
 
 
 class CloudFormat(StrEnum):
@@ -95,6 +102,8 @@ class ScannedCloud:
     ``pixel_indices``: for an organized cloud, (N,) int64 row-major index
     (``row * width + column``) of each kept point in the frame; else None.
     ``format``: what was read. ``viewpoint``: a PCD file's VIEWPOINT, else None.
+    ``properties``: a PLY file's other scalar vertex properties, name → (N,) array of the
+    declared type (native byte order, read-only), in header order; empty for other formats.
     """
 
     points: FloatArray
@@ -104,6 +113,9 @@ class ScannedCloud:
     format: CloudFormat
     viewpoint: Viewpoint | None = None
     pixel_indices: NDArray[np.int64] | None = None
+    properties: Mapping[str, NDArray[np.generic]] = dataclasses.field(
+        default_factory=lambda: MappingProxyType({})
+    )
 
     def __len__(self) -> int:
         return int(self.points.shape[0])
@@ -117,19 +129,24 @@ def read_cloud(
     *,
     max_points: int = DEFAULT_MAX_POINTS,
     max_bytes: int = DEFAULT_MAX_BYTES,
+    invalid_points: InvalidPoints = "drop",
 ) -> ScannedCloud:
     """Read a scene point cloud from its bytes, or from a file path (``str`` or ``Path``).
 
     The format is told from the content (``ply`` magic, PCD header keywords, else
     ``x,y,z[,r,g,b]`` text), not from the file name. ``max_points`` bounds the points a
     file may declare or hold, ``max_bytes`` the size of the file and of its decompressed
-    data; both are checked before anything large is allocated.
+    data; both are checked before anything large is allocated. ``invalid_points``:
+    ``"drop"`` (the default) drops and counts the points with a NaN or infinite
+    coordinate; ``"refuse"`` raises for the first of them (``BAD_VALUE``, naming its line
+    or its index), for files that must hold exactly their points.
 
     Raises :class:`PointCloudFormatError` for every malformed input or exceeded limit;
     ``FileNotFoundError``/``OSError`` only for a path that cannot be read.
     """
+    limits = _Limits(max_points, max_bytes, invalid_points)
     if isinstance(source, bytes | bytearray | memoryview):
-        return _read_bytes(bytes(source), max_points=max_points, max_bytes=max_bytes)
+        return _read_bytes(bytes(source), limits)
     path = Path(source)
     size = path.stat().st_size
     if size > max_bytes:
@@ -139,7 +156,7 @@ def read_cloud(
             source=str(path),
         )
     try:
-        return _read_bytes(path.read_bytes(), max_points=max_points, max_bytes=max_bytes)
+        return _read_bytes(path.read_bytes(), limits)
     except PointCloudFormatError as error:
         raise error.with_source(str(path)) from None
 
@@ -158,7 +175,17 @@ def detect_format_family(data: bytes) -> Literal["ply", "pcd", "text"]:
     return "text"
 
 
-def _read_bytes(data: bytes, *, max_points: int, max_bytes: int) -> ScannedCloud:
+@dataclass(frozen=True)
+class _Limits:
+    """What a reader accepts: :func:`read_cloud`'s keywords."""
+
+    max_points: int
+    max_bytes: int
+    invalid_points: InvalidPoints
+
+
+def _read_bytes(data: bytes, limits: _Limits) -> ScannedCloud:
+    max_bytes = limits.max_bytes
     if len(data) > max_bytes:
         raise PointCloudFormatError(
             CloudProblem.TOO_LARGE, f"the file has {len(data)} bytes, over the limit of {max_bytes}"
@@ -170,23 +197,34 @@ def _read_bytes(data: bytes, *, max_points: int, max_bytes: int) -> ScannedCloud
     # float property reads as inf, a signalling NaN as NaN; both are dropped as invalid.
     with np.errstate(all="ignore"):
         if family == "ply":
-            return _read_ply(data, max_points)
+            return _read_ply(data, limits)
         if family == "pcd":
-            return _read_pcd(data, max_points, max_bytes)
-        return _read_text(data, max_points)
+            return _read_pcd(data, limits)
+        return _read_text(data, limits)
 
 
 def _finish(
     xyz: FloatArray,
     rgb: ColourArray | None,
     fmt: CloudFormat,
+    limits: _Limits,
     *,
+    numbers: Sequence[int] | None = None,
+    element: str = "point",
     organized_shape: tuple[int, int] | None = None,
     viewpoint: Viewpoint | None = None,
+    properties: Mapping[str, NDArray[np.generic]] | None = None,
 ) -> ScannedCloud:
-    """Drop the points with a non-finite coordinate; the read-only result."""
+    """Drop (or refuse, naming the line in ``numbers`` or the ``element`` index) the
+    points with a non-finite coordinate; the read-only result."""
     valid = _valid_rows(xyz)
     kept = int(np.count_nonzero(valid))
+    if limits.invalid_points == "refuse" and kept < len(xyz):
+        index = int(np.argmin(valid))
+        message = "a NaN or infinite coordinate: " + ", ".join(f"{v:g}" for v in xyz[index])
+        if numbers is not None:
+            raise PointCloudFormatError(CloudProblem.BAD_VALUE, message, line=numbers[index])
+        raise PointCloudFormatError(CloudProblem.BAD_VALUE, message, element=f"{element} {index}")
     if kept == 0:
         what = "no point" if len(xyz) == 0 else f"all {len(xyz)} points are NaN or infinite"
         raise PointCloudFormatError(CloudProblem.NO_VALID_POINT, f"no valid point: {what}")
@@ -201,6 +239,11 @@ def _finish(
     if organized_shape is not None:
         pixels = np.flatnonzero(valid).astype(np.int64)
         pixels.setflags(write=False)
+    kept_properties: dict[str, NDArray[np.generic]] = {}
+    for name, values in (properties or {}).items():
+        column = np.ascontiguousarray(values if all_valid else values[valid])
+        column.setflags(write=False)
+        kept_properties[name] = column
     return ScannedCloud(
         points=points,
         colours=colours,
@@ -209,6 +252,7 @@ def _finish(
         format=fmt,
         viewpoint=viewpoint,
         pixel_indices=pixels,
+        properties=MappingProxyType(kept_properties),
     )
 
 
@@ -354,14 +398,14 @@ def _check_integers(
 # --------------------------------------------------------------------------- text
 
 
-def _read_text(data: bytes, max_points: int) -> ScannedCloud:
+def _read_text(data: bytes, limits: _Limits) -> ScannedCloud:
     text = _decode_text(data)
     lines, numbers = _numbered_lines(text, 1)
     if lines and not _starts_with_number(lines[0]):
         lines, numbers = lines[1:], numbers[1:]  # the header line
     if not lines:
         raise PointCloudFormatError(CloudProblem.NO_VALID_POINT, "no valid point: no data line")
-    _check_point_limit(len(lines), max_points, line=numbers[-1])
+    _check_point_limit(len(lines), limits.max_points, line=numbers[-1])
     delimiter = "," if "," in lines[0] else None
     width = len(lines[0].split(delimiter))
     if width not in (3, 6):
@@ -377,7 +421,7 @@ def _read_text(data: bytes, max_points: int) -> ScannedCloud:
         valid = _valid_rows(xyz)
         _check_integers(rows[:, 3:], 0, 255, "colours r,g,b", numbers=numbers, rows=valid)
         rgb = np.where(valid[:, None], rows[:, 3:], 0).astype(np.uint8)
-    return _finish(xyz, rgb, CloudFormat.XYZRGB_TEXT)
+    return _finish(xyz, rgb, CloudFormat.XYZRGB_TEXT, limits, numbers=numbers)
 
 
 def _starts_with_number(line: str) -> bool:
@@ -510,12 +554,20 @@ def _parse_ply_property(tokens: list[str], raw: str, number: int) -> _PlyPropert
 
 
 def _ply_colour_columns(vertex: _PlyElement) -> tuple[str, ...] | None:
-    """The names of the colour properties (or None), once x, y, z are checked."""
+    """The names of the colour properties (or None), once the vertex properties are
+    checked: named once each, scalars, x, y, z float or double."""
     props = {p.name: p for p in vertex.properties}
     if len(props) != len(vertex.properties):
         raise PointCloudFormatError(
             CloudProblem.BROKEN_HEADER,
             "the vertex element names a property twice",
+            line=vertex.line,
+        )
+    listed = next((p.name for p in vertex.properties if p.count_dtype is not None), None)
+    if listed is not None:
+        raise PointCloudFormatError(
+            CloudProblem.BAD_COLUMNS,
+            f"vertex property '{listed}' is a list; vertex properties must be scalars",
             line=vertex.line,
         )
     for name in ("x", "y", "z"):
@@ -581,7 +633,15 @@ def _ply_colours(
     return np.where(valid[:, None], values, 0).astype(np.uint8)
 
 
-def _read_ply(data: bytes, max_points: int) -> ScannedCloud:
+def _extra_properties(
+    vertex: _PlyElement, colour_names: tuple[str, ...] | None
+) -> list[_PlyProperty]:
+    """The vertex properties other than x, y, z and the colours (scalars, once checked)."""
+    taken = {"x", "y", "z", *(colour_names or ())}
+    return [p for p in vertex.properties if p.name not in taken]
+
+
+def _read_ply(data: bytes, limits: _Limits) -> ScannedCloud:
     lines, body_start = _header_end(data, b"end_header", "PLY")
     fmt, elements = _parse_ply_header(lines)
     vertex_index = next((i for i, e in enumerate(elements) if e.name == "vertex"), None)
@@ -590,11 +650,13 @@ def _read_ply(data: bytes, max_points: int) -> ScannedCloud:
             CloudProblem.BAD_COLUMNS, "no 'vertex' element in the header", line=len(lines)
         )
     vertex = elements[vertex_index]
-    _check_point_limit(vertex.count, max_points, line=vertex.line)
+    _check_point_limit(vertex.count, limits.max_points, line=vertex.line)
     colour_names = _ply_colour_columns(vertex)
     if fmt is CloudFormat.PLY_ASCII:
-        return _read_ply_ascii(data, body_start, len(lines), elements, vertex_index, colour_names)
-    return _read_ply_binary(data, body_start, fmt, elements, vertex_index, colour_names)
+        return _read_ply_ascii(
+            data, body_start, len(lines), elements, vertex_index, colour_names, limits
+        )
+    return _read_ply_binary(data, body_start, fmt, elements, vertex_index, colour_names, limits)
 
 
 def _read_ply_ascii(
@@ -604,6 +666,7 @@ def _read_ply_ascii(
     elements: list[_PlyElement],
     vertex_index: int,
     colour_names: tuple[str, ...] | None,
+    limits: _Limits,
 ) -> ScannedCloud:
     text = _decode_text(data, body_start)
     lines, numbers = _numbered_lines(text, header_lines + 1)
@@ -621,12 +684,6 @@ def _read_ply_ascii(
                 line=last,
             )
         if index == vertex_index:
-            if vertex.has_lists:
-                raise PointCloudFormatError(
-                    CloudProblem.BAD_COLUMNS,
-                    "list properties in the vertex element are not supported",
-                    line=vertex.line,
-                )
             rows = _parse_rows(
                 lines[position:end],
                 numbers[position:end],
@@ -652,12 +709,28 @@ def _read_ply_ascii(
         xyz[:, axis] = column.astype(np.float32) if dtypes[name] == "f4" else column
     rgb = None
     vertex_numbers = numbers[sum(e.count for e in elements[:vertex_index]) :]
+    valid = _valid_rows(xyz)
     if colour_names is not None:
         values = rows[:, [columns[n] for n in colour_names]]
-        valid = _valid_rows(xyz)
         float_type = dtypes[colour_names[0]][0] == "f"
         rgb = _ply_colours(values, float_type, valid, numbers=vertex_numbers)
-    return _finish(xyz, rgb, CloudFormat.PLY_ASCII)
+    properties: dict[str, NDArray[np.generic]] = {}
+    for prop in _extra_properties(vertex, colour_names):
+        column = rows[:, columns[prop.name]]
+        if prop.dtype[0] != "f":  # an integer type: the text must hold one that fits it
+            info = np.iinfo(prop.dtype)
+            what = f"vertex property '{prop.name}'"
+            _check_integers(column, info.min, info.max, what, numbers=vertex_numbers, rows=valid)
+            column = np.where(valid, column, 0)
+        properties[prop.name] = column.astype(prop.dtype)
+    return _finish(
+        xyz,
+        rgb,
+        CloudFormat.PLY_ASCII,
+        limits,
+        numbers=vertex_numbers,
+        properties=properties,
+    )
 
 
 def _read_ply_binary(
@@ -667,20 +740,14 @@ def _read_ply_binary(
     elements: list[_PlyElement],
     vertex_index: int,
     colour_names: tuple[str, ...] | None,
+    limits: _Limits,
 ) -> ScannedCloud:
     order = "<" if fmt is CloudFormat.PLY_BINARY_LITTLE_ENDIAN else ">"
     buffer = np.frombuffer(data, dtype=np.uint8)
     offset = body_start
     vertices: NDArray[np.void] | None = None
     for index, element in enumerate(elements):
-        start = offset
         if element.has_lists:
-            if index == vertex_index:
-                raise PointCloudFormatError(
-                    CloudProblem.BAD_COLUMNS,
-                    "list properties in the vertex element are not supported",
-                    offset=start,
-                )
             offset = _skip_list_element(buffer, offset, element, order)
         else:
             size = element.record_size * element.count
@@ -690,7 +757,7 @@ def _read_ply_binary(
                 )
             if index == vertex_index:
                 dtype = np.dtype([(p.name, order + p.dtype) for p in element.properties])
-                vertices = np.frombuffer(data, dtype=dtype, count=element.count, offset=start)
+                vertices = np.frombuffer(data, dtype=dtype, count=element.count, offset=offset)
             offset += size
     if offset != len(data):
         raise _trailing_bytes(len(data) - offset, offset, "the elements the header declares")
@@ -702,7 +769,11 @@ def _read_ply_binary(
         valid = _valid_rows(xyz)
         float_type = vertices.dtype[colour_names[0]].kind == "f"
         rgb = _ply_colours(values, float_type, valid, numbers=None)
-    return _finish(xyz, rgb, fmt)
+    properties: dict[str, NDArray[np.generic]] = {
+        prop.name: vertices[prop.name].astype(prop.dtype)  # native byte order, a copy
+        for prop in _extra_properties(elements[vertex_index], colour_names)
+    }
+    return _finish(xyz, rgb, fmt, limits, element="vertex", properties=properties)
 
 
 def _truncated_records(
@@ -1029,22 +1100,33 @@ def _unpack_rgb(packed: NDArray[np.uint32]) -> ColourArray:
     return rgb
 
 
-def _read_pcd(data: bytes, max_points: int, max_bytes: int) -> ScannedCloud:
+def _read_pcd(data: bytes, limits: _Limits) -> ScannedCloud:
     lines, body_start = _header_end(data, b"DATA", "PCD")
     header = _parse_pcd_header(lines)
-    _check_point_limit(header.points, max_points, line=header.lines)
+    _check_point_limit(header.points, limits.max_points, line=header.lines)
     xyz_fields, colour = _pcd_columns(header)
     n = header.points
+    numbers = None
     if header.data is CloudFormat.PCD_ASCII:
-        xyz, packed = _read_pcd_ascii(data, body_start, header, xyz_fields, colour)
+        xyz, packed, numbers = _read_pcd_ascii(data, body_start, header, xyz_fields, colour)
     elif header.data is CloudFormat.PCD_BINARY:
         xyz, packed = _read_pcd_binary(data, body_start, header, xyz_fields, colour)
     else:
-        xyz, packed = _read_pcd_compressed(data, body_start, header, xyz_fields, colour, max_bytes)
+        xyz, packed = _read_pcd_compressed(
+            data, body_start, header, xyz_fields, colour, limits.max_bytes
+        )
     rgb = None if packed is None else _unpack_rgb(packed)
     organized = (header.width, header.height) if header.height > 1 else None
     assert len(xyz) == n
-    return _finish(xyz, rgb, header.data, organized_shape=organized, viewpoint=header.viewpoint)
+    return _finish(
+        xyz,
+        rgb,
+        header.data,
+        limits,
+        numbers=numbers,
+        organized_shape=organized,
+        viewpoint=header.viewpoint,
+    )
 
 
 def _read_pcd_ascii(
@@ -1053,7 +1135,8 @@ def _read_pcd_ascii(
     header: _PcdHeader,
     xyz_fields: list[_PcdField],
     colour: _PcdField | None,
-) -> tuple[FloatArray, NDArray[np.uint32] | None]:
+) -> tuple[FloatArray, NDArray[np.uint32] | None, list[int]]:
+    """The points, their packed colours and the line number of each point."""
     text = _decode_text(data, body_start)
     lines, numbers = _numbered_lines(text, header.lines + 1)
     if len(lines) < header.points:
@@ -1090,7 +1173,7 @@ def _read_pcd_ascii(
             _check_integers(values, low, high, f"'{colour.name}'", numbers=numbers, rows=valid)
             ints = np.where(valid, values, 0).astype(np.int64)
             packed = (ints & 0xFFFFFFFF).astype(np.uint32)
-    return xyz, packed
+    return xyz, packed, numbers
 
 
 def _read_pcd_binary(
@@ -1220,8 +1303,15 @@ class CloudWriteOptions(TypedDict, total=False):
     ``format`` (required): the file format. ``organized_shape``: (width, height) with
     width × height = N, PCD only (an organized frame). ``viewpoint``: PCD's VIEWPOINT
     (default: the identity). ``precision``: the coordinate type of PLY and PCD
-    (``"float32"``, the default, as PCL and scanners write; or ``"float64"``); text is
-    written with the shortest decimals that read back exactly. ``pcd_colour_field``
+    (``"float32"``, the default, as PCL and scanners write; ``"float64"``; or ``"exact"``:
+    float32 when every coordinate is exactly a float32, else float64, so that the file
+    reads back exactly at the smaller size it can); text is written with the shortest
+    decimals that read back exactly. ``properties``, PLY only: more per-point vertex
+    properties, name → (N,) integers, written after the colours in the mapping's order,
+    each as the smallest of ``uchar``, ``ushort``, ``uint`` (values >= 0) or ``char``,
+    ``short``, ``int`` that holds all its values (:func:`read_cloud` returns them in
+    ``ScannedCloud.properties``). ``comments``, PLY only: lines of text written as
+    ``comment`` lines after the format line. ``pcd_colour_field``
     (``"rgb"``, default: 0x00RRGGBB; or ``"rgba"``: 0xFFRRGGBB) and ``pcd_colour_type``
     (``"F"``, default: in the bits of a float32, as PCL's binary files; or ``"U"``: a
     uint32); ascii PCD always writes a uint32, as PCL does (the float of an opaque
@@ -1232,7 +1322,9 @@ class CloudWriteOptions(TypedDict, total=False):
     format: Required[CloudFormat]
     organized_shape: tuple[int, int] | None
     viewpoint: Viewpoint | None
-    precision: Literal["float32", "float64"]
+    precision: Literal["float32", "float64", "exact"]
+    properties: Mapping[str, ArrayLike]
+    comments: Sequence[str]
     pcd_colour_field: Literal["rgb", "rgba"]
     pcd_colour_type: Literal["F", "U"]
     text_header: bool
@@ -1248,10 +1340,10 @@ def encode_cloud(
     """
     fmt = options["format"]
     organized_shape = options.get("organized_shape")
-    precision = options.get("precision", "float32")
     xyz = np.asarray(points, dtype=np.float64)
     if xyz.ndim != 2 or xyz.shape[1] != 3:
         raise ValueError(f"points must be (N, 3), got {xyz.shape}")
+    precision = _coordinate_precision(xyz, options.get("precision", "float32"))
     rgb = None
     if colours is not None:
         rgb_values = np.asarray(colours)
@@ -1266,8 +1358,13 @@ def encode_cloud(
         width, height = organized_shape
         if width * height != len(xyz) or width < 1 or height < 1:
             raise ValueError(f"organized_shape {organized_shape} does not hold {len(xyz)} points")
+    properties = options.get("properties") or {}
+    comments = options.get("comments") or ()
+    if (properties or comments) and fmt not in _PLY_WRITE:
+        raise ValueError("properties and comments are written in PLY files only")
     if fmt in _PLY_WRITE:
-        return _encode_ply(xyz, rgb, fmt, precision)
+        columns = [_ply_integer_property(name, v, len(xyz)) for name, v in properties.items()]
+        return _encode_ply(xyz, rgb, fmt, precision, columns, _ply_comments(comments))
     if fmt in _PCD_FORMATS:
         return _encode_pcd(
             xyz,
@@ -1304,6 +1401,65 @@ _PCD_FORMATS = {
 }
 #: printf formats that read back exactly: 9 significant digits for float32, 17 for float64
 _DECIMALS = {"float32": "%.9g", "float64": "%.17g"}
+#: The PLY integer types written, smallest first; unsigned ones serve values >= 0.
+_PLY_INTEGER_WRITE = ("uchar", "ushort", "uint", "char", "short", "int")
+#: What a PLY header may name: printable ASCII, no space (the header splits on spaces).
+_PLY_WORD = re.compile(r"[!-~]+")
+_PLY_READ_AS_POINT = {"x", "y", "z", *(n for names in _COLOUR_NAMES for n in names)}
+
+
+def _coordinate_precision(xyz: FloatArray, precision: str) -> Literal["float32", "float64"]:
+    """``precision``, with ``"exact"`` resolved for these coordinates."""
+    if precision == "float32":
+        return "float32"
+    if precision == "float64":
+        return "float64"
+    if precision != "exact":
+        raise ValueError(f"precision is float32, float64 or exact, not {precision!r}")
+    with np.errstate(over="ignore"):  # beyond float32's range: not exact, so float64
+        narrowed = xyz.astype(np.float32).astype(np.float64)
+    return "float32" if np.array_equal(narrowed, xyz, equal_nan=True) else "float64"
+
+
+@dataclass(frozen=True)
+class _IntegerColumn:
+    """A per-point integer vertex property to write: its name, PLY type and values."""
+
+    name: str
+    ply_type: str
+    values: NDArray[np.integer]
+
+    @property
+    def dtype(self) -> str:
+        return _PLY_TYPES[self.ply_type]
+
+
+def _ply_integer_property(name: str, values: ArrayLike, n: int) -> _IntegerColumn:
+    """Check a property of :class:`CloudWriteOptions` and choose its PLY type."""
+    if not _PLY_WORD.fullmatch(name):
+        raise ValueError(f"property name {name!r}: printable ASCII without spaces")
+    if name in _PLY_READ_AS_POINT:
+        raise ValueError(f"property name {name!r} is read as a coordinate or a colour")
+    column = np.asarray(values)
+    if column.shape != (n,):
+        raise ValueError(f"property {name!r} must be ({n},) like the points, got {column.shape}")
+    if column.dtype.kind not in "iu":
+        raise ValueError(f"property {name!r} must hold integers, got {column.dtype}")
+    low, high = (int(column.min()), int(column.max())) if n else (0, 0)
+    for ply_type in _PLY_INTEGER_WRITE:
+        limits = np.iinfo(_PLY_TYPES[ply_type])
+        if limits.min <= low and high <= limits.max:
+            return _IntegerColumn(name, ply_type, column)
+    raise ValueError(f"property {name!r}: values {low}..{high} do not fit a 32-bit PLY integer")
+
+
+def _ply_comments(comments: Sequence[str]) -> list[str]:
+    if isinstance(comments, str):
+        raise ValueError("comments is a sequence of lines, not one string")
+    for text in comments:
+        if not text.isascii() or "\n" in text or "\r" in text:
+            raise ValueError(f"a PLY comment is one line of ASCII text, not {text!r}")
+    return list(comments)
 
 
 def _text_rows(columns: list[NDArray[np.generic]], formats: list[str]) -> str:
@@ -1315,14 +1471,22 @@ def _text_rows(columns: list[NDArray[np.generic]], formats: list[str]) -> str:
 
 
 def _encode_ply(
-    xyz: FloatArray, rgb: ColourArray | None, fmt: CloudFormat, precision: str
+    xyz: FloatArray,
+    rgb: ColourArray | None,
+    fmt: CloudFormat,
+    precision: str,
+    properties: list[_IntegerColumn],
+    comments: list[str],
 ) -> bytes:
     type_name = "float" if precision == "float32" else "double"
     coordinate = "f4" if precision == "float32" else "f8"
-    header = ["ply", f"format {_PLY_WRITE[fmt]} 1.0", f"element vertex {len(xyz)}"]
+    header = ["ply", f"format {_PLY_WRITE[fmt]} 1.0"]
+    header += [f"comment {text}" for text in comments]
+    header.append(f"element vertex {len(xyz)}")
     header += [f"property {type_name} {axis}" for axis in "xyz"]
     if rgb is not None:
         header += [f"property uchar {name}" for name in ("red", "green", "blue")]
+    header += [f"property {p.ply_type} {p.name}" for p in properties]
     header.append("end_header")
     head = ("\n".join(header) + "\n").encode("ascii")
     values = xyz.astype(coordinate)
@@ -1332,17 +1496,22 @@ def _encode_ply(
         if rgb is not None:
             columns += [rgb[:, i] for i in range(3)]
             formats += ["%d"] * 3
+        columns += [p.values for p in properties]
+        formats += ["%d"] * len(properties)
         return head + _text_rows(columns, formats).encode("ascii")
     order = "<" if fmt is CloudFormat.PLY_BINARY_LITTLE_ENDIAN else ">"
     fields = [(axis, order + coordinate) for axis in "xyz"]
     if rgb is not None:
         fields += [(name, "u1") for name in ("red", "green", "blue")]
+    fields += [(p.name, order + p.dtype) for p in properties]
     records = np.empty(len(xyz), dtype=fields)
     for i, axis in enumerate("xyz"):
         records[axis] = values[:, i]
     if rgb is not None:
         for i, name in enumerate(("red", "green", "blue")):
             records[name] = rgb[:, i]
+    for p in properties:
+        records[p.name] = p.values
     return head + records.tobytes()
 
 

@@ -64,7 +64,7 @@ from robobarista_core.dataset.model import (
     PointCloud,
     Scene,
 )
-from robobarista_core.dataset.ply import ply_bytes, read_ply
+from robobarista_core.dataset.ply import SCENE_COMMENT, ply_bytes, read_ply
 from robobarista_core.errors import DatasetFormatError, RobobaristaError
 from robobarista_core.part_frame import PartFrame
 from robobarista_core.trajectory_format import format_trajectory, read_trajectory
@@ -594,7 +594,7 @@ def _write_object(folder: Path, obj: ObjectRecord) -> None:
                 obj.scene.points.xyz,
                 obj.scene.points.rgb,
                 owners,
-                comment="Robobarista scene: world frame, z up, metres",
+                comment=SCENE_COMMENT,
             )
         )
     info.update(obj.info)

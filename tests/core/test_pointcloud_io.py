@@ -295,6 +295,174 @@ def test_ply_binary_skips_faces_and_elements_before_the_vertices(order):
     assert read_problem(data[:-1]).problem is CloudProblem.TRUNCATED  # the edge list, cut
 
 
+# --------------------------------------------------------------------------- PLY properties
+
+
+@pytest.mark.parametrize("fmt", PLY_FORMATS)
+def test_ply_integer_properties_round_trip_in_the_smallest_type(fmt):
+    xyz, rgb = float32_cloud(6, invalid=0.0)
+    xyz[2, 1] = np.nan  # a dropped point takes its property values with it
+    properties = {
+        "part": np.array([0, 1, 2, 255, 0, 3]),
+        "segment": np.array([0, 256, 1, 2, 3, 65535]),
+        "pixel": np.array([0, 1, 2, 3, 4, 2**32 - 1], dtype=np.uint64),
+        "side": np.array([-1, 0, 1, 0, -128, 127], dtype=np.int8),
+        "offset": np.array([-129, 0, 1, 0, 0, 32767]),
+        "tick": np.array([-(2**31), 0, 1, 0, 0, 2**31 - 1]),
+    }
+    data = encode_cloud(xyz, rgb, format=fmt, properties=properties)
+    header = data[: data.index(b"end_header")].decode().splitlines()
+    assert header[-9:] == [
+        "property uchar red",
+        "property uchar green",
+        "property uchar blue",
+        "property uchar part",
+        "property ushort segment",
+        "property uint pixel",
+        "property char side",
+        "property short offset",
+        "property int tick",
+    ]
+    cloud = read_cloud(data)
+    keep = valid_rows(xyz)
+    assert list(cloud.properties) == list(properties)
+    for name, values in properties.items():
+        back = cloud.properties[name]
+        assert back.dtype.byteorder in "=|" and not back.flags.writeable, name
+        assert back.tolist() == values[keep].tolist(), name
+    assert np.array_equal(cloud.points, xyz[keep])
+    assert np.array_equal(colours_of(cloud), rgb[keep])
+    assert cloud.properties["part"].dtype == np.uint8
+    assert cloud.properties["tick"].dtype == np.int32
+
+
+def test_ply_properties_are_every_other_scalar_vertex_property():
+    body = b"0 0 0 0.5 0 1 255 0 0 128\n1 0 0 0 0 1 0 255 0 7\n"
+    props = ["float x", "float y", "float z", "float nx", "double ny", "float nz"]
+    props += ["uchar red", "uchar green", "uchar blue", "uchar alpha"]
+    cloud = read_cloud(_ply("ascii", props, 2, body))
+    assert list(cloud.properties) == ["nx", "ny", "nz", "alpha"]
+    assert cloud.properties["nx"].dtype == np.float32 and cloud.properties["ny"].dtype == np.float64
+    assert cloud.properties["nx"].tolist() == [0.5, 0.0]
+    assert cloud.properties["alpha"].dtype == np.uint8
+    assert cloud.properties["alpha"].tolist() == [128, 7]
+
+
+def test_ply_properties_are_empty_for_other_formats():
+    xyz, rgb = float32_cloud(5)
+    for fmt in CloudFormat:
+        cloud = read_cloud(encode_cloud(xyz, rgb, format=fmt))
+        assert dict(cloud.properties) == {}, fmt
+
+
+@pytest.mark.parametrize(
+    ("declared", "value", "fragment"),
+    [
+        ("uchar", "256", "must be whole numbers 0..255; found 256"),
+        ("char", "-129", "must be whole numbers -128..127; found -129"),
+        ("ushort", "1.5", "must be whole numbers 0..65535; found 1.5"),
+        ("int", "nan", "must be whole numbers"),
+    ],
+)
+def test_ply_ascii_integer_property_that_does_not_fit_names_the_line(declared, value, fragment):
+    props = ["float x", "float y", "float z", f"{declared} label"]
+    body = f"0 0 0 1\n\n1 1 1 {value}\n".encode()
+    error = read_problem(_ply("ascii", props, 2, body))
+    assert error.problem is CloudProblem.BAD_VALUE
+    assert "vertex property 'label'" in str(error) and fragment in str(error)
+    assert error.line == 12  # nine header lines, the first vertex, a blank line
+
+
+def test_ply_ascii_integer_property_of_a_dropped_point_is_not_checked():
+    props = ["float x", "float y", "float z", "uchar label"]
+    cloud = read_cloud(_ply("ascii", props, 2, b"0 0 0 1\nnan 1 1 999\n"))
+    assert cloud.dropped == 1 and cloud.properties["label"].tolist() == [1]
+
+
+@pytest.mark.parametrize(
+    ("options", "fragment"),
+    [
+        ({"properties": {"x": np.zeros(3, dtype=int)}}, "read as a coordinate or a colour"),
+        ({"properties": {"red": np.zeros(3, dtype=int)}}, "read as a coordinate or a colour"),
+        ({"properties": {"my part": np.zeros(3, dtype=int)}}, "without spaces"),
+        ({"properties": {"part": np.zeros(4, dtype=int)}}, "must be (3,) like the points"),
+        ({"properties": {"part": np.zeros(3)}}, "must hold integers"),
+        ({"properties": {"part": np.array([0, 0, 2**32])}}, "do not fit a 32-bit PLY integer"),
+        ({"properties": {"part": np.array([0, 0, -(2**31) - 1])}}, "do not fit"),
+        ({"comments": ["two\nlines"]}, "one line of ASCII text"),
+        ({"comments": "a string"}, "not one string"),
+        ({"precision": "float16"}, "float32, float64 or exact"),
+    ],
+)
+def test_encode_refuses_bad_properties_and_comments(options, fragment):
+    with pytest.raises(ValueError) as error:
+        encode_cloud(np.zeros((3, 3)), format=CloudFormat.PLY_ASCII, **options)
+    assert fragment in str(error.value)
+
+
+@pytest.mark.parametrize("fmt", [*PCD_FORMATS, CloudFormat.XYZRGB_TEXT])
+def test_properties_and_comments_are_ply_only(fmt):
+    for options in ({"properties": {"part": np.zeros(3, dtype=int)}}, {"comments": ["hello"]}):
+        with pytest.raises(ValueError, match="PLY files only"):
+            encode_cloud(np.zeros((3, 3)), format=fmt, **options)
+
+
+def test_ply_comments_follow_the_format_line():
+    data = encode_cloud(
+        np.zeros((1, 3)), format=CloudFormat.PLY_ASCII, comments=["first one", "second"]
+    )
+    assert data.decode().splitlines()[:5] == [
+        "ply",
+        "format ascii 1.0",
+        "comment first one",
+        "comment second",
+        "element vertex 1",
+    ]
+    assert np.array_equal(read_cloud(data).points, np.zeros((1, 3)))
+
+
+@pytest.mark.parametrize("fmt", [*PLY_FORMATS, *PCD_FORMATS])
+def test_exact_precision_is_float32_only_where_that_is_exact(fmt):
+    narrow, _ = float32_cloud(20, invalid=0.1)  # NaN and inf are float32 too
+    wide = narrow.copy()
+    wide[3, 0] = 0.1  # not a float32
+    huge = narrow.copy()
+    huge[4, 2] = 1e300  # beyond float32's range
+    assert encode_cloud(narrow, format=fmt, precision="exact") == encode_cloud(
+        narrow, format=fmt, precision="float32"
+    )
+    for xyz in (wide, huge):
+        data = encode_cloud(xyz, format=fmt, precision="exact")
+        assert data == encode_cloud(xyz, format=fmt, precision="float64")
+        assert np.array_equal(read_cloud(data).points, xyz[valid_rows(xyz)])
+
+
+# --------------------------------------------------------------------------- refused points
+
+
+@pytest.mark.parametrize("fmt", list(CloudFormat))
+def test_refused_invalid_point_is_named(fmt):
+    xyz, rgb = float32_cloud(30)
+    xyz[17, 1] = np.inf
+    xyz[21, 0] = np.nan
+    data = encode_cloud(xyz, rgb, format=fmt)
+    assert read_cloud(data).dropped == 2  # the default: dropped and counted
+    error = read_problem(data, invalid_points="refuse")
+    assert error.problem is CloudProblem.BAD_VALUE
+    assert "a NaN or infinite coordinate" in str(error)
+    if fmt in (CloudFormat.PLY_ASCII, CloudFormat.PCD_ASCII, CloudFormat.XYZRGB_TEXT):
+        lines = data.decode().splitlines()
+        ends = ("end_header", "DATA")
+        header = next((k + 1 for k, line in enumerate(lines) if line.startswith(ends)), 0)
+        assert error.line == header + 18 and error.element is None  # the 18th point
+    else:
+        what = "vertex" if fmt in PLY_FORMATS else "point"
+        assert error.element == f"{what} 17" and error.line is None
+    valid = np.array(xyz)
+    valid[[17, 21]] = 0.0
+    assert len(read_cloud(encode_cloud(valid, rgb, format=fmt), invalid_points="refuse")) == 30
+
+
 @pytest.mark.parametrize("fmt", ["ascii", "binary_little_endian"])
 def test_ply_float_colours_in_0_1(fmt):
     props = ["float x", "float y", "float z", "float red", "float green", "float blue"]
@@ -622,6 +790,11 @@ FUZZ_SEEDS = {
     )
     for fmt in CloudFormat
 }
+FUZZ_SEEDS_PROPERTIES = encode_cloud(
+    *float32_cloud(6, seed=5, invalid=0.2),
+    format=CloudFormat.PLY_BINARY_LITTLE_ENDIAN,
+    properties={"part": np.array([0, 1, 300, 2, 0, 1]), "side": np.array([-1, 0, 1, 0, 1, -1])},
+)
 FUZZ_SEEDS_FACES = _ply(
     "binary_little_endian",
     ["float x", "float y", "float z", "uchar red", "uchar green", "uchar blue"],
@@ -639,11 +812,12 @@ def _only_domain_errors(data: bytes) -> None:
     assert isinstance(cloud, ScannedCloud)
     assert len(cloud) >= 1 and np.isfinite(cloud.points).all()
     assert cloud.colours is None or cloud.colours.shape == cloud.points.shape
+    assert all(values.shape == (len(cloud),) for values in cloud.properties.values())
 
 
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
-    seed=st.sampled_from([*FUZZ_SEEDS.values(), FUZZ_SEEDS_FACES]),
+    seed=st.sampled_from([*FUZZ_SEEDS.values(), FUZZ_SEEDS_FACES, FUZZ_SEEDS_PROPERTIES]),
     cut=st.integers(min_value=0, max_value=2000),
     flips=st.lists(st.tuples(st.integers(0, 2000), st.integers(0, 255)), max_size=4),
 )
@@ -684,6 +858,19 @@ def test_open3d_reads_the_same_valid_points_from_our_files(tmp_path: Path, fmt):
     assert len(theirs.points) == len(ours) == int(valid_rows(xyz).sum())
     np.testing.assert_allclose(np.asarray(theirs.points), ours.points, rtol=tolerance, atol=0)
     np.testing.assert_array_equal(np.rint(np.asarray(theirs.colors) * 255), colours_of(ours))
+
+
+@pytest.mark.parametrize("fmt", PLY_FORMATS)
+def test_open3d_reads_our_ply_with_integer_properties(tmp_path: Path, fmt):
+    import open3d as o3d
+
+    xyz, rgb = float32_cloud(300, seed=4)
+    path = tmp_path / "scene.ply"
+    parts = np.arange(300) % 280  # over 255: a ushort
+    write_cloud(path, xyz, rgb, format=fmt, properties={"part": parts}, comments=["a scene"])
+    theirs = o3d.io.read_point_cloud(path)
+    np.testing.assert_allclose(np.asarray(theirs.points), xyz, rtol=1e-6, atol=0)
+    np.testing.assert_array_equal(np.rint(np.asarray(theirs.colors) * 255), rgb)
 
 
 @pytest.mark.parametrize(

@@ -22,7 +22,7 @@ from robobarista_core.dataset import (
 )
 from robobarista_core.dataset.appliance import object_appliance_model
 from robobarista_core.dataset.model import Scene
-from robobarista_core.dataset.ply import ply_bytes, read_ply
+from robobarista_core.dataset.ply import SCENE_COMMENT, ply_bytes, read_ply
 from robobarista_core.errors import DatasetFormatError, RobobaristaError
 from robobarista_core.part_frame import PartFrame, part_frame_from_points
 from robobarista_core.synth import SynthConfig, generate
@@ -161,6 +161,42 @@ def test_ascii_and_big_endian_ply_read_the_same(tmp_path: Path) -> None:
     assert big_part is not None and big_part.tolist() == [1, 0]
 
 
+# -- the on-disk bytes --------------------------------------------------------------------------
+#: Scene files written by the scene writer from before it was folded into
+#: robobarista_core.pointcloud_io (robobarista_core/dataset/ply.py at commit 1b3ac9f): they pin
+#: the on-disk format byte for byte. Regenerate them only for a deliberate change of the
+#: format, with:  python -m tests.core.dataset.test_scene_format
+GOLDEN = Path(__file__).parent / "golden"
+
+
+def _golden_scenes() -> dict[str, tuple[np.ndarray, np.ndarray | None, np.ndarray]]:
+    """File name -> (xyz, rgb, part): float32-exact coordinates with colours and a uchar
+    part; coordinates that need doubles, no colours and a part over 255 (ushort)."""
+    xyz32 = np.array(
+        [[0.5, -1.25, 2.0], [0.1, 0.2, 0.3], [-3.0, 0.0, 1e-3], [7.75, -0.0625, 4.5]],
+        dtype=np.float32,
+    ).astype(np.float64)
+    rgb = np.array([[255, 0, 10], [1, 2, 3], [128, 64, 32], [0, 0, 0]], dtype=np.uint8)
+    xyz64 = np.array([[0.1, 0.2, 0.3], [1.0 / 3, 2.0, 1e-9], [-5.5, 0.0, 2.25]])
+    return {
+        "scene_float_rgb_uchar_part.ply": (xyz32, rgb, np.array([0, 1, 2, 1])),
+        "scene_double_ushort_part.ply": (xyz64, None, np.array([0, 300, 7])),
+    }
+
+
+def test_scene_file_bytes_equal_the_golden_files() -> None:
+    for name, (xyz, rgb, part) in _golden_scenes().items():
+        golden = GOLDEN / name
+        assert ply_bytes(xyz, rgb, part, comment=SCENE_COMMENT) == golden.read_bytes(), name
+        back = read_ply(golden)
+        assert np.array_equal(back.xyz, xyz), name
+        assert back.part is not None and back.part.tolist() == part.tolist(), name
+        if rgb is None:
+            assert back.rgb is None, name
+        else:
+            assert back.rgb is not None and np.array_equal(back.rgb, rgb), name
+
+
 # -- malformed scenes -------------------------------------------------------------------------
 def _edit_info(root: Path, change) -> Path:
     path = root / "obj003" / "info.yaml"
@@ -200,24 +236,62 @@ def test_malformed_ply_names_the_file(tmp_path: Path) -> None:
     root = _write(tmp_path)
     ply = root / "obj003" / "scene_obj003.ply"
     data = ply.read_bytes()
-    cases = [
-        (data[:-5], "need 640 bytes, the file holds 635"),
+    cases = [  # (content, message, header line or None)
+        (data[:-5], "vertex 39, byte 884: the header declares 40 'vertex' records", None),
         (
             data.replace(b"property uchar part\n", b"property list uchar int part\n"),
-            "must be scalars",
+            "vertex property 'part' is a list; vertex properties must be scalars",
+            4,  # the element line
         ),
         (
             data.replace(b"format binary_little_endian", b"format binary_middle_endian"),
-            "unknown PLY format",
+            "the format is ascii, binary_little_endian or binary_big_endian",
+            2,
         ),
-        (data.replace(b"property float z\n", b"property float w\n"), "no 'z' property"),
-        (b"not a ply", "not a PLY file"),
+        (data.replace(b"property float z\n", b"property float w\n"), "no 'z' property", 4),
+        (b"not a ply", "not a PLY file", 1),
     ]
-    for content, message in cases:
+    for content, message, line in cases:
         ply.write_bytes(content)
         with pytest.raises(DatasetFormatError, match=message) as error:
             read_dataset(root)
         assert error.value.path == ply
+        assert error.value.line == line, message
+
+
+def test_scene_vertex_with_a_non_finite_coordinate_is_an_error(tmp_path: Path) -> None:
+    """A scene file holds exactly its points: a NaN vertex is refused, not dropped."""
+    xyz = np.array([[0.0, 0.0, 0.0], [1.0, np.nan, 2.0], [0.5, 0.5, 0.5]])
+    path = tmp_path / "s.ply"
+    path.write_bytes(ply_bytes(xyz, None, np.array([0, 1, 1])))
+    with pytest.raises(DatasetFormatError, match="vertex 1: a NaN or infinite coordinate") as error:
+        read_ply(path)
+    assert error.value.path == path and error.value.line is None
+    path.write_text(
+        "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\n"
+        "property float z\nend_header\n0 0 0\n\n1 inf 0\n"
+    )
+    with pytest.raises(DatasetFormatError, match="a NaN or infinite coordinate") as error:
+        read_ply(path)
+    assert error.value.line == 10
+
+
+def test_ply_part_that_is_not_a_whole_number_names_the_vertex(tmp_path: Path) -> None:
+    path = tmp_path / "s.ply"
+    for part_type, value in (("float", "1.5"), ("int", "-2")):
+        path.write_text(
+            "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\n"
+            f"property float z\nproperty {part_type} part\nend_header\n0 0 0 1\n0 0 1 {value}\n"
+        )
+        with pytest.raises(DatasetFormatError, match="vertex 1: 'part' must be a whole number"):
+            read_ply(path)
+    path.write_text(
+        "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\n"
+        "property float z\nproperty uchar part\nend_header\n0 0 0 1\n0 0 1 256\n"
+    )
+    with pytest.raises(DatasetFormatError, match=r"'part' must be whole numbers 0\.\.255") as error:
+        read_ply(path)
+    assert error.value.line == 10
 
 
 def test_ply_header_errors_name_the_line(tmp_path: Path) -> None:
@@ -230,7 +304,7 @@ def test_ply_header_errors_name_the_line(tmp_path: Path) -> None:
         "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\n"
         "property float z\nend_header\n0 0 0\n0 oops 0\n"
     )
-    with pytest.raises(DatasetFormatError, match="expected 3 numbers") as error:
+    with pytest.raises(DatasetFormatError, match="not a number in '0 oops 0'") as error:
         read_ply(path)
     assert error.value.line == 9
 
@@ -363,3 +437,10 @@ def test_appliance_key_error_points_at_the_key(synthetic: Dataset, tmp_path: Pat
         read_dataset(root)
     assert error.value.line == number
     assert f"info.yaml:{number}: " in str(error.value)
+
+
+if __name__ == "__main__":  # regenerate the golden scene files (see GOLDEN)
+    for golden_name, (golden_xyz, golden_rgb, golden_part) in _golden_scenes().items():
+        data = ply_bytes(golden_xyz, golden_rgb, golden_part, comment=SCENE_COMMENT)
+        (GOLDEN / golden_name).write_bytes(data)
+        print(GOLDEN / golden_name, len(data), "bytes")
