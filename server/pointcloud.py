@@ -8,6 +8,8 @@ import io
 import numpy as np
 from numpy.typing import NDArray
 
+from robobarista_core.pointcloud_io import CloudFormat, encode_cloud
+
 
 def encode_array(array: NDArray[np.generic]) -> bytes:
     """Exact, deterministic bytes of an array (the ``.npy`` format, no pickle)."""
@@ -28,20 +30,10 @@ def downsample_indices(n: int, budget: int) -> NDArray[np.int64]:
 
 
 def ply_bytes(xyz: NDArray[np.float64], rgb: NDArray[np.uint8] | None) -> bytes:
-    """A binary little-endian PLY: ``xyz`` (N, 3) metres as float32, ``rgb`` (N, 3) uint8."""
-    n = len(xyz)
-    fields = [("x", "<f4"), ("y", "<f4"), ("z", "<f4")]
-    header = ["ply", "format binary_little_endian 1.0", f"element vertex {n}"]
-    header += ["property float x", "property float y", "property float z"]
-    if rgb is not None:
-        fields += [("red", "u1"), ("green", "u1"), ("blue", "u1")]
-        header += ["property uchar red", "property uchar green", "property uchar blue"]
-    header.append("end_header")
-    vertices = np.empty(n, dtype=fields)
-    vertices["x"], vertices["y"], vertices["z"] = xyz[:, 0], xyz[:, 1], xyz[:, 2]
-    if rgb is not None:
-        vertices["red"], vertices["green"], vertices["blue"] = rgb[:, 0], rgb[:, 1], rgb[:, 2]
-    return ("\n".join(header) + "\n").encode("ascii") + vertices.tobytes()
+    """The editor's scene: binary little-endian PLY, ``xyz`` (N, 3) metres as float32,
+    ``rgb`` (N, 3) uint8 as uchar red, green, blue, no comment: what three.js's PLYLoader
+    reads in the browser."""
+    return encode_cloud(xyz, rgb, format=CloudFormat.PLY_BINARY_LITTLE_ENDIAN, precision="float32")
 
 
 def gzip_bytes(data: bytes) -> bytes:
