@@ -1418,7 +1418,11 @@ def _coordinate_precision(xyz: FloatArray, precision: str) -> Literal["float32",
         raise ValueError(f"precision is float32, float64 or exact, not {precision!r}")
     with np.errstate(over="ignore"):  # beyond float32's range: not exact, so float64
         narrowed = xyz.astype(np.float32).astype(np.float64)
-    return "float32" if np.array_equal(narrowed, xyz, equal_nan=True) else "float64"
+    # a NaN stays a NaN in float32 (equal_nan is slow: only for clouds that hold a NaN)
+    exact = np.array_equal(narrowed, xyz) or (
+        bool(np.isnan(xyz).any()) and np.array_equal(narrowed, xyz, equal_nan=True)
+    )
+    return "float32" if exact else "float64"
 
 
 @dataclass(frozen=True)
