@@ -29,6 +29,8 @@ def _golden_scenes() -> dict[str, tuple[np.ndarray, np.ndarray | None]]:
 
 
 def test_browser_scene_ply_bytes_equal_the_golden_files() -> None:
+    """Binary little-endian; float x, y, z; uchar red, green, blue where there are colours;
+    no comment and no other property."""
     for name, (xyz, rgb) in _golden_scenes().items():
         data = ply_bytes(xyz, rgb)
         assert data == (GOLDEN / name).read_bytes(), name
@@ -40,24 +42,6 @@ def test_browser_scene_ply_bytes_equal_the_golden_files() -> None:
             assert cloud.colours is None, name
         else:
             assert cloud.colours is not None and np.array_equal(cloud.colours, rgb), name
-
-
-def test_browser_scene_ply_header_is_what_the_plyloader_reads() -> None:
-    xyz, rgb = _golden_scenes()["browser_scene_rgb.ply"]
-    data = ply_bytes(xyz, rgb)
-    header = data[: data.index(b"end_header\n")].decode("ascii").splitlines()
-    assert header == [
-        "ply",
-        "format binary_little_endian 1.0",
-        "element vertex 3",
-        "property float x",
-        "property float y",
-        "property float z",
-        "property uchar red",
-        "property uchar green",
-        "property uchar blue",
-    ]
-    assert len(data) == len("\n".join(header)) + len("\nend_header\n") + 3 * 15
 
 
 if __name__ == "__main__":  # regenerate the golden files (see GOLDEN)

@@ -60,6 +60,16 @@ def _write(tmp_path: Path, obj: ObjectRecord | None = None) -> Path:
     return write_dataset(Dataset(objects={obj.id: obj}, folds={obj.id: 2}), tmp_path / "d")
 
 
+def _write_ascii_ply(path: Path, n: int, body: str, properties: str = "") -> Path:
+    """An ascii PLY of ``n`` vertices: float x, y, z, then the ``properties`` lines; its
+    header holds 7 lines and one for each property."""
+    path.write_text(
+        f"ply\nformat ascii 1.0\nelement vertex {n}\nproperty float x\nproperty float y\n"
+        f"property float z\n{properties}end_header\n{body}"
+    )
+    return path
+
+
 @pytest.fixture(scope="module")
 def synthetic() -> Dataset:
     return generate(SynthConfig(objects=5, seed=11))
@@ -138,11 +148,11 @@ def test_double_coordinates_are_kept_exactly(tmp_path: Path) -> None:
 
 
 def test_ascii_and_big_endian_ply_read_the_same(tmp_path: Path) -> None:
-    ascii_path = tmp_path / "a.ply"
-    ascii_path.write_text(
-        "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\n"
-        "property float z\nproperty float nx\nproperty uchar part\nend_header\n"
-        "0.5 1 2 0 1\n\n-1 0.25 3 1 0\n"
+    ascii_path = _write_ascii_ply(
+        tmp_path / "a.ply",
+        2,
+        "0.5 1 2 0 1\n\n-1 0.25 3 1 0\n",
+        "property float nx\nproperty uchar part\n",
     )
     ascii_ply = read_ply(ascii_path)
     assert ascii_ply.xyz.tolist() == [[0.5, 1.0, 2.0], [-1.0, 0.25, 3.0]]
@@ -267,10 +277,7 @@ def test_scene_vertex_with_a_non_finite_coordinate_is_an_error(tmp_path: Path) -
     with pytest.raises(DatasetFormatError, match="vertex 1: a NaN or infinite coordinate") as error:
         read_ply(path)
     assert error.value.path == path and error.value.line is None
-    path.write_text(
-        "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\n"
-        "property float z\nend_header\n0 0 0\n\n1 inf 0\n"
-    )
+    _write_ascii_ply(path, 2, "0 0 0\n\n1 inf 0\n")
     with pytest.raises(DatasetFormatError, match="a NaN or infinite coordinate") as error:
         read_ply(path)
     assert error.value.line == 10
@@ -279,16 +286,10 @@ def test_scene_vertex_with_a_non_finite_coordinate_is_an_error(tmp_path: Path) -
 def test_ply_part_that_is_not_a_whole_number_names_the_vertex(tmp_path: Path) -> None:
     path = tmp_path / "s.ply"
     for part_type, value in (("float", "1.5"), ("int", "-2")):
-        path.write_text(
-            "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\n"
-            f"property float z\nproperty {part_type} part\nend_header\n0 0 0 1\n0 0 1 {value}\n"
-        )
+        _write_ascii_ply(path, 2, f"0 0 0 1\n0 0 1 {value}\n", f"property {part_type} part\n")
         with pytest.raises(DatasetFormatError, match="vertex 1: 'part' must be a whole number"):
             read_ply(path)
-    path.write_text(
-        "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\n"
-        "property float z\nproperty uchar part\nend_header\n0 0 0 1\n0 0 1 256\n"
-    )
+    _write_ascii_ply(path, 2, "0 0 0 1\n0 0 1 256\n", "property uchar part\n")
     with pytest.raises(DatasetFormatError, match=r"'part' must be whole numbers 0\.\.255") as error:
         read_ply(path)
     assert error.value.line == 10
@@ -300,10 +301,7 @@ def test_ply_header_errors_name_the_line(tmp_path: Path) -> None:
     with pytest.raises(DatasetFormatError, match="element NAME COUNT") as error:
         read_ply(path)
     assert error.value.line == 4
-    path.write_text(
-        "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\n"
-        "property float z\nend_header\n0 0 0\n0 oops 0\n"
-    )
+    _write_ascii_ply(path, 2, "0 0 0\n0 oops 0\n")
     with pytest.raises(DatasetFormatError, match="not a number in '0 oops 0'") as error:
         read_ply(path)
     assert error.value.line == 9
