@@ -23,7 +23,7 @@ This module adds what a scene file requires on top: it is a PLY, it holds exactl
 points (a vertex with a NaN or infinite coordinate is an error, not dropped), and each
 ``part`` is a whole number >= 0. A malformed file raises :class:`DatasetFormatError`
 naming the file and the header line (or, for an ASCII body, the line of the vertex;
-for a binary body, the vertex number).
+for a binary body, and for a bad ``part``, the vertex number).
 """
 
 from __future__ import annotations
