@@ -29,7 +29,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from server.harness import LocalPlatform, launch_chromium  # noqa: E402
+from server.harness import LocalPlatform, launch_chromium, wait_until  # noqa: E402
 
 PASSWORD = "benchmark-admin-password"
 VIEWPORT = {"width": 1366, "height": 768}
@@ -48,9 +48,10 @@ PAGES = [
 
 
 def _ready(page: Any, name: str, timeout_ms: float) -> None:
-    page.wait_for_function(
+    wait_until(
+        page,
         f"window.__admin && window.__admin.page === {json.dumps(name)} && window.__admin.ready",
-        timeout=timeout_ms,
+        timeout_ms=timeout_ms,
     )
 
 

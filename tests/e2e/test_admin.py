@@ -28,7 +28,7 @@ from robobarista_core.pointcloud_io import CloudFormat
 from server import models
 from server.blobstore import BlobStore
 from server.db import make_engine
-from server.harness import LocalPlatform
+from server.harness import LocalPlatform, wait_until
 from server.pointcloud import decode_array
 from server.services import jobs, scenes
 from tests.e2e.conftest import shot
@@ -62,9 +62,10 @@ def sign_in(
 
 
 def wait_page(page: Any, name: str) -> None:
-    page.wait_for_function(
+    wait_until(
+        page,
         f"window.__admin && window.__admin.page === {json.dumps(name)} && window.__admin.ready",
-        timeout=TIMEOUT_MS,
+        timeout_ms=TIMEOUT_MS,
     )
 
 
@@ -123,7 +124,7 @@ def test_every_page_renders_and_a_labeller_sees_no_owner_page(
     page.locator("[data-testid^='tasks-row-']").first.click()
     wait_page(page, "task")
     page.get_by_test_id("play").click()
-    page.wait_for_function("window.__admin.framesRendered() > 5", timeout=TIMEOUT_MS)
+    wait_until(page, "window.__admin.framesRendered() > 5", timeout_ms=TIMEOUT_MS)
     shot(page, "admin-10-task")
     # invite a labeller from the accounts page; the password is shown once
     open_route(page, "accounts", "accounts")
@@ -220,7 +221,7 @@ def test_a_scan_is_uploaded_segmented_and_labelled(
     page.get_by_test_id("segmentation-status").filter(has_text="succeeded").wait_for(
         timeout=TIMEOUT_MS
     )
-    page.wait_for_function("window.__admin.supervoxels().length > 1000", timeout=TIMEOUT_MS)
+    wait_until(page, "window.__admin.supervoxels().length > 1000", timeout_ms=TIMEOUT_MS)
     shown = {sv["id"] for sv in page.evaluate("window.__admin.supervoxels()")}
     assert len(shown) <= result["supervoxels"]
     engine, blobs = database(admin_platform)
@@ -246,7 +247,7 @@ def test_a_scan_is_uploaded_segmented_and_labelled(
         assert targets, f"no visible supervoxel on part {target} of the scan"
         first = targets[0]
         page.mouse.click(first["screen"]["x"], first["screen"]["y"])
-        page.wait_for_function("window.__admin.selection().length === 1")
+        wait_until(page, "window.__admin.selection().length === 1")
         page.get_by_test_id("grow-selection").click()
         grown = page.evaluate("window.__admin.selection()")
         assert len(grown) > 1
@@ -255,7 +256,7 @@ def test_a_scan_is_uploaded_segmented_and_labelled(
         page.keyboard.down("Shift")
         page.mouse.click(first["screen"]["x"], first["screen"]["y"])
         page.keyboard.up("Shift")
-        page.wait_for_function(f"window.__admin.selection().length < {len(hit)}")
+        wait_until(page, f"window.__admin.selection().length < {len(hit)}")
         page.mouse.click(first["screen"]["x"], first["screen"]["y"])
         page.get_by_test_id("new-part-label").fill(label)
         if name == "part_1":
@@ -286,8 +287,10 @@ def test_a_scan_is_uploaded_segmented_and_labelled(
     page.get_by_test_id("manual-0").locator("text=manual_001").wait_for(timeout=TIMEOUT_MS)
     # the fold (an owner's select)
     page.get_by_test_id("object-fold").select_option("2")
-    page.wait_for_function(
-        "document.querySelector('[data-testid=object-fold]').value === '2'", timeout=TIMEOUT_MS
+    wait_until(
+        page,
+        "document.querySelector('[data-testid=object-fold]').value === '2'",
+        timeout_ms=TIMEOUT_MS,
     )
     shot(page, "admin-13-manual")
 

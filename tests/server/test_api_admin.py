@@ -34,7 +34,7 @@ from server.main import API_PREFIX, create_app
 from server.security import make_worker_token
 from server.services import admins, manuals, parts, scenes
 from server.services.admins import create_admin, ensure_first_admin
-from tests.server.helpers import demonstration_body, enter, invite_entry
+from tests.server.helpers import demonstration_body, enter, invite_entry, login
 from tests.server.scans import scan_bytes
 
 
@@ -97,6 +97,8 @@ class Sample:
 
 
 def _fill(value: Any, ids: dict[str, int]) -> Any:
+    if isinstance(value, str) and value.startswith("{") and value[1:-1] in ids:
+        return ids[value[1:-1]]  # a whole id: the number itself (request bodies are strict)
     if isinstance(value, str):
         return _concrete(value.format_map(_Defaults(ids)))
     if isinstance(value, dict):
@@ -237,6 +239,10 @@ SAMPLES: dict[tuple[str, str], Sample] = {
     ("PATCH", "/api/v1/admin/admins/{admin_id}"): Sample(
         "/api/v1/admin/admins/{labeller_admin}", json={"role": "labeller", "active": True}
     ),
+    ("POST", "/api/v1/admin/invites"): Sample(
+        "/api/v1/admin/invites",
+        json={"study": "pilot", "participant": "p-01", "expires_in_days": 7},
+    ),
 }
 
 
@@ -253,23 +259,10 @@ def _sample(method: str, path: str) -> Sample:
     return Sample(_concrete(path))
 
 
-def _login(client: TestClient, username: str, password: str) -> dict[str, str]:
-    response = client.post("/api/v1/admin/login", json={"username": username, "password": password})
-    assert response.status_code == 200, response.text
-    return {"Authorization": f"Bearer {response.json()['access_token']}"}
-
-
-@pytest.fixture
-def admin_headers(client: TestClient, db: Session, settings: Settings) -> dict[str, str]:
-    ensure_first_admin(db=db, settings=settings)
-    assert settings.first_admin_password is not None
-    return _login(client, "admin", settings.first_admin_password.get_secret_value())
-
-
 @pytest.fixture
 def labeller_headers(client: TestClient, db: Session) -> dict[str, str]:
     create_admin(db=db, username="lab", password="labeller-password", role="labeller")
-    return _login(client, "lab", "labeller-password")
+    return login(client, "lab", "labeller-password")
 
 
 def test_admin_routes_are_listed() -> None:
@@ -514,7 +507,7 @@ def test_owner_invites_re_roles_and_disables_admins(
     assert made.status_code == 201, made.text
     password = made.json()["password"]
     assert password and len(password) >= 12
-    carol = _login(client, "carol", password)
+    carol = login(client, "carol", password)
     assert client.get("/api/v1/admin/me", headers=carol).json()["role"] == "labeller"
     carol_id = made.json()["admin"]["id"]
     owner = client.patch(
@@ -537,7 +530,7 @@ def test_owner_invites_re_roles_and_disables_admins(
         headers=admin_headers,
     )
     assert given.status_code == 201 and given.json()["password"] is None
-    _login(client, "dave", "a-long-password-1")
+    login(client, "dave", "a-long-password-1")
     audit_log = client.get(
         "/api/v1/admin/audit", params={"action": "admin."}, headers=admin_headers
     ).json()

@@ -2,6 +2,11 @@
  * The crowd API client, typed with the generated schema (src/api/schema.d.ts; regenerate
  * with `npm run gen:api`, never by hand), on the shared HTTP core (./http.ts).
  *
+ * The worker's credential is the session cookie the server sets on entry (HttpOnly: no
+ * script of the page can read it); requests send it (``credentials: "same-origin"``),
+ * and those that change state carry the CSRF token the entry answered with
+ * (``X-CSRF-Token``). Nothing secret is kept in the page's storage.
+ *
  * Every crowd call is idempotent on the server (entering resumes the session, a
  * demonstration carries its idempotency key, completing twice gives the same code), so
  * every call retries network errors, 408, 429 and 5xx with exponential backoff, sending
@@ -20,22 +25,27 @@ export type AssignmentPayload = Schemas["AssignmentPayload"];
 export type DemonstrationCreate = Schemas["DemonstrationCreate"];
 export type DemonstrationPublic = Schemas["DemonstrationPublic"];
 export type CompletionPublic = Schemas["CompletionPublic"];
+export type LeasePublic = Schemas["LeasePublic"];
 
 export type ApiClientOptions = HttpOptions;
 
+const SAFE_METHODS = new Set(["GET", "HEAD", "OPTIONS"]);
+export const CSRF_HEADER = "X-CSRF-Token";
+
 export class ApiClient {
-  /** the worker token; set by {@link enter} */
-  token: string | null = null;
+  /** the CSRF token of the session cookie; set by {@link enter} */
+  csrfToken: string | null = null;
   private readonly http: HttpClient;
 
   constructor(options: ApiClientOptions = {}) {
     this.http = new HttpClient(options);
   }
 
-  /** ``POST /sessions``: opens or resumes a session; stores the worker token. */
+  /** ``POST /sessions``: opens or resumes a session (the cookie is the browser's to keep);
+   * stores the CSRF token for the requests that follow. */
   async enter(body: EntryCreate): Promise<EntryPublic> {
     const entry = await this.json<EntryPublic>("POST", "/sessions", body);
-    if (entry.token) this.token = entry.token;
+    if (entry.csrf_token) this.csrfToken = entry.csrf_token;
     return entry;
   }
 
@@ -52,7 +62,6 @@ export class ApiClient {
     if (!Number.isInteger(lod) || lod < 0) throw new ApiError(422, [{ loc: ["query", "lod"], msg: `level of detail must be a whole number >= 0, got ${lod}`, type: "value_error" }]);
     const response = await this.http.request("GET", `/assignments/${assignmentId}/scene.ply?lod=${lod}`, {
       accept: "application/octet-stream",
-      headers: this.auth(),
       timeoutMs: this.http.timeoutMs * 4,
     });
     return response.arrayBuffer();
@@ -63,15 +72,18 @@ export class ApiClient {
     return this.json("POST", `/assignments/${assignmentId}/demonstration`, body);
   }
 
+  /** ``POST /assignments/{id}/heartbeat``: the worker is editing; keep the task reserved. */
+  heartbeat(assignmentId: number): Promise<LeasePublic> {
+    return this.json("POST", `/assignments/${assignmentId}/heartbeat`);
+  }
+
   complete(sessionId: number): Promise<CompletionPublic> {
     return this.json("POST", `/sessions/${sessionId}/complete`);
   }
 
   private json<T>(method: string, path: string, body?: unknown): Promise<T> {
-    return this.http.json<T>(method, path, body, { headers: this.auth() });
-  }
-
-  private auth(): Record<string, string> {
-    return this.token ? { Authorization: `Bearer ${this.token}` } : {};
+    const headers: Record<string, string> = {};
+    if (this.csrfToken && !SAFE_METHODS.has(method)) headers[CSRF_HEADER] = this.csrfToken;
+    return this.http.json<T>(method, path, body, { headers });
   }
 }

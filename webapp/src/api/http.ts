@@ -144,7 +144,13 @@ export class HttpClient {
       const controller = typeof AbortController === "function" ? new AbortController() : null;
       const timer = controller ? setTimeout(() => controller.abort(), timeoutMs) : null;
       try {
-        const response = await this.fetchFn(this.baseUrl + path, { method, headers, body: options.body, signal: controller?.signal ?? null });
+        const response = await this.fetchFn(this.baseUrl + path, {
+          method,
+          headers,
+          body: options.body,
+          credentials: "same-origin", // the worker's session cookie
+          signal: controller?.signal ?? null,
+        });
         if (response.ok) return response;
         error = new ApiError(response.status, await errorDetail(response));
         retryAfterMs = retryAfter(response);
