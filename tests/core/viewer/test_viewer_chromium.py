@@ -73,6 +73,9 @@ def test_viewer_selects_a_task_and_shows_cloud_and_trajectories(running: Any) ->
             while (app.task is None or app.task.key != wanted.key) and time.monotonic() < deadline:
                 time.sleep(0.1)
             assert app.task is not None and app.task.key == wanted.key
+            # the task's heading reaches the page over the websocket a moment after the choice
+            while str(wanted.key) not in page.inner_text("body") and time.monotonic() < deadline:
+                time.sleep(0.1)
             assert str(wanted.key) in page.inner_text("body")
             time.sleep(3)  # the cloud and the polylines arrive over the websocket
             for close in page.locator("button.mantine-Notification-closeButton").all():
