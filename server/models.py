@@ -234,11 +234,83 @@ class AuditEntry(Base):
     after: Mapped[dict[str, Any] | None] = mapped_column(JSON)
 
 
+class Study(Timestamped, Base):
+    """A study: which (part, instruction)s it collects (its tasks, each with a target
+    number of demonstrations), the tutorial task, the session size and its entry links.
+
+    A study without tasks serves every task of the platform (the studies that sessions
+    named before studies were rows). ``status``: "active" or "paused" (its links then
+    open no new session; sessions already open go on). ``None`` sizes and targets
+    mean the settings' defaults. ``completion_code``: the code Prolific expects back
+    (None: derived from the secret key, see ``security.prolific_completion_code``).
+    """
+
+    __tablename__ = "studies"
+    id: Mapped[int] = mapped_column(primary_key=True)
+    name: Mapped[str] = mapped_column(String(200), unique=True)
+    title: Mapped[str] = mapped_column(String(200), default="", server_default="")
+    status: Mapped[str] = mapped_column(String(20), default="active", server_default="active")
+    session_size: Mapped[int | None]
+    target_per_task: Mapped[int | None]
+    tutorial_step_id: Mapped[int | None] = mapped_column(ForeignKey("manual_steps.id"))
+    completion_code: Mapped[str | None] = mapped_column(String(64))
+    created_by: Mapped[int | None] = mapped_column(ForeignKey("admins.id"))
+
+    tasks: Mapped[list[StudyTask]] = relationship(
+        back_populates="study", order_by="StudyTask.position", cascade="all, delete-orphan"
+    )
+    links: Mapped[list[StudyLink]] = relationship(
+        back_populates="study", order_by="StudyLink.id", cascade="all, delete-orphan"
+    )
+    tutorial_step: Mapped[ManualStep | None] = relationship()
+
+
+class StudyTask(Base):
+    """A (part, instruction) of a study and how many demonstrations it wants of it
+    (``target`` None: the study's ``target_per_task``)."""
+
+    __tablename__ = "study_tasks"
+    __table_args__ = (UniqueConstraint("study_id", "step_id"),)
+    id: Mapped[int] = mapped_column(primary_key=True)
+    study_id: Mapped[int] = mapped_column(ForeignKey("studies.id", ondelete="CASCADE"))
+    step_id: Mapped[int] = mapped_column(ForeignKey("manual_steps.id"), index=True)
+    position: Mapped[int] = mapped_column(default=0)
+    target: Mapped[int | None]
+
+    study: Mapped[Study] = relationship(back_populates="tasks")
+    step: Mapped[ManualStep] = relationship()
+
+
+class StudyLink(Timestamped, Base):
+    """An entry link of a study: ``kind`` "invite" (``?invite=CODE``, ``code`` the signed
+    invite code, ``code_hash`` its SHA-256 for the look-up at entry), "mturk" (the HIT's
+    ExternalQuestion URL, ``?link=TOKEN``; MTurk appends its parameters) or "prolific"
+    (``?link=TOKEN`` and Prolific's parameters). A revoked link (``revoked_at``) opens no
+    new session."""
+
+    __tablename__ = "study_links"
+    id: Mapped[int] = mapped_column(primary_key=True)
+    study_id: Mapped[int] = mapped_column(ForeignKey("studies.id", ondelete="CASCADE"), index=True)
+    kind: Mapped[str] = mapped_column(String(20))
+    label: Mapped[str] = mapped_column(String(200), default="", server_default="")
+    token: Mapped[str] = mapped_column(String(64), unique=True)
+    code: Mapped[str | None] = mapped_column(Text)
+    code_hash: Mapped[str | None] = mapped_column(Hash, unique=True)
+    expires_at: Mapped[dt.datetime | None] = mapped_column(DateTime(timezone=True))
+    revoked_at: Mapped[dt.datetime | None] = mapped_column(DateTime(timezone=True))
+    created_by: Mapped[int | None] = mapped_column(ForeignKey("admins.id"))
+
+    study: Mapped[Study] = relationship(back_populates="links")
+
+
 class WorkSession(Timestamped, Base):
     """A worker's session: the tutorial (first session only), then N assignments.
 
     ``external_session`` is the marketplace's id of this visit (MTurk assignmentId,
     Prolific SESSION_ID), so that a reloaded entry link resumes the same session.
+    ``study`` is the name the entry gave (an invite's study, the MTurk hitId, the
+    Prolific STUDY_ID); ``study_id`` the :class:`Study` row it counts for (and
+    ``link_id`` the link it came through), None for entries that name no study row.
     """
 
     __tablename__ = "sessions"
@@ -248,6 +320,8 @@ class WorkSession(Timestamped, Base):
     marketplace: Mapped[str] = mapped_column(String(20))
     external_session: Mapped[str | None] = mapped_column(String(200))
     study: Mapped[str | None] = mapped_column(String(200))
+    study_id: Mapped[int | None] = mapped_column(ForeignKey("studies.id"), index=True)
+    link_id: Mapped[int | None] = mapped_column(ForeignKey("study_links.id"))
     #: Where MTurk wants the completion form (validated against settings), or None.
     submit_to: Mapped[str | None] = mapped_column(String(300))
     status: Mapped[str] = mapped_column(String(20), default="open")
@@ -255,6 +329,7 @@ class WorkSession(Timestamped, Base):
     completed_at: Mapped[dt.datetime | None] = mapped_column(DateTime(timezone=True))
 
     worker: Mapped[Worker] = relationship()
+    study_row: Mapped[Study | None] = relationship()
     assignments: Mapped[list[Assignment]] = relationship(
         back_populates="session", order_by="Assignment.position"
     )

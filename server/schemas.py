@@ -17,6 +17,8 @@ Finite = Annotated[float, Field(allow_inf_nan=False)]
 GripperName = Literal["open", "closed", "holding"]
 #: "owner": everything; "labeller": scenes, parts, manuals, expert demonstrations.
 AdminRole = Literal["owner", "labeller"]
+#: The ``link=`` of a study's MTurk or Prolific entry link (``StudyLink.token``).
+LinkToken = Annotated[str, Field(min_length=8, max_length=64, pattern=r"^[A-Za-z0-9_\-]+$")]
 SeedCase = Literal["other_object_same_fold", "expert_same_object", "crowd_same_object", "default"]
 
 
@@ -61,6 +63,7 @@ class MTurkEntryCreate(Strict):
     hit_id: ExternalId = Field(alias="hitId")
     worker_id: ExternalId | None = Field(default=None, alias="workerId")
     turk_submit_to: str | None = Field(default=None, alias="turkSubmitTo", max_length=300)
+    link: LinkToken | None = Field(default=None, description="the study link's ``link=``")
 
 
 class ProlificEntryCreate(Strict):
@@ -70,6 +73,7 @@ class ProlificEntryCreate(Strict):
     prolific_pid: ExternalId = Field(alias="PROLIFIC_PID")
     study_id: ExternalId = Field(alias="STUDY_ID")
     session_id: ExternalId = Field(alias="SESSION_ID")
+    link: LinkToken | None = Field(default=None, description="the study link's ``link=``")
 
 
 EntryCreate = Annotated[
@@ -485,6 +489,7 @@ class DemonstrationRecord(BaseModel):
     instruction: str | None = Field(description="the instruction of the demonstrated step")
     worker: str | None
     study: str | None = Field(description="the study of the session it was submitted in")
+    study_id: int | None = Field(description="that study's id in the API (None: no study row)")
     seed: SeedRef | None = Field(description="None for imported demonstrations")
     review: Literal["accepted", "rejected"]
     review_reason: str | None = None
@@ -703,3 +708,200 @@ class AdminCreated(BaseModel):
 class AdminUpdate(Strict):
     role: AdminRole | None = None
     active: bool | None = None
+
+
+# -- studies ------------------------------------------------------------------------------------
+StudyStatus = Literal["active", "paused"]
+LinkKind = Literal["invite", "mturk", "prolific"]
+StepId = Annotated[int, Field(ge=1, le=2_147_483_647)]
+Target = Annotated[int, Field(ge=1, le=100_000)]
+
+
+class StudyTaskIn(Strict):
+    """A (part, instruction) of the study (a manual step's id) and its own target
+    (default: the study's ``target_per_task``)."""
+
+    step_id: StepId
+    target: Target | None = None
+
+
+class StudyCreate(Strict):
+    """A study: ``name`` is what its links and exports call it."""
+
+    name: ExternalId
+    title: str = Field(default="", max_length=200)
+    tasks: list[StudyTaskIn] = Field(min_length=1, max_length=10_000)
+    target_per_task: Target | None = Field(
+        default=None, description="default: the settings' target_demonstrations_per_task"
+    )
+    session_size: int | None = Field(
+        default=None, ge=1, le=100, description="assignments a session; default: the settings'"
+    )
+    tutorial_step_id: StepId | None = Field(
+        default=None, description="the tutorial's task; default: the platform's tutorial"
+    )
+    completion_code: str | None = Field(
+        default=None,
+        pattern=r"^[A-Za-z0-9]{4,64}$",
+        description="the code Prolific gave the study; default: one derived for it",
+    )
+
+
+class StudyUpdate(Strict):
+    """Only the fields given change (``null`` restores a default)."""
+
+    title: str | None = Field(default=None, max_length=200)
+    tasks: list[StudyTaskIn] | None = Field(default=None, min_length=1, max_length=10_000)
+    target_per_task: Target | None = None
+    session_size: int | None = Field(default=None, ge=1, le=100)
+    tutorial_step_id: StepId | None = None
+    completion_code: str | None = Field(default=None, pattern=r"^[A-Za-z0-9]{4,64}$")
+
+
+class StudyStatusChange(Strict):
+    """Pause (its links open no new session) or resume a study."""
+
+    status: StudyStatus
+
+
+class StudyLinkCreate(Strict):
+    """An entry link: a plain ``invite`` (ends with a completion code), an ``mturk``
+    ExternalQuestion URL, or a ``prolific`` URL (ends with the completion-code redirect)."""
+
+    kind: LinkKind
+    label: str = Field(default="", max_length=200)
+    expires_in_days: int | None = Field(
+        default=None, ge=1, le=3650, description="invite links only; default: the settings'"
+    )
+
+
+class StudyLinkPublic(BaseModel):
+    """``url``: the link's path and query (put the platform's address before it); for
+    Prolific with its URL parameters as Prolific writes them, for MTurk without the
+    parameters MTurk appends. ``completion_code`` / ``completion_url``: what a Prolific
+    study is set up with."""
+
+    id: int
+    kind: LinkKind
+    label: str
+    url: str
+    active: bool
+    created_at: dt.datetime
+    expires_at: dt.datetime | None
+    revoked_at: dt.datetime | None
+    sessions: int = Field(description="sessions opened through this link")
+    completion_code: str | None
+    completion_url: str | None
+
+
+class StudyTaskPublic(BaseModel):
+    step_id: int
+    object_id: int
+    object: str
+    manual: str
+    step: int
+    part: str
+    part_label: str | None
+    instruction: str
+    fold: int | None
+    target: int
+    demonstrations: int = Field(description="accepted demonstrations submitted in this study")
+    rejected: int
+    open_assignments: int
+
+
+class StudyPublic(BaseModel):
+    """``every_task``: a study without a task list (one that sessions named before studies
+    were set up) serves every task with the platform's target."""
+
+    id: int
+    name: str
+    title: str
+    status: StudyStatus
+    every_task: bool
+    tasks: int
+    session_size: int
+    target_per_task: int
+    tutorial_step_id: int | None
+    tutorial: str | None = Field(description="the tutorial's instruction (None: the default)")
+    completion_code: str = Field(description="what a Prolific study expects back")
+    demonstrations: int
+    target: int = Field(description="demonstrations wanted in all (its tasks' targets)")
+    sessions_started: int
+    sessions_completed: int
+    created_at: dt.datetime
+
+
+class StudiesPublic(BaseModel):
+    data: list[StudyPublic]
+    count: int
+
+
+class StudyDetail(StudyPublic):
+    task_list: list[StudyTaskPublic]
+    links: list[StudyLinkPublic]
+
+
+class FoldProgress(BaseModel):
+    fold: int | None
+    tasks: int
+    demonstrations: int
+    target: int
+
+
+class DayProgress(BaseModel):
+    day: dt.date
+    demonstrations: int
+    sessions_started: int
+    sessions_completed: int
+
+
+class StudyProgress(BaseModel):
+    """Demonstrations per task against target, per fold, per day; sessions started and
+    completed; the median time per assignment (seconds, task assignments)."""
+
+    study_id: int
+    demonstrations: int
+    target: int
+    sessions_started: int
+    sessions_completed: int
+    median_duration_s: float | None
+    tasks: list[StudyTaskPublic]
+    folds: list[FoldProgress]
+    days: list[DayProgress]
+
+
+# -- expert demonstrations --------------------------------------------------------------------
+ExpertStart = Literal["consensus", "neutral"]
+
+
+class ExpertTaskPayload(BaseModel):
+    """What the editor's expert mode opens: the task's scene (admin route), part, manual,
+    and the trajectory it starts from (``start``: the crowd consensus τ*, or a neutral
+    approach when asked or when the task has no consensus yet)."""
+
+    step_id: int
+    object_id: int
+    object: str
+    instruction: str
+    scene_id: int
+    scene: SceneRef
+    part: PartPayload
+    manual: ManualPublic
+    start: ExpertStart
+    start_demonstration_id: int | None = Field(description="the consensus demonstration")
+    seed: SeedPublic
+    limits: LimitsPublic
+    experts: list[ExpertPublic] = Field(description="expert demonstrations of it so far")
+
+
+class ExpertDemonstrationCreate(Strict):
+    idempotency_key: str = Field(
+        min_length=8,
+        max_length=100,
+        pattern=r"^[A-Za-z0-9_\-]+$",
+        description="the same key on a retry returns the stored demonstration",
+    )
+    waypoints: list[WaypointIn] = Field(min_length=2, description="at least two distinct")
+    start: ExpertStart
+    duration_s: Finite | None = Field(default=None, ge=0)

@@ -3,12 +3,14 @@ from fastapi import APIRouter
 from server.api.routes import (
     admin,
     assignments,
+    experts,
     export,
     labelling,
     objects,
     quality,
     scenes,
     sessions,
+    studies,
     utils,
 )
 
@@ -22,3 +24,5 @@ api_router.include_router(scenes.router)
 api_router.include_router(labelling.router)
 api_router.include_router(quality.router)
 api_router.include_router(export.router)
+api_router.include_router(studies.router)
+api_router.include_router(experts.router)

@@ -12,6 +12,7 @@ from server import models, schemas
 from server.services.folds import crowd_counts, not_practice, pinned_objects
 from server.services.payloads import waypoints_public
 from server.services.rows import get_row
+from server.services.studies import study_filter
 
 
 def list_folds(*, db: Session) -> list[schemas.FoldPublic]:
@@ -159,11 +160,14 @@ def list_demonstrations(
     since: dt.datetime | None = None,
     until: dt.datetime | None = None,
     include_rejected: bool = False,
+    study_id: int | None = None,
     skip: int = 0,
     limit: int = 100,
 ) -> tuple[list[schemas.DemonstrationRecord], int]:
     """Demonstrations (tutorial practice left out, rejected ones unless asked), oldest
-    first, filtered and paginated, with their instruction, seed and study."""
+    first, filtered and paginated, with their instruction, seed and study. ``study_id``:
+    the crowd demonstrations submitted in that study's sessions, the expert ones of its
+    tasks (see :func:`server.services.studies.study_filter`)."""
     table: type[models.CrowdDemonstration] | type[models.ExpertDemonstration] = (
         models.CrowdDemonstration if source == "crowd" else models.ExpertDemonstration
     )
@@ -174,6 +178,8 @@ def list_demonstrations(
         ).where(not_practice())
         if not include_rejected:
             query = query.where(models.CrowdDemonstration.review == "accepted")
+    if study_id is not None:
+        query = query.where(study_filter(db=db, study_id=study_id, source=source))
     if fold is not None:
         query = query.where(models.Object.fold_id == fold)
     if object_name is not None:
@@ -217,7 +223,8 @@ def list_demonstrations(
                 step=None if step is None else step.position,
                 instruction=None if demo.step is None else demo.step.instruction,
                 worker=worker,
-                study=None if assignment is None else assignment.session.study,
+                study=None if assignment is None else _study_name(assignment.session),
+                study_id=None if assignment is None else assignment.session.study_id,
                 seed=None if assignment is None else _seed_ref(assignment, seeds),
                 review=crowd.review if crowd is not None else "accepted",  # type: ignore[arg-type]
                 review_reason=None if crowd is None else crowd.review_reason,
@@ -228,6 +235,10 @@ def list_demonstrations(
             )
         )
     return records, count
+
+
+def _study_name(session: models.WorkSession) -> str | None:
+    return session.study if session.study_row is None else session.study_row.name
 
 
 def _seed_uuids(

@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from sqlalchemy import func, select, true
+from sqlalchemy import ColumnElement, func, select, true
 from sqlalchemy.orm import Session
 
 from robobarista_core.dataset.format import check_scene, scene_entry
@@ -40,6 +40,7 @@ from server import models
 from server.blobstore import BlobStore
 from server.errors import ImportRejectedError
 from server.pointcloud import decode_array, encode_array
+from server.services import studies
 from server.services.folds import not_practice
 from server.services.trajectories import trajectory_from_rows, trajectory_rows
 
@@ -244,14 +245,34 @@ def _cloud(blobs: BlobStore, points_hash: str, colours_hash: str | None) -> Poin
 
 
 def export_dataset(
-    *, db: Session, blobs: BlobStore, include_rejected: bool = False, fold: int | None = None
+    *,
+    db: Session,
+    blobs: BlobStore,
+    include_rejected: bool = False,
+    fold: int | None = None,
+    study_id: int | None = None,
 ) -> Dataset:
     """The database as a core :class:`Dataset`: tutorial submissions left out, rejected
     crowd demonstrations too unless ``include_rejected``; only ``fold``'s objects when
-    given; objects without parts yet (a scene still being labelled) are not in it."""
+    given; with ``study_id`` the objects of the study's tasks, the crowd demonstrations
+    of its sessions and the expert ones of its tasks; objects without parts yet (a scene
+    still being labelled) are not in it."""
     objects: dict[str, ObjectRecord] = {}
     fold_order: list[tuple[int, str, int]] = []
     query = select(models.Object).order_by(models.Object.position, models.Object.id)
+    crowd_only: ColumnElement[bool] = true()
+    experts_only: ColumnElement[bool] = true()
+    if study_id is not None:
+        steps = studies.study_steps(db=db, study_id=study_id)
+        query = query.where(
+            models.Object.id.in_(
+                select(models.Manual.object_id)
+                .join(models.ManualStep, models.ManualStep.manual_id == models.Manual.id)
+                .where(models.ManualStep.id.in_(steps))
+            )
+        )
+        crowd_only = studies.study_filter(db=db, study_id=study_id, source="crowd")
+        experts_only = studies.study_filter(db=db, study_id=study_id, source="expert")
     if fold is not None:
         query = query.where(models.Object.fold_id == fold)
     steps_by_id: dict[int, tuple[str, int]] = {}
@@ -295,6 +316,7 @@ def export_dataset(
         .where(
             models.CrowdDemonstration.object_id.in_(by_object_id),
             true() if include_rejected else models.CrowdDemonstration.review == "accepted",
+            crowd_only,
         )
         .order_by(models.CrowdDemonstration.position, models.CrowdDemonstration.id)
     ).all()
@@ -304,7 +326,7 @@ def export_dataset(
         )
     experts = db.scalars(
         select(models.ExpertDemonstration)
-        .where(models.ExpertDemonstration.object_id.in_(by_object_id))
+        .where(models.ExpertDemonstration.object_id.in_(by_object_id), experts_only)
         .order_by(models.ExpertDemonstration.position, models.ExpertDemonstration.id)
     ).all()
     for expert in experts:

@@ -9,13 +9,9 @@ import re
 from dataclasses import dataclass
 from urllib.parse import urlencode
 
-from sqlalchemy.orm import Session
-
-from server import models
 from server.config import Settings
 from server.errors import FieldError, InvalidInputError
 from server.security import make_invite
-from server.services import audit
 
 #: A study or participant name: what an entry's ids may hold (see ``schemas.ExternalId``).
 NAME = re.compile(r"^[A-Za-z0-9_.:\-]{1,100}$")
@@ -58,27 +54,3 @@ def issue_invite(
         settings=settings, study=study, participant=participant, expires_at=expires_at
     )
     return IssuedInvite(code, study, participant, expires_at)
-
-
-def create_invite(
-    *,
-    db: Session,
-    settings: Settings,
-    actor: models.Admin | None,
-    study: str,
-    participant: str | None = None,
-    expires_in_days: float | None = None,
-) -> IssuedInvite:
-    """:func:`issue_invite`, recorded in the audit log (commits)."""
-    issued = issue_invite(
-        settings=settings, study=study, participant=participant, expires_in_days=expires_in_days
-    )
-    audit.record(
-        db=db,
-        admin=actor,
-        action="invite.create",
-        target=f"study:{issued.study}",
-        after={"participant": issued.participant, "expires_at": issued.expires_at.isoformat()},
-    )
-    db.commit()
-    return issued

@@ -1,6 +1,6 @@
 """Manuals: ordered steps (part + instruction), written whole, versioned once in use.
 
-A step is the unit of crowd work: demonstrations and assignments point at it. So a
+A step is the unit of crowd work: demonstrations, assignments and studies point at it. A
 manual that any of them uses is never changed in place: saving new steps makes a new
 version (the next ``manual_NNN``, ``replaces`` the old one) and retires the old one,
 which stays with its steps and their demonstrations (exported as it was, no longer
@@ -66,13 +66,16 @@ def _snapshot(manual: models.Manual) -> dict[str, Any]:
 
 
 def manual_uses(*, db: Session, manual_id: int) -> int:
-    """Demonstrations (crowd, expert) and assignments that point at the manual's steps."""
+    """Demonstrations (crowd, expert), assignments and studies (their tasks and tutorials)
+    that point at the manual's steps."""
     steps = select(models.ManualStep.id).where(models.ManualStep.manual_id == manual_id)
     total = 0
     for column in (
         models.CrowdDemonstration.step_id,
         models.ExpertDemonstration.step_id,
         models.Assignment.step_id,
+        models.StudyTask.step_id,
+        models.Study.tutorial_step_id,
     ):
         total += db.scalar(select(func.count()).where(column.in_(steps))) or 0
     return total
@@ -184,7 +187,7 @@ def delete_manual(*, db: Session, manual_id: int, admin: models.Admin | None) ->
         db.commit()
         return (
             f"{manual.name} is retired: it is no longer served, and kept for its {uses} "
-            "demonstration(s) and assignment(s)"
+            "demonstration(s), assignment(s) and study task(s)"
         )
     name = manual.name
     for step in list(manual.steps):

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import datetime as dt
 import secrets
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from urllib.parse import urlencode, urlsplit
 
@@ -36,6 +36,7 @@ from server.errors import (
     NotFoundError,
 )
 from server.security import prolific_completion_code, read_invite
+from server.services import studies
 from server.services.seeding import seed_candidates, seed_trajectory_for, seed_waypoints
 
 MTURK_PREVIEW = "ASSIGNMENT_ID_NOT_AVAILABLE"
@@ -66,6 +67,10 @@ class Entry:
     study: str | None
     submit_to: str | None = None
     browser: str = ""
+    #: The invite code (an invite) or the study link's token (MTurk, Prolific), by which
+    #: :func:`server.services.studies.entry_study` finds the study and link.
+    invite: str | None = None
+    link: str | None = None
 
 
 #: The entry parameter that names a marketplace's visit, for error messages.
@@ -90,8 +95,12 @@ def invite_entry(*, settings: Settings, invite: str, browser: str, now: dt.datet
             ]
         )
     if decoded.participant is not None:
-        return Entry("invite", f"{decoded.study}:{decoded.participant}", None, decoded.study)
-    return Entry("invite", f"{decoded.study}:anonymous", None, decoded.study, browser=browser)
+        return Entry(
+            "invite", f"{decoded.study}:{decoded.participant}", None, decoded.study, invite=invite
+        )
+    return Entry(
+        "invite", f"{decoded.study}:anonymous", None, decoded.study, browser=browser, invite=invite
+    )
 
 
 def mturk_entry(
@@ -102,6 +111,7 @@ def mturk_entry(
     hit_id: str,
     turk_submit_to: str | None,
     browser: str,
+    link: str | None = None,
 ) -> Entry:
     errors = []
     if worker_id is None:
@@ -113,11 +123,13 @@ def mturk_entry(
     if errors:
         raise InvalidInputError(errors)
     assert worker_id is not None
-    return Entry("mturk", worker_id, assignment_id, hit_id, submit_to, browser=browser)
+    return Entry("mturk", worker_id, assignment_id, hit_id, submit_to, browser=browser, link=link)
 
 
-def prolific_entry(*, pid: str, study_id: str, session_id: str, browser: str) -> Entry:
-    return Entry("prolific", pid, session_id, study_id, browser=browser)
+def prolific_entry(
+    *, pid: str, study_id: str, session_id: str, browser: str, link: str | None = None
+) -> Entry:
+    return Entry("prolific", pid, session_id, study_id, browser=browser, link=link)
 
 
 def _check_visit(db: Session, entry: Entry) -> None:
@@ -173,8 +185,9 @@ def _worker_for(db: Session, entry: Entry) -> models.Worker:
     return worker
 
 
-def tutorial_step(*, db: Session) -> models.ManualStep | None:
-    """The tutorial's step: the first step (in dataset order) with an expert demonstration."""
+def tutorial_step(*, db: Session, step_id: int | None = None) -> models.ManualStep | None:
+    """The tutorial's step: ``step_id`` (a study's choice) while its manual is served,
+    else the first step (in dataset order) with an expert demonstration."""
     order = (models.Object.position, models.Manual.position, models.ManualStep.position)
     base = (
         select(models.ManualStep)
@@ -182,6 +195,9 @@ def tutorial_step(*, db: Session) -> models.ManualStep | None:
         .join(models.Object, models.Manual.object_id == models.Object.id)
         .where(models.Manual.retired.is_(False))
     )
+    chosen = None if step_id is None else db.scalar(base.where(models.ManualStep.id == step_id))
+    if chosen is not None:
+        return chosen
     with_expert = base.where(
         models.ManualStep.id.in_(select(models.ExpertDemonstration.step_id))
     ).order_by(*order)
@@ -196,39 +212,54 @@ def select_steps(
     target: int,
     now: dt.datetime,
     exclude: set[int] = frozenset(),  # type: ignore[assignment]
+    targets: Mapping[int, int] | None = None,
+    study_id: int | None = None,
 ) -> list[models.ManualStep]:
     """Up to ``count`` steps for the worker, none it already had: steps below ``target``
     stored demonstrations, least loaded first (stored + reserved, ties by id).
+
+    A study's ``targets`` (step → target) limit the choice to its tasks, counting the
+    accepted demonstrations of its own sessions (``study_id``); without, every served
+    step counts every stored demonstration.
 
     Reservations only order the choice: a step whose slots are all reserved is still
     given (over-assigned) when nothing less loaded is left, so reservations alone never
     refuse a worker.
     """
-    demos = dict(
-        db.execute(
-            select(models.CrowdDemonstration.step_id, func.count())
-            .outerjoin(
-                models.Assignment,
-                models.CrowdDemonstration.assignment_id == models.Assignment.id,
-            )
-            .where(models.CrowdDemonstration.step_id.is_not(None))
-            .where(models.Assignment.kind.is_(None) | (models.Assignment.kind != "tutorial"))
-            .group_by(models.CrowdDemonstration.step_id)
-        ).all()
-    )
+    if targets is not None and study_id is not None:
+        demos: dict[int, int] = dict(studies.accepted_counts(db=db, study_id=study_id))
+    else:
+        demos = dict(
+            db.execute(  # type: ignore[arg-type]
+                select(models.CrowdDemonstration.step_id, func.count())
+                .outerjoin(
+                    models.Assignment,
+                    models.CrowdDemonstration.assignment_id == models.Assignment.id,
+                )
+                .where(models.CrowdDemonstration.step_id.is_not(None))
+                .where(models.Assignment.kind.is_(None) | (models.Assignment.kind != "tutorial"))
+                .group_by(models.CrowdDemonstration.step_id)
+            ).all()
+        )
     reserved = reservations(db=db, now=now)
     had = set(
         db.scalars(
             select(models.Assignment.step_id).where(models.Assignment.worker_id == worker_id)
         )
     )
-    step_ids = db.scalars(
+    served = (
         select(models.ManualStep.id)
         .join(models.Manual, models.ManualStep.manual_id == models.Manual.id)
         .where(models.Manual.retired.is_(False))  # a retired manual's steps are not served
-    ).all()
+    )
+    if targets is not None:
+        served = served.where(models.ManualStep.id.in_(targets))
+    step_ids = db.scalars(served).all()
+    wanted = targets or {}
     eligible = [
-        i for i in step_ids if i not in had and i not in exclude and demos.get(i, 0) < target
+        i
+        for i in step_ids
+        if i not in had and i not in exclude and demos.get(i, 0) < wanted.get(i, target)
     ]
     chosen = sorted(eligible, key=lambda i: (demos.get(i, 0) + reserved.get(i, 0), i))[:count]
     by_id = {
@@ -294,8 +325,19 @@ def start_session(
     existing = None if known is None else _open_session(db, known, entry)
     if existing is not None:
         return existing
+    study, link = studies.entry_study(
+        db=db,
+        study_name=entry.study,
+        invite=entry.invite,
+        link_token=entry.link,
+        kind=entry.marketplace,
+    )
+    studies.admit(study, link)  # a paused study, a revoked link: no new session
+    if study is None and entry.marketplace == "invite" and entry.study is not None:
+        study = studies.ensure_study(db=db, name=entry.study, admin=None)  # a signed name
     if admit is not None:
         admit()  # before anything is written
+    rules = studies.serving_rules(settings=settings, study=study)
     worker = _worker_for(db, entry)
     now = utcnow()
     reserved_until = now + dt.timedelta(seconds=settings.assignment_lease_s)
@@ -304,14 +346,16 @@ def start_session(
         .select_from(models.Assignment)
         .where(models.Assignment.worker_id == worker.id, models.Assignment.kind == "tutorial")
     )
-    tutorial = None if had_tutorial else tutorial_step(db=db)
+    tutorial = None if had_tutorial else tutorial_step(db=db, step_id=rules.tutorial_step_id)
     steps = select_steps(
         db=db,
         worker_id=worker.id,
-        count=settings.assignments_per_session,
-        target=settings.target_demonstrations_per_task,
+        count=rules.session_size,
+        target=rules.default_target,
         now=now,
         exclude={tutorial.id} if tutorial is not None else set(),
+        targets=rules.targets,
+        study_id=rules.study_id,
     )
     if not steps:
         raise ConflictError(
@@ -358,10 +402,16 @@ def start_session(
         marketplace=entry.marketplace,
         external_session=entry.external_session,
         study=entry.study,
+        study_id=None if study is None else study.id,
+        link_id=None if link is None else link.id,
         submit_to=entry.submit_to,
         status="open",
         completion_code=(
-            prolific_completion_code(settings=settings, study=entry.study or "")
+            (
+                studies.completion_code_of(settings=settings, study=study)
+                if study is not None
+                else prolific_completion_code(settings=settings, study=entry.study or "")
+            )
             if entry.marketplace == "prolific"
             else secrets.token_hex(5).upper()
         ),

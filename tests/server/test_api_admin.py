@@ -32,9 +32,15 @@ from server.config import Settings
 from server.errors import ConflictError
 from server.main import API_PREFIX, create_app
 from server.security import make_worker_token
-from server.services import admins, manuals, parts, scenes
+from server.services import admins, manuals, parts, scenes, studies
 from server.services.admins import create_admin, ensure_first_admin
-from tests.server.helpers import demonstration_body, enter, invite_entry, login
+from tests.server.helpers import (
+    demonstration_body,
+    enter,
+    good_waypoints,
+    invite_entry,
+    login,
+)
 from tests.server.scans import scan_bytes
 
 
@@ -155,9 +161,26 @@ class World:
                 ),
                 admin=None,
             )
-            for _ in range(3)
+            for _ in range(4)  # the fourth: the study's
         ]
+        study = studies.create_study(
+            db=db,
+            body=schemas.StudyCreate(
+                name="matrix-study",
+                tasks=[schemas.StudyTaskIn(step_id=spare_manuals[3].steps[0].id)],
+            ),
+            admin=None,
+        )
+        link = studies.create_link(
+            db=db,
+            settings=settings,
+            study_id=study.id,
+            body=schemas.StudyLinkCreate(kind="mturk"),
+            admin=None,
+        )
         self._ids = {
+            "study": study.id,
+            "study_link": link.id,
             "labelled_object": labelled.id,
             "labelled_scene": labelled.scene_id,
             "plain_scene": plain.scene_id,
@@ -243,6 +266,34 @@ SAMPLES: dict[tuple[str, str], Sample] = {
         "/api/v1/admin/invites",
         json={"study": "pilot", "participant": "p-01", "expires_in_days": 7},
     ),
+    ("POST", "/api/v1/admin/studies"): Sample(
+        "/api/v1/admin/studies",
+        json={"name": "matrix-new-study", "tasks": [{"step_id": 1, "target": 3}]},
+    ),
+    ("GET", "/api/v1/admin/studies/{study_id}"): Sample("/api/v1/admin/studies/{study}"),
+    ("GET", "/api/v1/admin/studies/{study_id}/progress"): Sample(
+        "/api/v1/admin/studies/{study}/progress"
+    ),
+    ("PATCH", "/api/v1/admin/studies/{study_id}"): Sample(
+        "/api/v1/admin/studies/{study}", json={"title": "Matrix pilot", "session_size": 4}
+    ),
+    ("PUT", "/api/v1/admin/studies/{study_id}/status"): Sample(
+        "/api/v1/admin/studies/{study}/status", json={"status": "paused"}
+    ),
+    ("POST", "/api/v1/admin/studies/{study_id}/links"): Sample(
+        "/api/v1/admin/studies/{study}/links", json={"kind": "prolific", "label": "wave 1"}
+    ),
+    ("DELETE", "/api/v1/admin/studies/{study_id}/links/{link_id}"): Sample(
+        "/api/v1/admin/studies/{study}/links/{study_link}"
+    ),
+    ("POST", "/api/v1/admin/expert/tasks/{step_id}/demonstrations"): Sample(
+        "/api/v1/admin/expert/tasks/1/demonstrations",
+        json={
+            "idempotency_key": "matrix-expert",
+            "waypoints": good_waypoints(),
+            "start": "neutral",
+        },
+    ),
 }
 
 
@@ -284,6 +335,8 @@ def test_admin_routes_are_listed() -> None:
         ("GET", f"{a}/objects"),
         ("GET", f"{a}/quality/tasks"),
         ("GET", f"{a}/quality/workers"),
+        ("GET", f"{a}/expert/tasks/{{step_id}}"),
+        ("POST", f"{a}/expert/tasks/{{step_id}}/demonstrations"),
     ]
     owner = [
         ("GET", f"{a}/export/robobarista.zip"),
@@ -297,6 +350,14 @@ def test_admin_routes_are_listed() -> None:
         ("PUT", f"{a}/workers/{{worker_id}}/flag"),
         ("PUT", f"{a}/objects/{{object_id}}/fold"),
         ("POST", f"{a}/folds/balance"),
+        ("GET", f"{a}/studies"),
+        ("POST", f"{a}/studies"),
+        ("GET", f"{a}/studies/{{study_id}}"),
+        ("PATCH", f"{a}/studies/{{study_id}}"),
+        ("PUT", f"{a}/studies/{{study_id}}/status"),
+        ("GET", f"{a}/studies/{{study_id}}/progress"),
+        ("POST", f"{a}/studies/{{study_id}}/links"),
+        ("DELETE", f"{a}/studies/{{study_id}}/links/{{link_id}}"),
     ]
     assert {r: role[r] for r in labeller} == dict.fromkeys(labeller, "labeller")
     assert {r: role[r] for r in owner} == dict.fromkeys(owner, "owner")

@@ -6,7 +6,7 @@ from server import schemas
 from server.api.deps import AdminUser, OwnerUser, RowId, SessionDep, SettingsDep
 from server.ratelimit import client_address, enforce, limiter_of, parse_limit, refusal
 from server.security import make_admin_token
-from server.services import admins, audit, invites
+from server.services import admins, audit, studies
 
 router = APIRouter(prefix="/admin", tags=["admin"])
 
@@ -42,7 +42,7 @@ def create_invite(
 ) -> schemas.InvitePublic:
     """An invite link's code: plain (anyone with the link) or personal (``participant``:
     the code names them, so nobody else can enter as them). Every code expires."""
-    issued = invites.create_invite(
+    issued = studies.create_invite(
         db=db,
         settings=settings,
         actor=owner,

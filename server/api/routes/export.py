@@ -28,11 +28,13 @@ def export_demonstrations(
     since: dt.datetime | None = None,
     until: dt.datetime | None = None,
     include_rejected: bool = False,
+    study: Annotated[int | None, Query(ge=1, le=2_147_483_647, description="a study's id")] = None,
     skip: Annotated[int, Query(ge=0, le=10_000_000)] = 0,
     limit: Annotated[int, Query(ge=1, le=1000)] = 100,
 ) -> schemas.DemonstrationsPublic:
-    """Demonstrations as JSON (part frame), oldest first; filter by fold, object, date;
-    each with its instruction, seed and study. Rejected ones only with
+    """Demonstrations as JSON (part frame), oldest first; filter by fold, object, date,
+    study (its sessions' crowd demonstrations, its tasks' expert ones); each with its
+    instruction, seed and study. Rejected ones only with
     ``include_rejected=true``."""
     data, count = catalog.list_demonstrations(
         db=db,
@@ -42,6 +44,7 @@ def export_demonstrations(
         since=since,
         until=until,
         include_rejected=include_rejected,
+        study_id=study,
         skip=skip,
         limit=limit,
     )
@@ -64,11 +67,16 @@ def export_zip(
     _owner: OwnerUser,
     fold: Annotated[int | None, Query(ge=1, le=1000)] = None,
     include_rejected: bool = False,
+    study: Annotated[int | None, Query(ge=1, le=2_147_483_647, description="a study's id")] = None,
 ) -> Response:
     """The dataset in the Robobarista folder format (expert demonstrations under
     ``objNNN/expert/``); one fold's objects with ``fold``; rejected crowd demonstrations
-    only with ``include_rejected=true``; objects without parts are left out."""
-    dataset = export_dataset(db=db, blobs=blobs, include_rejected=include_rejected, fold=fold)
+    only with ``include_rejected=true``; with ``study`` the objects of its tasks, the crowd
+    demonstrations of its sessions, the expert ones of its tasks; objects without parts
+    are left out."""
+    dataset = export_dataset(
+        db=db, blobs=blobs, include_rejected=include_rejected, fold=fold, study_id=study
+    )
     buffer = io.BytesIO()
     with tempfile.TemporaryDirectory(prefix="robobarista-export-") as tmp:
         root = write_dataset(dataset, Path(tmp) / "robobarista")

@@ -70,6 +70,7 @@ def enter(
             hit_id=body.hit_id,
             turk_submit_to=body.turk_submit_to,
             browser=browser,
+            link=body.link,
         )
     elif isinstance(body, schemas.ProlificEntryCreate):
         entry = service.prolific_entry(
@@ -77,6 +78,7 @@ def enter(
             study_id=body.study_id,
             session_id=body.session_id,
             browser=browser,
+            link=body.link,
         )
     else:
         entry = service.invite_entry(
