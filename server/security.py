@@ -92,15 +92,19 @@ def make_invite(
     study: str,
     participant: str | None = None,
     expires_at: dt.datetime | None = None,
+    link: str | None = None,
 ) -> str:
     """The code of an invite link (``?invite=CODE``) for ``study``: personal when it
     names a ``participant``; it stops working at ``expires_at`` (whole seconds; default:
-    the settings' ``invite_expiry_days`` from now)."""
+    the settings' ``invite_expiry_days`` from now). ``link``: a study link's token, so that
+    each link's code is its own (and can be revoked alone)."""
     if expires_at is None:
         expires_at = dt.datetime.now(dt.UTC) + dt.timedelta(days=settings.invite_expiry_days)
     data: dict[str, object] = {"s": study, "e": int(expires_at.timestamp())}
     if participant is not None:
         data["p"] = participant
+    if link is not None:
+        data["l"] = link
     return _serializer(settings, "invite").dumps(data)
 
 

@@ -36,6 +36,7 @@ def issue_invite(
     study: str,
     participant: str | None = None,
     expires_in_days: float | None = None,
+    link: str | None = None,
 ) -> IssuedInvite:
     """A signed invite code for ``study`` (personal when ``participant`` is given)."""
     errors = [
@@ -51,6 +52,6 @@ def issue_invite(
     now = dt.datetime.now(dt.UTC).replace(microsecond=0)
     expires_at = now + dt.timedelta(seconds=round(days * 86400))
     code = make_invite(
-        settings=settings, study=study, participant=participant, expires_at=expires_at
+        settings=settings, study=study, participant=participant, expires_at=expires_at, link=link
     )
     return IssuedInvite(code, study, participant, expires_at)

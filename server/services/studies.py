@@ -301,7 +301,10 @@ def create_link(
     )
     if body.kind == "invite":
         issued = issue_invite(
-            settings=settings, study=study.name, expires_in_days=body.expires_in_days
+            settings=settings,
+            study=study.name,
+            expires_in_days=body.expires_in_days,
+            link=link.token,
         )
         link.code, link.code_hash, link.expires_at = (
             issued.code,

@@ -53,3 +53,47 @@ def test_sqlite_database_uses_wal_and_foreign_keys(tmp_path: Path) -> None:
             assert connection.exec_driver_sql("PRAGMA foreign_keys").scalar() == 1
     finally:
         engine.dispose()
+
+
+def test_sessions_keep_their_study_through_0007(
+    databases: EmptyDatabases, tmp_path: Path, blob_dir: Path
+) -> None:
+    """Each study name sessions carried becomes a study row the sessions point at."""
+    url = databases.new()
+    try:
+        config = alembic_config(make_settings(tmp_path, url, blob_dir))
+        command.upgrade(config, "0005")
+        engine = make_engine(url)
+        try:
+            with engine.begin() as c:
+                c.execute(
+                    sa.text(
+                        "INSERT INTO workers (id, marketplace, external_id, browser, public_name,"
+                        " flagged) VALUES (1, 'invite', 'pilot:anonymous', '', 'w1', false)"
+                    )
+                )
+                for sid, study in ((1, "pilot"), (2, "pilot"), (3, "HIT7"), (4, None)):
+                    c.execute(
+                        sa.text(
+                            "INSERT INTO sessions (id, worker_id, marketplace, study, status,"
+                            " completion_code) VALUES (:i, 1, 'invite', :s, 'open', 'C')"
+                        ),
+                        {"i": sid, "s": study},
+                    )
+            command.upgrade(config, "head")
+            with engine.connect() as c:
+                studies = dict(c.execute(sa.text("SELECT name, id FROM studies")).all())
+                rows = c.execute(sa.text("SELECT id, study, study_id FROM sessions ORDER BY id"))
+                linked = [(i, s, sid) for i, s, sid in rows]
+        finally:
+            engine.dispose()
+        assert set(studies) == {"pilot", "HIT7"}
+        assert linked == [
+            (1, "pilot", studies["pilot"]),
+            (2, "pilot", studies["pilot"]),
+            (3, "HIT7", studies["HIT7"]),
+            (4, None, None),
+        ]
+        command.downgrade(config, "0005")  # the names stay in sessions.study
+    finally:
+        databases.drop(url)
