@@ -4,6 +4,7 @@ import { mayOpen, navFor } from "../src/model/roles";
 import { SupervoxelSelection, adjacencyOf } from "../src/model/selection";
 import { histogram, nextObjectName, sortRows } from "../src/model/tables";
 import { hrefOf, parseRoute, sectionOf } from "../src/admin/router";
+import { absoluteUrl, externalQuestion } from "../src/admin/pages/study";
 
 describe("SupervoxelSelection", () => {
   const graph = adjacencyOf([
@@ -125,6 +126,24 @@ describe("roles and routes", () => {
     expect(parseRoute("#/nowhere")).toBeNull();
     expect(hrefOf({ page: "task", id: 5 })).toBe("#/quality/tasks/5");
     expect(sectionOf({ page: "object", id: 1 })).toBe("objects");
+    expect(parseRoute("#/studies")).toEqual({ page: "studies" });
+    expect(parseRoute("#/studies/3")).toEqual({ page: "study", id: 3 });
+    expect(parseRoute("#/expert/9")).toEqual({ page: "expert", id: 9 });
+    expect(hrefOf({ page: "study", id: 3 })).toBe("#/studies/3");
+    expect(sectionOf({ page: "expert", id: 9 })).toBe("quality"); // labellers may record one
+    expect(sectionOf({ page: "study", id: 3 })).toBe("studies");
+    expect(mayOpen("labeller", "studies")).toBe(false);
+    expect(mayOpen("labeller", sectionOf({ page: "expert", id: 9 }))).toBe(true);
+  });
+});
+
+describe("study links", () => {
+  it("puts the platform's address before a link and writes MTurk's ExternalQuestion", () => {
+    const url = absoluteUrl({ url: "/?link=tok12345678" }, "https://robo.example.org");
+    expect(url).toBe("https://robo.example.org/?link=tok12345678");
+    const xml = externalQuestion("https://robo.example.org/?link=t&x=<1>");
+    expect(xml).toContain("<ExternalURL>https://robo.example.org/?link=t&amp;x=&lt;1></ExternalURL>");
+    expect(xml).toContain("<FrameHeight>800</FrameHeight>");
   });
 });
 

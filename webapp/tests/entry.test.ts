@@ -31,6 +31,14 @@ describe("parseEntry", () => {
     expect(isPreview(entry!)).toBe(false);
   });
 
+  it("passes a study link's token to MTurk and Prolific entries, and refuses a damaged one", () => {
+    expect(parseEntry("?link=Abc_def-123456&assignmentId=A&hitId=H&workerId=W")).toEqual({ marketplace: "mturk", assignmentId: "A", hitId: "H", workerId: "W", link: "Abc_def-123456" });
+    expect(parseEntry("?link=Abc_def-123456&PROLIFIC_PID=p&STUDY_ID=s&SESSION_ID=x")).toEqual({ marketplace: "prolific", PROLIFIC_PID: "p", STUDY_ID: "s", SESSION_ID: "x", link: "Abc_def-123456" });
+    const damaged = readEntry("?link=ab%3Ccd&PROLIFIC_PID=p&STUDY_ID=s&SESSION_ID=x");
+    expect(damaged.ok).toBe(false);
+    expect(damaged.ok ? "" : damaged.problem).toMatch(/link= part is damaged/);
+  });
+
   it("prefers MTurk over Prolific over invite when a link carries several", () => {
     expect(parseEntry("?invite=c&assignmentId=A&hitId=H&workerId=W")?.marketplace).toBe("mturk");
     expect(parseEntry("?invite=c&PROLIFIC_PID=p&STUDY_ID=s&SESSION_ID=x")?.marketplace).toBe("prolific");

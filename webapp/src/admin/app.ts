@@ -21,6 +21,9 @@ import { qualityPage } from "./pages/quality";
 import { taskPage } from "./pages/task";
 import { workersPage } from "./pages/workers";
 import { foldsPage } from "./pages/folds";
+import { studiesPage } from "./pages/studies";
+import { studyPage } from "./pages/study";
+import { expertPage } from "./pages/expert";
 import { exportPage } from "./pages/export";
 import { accountsPage } from "./pages/accounts";
 import { auditPage } from "./pages/audit";
@@ -138,6 +141,9 @@ export class AdminApp {
       task: () => taskPage(ctx, (route as { id: number }).id),
       workers: () => workersPage(ctx),
       folds: () => foldsPage(ctx),
+      studies: () => studiesPage(ctx),
+      study: () => studyPage(ctx, (route as { id: number }).id),
+      expert: () => expertPage(ctx, (route as { id: number }).id),
       export: () => exportPage(ctx),
       accounts: () => accountsPage(ctx),
       audit: () => auditPage(ctx),

@@ -1,4 +1,5 @@
 /** window.__admin: what the end-to-end tests and the load benchmark look at. */
+import type { EditBarModel } from "../model/editbar";
 import type { ScreenPoint } from "../view/viewer";
 
 export interface SupervoxelInfo {
@@ -22,6 +23,10 @@ export interface AdminHooks {
   selection(): number[];
   /** Labelling: the screen position of a point of the cloud. */
   screenOfPoint(index: number): ScreenPoint | null;
+  /** Expert mode: the editor's model, and where a waypoint ("waypoint", i) or a gizmo
+   * handle ("gizmo-x") is on the screen (as the worker's editor hooks give them). */
+  model(): EditBarModel | null;
+  screenOf(kind: string, i?: number): ScreenPoint | null;
 }
 
 export const adminHooks: AdminHooks = {
@@ -33,6 +38,8 @@ export const adminHooks: AdminHooks = {
   supervoxels: () => [],
   selection: () => [],
   screenOfPoint: () => null,
+  model: () => null,
+  screenOf: () => null,
 };
 
 declare global {
@@ -54,6 +61,8 @@ export function resetPageHooks(page: string): void {
   adminHooks.supervoxels = () => [];
   adminHooks.selection = () => [];
   adminHooks.screenOfPoint = () => null;
+  adminHooks.model = () => null;
+  adminHooks.screenOf = () => null;
 }
 
 export function markReady(): void {

@@ -7,6 +7,9 @@ export type Route =
   | { page: "task"; id: number }
   | { page: "workers" }
   | { page: "folds" }
+  | { page: "studies" }
+  | { page: "study"; id: number }
+  | { page: "expert"; id: number }
   | { page: "export" }
   | { page: "accounts" }
   | { page: "audit" };
@@ -19,8 +22,10 @@ export function parseRoute(hash: string): Route | null {
   if (parts.length === 0) return { page: "objects" };
   if (head === "objects" && second !== undefined && parts.length === 2 && ID.test(second)) return { page: "object", id: Number(second) };
   if (head === "quality" && second === "tasks" && third !== undefined && parts.length === 3 && ID.test(third)) return { page: "task", id: Number(third) };
+  if (head === "studies" && second !== undefined && parts.length === 2 && ID.test(second)) return { page: "study", id: Number(second) };
+  if (head === "expert" && second !== undefined && parts.length === 2 && ID.test(second)) return { page: "expert", id: Number(second) };
   if (parts.length === 1) {
-    const simple = ["login", "objects", "quality", "workers", "folds", "export", "accounts", "audit"] as const;
+    const simple = ["login", "objects", "quality", "workers", "folds", "studies", "export", "accounts", "audit"] as const;
     const found = simple.find((p) => p === head);
     if (found) return { page: found } as Route;
   }
@@ -30,12 +35,15 @@ export function parseRoute(hash: string): Route | null {
 export function hrefOf(route: Route): string {
   if (route.page === "object") return `#/objects/${route.id}`;
   if (route.page === "task") return `#/quality/tasks/${route.id}`;
+  if (route.page === "study") return `#/studies/${route.id}`;
+  if (route.page === "expert") return `#/expert/${route.id}`;
   return `#/${route.page}`;
 }
 
 /** The navigation entry a route belongs to (for the highlighted tab and the role check). */
 export function sectionOf(route: Route): string {
   if (route.page === "object") return "objects";
-  if (route.page === "task") return "quality";
+  if (route.page === "task" || route.page === "expert") return "quality";
+  if (route.page === "study") return "studies";
   return route.page;
 }

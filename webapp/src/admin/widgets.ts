@@ -225,3 +225,73 @@ export function download(blob: Blob, filename: string): void {
   a.remove();
   window.setTimeout(() => URL.revokeObjectURL(url), 10_000);
 }
+
+export interface Bar {
+  label: string;
+  value: number;
+  /** drawn as a tick across the bar: the value wanted */
+  target?: number;
+}
+
+/** Bars of ``values`` on a canvas (one per label, a target tick on each), axis and caption. */
+export function drawBars(canvas: HTMLCanvasElement, bars: readonly Bar[], caption: string): void {
+  const ratio = Math.min(2, window.devicePixelRatio || 1);
+  const w = canvas.clientWidth || 520;
+  const hgt = canvas.clientHeight || 200;
+  canvas.width = Math.round(w * ratio);
+  canvas.height = Math.round(hgt * ratio);
+  const ctx = canvas.getContext("2d");
+  if (!ctx) return;
+  ctx.scale(ratio, ratio);
+  ctx.fillStyle = "#151922"; // the panel's colour: the PNG download is not transparent
+  ctx.fillRect(0, 0, w, hgt);
+  const pad = { left: 36, right: 10, top: 10, bottom: 40 };
+  const plotW = w - pad.left - pad.right;
+  const plotH = hgt - pad.top - pad.bottom;
+  const top = Math.max(1, ...bars.map((b) => Math.max(b.value, b.target ?? 0)));
+  const barW = plotW / Math.max(1, bars.length);
+  ctx.font = "11px system-ui, sans-serif";
+  ctx.strokeStyle = "#2b3240";
+  ctx.fillStyle = "#8d96a7";
+  for (let k = 0; k <= 4; k++) {
+    const y = pad.top + plotH - (plotH * k) / 4;
+    ctx.beginPath();
+    ctx.moveTo(pad.left, y);
+    ctx.lineTo(w - pad.right, y);
+    ctx.stroke();
+    ctx.fillText(String(Math.round((top * k) / 4)), 6, y + 4);
+  }
+  bars.forEach((b, i) => {
+    const x = pad.left + i * barW;
+    const barH = (plotH * b.value) / top;
+    const done = b.target !== undefined && b.value >= b.target;
+    ctx.fillStyle = done ? "#3fb950" : "#4c8dff";
+    ctx.fillRect(x + Math.min(4, barW * 0.15), pad.top + plotH - barH, Math.max(1, barW - 2 * Math.min(4, barW * 0.15)), barH);
+    if (b.target !== undefined) {
+      const y = pad.top + plotH - (plotH * b.target) / top;
+      ctx.strokeStyle = "#f0a020";
+      ctx.lineWidth = 2;
+      ctx.beginPath();
+      ctx.moveTo(x + 1, y);
+      ctx.lineTo(x + barW - 1, y);
+      ctx.stroke();
+      ctx.lineWidth = 1;
+    }
+    if (bars.length <= 24 || i % Math.ceil(bars.length / 24) === 0) {
+      ctx.fillStyle = "#8d96a7";
+      ctx.fillText(b.label.slice(0, Math.max(3, Math.floor(barW / 6))), x + 2, hgt - pad.bottom + 14);
+    }
+  });
+  ctx.fillStyle = "#8d96a7";
+  ctx.fillText(caption, pad.left, hgt - 8);
+}
+
+/** A plot panel: a canvas, its caption, and a button that saves it as a PNG. */
+export function plotPanel(title: string, testId: string, draw: (canvas: HTMLCanvasElement) => void): HTMLElement {
+  const canvas = h("canvas", { class: "histogram", "data-testid": testId, "aria-label": title });
+  const save = h("button", { type: "button", class: "secondary small-button", "data-testid": `${testId}-png` }, "PNG");
+  save.addEventListener("click", () => canvas.toBlob((blob) => blob && download(blob, `${testId}.png`), "image/png"));
+  const el = h("section", { class: "panel plot" }, h("div", { class: "plot-head" }, h("h2", {}, title), save), canvas);
+  requestAnimationFrame(() => draw(canvas));
+  return el;
+}

@@ -40,11 +40,24 @@ export type ReviewIn = S["ReviewIn"];
 export type AdminCreate = Body<"invite_admin_api_v1_admin_admins_post">;
 export type AdminUpdate = Body<"update_admin_api_v1_admin_admins__admin_id__patch">;
 export type Role = AdminPublic["role"];
+export type StudyPublic = S["StudyPublic"];
+export type StudyDetail = S["StudyDetail"];
+export type StudyCreate = S["StudyCreate"];
+export type StudyUpdate = S["StudyUpdate"];
+export type StudyLink = S["StudyLinkPublic"];
+export type StudyLinkCreate = S["StudyLinkCreate"];
+export type StudyProgress = S["StudyProgress"];
+export type StudyTask = S["StudyTaskPublic"];
+export type ExpertTask = S["ExpertTaskPayload"];
+export type ExpertStart = ExpertTask["start"];
+export type ExpertCreate = S["ExpertDemonstrationCreate"];
+export type ExpertPublic = S["ExpertPublic"];
 /** Where up roughly is in an uploaded scan: one depth frame (camera), about z up, or a guess. */
 export type UpHint = NonNullable<S["Body_upload_scene_api_v1_admin_scenes_post"]["up"]>;
 
 export interface ExportQuery {
   fold?: number | null;
+  study?: number | null;
   include_rejected?: boolean;
 }
 
@@ -249,6 +262,48 @@ export class AdminClient {
       }),
     );
     return response.blob();
+  }
+
+  // -- studies ------------------------------------------------------------------------------------
+  studies(): Promise<S["StudiesPublic"]> {
+    return this.get("/admin/studies");
+  }
+
+  study(id: number): Promise<StudyDetail> {
+    return this.get(`/admin/studies/${id}`);
+  }
+
+  studyProgress(id: number): Promise<StudyProgress> {
+    return this.get(`/admin/studies/${id}/progress`);
+  }
+
+  createStudy(body: StudyCreate): Promise<StudyDetail> {
+    return this.write("POST", "/admin/studies", body);
+  }
+
+  updateStudy(id: number, body: StudyUpdate): Promise<StudyDetail> {
+    return this.write("PATCH", `/admin/studies/${id}`, body);
+  }
+
+  setStudyStatus(id: number, status: StudyPublic["status"]): Promise<StudyDetail> {
+    return this.write("PUT", `/admin/studies/${id}/status`, { status });
+  }
+
+  createLink(id: number, body: StudyLinkCreate): Promise<StudyLink> {
+    return this.write("POST", `/admin/studies/${id}/links`, body);
+  }
+
+  revokeLink(id: number, linkId: number): Promise<StudyLink> {
+    return this.write("DELETE", `/admin/studies/${id}/links/${linkId}`);
+  }
+
+  // -- expert demonstrations --------------------------------------------------------------------------
+  expertTask(stepId: number, start: ExpertStart): Promise<ExpertTask> {
+    return this.get(`/admin/expert/tasks/${stepId}${query({ start })}`);
+  }
+
+  recordExpert(stepId: number, body: ExpertCreate): Promise<ExpertPublic> {
+    return this.write("POST", `/admin/expert/tasks/${stepId}/demonstrations`, body);
   }
 
   // -- accounts and the audit log ------------------------------------------------------------------

@@ -87,6 +87,48 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/v1/admin/expert/tasks/{step_id}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Read Expert Task
+         * @description A task for the editor's expert mode (no session, no tutorial), starting from the
+         *     crowd consensus τ* (or a neutral approach: asked for, or no consensus yet).
+         */
+        get: operations["read_expert_task_api_v1_admin_expert_tasks__step_id__get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/admin/expert/tasks/{step_id}/demonstrations": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Record Expert Demonstration
+         * @description Store an expert demonstration of the task (exported under ``objNNN/expert/``);
+         *     a retry with the same idempotency key and waypoints answers 200 with the same one.
+         */
+        post: operations["record_expert_demonstration_api_v1_admin_expert_tasks__step_id__demonstrations_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/v1/admin/export/demonstrations": {
         parameters: {
             query?: never;
@@ -96,8 +138,9 @@ export interface paths {
         };
         /**
          * Export Demonstrations
-         * @description Demonstrations as JSON (part frame), oldest first; filter by fold, object, date;
-         *     each with its instruction, seed and study. Rejected ones only with
+         * @description Demonstrations as JSON (part frame), oldest first; filter by fold, object, date,
+         *     study (its sessions' crowd demonstrations, its tasks' expert ones); each with its
+         *     instruction, seed and study. Rejected ones only with
          *     ``include_rejected=true``.
          */
         get: operations["export_demonstrations_api_v1_admin_export_demonstrations_get"];
@@ -120,7 +163,9 @@ export interface paths {
          * Export Zip
          * @description The dataset in the Robobarista folder format (expert demonstrations under
          *     ``objNNN/expert/``); one fold's objects with ``fold``; rejected crowd demonstrations
-         *     only with ``include_rejected=true``; objects without parts are left out.
+         *     only with ``include_rejected=true``; with ``study`` the objects of its tasks, the crowd
+         *     demonstrations of its sessions, the expert ones of its tasks; objects without parts
+         *     are left out.
          */
         get: operations["export_zip_api_v1_admin_export_robobarista_zip_get"];
         put?: never;
@@ -593,6 +638,135 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/v1/admin/studies": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Read Studies
+         * @description Every study, newest first: status, tasks, demonstrations against target, sessions.
+         */
+        get: operations["read_studies_api_v1_admin_studies_get"];
+        put?: never;
+        /**
+         * Create Study
+         * @description A study: its tasks (manual steps) and targets, session size, tutorial task.
+         */
+        post: operations["create_study_api_v1_admin_studies_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/admin/studies/{study_id}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Read Study
+         * @description A study with its tasks' progress and its entry links.
+         */
+        get: operations["read_study_api_v1_admin_studies__study_id__get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        /**
+         * Update Study
+         * @description Change the fields given: title, tasks and targets, session size, tutorial, code.
+         */
+        patch: operations["update_study_api_v1_admin_studies__study_id__patch"];
+        trace?: never;
+    };
+    "/api/v1/admin/studies/{study_id}/links": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Create Study Link
+         * @description An entry link: plain invite, MTurk ExternalQuestion URL or Prolific URL.
+         */
+        post: operations["create_study_link_api_v1_admin_studies__study_id__links_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/admin/studies/{study_id}/links/{link_id}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        post?: never;
+        /**
+         * Revoke Study Link
+         * @description Revoke a link: it opens no new session (it stays listed, revoked).
+         */
+        delete: operations["revoke_study_link_api_v1_admin_studies__study_id__links__link_id__delete"];
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/admin/studies/{study_id}/progress": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Read Study Progress
+         * @description Demonstrations per task against target, per fold and per day; sessions started and
+         *     completed; the median time per assignment.
+         */
+        get: operations["read_study_progress_api_v1_admin_studies__study_id__progress_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/admin/studies/{study_id}/status": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        /**
+         * Set Study Status
+         * @description Pause (its links open no new session; open sessions go on) or resume a study.
+         */
+        put: operations["set_study_status_api_v1_admin_studies__study_id__status_put"];
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/v1/admin/workers/{worker_id}/flag": {
         parameters: {
             query?: never;
@@ -978,6 +1152,20 @@ export interface components {
             redirect_url?: string | null;
             submit_form?: components["schemas"]["SubmitForm"] | null;
         };
+        /** DayProgress */
+        DayProgress: {
+            /**
+             * Day
+             * Format: date
+             */
+            day: string;
+            /** Demonstrations */
+            demonstrations: number;
+            /** Sessions Completed */
+            sessions_completed: number;
+            /** Sessions Started */
+            sessions_started: number;
+        };
         /** DemonstrationCreate */
         DemonstrationCreate: {
             /**
@@ -1092,6 +1280,11 @@ export interface components {
              * @description the study of the session it was submitted in
              */
             study: string | null;
+            /**
+             * Study Id
+             * @description that study's id in the API (None: no study row)
+             */
+            study_id: number | null;
             /** Uuid */
             uuid: string;
             /** Waypoints */
@@ -1157,6 +1350,26 @@ export interface components {
              */
             token?: string | null;
         };
+        /** ExpertDemonstrationCreate */
+        ExpertDemonstrationCreate: {
+            /** Duration S */
+            duration_s?: number | null;
+            /**
+             * Idempotency Key
+             * @description the same key on a retry returns the stored demonstration
+             */
+            idempotency_key: string;
+            /**
+             * Start
+             * @enum {string}
+             */
+            start: "consensus" | "neutral";
+            /**
+             * Waypoints
+             * @description at least two distinct
+             */
+            waypoints: components["schemas"]["WaypointIn"][];
+        };
         /** ExpertPublic */
         ExpertPublic: {
             /** Expert */
@@ -1167,6 +1380,44 @@ export interface components {
             uuid: string;
             /** Waypoints */
             waypoints: components["schemas"]["WaypointPublic"][];
+        };
+        /**
+         * ExpertTaskPayload
+         * @description What the editor's expert mode opens: the task's scene (admin route), part, manual,
+         *     and the trajectory it starts from (``start``: the crowd consensus τ*, or a neutral
+         *     approach when asked or when the task has no consensus yet).
+         */
+        ExpertTaskPayload: {
+            /**
+             * Experts
+             * @description expert demonstrations of it so far
+             */
+            experts: components["schemas"]["ExpertPublic"][];
+            /** Instruction */
+            instruction: string;
+            limits: components["schemas"]["LimitsPublic"];
+            manual: components["schemas"]["ManualPublic"];
+            /** Object */
+            object: string;
+            /** Object Id */
+            object_id: number;
+            part: components["schemas"]["PartPayload"];
+            scene: components["schemas"]["SceneRef"];
+            /** Scene Id */
+            scene_id: number;
+            seed: components["schemas"]["SeedPublic"];
+            /**
+             * Start
+             * @enum {string}
+             */
+            start: "consensus" | "neutral";
+            /**
+             * Start Demonstration Id
+             * @description the consensus demonstration
+             */
+            start_demonstration_id: number | null;
+            /** Step Id */
+            step_id: number;
         };
         /** FlagIn */
         FlagIn: {
@@ -1209,6 +1460,17 @@ export interface components {
             count: number;
             /** Data */
             data: components["schemas"]["FoldMove"][];
+        };
+        /** FoldProgress */
+        FoldProgress: {
+            /** Demonstrations */
+            demonstrations: number;
+            /** Fold */
+            fold: number | null;
+            /** Target */
+            target: number;
+            /** Tasks */
+            tasks: number;
         };
         /** FoldPublic */
         FoldPublic: {
@@ -1334,6 +1596,11 @@ export interface components {
             assignmentId: string;
             /** Hitid */
             hitId: string;
+            /**
+             * Link
+             * @description the study link's ``link=``
+             */
+            link?: string | null;
             /**
              * @description discriminator enum property added by openapi-typescript
              * @enum {string}
@@ -1660,6 +1927,11 @@ export interface components {
             /** Study Id */
             STUDY_ID: string;
             /**
+             * Link
+             * @description the study link's ``link=``
+             */
+            link?: string | null;
+            /**
              * @description discriminator enum property added by openapi-typescript
              * @enum {string}
              */
@@ -1847,6 +2119,315 @@ export interface components {
              * @enum {string}
              */
             status: "open" | "completed";
+        };
+        /** StudiesPublic */
+        StudiesPublic: {
+            /** Count */
+            count: number;
+            /** Data */
+            data: components["schemas"]["StudyPublic"][];
+        };
+        /**
+         * StudyCreate
+         * @description A study: ``name`` is what its links and exports call it.
+         */
+        StudyCreate: {
+            /**
+             * Completion Code
+             * @description the code Prolific gave the study; default: one derived for it
+             */
+            completion_code?: string | null;
+            /** Name */
+            name: string;
+            /**
+             * Session Size
+             * @description assignments a session; default: the settings'
+             */
+            session_size?: number | null;
+            /**
+             * Target Per Task
+             * @description default: the settings' target_demonstrations_per_task
+             */
+            target_per_task?: number | null;
+            /** Tasks */
+            tasks: components["schemas"]["StudyTaskIn"][];
+            /**
+             * Title
+             * @default
+             */
+            title: string;
+            /**
+             * Tutorial Step Id
+             * @description the tutorial's task; default: the platform's tutorial
+             */
+            tutorial_step_id?: number | null;
+        };
+        /** StudyDetail */
+        StudyDetail: {
+            /**
+             * Completion Code
+             * @description what a Prolific study expects back
+             */
+            completion_code: string;
+            /**
+             * Created At
+             * Format: date-time
+             */
+            created_at: string;
+            /** Demonstrations */
+            demonstrations: number;
+            /** Every Task */
+            every_task: boolean;
+            /** Id */
+            id: number;
+            /** Links */
+            links: components["schemas"]["StudyLinkPublic"][];
+            /** Name */
+            name: string;
+            /** Session Size */
+            session_size: number;
+            /** Sessions Completed */
+            sessions_completed: number;
+            /** Sessions Started */
+            sessions_started: number;
+            /**
+             * Status
+             * @enum {string}
+             */
+            status: "active" | "paused";
+            /**
+             * Target
+             * @description demonstrations wanted in all (its tasks' targets)
+             */
+            target: number;
+            /** Target Per Task */
+            target_per_task: number;
+            /** Task List */
+            task_list: components["schemas"]["StudyTaskPublic"][];
+            /** Tasks */
+            tasks: number;
+            /** Title */
+            title: string;
+            /**
+             * Tutorial
+             * @description the tutorial's instruction (None: the default)
+             */
+            tutorial: string | null;
+            /** Tutorial Step Id */
+            tutorial_step_id: number | null;
+        };
+        /**
+         * StudyLinkCreate
+         * @description An entry link: a plain ``invite`` (ends with a completion code), an ``mturk``
+         *     ExternalQuestion URL, or a ``prolific`` URL (ends with the completion-code redirect).
+         */
+        StudyLinkCreate: {
+            /**
+             * Expires In Days
+             * @description invite links only; default: the settings'
+             */
+            expires_in_days?: number | null;
+            /**
+             * Kind
+             * @enum {string}
+             */
+            kind: "invite" | "mturk" | "prolific";
+            /**
+             * Label
+             * @default
+             */
+            label: string;
+        };
+        /**
+         * StudyLinkPublic
+         * @description ``url``: the link's path and query (put the platform's address before it); for
+         *     Prolific with its URL parameters as Prolific writes them, for MTurk without the
+         *     parameters MTurk appends. ``completion_code`` / ``completion_url``: what a Prolific
+         *     study is set up with.
+         */
+        StudyLinkPublic: {
+            /** Active */
+            active: boolean;
+            /** Completion Code */
+            completion_code: string | null;
+            /** Completion Url */
+            completion_url: string | null;
+            /**
+             * Created At
+             * Format: date-time
+             */
+            created_at: string;
+            /** Expires At */
+            expires_at: string | null;
+            /** Id */
+            id: number;
+            /**
+             * Kind
+             * @enum {string}
+             */
+            kind: "invite" | "mturk" | "prolific";
+            /** Label */
+            label: string;
+            /** Revoked At */
+            revoked_at: string | null;
+            /**
+             * Sessions
+             * @description sessions opened through this link
+             */
+            sessions: number;
+            /** Url */
+            url: string;
+        };
+        /**
+         * StudyProgress
+         * @description Demonstrations per task against target, per fold, per day; sessions started and
+         *     completed; the median time per assignment (seconds, task assignments).
+         */
+        StudyProgress: {
+            /** Days */
+            days: components["schemas"]["DayProgress"][];
+            /** Demonstrations */
+            demonstrations: number;
+            /** Folds */
+            folds: components["schemas"]["FoldProgress"][];
+            /** Median Duration S */
+            median_duration_s: number | null;
+            /** Sessions Completed */
+            sessions_completed: number;
+            /** Sessions Started */
+            sessions_started: number;
+            /** Study Id */
+            study_id: number;
+            /** Target */
+            target: number;
+            /** Tasks */
+            tasks: components["schemas"]["StudyTaskPublic"][];
+        };
+        /**
+         * StudyPublic
+         * @description ``every_task``: a study without a task list (one that sessions named before studies
+         *     were set up) serves every task with the platform's target.
+         */
+        StudyPublic: {
+            /**
+             * Completion Code
+             * @description what a Prolific study expects back
+             */
+            completion_code: string;
+            /**
+             * Created At
+             * Format: date-time
+             */
+            created_at: string;
+            /** Demonstrations */
+            demonstrations: number;
+            /** Every Task */
+            every_task: boolean;
+            /** Id */
+            id: number;
+            /** Name */
+            name: string;
+            /** Session Size */
+            session_size: number;
+            /** Sessions Completed */
+            sessions_completed: number;
+            /** Sessions Started */
+            sessions_started: number;
+            /**
+             * Status
+             * @enum {string}
+             */
+            status: "active" | "paused";
+            /**
+             * Target
+             * @description demonstrations wanted in all (its tasks' targets)
+             */
+            target: number;
+            /** Target Per Task */
+            target_per_task: number;
+            /** Tasks */
+            tasks: number;
+            /** Title */
+            title: string;
+            /**
+             * Tutorial
+             * @description the tutorial's instruction (None: the default)
+             */
+            tutorial: string | null;
+            /** Tutorial Step Id */
+            tutorial_step_id: number | null;
+        };
+        /**
+         * StudyStatusChange
+         * @description Pause (its links open no new session) or resume a study.
+         */
+        StudyStatusChange: {
+            /**
+             * Status
+             * @enum {string}
+             */
+            status: "active" | "paused";
+        };
+        /**
+         * StudyTaskIn
+         * @description A (part, instruction) of the study (a manual step's id) and its own target
+         *     (default: the study's ``target_per_task``).
+         */
+        StudyTaskIn: {
+            /** Step Id */
+            step_id: number;
+            /** Target */
+            target?: number | null;
+        };
+        /** StudyTaskPublic */
+        StudyTaskPublic: {
+            /**
+             * Demonstrations
+             * @description accepted demonstrations submitted in this study
+             */
+            demonstrations: number;
+            /** Fold */
+            fold: number | null;
+            /** Instruction */
+            instruction: string;
+            /** Manual */
+            manual: string;
+            /** Object */
+            object: string;
+            /** Object Id */
+            object_id: number;
+            /** Open Assignments */
+            open_assignments: number;
+            /** Part */
+            part: string;
+            /** Part Label */
+            part_label: string | null;
+            /** Rejected */
+            rejected: number;
+            /** Step */
+            step: number;
+            /** Step Id */
+            step_id: number;
+            /** Target */
+            target: number;
+        };
+        /**
+         * StudyUpdate
+         * @description Only the fields given change (``null`` restores a default).
+         */
+        StudyUpdate: {
+            /** Completion Code */
+            completion_code?: string | null;
+            /** Session Size */
+            session_size?: number | null;
+            /** Target Per Task */
+            target_per_task?: number | null;
+            /** Tasks */
+            tasks?: components["schemas"]["StudyTaskIn"][] | null;
+            /** Title */
+            title?: string | null;
+            /** Tutorial Step Id */
+            tutorial_step_id?: number | null;
         };
         /**
          * SubmitForm
@@ -2190,6 +2771,74 @@ export interface operations {
             };
         };
     };
+    read_expert_task_api_v1_admin_expert_tasks__step_id__get: {
+        parameters: {
+            query?: {
+                start?: "consensus" | "neutral";
+            };
+            header?: never;
+            path: {
+                step_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ExpertTaskPayload"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    record_expert_demonstration_api_v1_admin_expert_tasks__step_id__demonstrations_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                step_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["ExpertDemonstrationCreate"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            201: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ExpertPublic"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
     export_demonstrations_api_v1_admin_export_demonstrations_get: {
         parameters: {
             query?: {
@@ -2199,6 +2848,8 @@ export interface operations {
                 since?: string | null;
                 until?: string | null;
                 include_rejected?: boolean;
+                /** @description a study's id */
+                study?: number | null;
                 skip?: number;
                 limit?: number;
             };
@@ -2233,6 +2884,8 @@ export interface operations {
             query?: {
                 fold?: number | null;
                 include_rejected?: boolean;
+                /** @description a study's id */
+                study?: number | null;
             };
             header?: never;
             path?: never;
@@ -2992,6 +3645,258 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["SceneDetail"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    read_studies_api_v1_admin_studies_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["StudiesPublic"];
+                };
+            };
+        };
+    };
+    create_study_api_v1_admin_studies_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["StudyCreate"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            201: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["StudyDetail"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    read_study_api_v1_admin_studies__study_id__get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                study_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["StudyDetail"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    update_study_api_v1_admin_studies__study_id__patch: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                study_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["StudyUpdate"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["StudyDetail"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    create_study_link_api_v1_admin_studies__study_id__links_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                study_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["StudyLinkCreate"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            201: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["StudyLinkPublic"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    revoke_study_link_api_v1_admin_studies__study_id__links__link_id__delete: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                study_id: number;
+                link_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["StudyLinkPublic"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    read_study_progress_api_v1_admin_studies__study_id__progress_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                study_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["StudyProgress"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    set_study_status_api_v1_admin_studies__study_id__status_put: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                study_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["StudyStatusChange"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["StudyDetail"];
                 };
             };
             /** @description Validation Error */

@@ -5,6 +5,8 @@
  *   ?assignmentId=&hitId=&workerId=&turkSubmitTo=                  MTurk ExternalQuestion
  *   ?PROLIFIC_PID=&STUDY_ID=&SESSION_ID=                           Prolific
  *
+ * A study's MTurk and Prolific links also carry ``link=TOKEN`` (which study, which link).
+ *
  * MTurk's ``assignmentId=ASSIGNMENT_ID_NOT_AVAILABLE`` is the preview (no worker yet).
  * When a link carries several, MTurk wins over Prolific over invite: the marketplace that
  * opened the page is the one to report completion to. Values are checked as the server
@@ -16,6 +18,7 @@ export type { EntryCreate };
 export const MTURK_PREVIEW = "ASSIGNMENT_ID_NOT_AVAILABLE";
 
 const EXTERNAL_ID = /^[A-Za-z0-9_.:-]{1,100}$/;
+const LINK_TOKEN = /^[A-Za-z0-9_-]{8,64}$/;
 
 export type EntryResult = { ok: true; entry: EntryCreate } | { ok: false; problem: string };
 
@@ -34,6 +37,9 @@ export function readEntry(search: string): EntryResult {
     return wrong.length ? `${wrong.join(", ")} must be 1–100 letters, digits, '_', '-', '.' or ':'` : null;
   };
 
+  const link = get("link");
+  if (link !== null && !LINK_TOKEN.test(link)) return bad("the link's link= part is damaged: open the link exactly as given");
+  const withLink = link !== null ? { link } : {};
   if (params.has("assignmentId") || params.has("hitId")) {
     const assignmentId = get("assignmentId");
     const preview = assignmentId === MTURK_PREVIEW;
@@ -53,6 +59,7 @@ export function readEntry(search: string): EntryResult {
         hitId: get("hitId")!,
         ...(workerId !== null ? { workerId } : {}),
         ...(turkSubmitTo !== null ? { turkSubmitTo } : {}),
+        ...withLink,
       },
     };
   }
@@ -61,7 +68,7 @@ export function readEntry(search: string): EntryResult {
     if (problem) return bad(problem);
     return {
       ok: true,
-      entry: { marketplace: "prolific", PROLIFIC_PID: get("PROLIFIC_PID")!, STUDY_ID: get("STUDY_ID")!, SESSION_ID: get("SESSION_ID")! },
+      entry: { marketplace: "prolific", PROLIFIC_PID: get("PROLIFIC_PID")!, STUDY_ID: get("STUDY_ID")!, SESSION_ID: get("SESSION_ID")!, ...withLink },
     };
   }
   const invite = get("invite");

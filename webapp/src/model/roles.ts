@@ -17,6 +17,7 @@ export const NAV: readonly NavItem[] = [
   { route: "quality", label: "Quality", owner: false },
   { route: "workers", label: "Workers", owner: false },
   { route: "folds", label: "Folds", owner: false },
+  { route: "studies", label: "Studies", owner: true },
   { route: "export", label: "Export", owner: true },
   { route: "accounts", label: "Accounts", owner: true },
   { route: "audit", label: "Audit log", owner: true },

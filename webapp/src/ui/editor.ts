@@ -24,7 +24,7 @@ export interface SubmitState {
 
 export interface EditorOptions {
   viewer: Viewer;
-  payload: AssignmentPayload;
+  payload: Pick<AssignmentPayload, "part">;
   ply: ArrayBuffer;
   model: EditBarModel;
   readOnly: boolean;

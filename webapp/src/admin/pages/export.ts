@@ -12,6 +12,7 @@ export function exportPage(ctx: PageContext): Page {
   const format = h("select", { "data-testid": "export-format", "aria-label": "Format" }, h("option", { value: "zip" }, "Robobarista zip (folders, expert/ included)"), h("option", { value: "json" }, "JSON (demonstrations)"));
   const source = h("select", { "data-testid": "export-source", "aria-label": "Demonstrations" }, h("option", { value: "crowd" }, "crowd"), h("option", { value: "expert" }, "expert"));
   const fold = h("select", { "data-testid": "export-fold", "aria-label": "Fold" }, h("option", { value: "" }, "every fold"));
+  const study = h("select", { "data-testid": "export-study", "aria-label": "Study" }, h("option", { value: "" }, "every study"));
   const rejected = h("input", { type: "checkbox", "data-testid": "export-rejected" });
   const status = h("p", { class: "small", role: "status", "data-testid": "export-status" });
   const go = h("button", { type: "button", class: "primary", "data-testid": "export-download" }, "Download");
@@ -22,8 +23,8 @@ export function exportPage(ctx: PageContext): Page {
   format.addEventListener("change", sync);
   go.addEventListener("click", async () => {
     go.disabled = true;
-    const q = { fold: fold.value ? Number(fold.value) : null, include_rejected: rejected.checked };
-    const suffix = `${q.fold ? `-fold${q.fold}` : ""}${q.include_rejected ? "-with-rejected" : ""}`;
+    const q = { fold: fold.value ? Number(fold.value) : null, study: study.value ? Number(study.value) : null, include_rejected: rejected.checked };
+    const suffix = `${q.study ? `-study${q.study}` : ""}${q.fold ? `-fold${q.fold}` : ""}${q.include_rejected ? "-with-rejected" : ""}`;
     status.textContent = "Preparing…";
     try {
       if (format.value === "zip") {
@@ -48,8 +49,9 @@ export function exportPage(ctx: PageContext): Page {
       go.disabled = false;
     }
   });
-  const ready = api.folds().then((folds) => {
+  const ready = Promise.all([api.folds(), api.studies()]).then(([folds, studies]) => {
     fold.append(...folds.data.map((f) => h("option", { value: f.id }, `fold ${f.id} (${f.objects} objects)`)));
+    study.append(...studies.data.map((s) => h("option", { value: s.id }, s.title ? `${s.title} (${s.name})` : s.name)));
     sync();
   });
   const el = h(
@@ -61,11 +63,12 @@ export function exportPage(ctx: PageContext): Page {
       { class: "panel export" },
       h("label", { class: "field inline" }, h("span", { class: "field-label" }, "Format"), format),
       sourceRow,
+      h("label", { class: "field inline" }, h("span", { class: "field-label" }, "Study"), study),
       h("label", { class: "field inline" }, h("span", { class: "field-label" }, "Fold"), fold),
       h("label", { class: "check-inline" }, rejected, " include rejected demonstrations"),
       h("div", { class: "button-row" }, go),
       status,
-      h("p", { class: "muted small" }, "Object ids are the same in the API and in the export (the JSON carries both the id and the folder name). Objects still being labelled (no parts yet) are left out of the zip."),
+      h("p", { class: "muted small" }, "Object ids are the same in the API and in the export (the JSON carries both the id and the folder name, and each demonstration's instruction, seed and study). By study: the crowd demonstrations of its sessions and the expert ones of its tasks. Objects still being labelled (no parts yet) are left out of the zip."),
     ),
   );
   return { el, ready, dispose: () => undefined };

@@ -156,6 +156,13 @@ export function taskPage(ctx: PageContext, stepId: number): Page {
           ".",
         ),
       ),
+      h(
+        "section",
+        { class: "panel" },
+        h("h2", {}, "Expert demonstrations"),
+        h("p", { class: "small", "data-testid": "task-experts" }, detail.experts.length ? detail.experts.map((e) => `${e.expert ?? "expert"} (${e.uuid.slice(0, 8)})`).join(", ") : "None yet."),
+        h("div", { class: "button-row" }, h("a", { class: "button secondary", href: `#/expert/${stepId}`, "data-testid": "record-expert" }, "Record an expert demonstration")),
+      ),
       h("section", { class: "panel" }, h("h2", {}, "Demonstrations ", h("span", { class: "muted" }, "— click one to draw and play it")), table.el),
     );
   };
