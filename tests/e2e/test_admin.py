@@ -1,19 +1,31 @@
 """The admin dashboard in real headless Chromium against the real app under uvicorn.
 
 An owner signs in; every page renders (a screenshot of each under test-artifacts/e2e/);
-a labeller invited from the accounts page sees no owner page. A scan (a 640×480 Kinect frame of
-an espresso machine on a counter, made with the synthetic generator's sensor model) is
-dropped in with a progress bar, segmented
-by its job, two parts are picked from supervoxels in 3D, a two-step manual is written,
-the object is put in a fold — each write in the audit log. In the quality view a
-demonstration is rejected and the export leaves it out unless asked.
+a labeller invited from the accounts page sees no owner page. Then issue 11's scenario,
+end to end: the owner drops in a raw scan (a 640×480 Kinect frame of an espresso machine
+on its counter, made with the synthetic generator's sensor model, as a binary PLY); the
+segmentation job runs in a separate worker process, with progress; the owner picks
+supervoxels into two parts, labels them, writes a two-step manual, puts the object in a
+fold, creates a study of its two tasks with an invite link; two workers open the link
+and demonstrate the new tasks in the editor; pausing the study refuses a third (a page
+that says so), resuming lets it in, a revoked link refuses it again; the owner sees the
+demonstrations in the quality view with their DTW-MT, rejects one, records an expert
+demonstration in the editor's expert mode, and exports the study. The exported zip is
+read back with ``read_dataset``: the new object's parts (points in the part frame),
+manual, crowd demonstrations without the rejected one, and the expert demonstration;
+the JSON export carries each demonstration's instruction, seed and study. Every write
+the owner made is in the audit log.
 """
 
 from __future__ import annotations
 
 import io
 import json
+import re
+import subprocess
+import sys
 import zipfile
+from collections import Counter
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -24,20 +36,31 @@ import sqlalchemy as sa
 from sqlalchemy.orm import Session
 
 from robobarista_core.dataset.format import read_dataset
-from robobarista_core.pointcloud_io import CloudFormat
 from server import models
-from server.blobstore import BlobStore
-from server.db import make_engine
-from server.harness import LocalPlatform, wait_until
+from server.harness import ROOT, LocalPlatform, pass_intro, wait_until
 from server.pointcloud import decode_array
-from server.services import jobs, scenes
-from tests.e2e.conftest import shot
-from tests.server.scans import full_frame, scan_bytes, valid
+from tests.e2e.admin_driver import (
+    BUTTON,
+    LEVER,
+    PASSWORD,
+    TIMEOUT_MS,
+    audit_actions,
+    create_part,
+    database,
+    open_route,
+    part_points,
+    scene_labels,
+    sign_in,
+    upload_frame,
+    wait_page,
+    write_manual,
+)
+from tests.e2e.conftest import VIEWPORT, shot
+from tests.e2e.test_editor import do_the_tutorial, drag_with_gizmo, submit_and_wait, wait_ready
+from tests.server.scans import full_frame, valid
 
-PASSWORD = "owner-password-e2e"
-TIMEOUT_MS = 60_000
-LEVER = 0  # the espresso machine's parts in the synthetic scan: lever, steam wand, knob, button
-BUTTON = 3
+OBJECT = "obj950"
+STUDY = "e2e-espresso"
 
 
 @pytest.fixture(scope="module")
@@ -50,48 +73,6 @@ def admin_platform(
         yield running
 
 
-def sign_in(
-    page: Any, platform: LocalPlatform, username: str = "admin", password: str = PASSWORD
-) -> None:
-    page.goto(f"{platform.base_url}/admin/")
-    page.get_by_test_id("login").wait_for(timeout=TIMEOUT_MS)
-    page.get_by_test_id("login-username").fill(username)
-    page.get_by_test_id("login-password").fill(password)
-    page.get_by_test_id("login-submit").click()
-    wait_page(page, "objects")
-
-
-def wait_page(page: Any, name: str) -> None:
-    wait_until(
-        page,
-        f"window.__admin && window.__admin.page === {json.dumps(name)} && window.__admin.ready",
-        timeout_ms=TIMEOUT_MS,
-    )
-
-
-def open_route(page: Any, route: str, name: str) -> None:
-    page.evaluate(f"location.hash = {json.dumps('#/' + route)}")
-    wait_page(page, name)
-
-
-def database(platform: LocalPlatform) -> tuple[sa.Engine, BlobStore]:
-    return make_engine(platform.database_url), BlobStore(platform.data_dir / "blobs")
-
-
-def run_segmentation_job(platform: LocalPlatform) -> dict[str, Any]:
-    """What the background worker does with a queued ``scene.segment`` job."""
-    engine, blobs = database(platform)
-    try:
-        with Session(engine) as db:
-            job = jobs.claim_next_job(db=db, worker_name="e2e", kinds={scenes.SEGMENT_JOB})
-            assert job is not None, "the upload queued no segmentation job"
-            result = scenes.segment_scene_job(db=db, blobs=blobs, payload=job.payload)
-            jobs.finish_job(db=db, job_id=job.id, result=result)
-            return result
-    finally:
-        engine.dispose()
-
-
 # -- every page -----------------------------------------------------------------------------------
 PAGES = [
     ("objects", "objects"),
@@ -99,6 +80,7 @@ PAGES = [
     ("quality", "quality"),
     ("workers", "workers"),
     ("folds", "folds"),
+    ("studies", "studies"),
     ("export", "export"),
     ("accounts", "accounts"),
     ("audit", "audit"),
@@ -125,7 +107,7 @@ def test_every_page_renders_and_a_labeller_sees_no_owner_page(
     wait_page(page, "task")
     page.get_by_test_id("play").click()
     wait_until(page, "window.__admin.framesRendered() > 5", timeout_ms=TIMEOUT_MS)
-    shot(page, "admin-10-task")
+    shot(page, "admin-11-task")
     # invite a labeller from the accounts page; the password is shown once
     open_route(page, "accounts", "accounts")
     page.get_by_test_id("invite-username").fill("lab")
@@ -146,48 +128,85 @@ def test_every_page_renders_and_a_labeller_sees_no_owner_page(
     assert page.get_by_test_id("object-fold").evaluate("e => e.tagName") == "SPAN"  # not a select
 
 
-# -- scenes in, parts and a manual ----------------------------------------------------------------
-def _owners(indices: np.ndarray) -> np.ndarray:
-    """The part (0, 1, ...; negative: body, support) each scene point of the upload shows."""
-    frame = full_frame()
-    return frame.owner[valid(frame)][indices]
+# -- issue 11's scenario, end to end --------------------------------------------------------------
+#: What each successful write of the dashboard must leave in the audit log.
+WRITE_ACTIONS = [
+    (r"POST /admin/scenes$", "scene.upload"),
+    (r"POST /admin/objects/\d+/parts$", "part.create"),
+    (r"POST /admin/objects/\d+/manuals$", "manual.create"),
+    (r"PUT /admin/objects/\d+/fold$", "object.fold"),
+    (r"POST /admin/studies$", "study.create"),
+    (r"POST /admin/studies/\d+/links$", "study.link.create"),
+    (r"DELETE /admin/studies/\d+/links/\d+$", "study.link.revoke"),
+    (r"PUT /admin/studies/\d+/status$", "study.pause|study.resume"),
+    (r"POST /admin/demonstrations/\d+/review$", "demonstration.review"),
+    (r"POST /admin/expert/tasks/\d+/demonstrations$", "expert.create"),
+]
 
 
-def _pick(page: Any, labels: np.ndarray, part: int) -> list[dict[str, Any]]:
-    """Visible supervoxels that are mostly points of synthetic part ``part``, most first."""
-    owners = _owners(np.arange(len(labels)))
-    found = []
-    for sv in page.evaluate("window.__admin.supervoxels()"):
-        if sv["screen"] is None:
-            continue
-        mine = owners[labels == sv["id"]]
-        share = float(np.mean(mine == part)) if len(mine) else 0.0
-        if share > 0.6:
-            found.append((int(np.sum(mine == part)), sv))
-    return [sv for _, sv in sorted(found, key=lambda x: -x[0])]
+def record_writes(page: Any) -> list[str]:
+    """The dashboard's successful admin writes from now on, as ``METHOD /admin/...``."""
+    writes: list[str] = []
+
+    def seen(response: Any) -> None:
+        request = response.request
+        path = request.url.split("/api/v1", 1)[-1].split("?", 1)[0]
+        admin_write = request.method != "GET" and path.startswith("/admin/")
+        if admin_write and path != "/admin/login" and 200 <= response.status < 300:
+            writes.append(f"{request.method} {path}")
+
+    page.on("response", seen)
+    return writes
 
 
-def _part_points(platform: LocalPlatform, name: str, part: str) -> tuple[np.ndarray, models.Part]:
-    engine, blobs = database(platform)
-    try:
-        with Session(engine) as db:
-            row = db.scalar(
-                sa.select(models.Part)
-                .join(models.Object, models.Part.object_id == models.Object.id)
-                .where(models.Object.name == name, models.Part.name == part)
-            )
-            assert row is not None, f"{name}/{part} was not stored"
-            db.expunge(row)
-            return np.asarray(decode_array(blobs.get(row.indices_hash))), row
-    finally:
-        engine.dispose()
+def segment_in_a_worker_process(platform: LocalPlatform) -> str:
+    """Run the queued ``scene.segment`` job in a separate process with the job handler,
+    as the background worker does; its output (claim, progress reports, result)."""
+    done = subprocess.run(
+        [sys.executable, "-m", "tests.e2e.segmentation_worker", platform.database_url,
+         str(platform.data_dir / "blobs")],
+        cwd=ROOT, env=platform.env, capture_output=True, text=True, timeout=300, check=False,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stdout + done.stderr
+    return done.stdout
 
 
-def test_a_scan_is_uploaded_segmented_and_labelled(
-    page: Any, admin_platform: LocalPlatform, tmp_path: Path
+def new_worker_page(browser: Any) -> Any:
+    return browser.new_context(viewport=VIEWPORT).new_page()
+
+
+def demonstrate(page: Any, url: str, tasks: int, moves: int) -> list[int]:
+    """A worker opens the study's link, does the tutorial and ``tasks`` tasks (each waypoint
+    1 dragged ``moves`` times with the gizmo), then sees the completion code; the ids of
+    the task assignments."""
+    page.goto(url)
+    pass_intro(page)
+    tutorial = wait_ready(page)
+    do_the_tutorial(page)
+    submit_and_wait(page, tutorial)
+    done = []
+    for _ in range(tasks):
+        task = wait_ready(page)
+        for _ in range(moves):
+            drag_with_gizmo(page, 1)
+        submit_and_wait(page, task)
+        done.append(task)
+    page.get_by_test_id("completion").wait_for(timeout=TIMEOUT_MS)
+    return done
+
+
+def sessions_of(platform: LocalPlatform, study_id: int) -> int:
+    ((count,),) = platform.query("SELECT count(*) FROM sessions WHERE study_id = :s", s=study_id)
+    return int(count)
+
+
+def test_a_new_appliance_from_scan_to_export(
+    page: Any, browser: Any, admin_platform: LocalPlatform, tmp_path: Path
 ) -> None:
-    sign_in(page, admin_platform)
-    # a broken file, dropped: refused with the reason, nothing stored
+    platform = admin_platform
+    sign_in(page, platform)
+    writes = record_writes(page)
+    # -- a broken file is refused with the reason, nothing stored; then the scan ---------------
     page.evaluate(
         """() => {
           const data = new DataTransfer();
@@ -196,157 +215,210 @@ def test_a_scan_is_uploaded_segmented_and_labelled(
           drop.dispatchEvent(new DragEvent("drop", { dataTransfer: data, bubbles: true }));
         }"""
     )
-    page.get_by_test_id("upload-name").fill("obj950")
+    page.get_by_test_id("upload-name").fill(OBJECT)
     page.get_by_test_id("upload-start").click()
-    error = page.get_by_test_id("upload-error")
-    error.wait_for(timeout=TIMEOUT_MS)
-    assert "broken.csv: line 1: 2 values" in error.inner_text()
-    # the whole frame, as a binary PLY
-    scan = tmp_path / "espresso_machine_frame.ply"
-    scan.write_bytes(scan_bytes(CloudFormat.PLY_BINARY_LITTLE_ENDIAN, full_frame()))
-    page.get_by_test_id("upload-file").set_input_files(str(scan))
-    page.get_by_test_id("upload-up").select_option("camera")  # one depth frame
-    page.get_by_test_id("upload-start").click()
-    page.get_by_test_id("upload-open").wait_for(timeout=TIMEOUT_MS)
-    assert page.get_by_test_id("upload-progress").get_attribute("aria-valuenow") == "100"
-    status = page.get_by_test_id("upload-status").inner_text()
-    assert (
-        f"{int(valid(full_frame()).sum()):,} points" in status and "support plane found" in status
-    )
-    shot(page, "admin-11-upload")
+    page.get_by_test_id("upload-error").wait_for(timeout=TIMEOUT_MS)
+    assert "broken.csv: line 1: 2 values" in page.get_by_test_id("upload-error").inner_text()
+    status = upload_frame(page, tmp_path, OBJECT)
+    assert f"{int(valid(full_frame()).sum()):,} points" in status
+    assert "support plane found" in status
+    shot(page, "admin-12-upload")
     page.get_by_test_id("upload-open").click()
     wait_page(page, "object")
     assert page.get_by_test_id("segmentation-status").inner_text() == "queued"
-    result = run_segmentation_job(admin_platform)
+    # -- the segmentation job, in a worker process, with progress ------------------------------
+    output = segment_in_a_worker_process(platform)
+    fractions = [float(m) for m in re.findall(r"^progress \S+ ([\d.]+)$", output, re.M)]
+    assert len(fractions) >= 3 and fractions[-1] == pytest.approx(1.0), output
     page.get_by_test_id("segmentation-status").filter(has_text="succeeded").wait_for(
         timeout=TIMEOUT_MS
     )
     wait_until(page, "window.__admin.supervoxels().length > 1000", timeout_ms=TIMEOUT_MS)
+    labels = scene_labels(platform, OBJECT)
     shown = {sv["id"] for sv in page.evaluate("window.__admin.supervoxels()")}
-    assert len(shown) <= result["supervoxels"]
-    engine, blobs = database(admin_platform)
-    with engine.connect() as c:
-        scene_id, labels_hash = c.execute(
-            sa.select(models.Object.scene_id, models.Scene.supervoxels_hash)
-            .join(models.Scene, models.Object.scene_id == models.Scene.id)
-            .where(models.Object.name == "obj950")
-        ).one()
-    engine.dispose()
-    assert labels_hash is not None, "the segmentation stored no labels"
-    labels = np.asarray(decode_array(blobs.get(labels_hash)))
-    # the finest level of detail (64k of the frame's 247k points) shows every supervoxel
-    # but specks: those it shows hold nearly all the points
-    assert np.isin(labels, list(shown)).mean() > 0.95
-    anonymous = page.evaluate(
-        "async id => (await fetch('/api/v1/admin/scenes/' + id)).status", scene_id
-    )
-    assert anonymous == 401  # the token lives in the page's memory only
-
+    assert np.isin(labels, list(shown)).mean() > 0.95  # all but specks are drawn
+    # -- two parts from supervoxels, a two-step manual, a fold ----------------------------------
     for name, target, label in (("part_1", LEVER, "lever"), ("part_2", BUTTON, "button")):
-        targets = _pick(page, labels, target)
-        assert targets, f"no visible supervoxel on part {target} of the scan"
-        first = targets[0]
-        page.mouse.click(first["screen"]["x"], first["screen"]["y"])
-        wait_until(page, "window.__admin.selection().length === 1")
-        page.get_by_test_id("grow-selection").click()
-        grown = page.evaluate("window.__admin.selection()")
-        assert len(grown) > 1
-        # Shift+click removes what it hits
-        hit = page.evaluate("window.__admin.selection()")
-        page.keyboard.down("Shift")
-        page.mouse.click(first["screen"]["x"], first["screen"]["y"])
-        page.keyboard.up("Shift")
-        wait_until(page, f"window.__admin.selection().length < {len(hit)}")
-        page.mouse.click(first["screen"]["x"], first["screen"]["y"])
-        page.get_by_test_id("new-part-label").fill(label)
-        if name == "part_1":
-            page.get_by_test_id("joint-type").select_option("revolute")
-            page.get_by_test_id("joint-axis").select_option("+z")
-            page.get_by_test_id("joint-to").fill("45")
-        page.get_by_test_id("create-part").click()
-        page.get_by_test_id(f"part-row-{name}").wait_for(timeout=TIMEOUT_MS)
-        indices, part = _part_points(admin_platform, "obj950", name)
-        on_target = float(np.mean(_owners(indices) == target))
-        assert on_target > 0.5, f"{name}: {on_target:.0%} of its points on the {label}"
-        assert part.label == label
-        page.get_by_test_id(f"part-row-{name}").click()  # deselect: back to a new part
-    part_1 = _part_points(admin_platform, "obj950", "part_1")[1]
-    assert part_1.joint is not None and part_1.joint["type"] == "revolute"
-    assert part_1.joint["range"] == pytest.approx([0.0, np.pi / 4])
-    shot(page, "admin-12-parts")
-
-    # a two-step manual
-    page.get_by_test_id("new-manual").click()
-    page.get_by_test_id("manual-add-step-0").click()
-    page.get_by_test_id("manual-0-step-0-part").select_option(label="part_1 (lever)")
-    page.get_by_test_id("manual-0-step-0-text").fill("Pull the lever down to brew a shot.")
-    page.get_by_test_id("manual-add-step-0").click()
-    page.get_by_test_id("manual-0-step-1-part").select_option(label="part_2 (button)")
-    page.get_by_test_id("manual-0-step-1-text").fill("Press the button to start the pump.")
-    page.get_by_test_id("manual-save-0").click()
-    page.get_by_test_id("manual-0").locator("text=manual_001").wait_for(timeout=TIMEOUT_MS)
-    # the fold (an owner's select)
+        create_part(page, platform, labels, object_name=OBJECT, name=name, target=target,
+                    label=label, revolute=name == "part_1")  # fmt: skip
+    part_1 = part_points(platform, OBJECT, "part_1")[1]
+    assert part_1.joint is not None and part_1.joint["range"] == pytest.approx([0.0, np.pi / 4])
+    shot(page, "admin-13-parts")
+    lever_text = "Pull the lever down to brew a shot."
+    button_text = "Press the button to start the pump."
+    write_manual(page, [("part_1 (lever)", lever_text), ("part_2 (button)", button_text)])
     page.get_by_test_id("object-fold").select_option("2")
-    wait_until(
-        page,
-        "document.querySelector('[data-testid=object-fold]').value === '2'",
-        timeout_ms=TIMEOUT_MS,
+    wait_until(page, "document.querySelector('[data-testid=object-fold]').value === '2'")
+    shot(page, "admin-14-manual")
+    steps = dict(
+        platform.query(
+            "SELECT s.instruction, s.id FROM manual_steps s JOIN manuals m ON m.id = s.manual_id"
+            " JOIN objects o ON o.id = m.object_id WHERE o.name = :o",
+            o=OBJECT,
+        )
     )
-    shot(page, "admin-13-manual")
+    assert set(steps) == {lever_text, button_text}
 
-    engine, _ = database(admin_platform)
+    # -- a study of the two new tasks, with an invite link --------------------------------------
+    open_route(page, "studies", "studies")
+    page.get_by_test_id("study-name").fill(STUDY)
+    page.get_by_test_id("study-title").fill("New espresso machine")
+    page.get_by_test_id("study-target").fill("3")
+    page.get_by_test_id("study-session-size").fill("2")
+    page.get_by_test_id("study-task-filter").fill(OBJECT)
+    page.get_by_test_id("study-choose-shown").click()
+    assert page.get_by_test_id("study-task-count").inner_text() == "2 task(s) chosen"
+    shot(page, "admin-15-new-study")
+    page.get_by_test_id("study-create").click()
+    wait_page(page, "study")
+    page.get_by_test_id("link-kind").select_option("invite")
+    page.get_by_test_id("link-label").fill("first wave")
+    page.get_by_test_id("link-create").click()
+    link = page.locator("[data-testid^='link-url-']").first
+    link.wait_for(timeout=TIMEOUT_MS)
+    url = link.input_value()
+    assert url.startswith(f"{platform.base_url}/?invite=")
+    ((study_id,),) = platform.query("SELECT id FROM studies WHERE name = :n", n=STUDY)
+
+    # -- two workers demonstrate the new tasks in the editor ------------------------------------
+    served: list[int] = []
+    for moves in (1, 3):
+        worker = new_worker_page(browser)
+        served += demonstrate(worker, url, tasks=2, moves=moves)
+        worker.context.close()
+    stored = platform.query(
+        "SELECT a.step_id, d.id FROM crowd_demonstrations d JOIN assignments a"
+        " ON a.id = d.assignment_id WHERE a.id IN (" + ",".join(map(str, served)) + ")"
+    )
+    assert sorted(step for step, _ in stored) == sorted(list(steps.values()) * 2)
+
+    # -- pause: the link refuses a new worker with a page that says so; resume lets one in ------
+    page.get_by_test_id("study-toggle").click()
+    page.get_by_test_id("study-status").filter(has_text="paused").wait_for(timeout=TIMEOUT_MS)
+    before = sessions_of(platform, study_id)
+    refused = new_worker_page(browser)
+    refused.goto(url)
+    refused.locator("text=is paused").first.wait_for(timeout=TIMEOUT_MS)
+    shot(refused, "admin-16-paused-link")
+    assert sessions_of(platform, study_id) == before
+    page.get_by_test_id("study-toggle").click()
+    page.get_by_test_id("study-status").filter(has_text="active").wait_for(timeout=TIMEOUT_MS)
+    refused.goto(url)  # resumed: the link opens a session again
+    pass_intro(refused)
+    wait_ready(refused)
+    assert sessions_of(platform, study_id) == before + 1
+    refused.context.close()
+    page.locator("[data-testid^='link-revoke-']").first.click()
+    page.locator("[data-testid^='link-revoke-']").first.click()  # the confirming click
+    page.locator("text=revoked").first.wait_for(timeout=TIMEOUT_MS)
+    late = new_worker_page(browser)
+    late.goto(url)
+    late.locator("text=withdrawn").first.wait_for(timeout=TIMEOUT_MS)
+    late.context.close()
+    open_route(page, f"studies/{study_id}", "study")
+    done = page.get_by_test_id("study-figures").inner_text()
+    assert "4 of 6 demonstrations" in done and "3 session(s) started, 2 completed" in done
+    shot(page, "admin-17-study")
+
+    # -- quality: the DTW-MT of each demonstration; reject one ----------------------------------
+    lever_step = steps[lever_text]
+    open_route(page, f"quality/tasks/{lever_step}", "task")
+    distances = [
+        float(v)
+        for v in page.locator("[data-testid^='demonstrations-row-'] .dtw").evaluate_all(
+            "cells => cells.map(c => c.dataset.dtw)"
+        )
+    ]
+    assert len(distances) == 1 and distances[0] > 0  # the other one is τ*
+    far = page.locator("[data-testid^='demonstrations-row-']").filter(has=page.locator(".dtw"))
+    far_id = int(far.first.get_attribute("data-testid").rsplit("-", 1)[1])
+    page.get_by_test_id(f"reason-{far_id}").fill("pushed instead of pulling")
+    page.get_by_test_id(f"reject-{far_id}").click()
+    page.get_by_test_id(f"accept-{far_id}").wait_for(timeout=TIMEOUT_MS)
+    shot(page, "admin-18-quality")
+
+    # -- an expert demonstration in the editor's expert mode ------------------------------------
+    page.get_by_test_id("record-expert").click()
+    wait_page(page, "expert")
+    assert page.get_by_test_id("expert-instruction").inner_text() == lever_text
+    page.get_by_test_id("timeline-waypoint-1").click()
+    before_drag = page.evaluate("window.__admin.model().waypoints[1].translation.slice()")
+    start = page.evaluate("window.__admin.screenOf('gizmo-x', 0)")
+    assert start is not None, "the gizmo is not on the screen"
+    page.mouse.move(start["x"], start["y"])
+    page.mouse.down()
+    page.mouse.move(start["x"] + 40, start["y"], steps=5)
+    page.mouse.up()
+    expert_waypoints = page.evaluate(
+        "window.__admin.model().waypoints.map(w => ({gripper: w.gripper,"
+        " translation: [...w.translation], rotation: [...w.rotation]}))"
+    )
+    assert expert_waypoints[1]["translation"] != before_drag
+    shot(page, "admin-19-expert")
+    page.get_by_test_id("submit").click()
+    wait_page(page, "task")
+    assert "admin" in page.get_by_test_id("task-experts").inner_text()
+
+    # -- export the study: the zip and the JSON --------------------------------------------------
+    open_route(page, "export", "export")
+    page.get_by_test_id("export-study").select_option(str(study_id))
+    with page.expect_download(timeout=TIMEOUT_MS) as download:
+        page.get_by_test_id("export-download").click()
+    with zipfile.ZipFile(io.BytesIO(Path(download.value.path()).read_bytes())) as archive:
+        archive.extractall(tmp_path / "export")
+    page.get_by_test_id("export-format").select_option("json")
+    with page.expect_download(timeout=TIMEOUT_MS) as download:
+        page.get_by_test_id("export-download").click()
+    records = json.loads(Path(download.value.path()).read_text())["data"]
+    shot(page, "admin-20-export")
+    exported = read_dataset(tmp_path / "export" / "robobarista")
+    assert set(exported.objects) == {OBJECT}  # by study: the study's object only
+    obj = exported.objects[OBJECT]
+    engine, blobs = database(platform)
     try:
         with Session(engine) as db:
-            obj = db.scalar(sa.select(models.Object).where(models.Object.name == "obj950"))
-            assert obj is not None and obj.fold_id == 2
-            steps = [(s.part.name, s.instruction) for s in obj.manuals[0].steps]
-            assert steps == [
-                ("part_1", "Pull the lever down to brew a shot."),
-                ("part_2", "Press the button to start the pump."),
-            ]
-            actions = db.scalars(
-                sa.select(models.AuditEntry.action).where(models.AuditEntry.actor == "admin")
-            ).all()
+            row = db.scalar(sa.select(models.Object).where(models.Object.name == OBJECT))
+            assert row is not None
+            world = np.asarray(decode_array(blobs.get(row.scene.points_hash)))
+            for part in row.parts:  # the part's points are its scan points in its frame
+                indices = np.asarray(decode_array(blobs.get(part.indices_hash)))
+                origin, rotation = np.asarray(part.frame_origin), np.asarray(part.frame_rotation)
+                in_frame = (world[indices] - origin) @ rotation
+                got = obj.parts[part.name].points.xyz
+                assert np.allclose(got, in_frame, atol=1e-6), part.name
+                assert obj.parts[part.name].label == part.label
+            rejected = db.get(models.CrowdDemonstration, far_id)
+            assert rejected is not None and rejected.review == "rejected"
+            object_id = row.id
     finally:
         engine.dispose()
-    for action in ("scene.upload", "scene.segment", "part.create", "manual.create", "object.fold"):
-        assert action in actions, f"no {action} in the audit log: {actions}"
-    assert actions.count("part.create") == 2
+    assert [(s.part_id, s.instruction) for s in obj.manuals[0].steps] == [
+        ("part_1", lever_text),
+        ("part_2", button_text),
+    ]
+    crowd = {d.uuid for d in obj.crowd}
+    assert len(crowd) == 3 and rejected.uuid not in crowd  # 4 submitted, 1 rejected
+    (expert,) = obj.expert
+    assert (expert.part_id, expert.manual_id, expert.step) == ("part_1", "manual_001", 0)
+    assert expert.worker_id == "admin"
+    assert len(records) == 3
+    for record in records:
+        assert record["object_id"] == object_id and record["object"] == OBJECT
+        assert record["study"] == STUDY and record["study_id"] == study_id
+        assert record["instruction"] in {lever_text, button_text}
+        assert record["seed"]["case"] in {"other_object_same_fold", "expert_same_object",
+                                          "crowd_same_object", "default"}  # fmt: skip
+        assert (record["seed"]["trajectory"] is None) == (record["seed"]["case"] == "default")
 
-
-# -- quality and export ---------------------------------------------------------------------------
-def test_a_rejected_demonstration_leaves_the_export(
-    page: Any, admin_platform: LocalPlatform, tmp_path: Path
-) -> None:
-    sign_in(page, admin_platform)
-    open_route(page, "quality", "quality")
-    page.get_by_test_id("sort-median").click()  # the least agreement first
-    page.locator("[data-testid^='tasks-row-']").first.click()
-    wait_page(page, "task")
-    rows = page.locator("[data-testid^='demonstrations-row-']")
-    last = rows.nth(rows.count() - 1)  # sorted by DTW-MT to τ*: the farthest
-    demo_id = int(last.get_attribute("data-testid").rsplit("-", 1)[1])
-    page.get_by_test_id(f"reason-{demo_id}").fill("went for the wrong part")
-    page.get_by_test_id(f"reject-{demo_id}").click()
-    page.get_by_test_id(f"accept-{demo_id}").wait_for(timeout=TIMEOUT_MS)
-    shot(page, "admin-14-rejected")
-    engine, _ = database(admin_platform)
-    with Session(engine) as db:
-        demo = db.get(models.CrowdDemonstration, demo_id)
-        assert demo is not None and demo.review == "rejected"
-        assert demo.review_reason == "went for the wrong part"
-        uuid = demo.uuid
-    engine.dispose()
-
-    open_route(page, "export", "export")
-    for include in (False, True):
-        if include:
-            page.get_by_test_id("export-rejected").check()
-        with page.expect_download(timeout=TIMEOUT_MS) as download:
-            page.get_by_test_id("export-download").click()
-        folder = tmp_path / f"export-{include}"
-        with zipfile.ZipFile(io.BytesIO(Path(download.value.path()).read_bytes())) as archive:
-            archive.extractall(folder)
-        exported = read_dataset(folder / "robobarista")
-        assert (uuid in {d.uuid for d in exported.demonstrations("crowd")}) is include
-    shot(page, "admin-15-export")
+    # -- every write the owner made is in the audit log ------------------------------------------
+    actions = Counter(audit_actions(platform))
+    expected: Counter[str] = Counter()
+    for write in writes:
+        matches = [action for pattern, action in WRITE_ACTIONS if re.search(pattern, write)]
+        assert matches, f"{write}: no audit action expected (add it to WRITE_ACTIONS)"
+        expected[matches[0]] += 1
+    for action, count in expected.items():
+        logged = sum(actions[a] for a in action.split("|"))
+        assert logged >= count, f"{count} × {action} made, {logged} in the audit log"
+    assert actions["study.pause"] == 1 and actions["study.resume"] == 1
+    assert actions["expert.create"] == 1 and actions["part.create"] >= 2

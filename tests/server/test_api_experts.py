@@ -7,6 +7,7 @@ from __future__ import annotations
 import io
 import zipfile
 from pathlib import Path
+from typing import Any
 
 import sqlalchemy as sa
 from fastapi.testclient import TestClient
@@ -117,7 +118,7 @@ def test_bad_expert_demonstrations_are_refused_naming_the_waypoint(
     url = f"{TASKS}/1/demonstrations"
     waypoints = good_waypoints()
     waypoints[2]["rotation"] = [0.0, 0.0, 0.0, 2.0]
-    cases = [
+    cases: list[tuple[dict[str, Any], list[Any], str]] = [
         ({"waypoints": waypoints}, ["body", "waypoints", 2, "rotation"], "norm"),
         ({"waypoints": good_waypoints()[:1]}, ["body", "waypoints"], "at least 2"),
         ({"start": "seed"}, ["body", "start"], "consensus"),

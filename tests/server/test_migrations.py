@@ -82,7 +82,9 @@ def test_sessions_keep_their_study_through_0007(
                     )
             command.upgrade(config, "head")
             with engine.connect() as c:
-                studies = dict(c.execute(sa.text("SELECT name, id FROM studies")).all())
+                studies: dict[str, int] = {
+                    name: int(i) for name, i in c.execute(sa.text("SELECT name, id FROM studies"))
+                }
                 rows = c.execute(sa.text("SELECT id, study, study_id FROM sessions ORDER BY id"))
                 linked = [(i, s, sid) for i, s, sid in rows]
         finally:
