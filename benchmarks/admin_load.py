@@ -22,6 +22,7 @@ import argparse
 import json
 import statistics
 import sys
+import urllib.request
 from pathlib import Path
 from typing import Any
 
@@ -41,6 +42,9 @@ PAGES = [
     ("quality/tasks/{task}", "task"),
     ("workers", "workers"),
     ("folds", "folds"),
+    ("studies", "studies"),
+    ("studies/{study}", "study"),
+    ("expert/{task}", "expert"),
     ("export", "export"),
     ("accounts", "accounts"),
     ("audit", "audit"),
@@ -55,7 +59,30 @@ def _ready(page: Any, name: str, timeout_ms: float) -> None:
     )
 
 
-def one_run(browser: Any, base: str, timeout_ms: float) -> dict[str, float]:
+def make_study(base: str, tasks: int = 40) -> str:
+    """A study of the demo data's first ``tasks`` tasks with an invite and a Prolific link
+    (through the API), for the studies pages to show; its id."""
+
+    def call(method: str, path: str, body: object, token: str | None = None) -> Any:
+        headers = {"Content-Type": "application/json", "Accept": "application/json"}
+        if token:
+            headers["Authorization"] = f"Bearer {token}"
+        data = None if body is None else json.dumps(body).encode()
+        request = urllib.request.Request(f"{base}/api/v1{path}", data, headers, method=method)
+        with urllib.request.urlopen(request, timeout=120) as response:
+            return json.loads(response.read())
+
+    token = call("POST", "/admin/login", {"username": "admin", "password": PASSWORD})
+    token = token["access_token"]
+    steps = [t["step_id"] for t in call("GET", "/admin/quality/tasks", None, token)["data"]]
+    body = {"name": "benchmark", "tasks": [{"step_id": s} for s in steps[1 : tasks + 1]]}
+    study = call("POST", "/admin/studies", body, token)
+    for kind in ("invite", "prolific"):
+        call("POST", f"/admin/studies/{study['id']}/links", {"kind": kind}, token)
+    return str(study["id"])
+
+
+def one_run(browser: Any, base: str, timeout_ms: float, study: str) -> dict[str, float]:
     context = browser.new_context(viewport=VIEWPORT)
     try:
         page = context.new_page()
@@ -67,7 +94,7 @@ def one_run(browser: Any, base: str, timeout_ms: float) -> dict[str, float]:
         page.get_by_test_id("login-submit").click()
         _ready(page, "objects", timeout_ms)
         object_id = page.locator("[data-testid^='objects-row-']").first.get_attribute("data-testid")
-        ids = {"object": str(object_id).rsplit("-", 1)[1]}
+        ids = {"object": str(object_id).rsplit("-", 1)[1], "study": study}
         times = {"login_page": login_ms}
         for route, name in PAGES:
             page.evaluate(f"location.hash = {json.dumps('#/' + route.format(**ids))}")
@@ -94,7 +121,10 @@ def main(argv: list[str] | None = None) -> int:
         browser = launch_chromium(playwright)
         try:
             with LocalPlatform(demo=True, settings=settings) as platform:
-                runs = [one_run(browser, platform.base_url, timeout_ms) for _ in range(args.runs)]
+                study = make_study(platform.base_url)
+                runs = [
+                    one_run(browser, platform.base_url, timeout_ms, study) for _ in range(args.runs)
+                ]
         finally:
             browser.close()
 

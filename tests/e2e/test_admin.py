@@ -318,6 +318,7 @@ def test_a_new_appliance_from_scan_to_export(
     open_route(page, f"studies/{study_id}", "study")
     done = page.get_by_test_id("study-figures").inner_text()
     assert "4 of 6 demonstrations" in done and "3 session(s) started, 2 completed" in done
+    page.evaluate("document.querySelector('.admin-main').scrollTo(0, 0)")
     shot(page, "admin-17-study")
 
     # -- quality: the DTW-MT of each demonstration; reject one ----------------------------------
