@@ -219,14 +219,24 @@ class DemonstrationStats(Strict):
     waypoints_removed: int = Field(default=0, ge=0, le=1_000_000)
 
 
-class DemonstrationCreate(Strict):
-    idempotency_key: str = Field(
+#: A submission's key: the same key on a retry gives back the stored demonstration.
+IdempotencyKey = Annotated[
+    str,
+    Field(
         min_length=8,
         max_length=100,
         pattern=r"^[A-Za-z0-9_\-]+$",
         description="the same key on a retry returns the stored demonstration",
-    )
-    waypoints: list[WaypointIn] = Field(min_length=2, description="at least two distinct")
+    ),
+]
+SubmittedWaypoints = Annotated[
+    list[WaypointIn], Field(min_length=2, description="at least two distinct")
+]
+
+
+class DemonstrationCreate(Strict):
+    idempotency_key: IdempotencyKey
+    waypoints: SubmittedWaypoints
     stats: DemonstrationStats
 
 
@@ -896,12 +906,7 @@ class ExpertTaskPayload(BaseModel):
 
 
 class ExpertDemonstrationCreate(Strict):
-    idempotency_key: str = Field(
-        min_length=8,
-        max_length=100,
-        pattern=r"^[A-Za-z0-9_\-]+$",
-        description="the same key on a retry returns the stored demonstration",
-    )
-    waypoints: list[WaypointIn] = Field(min_length=2, description="at least two distinct")
+    idempotency_key: IdempotencyKey
+    waypoints: SubmittedWaypoints
     start: ExpertStart
     duration_s: Finite | None = Field(default=None, ge=0)

@@ -24,7 +24,7 @@ from server.config import Settings
 from server.errors import ConflictError
 from server.services import audit
 from server.services.demonstrations import validate_waypoints
-from server.services.payloads import part_payload, waypoints_public
+from server.services.payloads import manual_public, part_payload, scene_ref, waypoints_public
 from server.services.quality import QualityCache, task_quality
 from server.services.rows import get_row, next_position
 from server.services.seeding import DEFAULT_SEED
@@ -62,29 +62,18 @@ def expert_task(
             case="default", source=None, waypoints=waypoints_public([list(r) for r in DEFAULT_SEED])
         )
         started = "neutral"
-    manual = step.manual
-    obj = manual.object
+    obj = step.manual.object
     return schemas.ExpertTaskPayload(
         step_id=step.id,
         object_id=obj.id,
         object=obj.name,
         instruction=step.instruction,
         scene_id=obj.scene_id,
-        scene=schemas.SceneRef(
-            url=f"/api/v1/admin/scenes/{obj.scene_id}/scene.ply",
-            levels_of_detail=list(range(len(settings.scene_lod_points))),
-            lod_points=[min(obj.scene.n_points, b) for b in settings.scene_lod_points],
-            n_points=obj.scene.n_points,
+        scene=scene_ref(
+            settings=settings, scene=obj.scene, url=f"/api/v1/admin/scenes/{obj.scene_id}/scene.ply"
         ),
         part=part_payload(blobs=blobs, settings=settings, part=step.part),
-        manual=schemas.ManualPublic(
-            name=manual.name,
-            steps=[
-                schemas.ManualStepPublic(part=s.part.name, instruction=s.instruction)
-                for s in manual.steps
-            ],
-            step=step.position,
-        ),
+        manual=manual_public(step),
         start=started,
         start_demonstration_id=consensus.id if started == "consensus" and consensus else None,
         seed=seed,

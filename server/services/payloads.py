@@ -127,3 +127,25 @@ def part_points(blobs: BlobStore, points_hash: str, budget: int) -> list[list[fl
     """
     points: list[list[float]] = _part_points(blobs, points_hash, budget).tolist()
     return points
+
+
+def scene_ref(*, settings: Settings, scene: models.Scene, url: str) -> schemas.SceneRef:
+    """Where the editor fetches a scene (``url`` ``?lod=``) and its levels of detail."""
+    return schemas.SceneRef(
+        url=url,
+        levels_of_detail=list(range(len(settings.scene_lod_points))),
+        lod_points=[min(scene.n_points, b) for b in settings.scene_lod_points],
+        n_points=scene.n_points,
+    )
+
+
+def manual_public(step: models.ManualStep) -> schemas.ManualPublic:
+    """The manual of ``step`` as the editor shows it, ``step`` its current one."""
+    return schemas.ManualPublic(
+        name=step.manual.name,
+        steps=[
+            schemas.ManualStepPublic(part=s.part.name, instruction=s.instruction)
+            for s in step.manual.steps
+        ],
+        step=step.position,
+    )

@@ -23,6 +23,17 @@ export interface Page {
   dispose(): void;
 }
 
+/** Resolves after the viewer's next frame (one is requested). */
+export function nextFrame(viewer: Viewer): Promise<void> {
+  return new Promise((resolve) => {
+    const off = viewer.onAfterRender(() => {
+      off();
+      resolve();
+    });
+    viewer.requestRender();
+  });
+}
+
 export function describe(error: unknown): string {
   return error instanceof Error ? error.message : String(error);
 }

@@ -106,23 +106,35 @@ export class SortableTable<T> {
   }
 }
 
-/** A histogram of ``values`` on a canvas: bars of ``width``, axis labels, a marker line. */
-export function drawHistogram(canvas: HTMLCanvasElement, values: readonly number[], width: number, label: string, marker?: number): void {
-  const { edges, counts } = bins(values, width);
+interface PlotArea {
+  ctx: CanvasRenderingContext2D;
+  w: number;
+  hgt: number;
+  pad: { left: number; right: number; top: number; bottom: number };
+  plotW: number;
+  plotH: number;
+  top: number;
+}
+
+/** The canvas sized to its box (device pixels), cleared or filled with ``background``,
+ * with four grid lines labelled 0..``top``: where a plot draws. */
+function plotArea(canvas: HTMLCanvasElement, bottom: number, top: number, background: string | null): PlotArea | null {
   const ratio = Math.min(2, window.devicePixelRatio || 1);
   const w = canvas.clientWidth || 520;
   const hgt = canvas.clientHeight || 200;
   canvas.width = Math.round(w * ratio);
   canvas.height = Math.round(hgt * ratio);
   const ctx = canvas.getContext("2d");
-  if (!ctx) return;
+  if (!ctx) return null;
   ctx.scale(ratio, ratio);
-  ctx.clearRect(0, 0, w, hgt);
-  const pad = { left: 36, right: 10, top: 10, bottom: 34 };
+  if (background === null) ctx.clearRect(0, 0, w, hgt);
+  else {
+    ctx.fillStyle = background;
+    ctx.fillRect(0, 0, w, hgt);
+  }
+  const pad = { left: 36, right: 10, top: 10, bottom };
   const plotW = w - pad.left - pad.right;
   const plotH = hgt - pad.top - pad.bottom;
-  const top = Math.max(1, ...counts);
-  const barW = plotW / counts.length;
   ctx.font = "11px system-ui, sans-serif";
   ctx.fillStyle = "#8d96a7";
   ctx.strokeStyle = "#2b3240";
@@ -134,6 +146,16 @@ export function drawHistogram(canvas: HTMLCanvasElement, values: readonly number
     ctx.stroke();
     ctx.fillText(String(Math.round((top * k) / 4)), 6, y + 4);
   }
+  return { ctx, w, hgt, pad, plotW, plotH, top };
+}
+
+/** A histogram of ``values`` on a canvas: bars of ``width``, axis labels, a marker line. */
+export function drawHistogram(canvas: HTMLCanvasElement, values: readonly number[], width: number, label: string, marker?: number): void {
+  const { edges, counts } = bins(values, width);
+  const area = plotArea(canvas, 34, Math.max(1, ...counts), null);
+  if (!area) return;
+  const { ctx, w, hgt, pad, plotW, plotH, top } = area;
+  const barW = plotW / counts.length;
   counts.forEach((n, i) => {
     const x = pad.left + i * barW;
     const barH = (plotH * n) / top;
@@ -235,32 +257,11 @@ export interface Bar {
 
 /** Bars of ``values`` on a canvas (one per label, a target tick on each), axis and caption. */
 export function drawBars(canvas: HTMLCanvasElement, bars: readonly Bar[], caption: string): void {
-  const ratio = Math.min(2, window.devicePixelRatio || 1);
-  const w = canvas.clientWidth || 520;
-  const hgt = canvas.clientHeight || 200;
-  canvas.width = Math.round(w * ratio);
-  canvas.height = Math.round(hgt * ratio);
-  const ctx = canvas.getContext("2d");
-  if (!ctx) return;
-  ctx.scale(ratio, ratio);
-  ctx.fillStyle = "#151922"; // the panel's colour: the PNG download is not transparent
-  ctx.fillRect(0, 0, w, hgt);
-  const pad = { left: 36, right: 10, top: 10, bottom: 40 };
-  const plotW = w - pad.left - pad.right;
-  const plotH = hgt - pad.top - pad.bottom;
-  const top = Math.max(1, ...bars.map((b) => Math.max(b.value, b.target ?? 0)));
+  // the panel's colour behind: the PNG download is not transparent
+  const area = plotArea(canvas, 40, Math.max(1, ...bars.map((b) => Math.max(b.value, b.target ?? 0))), "#151922");
+  if (!area) return;
+  const { ctx, hgt, pad, plotW, plotH, top } = area;
   const barW = plotW / Math.max(1, bars.length);
-  ctx.font = "11px system-ui, sans-serif";
-  ctx.strokeStyle = "#2b3240";
-  ctx.fillStyle = "#8d96a7";
-  for (let k = 0; k <= 4; k++) {
-    const y = pad.top + plotH - (plotH * k) / 4;
-    ctx.beginPath();
-    ctx.moveTo(pad.left, y);
-    ctx.lineTo(w - pad.right, y);
-    ctx.stroke();
-    ctx.fillText(String(Math.round((top * k) / 4)), 6, y + 4);
-  }
   bars.forEach((b, i) => {
     const x = pad.left + i * barW;
     const barH = (plotH * b.value) / top;

@@ -13,7 +13,7 @@ import { Editor, type SubmitState } from "../../ui/editor";
 import { chooseLod } from "../../ui/sceneLod";
 import { DEFAULT_POINT_SIZE_MM } from "../../view/pointcloud";
 import { adminHooks } from "../hooks";
-import type { Page, PageContext } from "../page";
+import { nextFrame, type Page, type PageContext } from "../page";
 
 function newKey(): string {
   const bytes = new Uint8Array(12);
@@ -116,13 +116,7 @@ export function expertPage(ctx: PageContext, stepId: number, start: ExpertStart 
     });
     barSlot.replaceChildren(editor.bar.el);
     loading.hidden = true;
-    await new Promise<void>((resolve) => {
-      const off = viewer.onAfterRender(() => {
-        off();
-        resolve();
-      });
-      viewer.requestRender();
-    });
+    await nextFrame(viewer);
     view.shown();
   };
 

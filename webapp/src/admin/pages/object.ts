@@ -14,7 +14,7 @@ import { adminHooks } from "../hooks";
 import { JointEditor } from "../jointEditor";
 import { LabelStage } from "../labelStage";
 import { manualCard } from "../manualEditor";
-import { describe, type Page, type PageContext } from "../page";
+import { describe, nextFrame, type Page, type PageContext } from "../page";
 import { badge, confirmButton, formatNumber, panel } from "../widgets";
 
 const POLL_MS = 1500;
@@ -370,14 +370,7 @@ export function objectPage(ctx: PageContext, objectId: number): Page {
     renderSelection();
   };
 
-  const firstFrame = (): Promise<void> =>
-    new Promise((resolve) => {
-      const off = stage.viewer.onAfterRender(() => {
-        off();
-        resolve();
-      });
-      stage.viewer.requestRender();
-    });
+  const firstFrame = (): Promise<void> => nextFrame(stage.viewer);
 
   const ready = (async () => {
     const [d, partClasses] = await Promise.all([api.object(objectId), api.partClasses()]);

@@ -14,7 +14,7 @@ import { distanceColour } from "../../view/palette";
 import { TaskScene } from "../../view/taskScene";
 import { TrajectoryOverlay } from "../../view/trajectoryOverlay";
 import { adminHooks } from "../hooks";
-import { describe, type Page, type PageContext } from "../page";
+import { describe, nextFrame, type Page, type PageContext } from "../page";
 import { SortableTable, badge, formatNumber } from "../widgets";
 
 const PLAY_MS = 4000;
@@ -187,13 +187,7 @@ export function taskPage(ctx: PageContext, stepId: number): Page {
     renderSide();
     draw();
     loading.hidden = true;
-    await new Promise<void>((resolve) => {
-      const off = viewer.onAfterRender(() => {
-        off();
-        resolve();
-      });
-      viewer.requestRender();
-    });
+    await nextFrame(viewer);
     view.shown();
   })();
 
