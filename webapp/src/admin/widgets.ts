@@ -117,8 +117,10 @@ interface PlotArea {
 }
 
 /** The canvas sized to its box (device pixels), cleared or filled with ``background``,
- * with four grid lines labelled 0..``top``: where a plot draws. */
-function plotArea(canvas: HTMLCanvasElement, bottom: number, top: number, background: string | null): PlotArea | null {
+ * with four grid lines labelled 0..``top`` (``highest`` rounded up to a multiple of 4):
+ * where a plot draws. */
+function plotArea(canvas: HTMLCanvasElement, bottom: number, highest: number, background: string | null): PlotArea | null {
+  const top = Math.max(4, Math.ceil(highest / 4) * 4); // whole numbers on the four grid lines
   const ratio = Math.min(2, window.devicePixelRatio || 1);
   const w = canvas.clientWidth || 520;
   const hgt = canvas.clientHeight || 200;
@@ -144,7 +146,7 @@ function plotArea(canvas: HTMLCanvasElement, bottom: number, top: number, backgr
     ctx.moveTo(pad.left, y);
     ctx.lineTo(w - pad.right, y);
     ctx.stroke();
-    ctx.fillText(String(Math.round((top * k) / 4)), 6, y + 4);
+    ctx.fillText(String((top * k) / 4), 6, y + 4);
   }
   return { ctx, w, hgt, pad, plotW, plotH, top };
 }
