@@ -196,6 +196,10 @@ class Settings(BaseSettings):
     max_waypoints: int = Field(default=200, ge=2)
     #: A waypoint may lie at most this far (metres) from the part frame origin, per axis.
     workspace_half_extent_m: float = Field(default=1.5, gt=0)
+    #: The checks before submitting warn when the gripper (the point between its
+    #: fingertips, along the smooth trajectory) never comes this close to the target
+    #: part's points (metres).
+    near_part_m: float = Field(default=0.03, gt=0, le=1)
     max_duration_s: float = Field(default=4 * 3600, gt=0)
     max_request_bytes: int = Field(default=1_000_000, ge=1_000)
 

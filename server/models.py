@@ -240,7 +240,8 @@ class Assignment(Timestamped, Base):
     step_id: Mapped[int] = mapped_column(ForeignKey("manual_steps.id"), index=True)
     position: Mapped[int]
     kind: Mapped[str] = mapped_column(String(20))  # "tutorial" | "task"
-    status: Mapped[str] = mapped_column(String(20), default="open")  # open | submitted
+    #: open | submitted | skipped (the worker moved on without a demonstration)
+    status: Mapped[str] = mapped_column(String(20), default="open")
     #: An open assignment reserves its task until then (a lease renewed by the
     #: editor's activity); a lapsed one no longer holds a place, but may be submitted.
     reserved_until: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True))
@@ -284,6 +285,10 @@ class CrowdDemonstration(Timestamped, Base):
     edit_count: Mapped[int | None]
     stats: Mapped[dict[str, Any]] = mapped_column(default=dict)
     extra: Mapped[dict[str, Any]] = mapped_column(default=dict)
+    #: The checks made on submission, for reviewers: ``warnings`` (the server's own:
+    #: "unchanged_seed", "far_from_part"), ``overridden`` (the warnings the editor showed
+    #: and the worker submitted anyway), ``min_distance_to_part_m``. None for imports.
+    checks: Mapped[dict[str, Any] | None] = mapped_column(JSON)
     #: "accepted" (the default: used for training, consensus and export) or "rejected"
     #: (kept, but left out unless asked for), with the reviewer's reason.
     review: Mapped[str] = mapped_column(String(20), default="accepted", server_default="accepted")
@@ -295,6 +300,27 @@ class CrowdDemonstration(Timestamped, Base):
     part: Mapped[Part] = relationship()
     step: Mapped[ManualStep | None] = relationship()
     worker: Mapped[Worker | None] = relationship()
+
+
+class TaskReport(Timestamped, Base):
+    """A worker's word on an assignment: ``kind`` "skip" (the worker moved on; the
+    assignment is then "skipped") or "problem" (a report; the work goes on), with a
+    ``reason`` (``schemas.ReportReason``) and an optional comment. Admins read them."""
+
+    __tablename__ = "task_reports"
+    id: Mapped[int] = mapped_column(primary_key=True)
+    assignment_id: Mapped[int] = mapped_column(
+        ForeignKey("assignments.id", ondelete="CASCADE"), index=True
+    )
+    worker_id: Mapped[int] = mapped_column(ForeignKey("workers.id"), index=True)
+    step_id: Mapped[int] = mapped_column(ForeignKey("manual_steps.id"), index=True)
+    kind: Mapped[str] = mapped_column(String(20))
+    reason: Mapped[str] = mapped_column(String(40))
+    comment: Mapped[str | None] = mapped_column(Text)
+
+    assignment: Mapped[Assignment] = relationship()
+    worker: Mapped[Worker] = relationship()
+    step: Mapped[ManualStep] = relationship()
 
 
 class ExpertDemonstration(Timestamped, Base):

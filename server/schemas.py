@@ -18,6 +18,16 @@ GripperName = Literal["open", "closed", "holding"]
 #: "owner": everything; "labeller": scenes, parts, manuals, expert demonstrations.
 AdminRole = Literal["owner", "labeller"]
 SeedCase = Literal["other_object_same_fold", "expert_same_object", "crowd_same_object", "default"]
+#: "skipped": the worker moved on without a demonstration (``POST .../skip``).
+AssignmentStatus = Literal["open", "submitted", "skipped"]
+#: What the checks before submitting warn about (the worker may submit anyway):
+#: the seeded trajectory unchanged; the gripper never near the target part.
+SubmitWarning = Literal["unchanged_seed", "far_from_part"]
+#: Why a worker skips a task or reports a problem with it.
+ReportReason = Literal[
+    "part_mismatch", "instruction_unclear", "scene_problem", "editor_problem", "cannot_do", "other"
+]
+TaskReportKind = Literal["skip", "problem"]
 
 
 class Strict(BaseModel):
@@ -81,7 +91,7 @@ class AssignmentSummary(BaseModel):
     id: int
     kind: Literal["tutorial", "task"]
     position: int
-    status: Literal["open", "submitted"]
+    status: AssignmentStatus
 
 
 class SessionPublic(BaseModel):
@@ -89,7 +99,7 @@ class SessionPublic(BaseModel):
     marketplace: str
     status: Literal["open", "completed"]
     assignments: list[AssignmentSummary]
-    remaining: int
+    remaining: int = Field(description="assignments still open")
 
 
 class EntryPublic(BaseModel):
@@ -155,6 +165,23 @@ class PartPayload(BaseModel):
     )
 
 
+class ObjectRef(BaseModel):
+    """The appliance of an assignment: ``display_name`` is what the editor shows
+    (its kind, e.g. "Espresso machine"; "Appliance" when the dataset names none)."""
+
+    name: str
+    kind: str | None
+    display_name: str
+
+
+class ChecksPublic(BaseModel):
+    """What the checks before submitting use (one source of truth: the settings)."""
+
+    near_part_m: float = Field(
+        description="the gripper should come this close (metres) to the target part's points"
+    )
+
+
 class ManualStepPublic(BaseModel):
     part: str
     instruction: str
@@ -189,13 +216,15 @@ class AssignmentPayload(BaseModel):
     session_id: int
     kind: Literal["tutorial", "task"]
     position: int
-    status: Literal["open", "submitted"]
+    status: AssignmentStatus
     instruction: str
+    object: ObjectRef
     scene: SceneRef
     part: PartPayload
     manual: ManualPublic
     seed: SeedPublic
     limits: LimitsPublic
+    checks: ChecksPublic
     lease_s: int = Field(
         description="the task stays reserved this long after the editor's last activity; "
         "the editor renews it (POST .../heartbeat) while the worker edits"
@@ -204,7 +233,7 @@ class AssignmentPayload(BaseModel):
 
 class LeasePublic(BaseModel):
     assignment_id: int
-    status: Literal["open", "submitted"]
+    status: AssignmentStatus
     reserved_until: dt.datetime
 
 
@@ -224,6 +253,19 @@ class DemonstrationCreate(Strict):
     )
     waypoints: list[WaypointIn] = Field(min_length=2, description="at least two distinct")
     stats: DemonstrationStats
+    overridden_warnings: list[SubmitWarning] = Field(
+        default_factory=list,
+        max_length=2,
+        description="the warnings the editor showed before submitting, which the worker "
+        "chose to override (recorded for reviewers; the server makes its own checks too)",
+    )
+
+    @field_validator("overridden_warnings")
+    @classmethod
+    def _distinct(cls, value: list[str]) -> list[str]:
+        if len(set(value)) != len(value):
+            raise ValueError("each warning at most once")
+        return value
 
 
 class DemonstrationPublic(BaseModel):
@@ -231,6 +273,26 @@ class DemonstrationPublic(BaseModel):
     uuid: str
     assignment_id: int
     waypoints: list[WaypointPublic]
+    warnings: list[SubmitWarning] = Field(
+        default_factory=list, description="what the server's checks found (stored for review)"
+    )
+
+
+class TaskReportCreate(Strict):
+    """Why the worker skips the task or reports a problem with it."""
+
+    reason: ReportReason
+    comment: str | None = Field(default=None, max_length=500)
+
+
+class TaskReportPublic(BaseModel):
+    id: int
+    assignment_id: int
+    kind: TaskReportKind
+    reason: ReportReason
+    comment: str | None
+    created_at: dt.datetime
+    assignment_status: AssignmentStatus
 
 
 # -- admin ------------------------------------------------------------------------------------
@@ -306,6 +368,28 @@ class TaskProgress(BaseModel):
 class ProgressPublic(BaseModel):
     data: list[TaskProgress]
     count: int
+
+
+class TaskReportRecord(BaseModel):
+    """A skip or problem report, for admins: which worker, task and why."""
+
+    id: int
+    created_at: dt.datetime
+    kind: TaskReportKind
+    reason: ReportReason
+    comment: str | None
+    assignment_id: int
+    worker: str = Field(description="the worker's pseudonym (as in exports)")
+    object: str
+    manual: str
+    step: int
+    part: str
+    instruction: str
+
+
+class TaskReportsPublic(BaseModel):
+    data: list[TaskReportRecord]
+    count: int = Field(description="matching reports in all (not only this page)")
 
 
 class Message(BaseModel):

@@ -9,6 +9,11 @@ assigned worker may submit (another worker's assignment is "not found", as a mis
 one), only while the assignment is open, the tutorial first. An assignment whose
 lease lapsed (the worker went away, then came back) can still be submitted: the
 target counts stored demonstrations, so a task may end with a few more.
+
+Each stored submission keeps the checks the editor makes before submitting, made
+again here so that reviewers can trust them (``CrowdDemonstration.checks``): the
+seeded trajectory unchanged, the gripper never within ``near_part_m`` of the target
+part; and which warnings the worker saw and overrode.
 """
 
 from __future__ import annotations
@@ -20,13 +25,17 @@ import uuid
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numpy as np
+from numpy.typing import NDArray
 from sqlalchemy import select
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from robobarista_core.errors import TrajectoryError
+from robobarista_core.interpolation import smooth
 from robobarista_core.trajectory import QUATERNION_NORM_TOLERANCE, Trajectory, Waypoint
 from server import models
+from server.blobstore import BlobStore
 from server.config import Settings
 from server.errors import (
     ConflictError,
@@ -34,8 +43,9 @@ from server.errors import (
     InvalidInputError,
     NotFoundError,
 )
-from server.schemas import DemonstrationStats, WaypointIn
+from server.schemas import DemonstrationStats, SubmitWarning, WaypointIn
 from server.services.datasets import SUBMITTED_POSITION
+from server.services.payloads import part_points_array
 from server.services.trajectories import trajectory_rows
 
 GRIPPER = {"open": "open", "closed": "close", "holding": "hold"}
@@ -93,15 +103,75 @@ def validate_waypoints(*, settings: Settings, waypoints: Sequence[WaypointIn]) -
         raise InvalidInputError([FieldError(where, str(error))]) from None
 
 
+#: Two trajectories whose rows agree to this are the same (JSON keeps floats exactly;
+#: this only absorbs a quaternion renormalised in the browser).
+SAME_ROWS_TOLERANCE = 1e-9
+
+
+def closest_approach(trajectory: Trajectory, points: NDArray[np.float64]) -> float:
+    """The smallest distance (metres) from the smooth trajectory's waypoints (the point
+    between the fingertips, at most 1 cm apart) to ``points`` (K, 3), both in the part
+    frame; infinity without points."""
+    if len(points) == 0:
+        return math.inf
+    path = smooth(trajectory).translations
+    best = math.inf
+    for start in range(0, len(path), 256):  # 256 × K distances at a time
+        chunk = path[start : start + 256]
+        d2 = ((chunk[:, None, :] - points[None, :, :]) ** 2).sum(axis=-1)
+        best = min(best, float(d2.min()))
+    return math.sqrt(best)
+
+
+def same_rows(a: Sequence[Sequence[float]], b: Sequence[Sequence[float]]) -> bool:
+    """Whether two trajectories' rows are the same, to :data:`SAME_ROWS_TOLERANCE`."""
+    if len(a) != len(b) or any(len(x) != len(y) for x, y in zip(a, b, strict=True)):
+        return False
+    return bool(np.all(np.abs(np.asarray(a, float) - np.asarray(b, float)) <= SAME_ROWS_TOLERANCE))
+
+
+def submission_checks(
+    *,
+    settings: Settings,
+    rows: list[list[float]],
+    seed_rows: list[list[float]],
+    trajectory: Trajectory,
+    part_points: NDArray[np.float64],
+    overridden: Sequence[SubmitWarning],
+) -> dict[str, object]:
+    """The checks stored with a submission: the server's ``warnings``, the worker's
+    ``overridden`` ones, and ``min_distance_to_part_m`` (None without part points)."""
+    warnings: list[SubmitWarning] = []
+    if same_rows(rows, seed_rows):
+        warnings.append("unchanged_seed")
+    distance = closest_approach(trajectory, part_points)
+    if distance > settings.near_part_m:
+        warnings.append("far_from_part")
+    return {
+        "warnings": warnings,
+        "overridden": sorted(overridden),
+        "min_distance_to_part_m": None if math.isinf(distance) else round(distance, 6),
+    }
+
+
 @dataclass(frozen=True)
 class Submitted:
     demonstration: models.CrowdDemonstration
     created: bool
 
 
-def request_hash(waypoints: Sequence[WaypointIn], stats: DemonstrationStats) -> str:
+def request_hash(
+    waypoints: Sequence[WaypointIn],
+    stats: DemonstrationStats,
+    overridden_warnings: Sequence[SubmitWarning] = (),
+) -> str:
     """SHA-256 of a submission's body (its parsed values, so formatting does not count)."""
-    body = {"waypoints": [w.model_dump() for w in waypoints], "stats": stats.model_dump()}
+    body: dict[str, object] = {
+        "waypoints": [w.model_dump() for w in waypoints],
+        "stats": stats.model_dump(),
+    }
+    if overridden_warnings:  # absent from older bodies: their hashes stay as they were
+        body["overridden_warnings"] = sorted(overridden_warnings)
     return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()
 
 
@@ -126,15 +196,17 @@ def _by_key(
 def submit_demonstration(
     *,
     db: Session,
+    blobs: BlobStore,
     settings: Settings,
     worker_id: int,
     assignment_id: int,
     idempotency_key: str,
     waypoints: Sequence[WaypointIn],
     stats: DemonstrationStats,
+    overridden_warnings: Sequence[SubmitWarning] = (),
 ) -> Submitted:
     """Store the demonstration of an assignment (commits), or return the stored one."""
-    body_hash = request_hash(waypoints, stats)
+    body_hash = request_hash(waypoints, stats, overridden_warnings)
     again = _by_key(db, idempotency_key, worker_id, assignment_id, body_hash)
     if again is not None:
         return again
@@ -145,7 +217,7 @@ def submit_demonstration(
         again = _by_key(db, idempotency_key, worker_id, assignment_id, body_hash)  # a retry
         if again is not None:
             return again
-        raise ConflictError(f"assignment {assignment_id} is already submitted")
+        raise ConflictError(f"assignment {assignment_id} is already {assignment.status}")
     if assignment.kind == "task":
         tutorial_open = db.scalar(
             select(models.Assignment.id).where(
@@ -162,6 +234,15 @@ def submit_demonstration(
         )
     trajectory = validate_waypoints(settings=settings, waypoints=waypoints)
     step = assignment.step
+    rows = trajectory_rows(trajectory)
+    checks = submission_checks(
+        settings=settings,
+        rows=rows,
+        seed_rows=assignment.seed_trajectory,
+        trajectory=trajectory,
+        part_points=part_points_array(blobs, step.part.points_hash, settings.part_max_points),
+        overridden=overridden_warnings,
+    )
     demo = models.CrowdDemonstration(
         uuid=uuid.uuid4().hex,
         object_id=step.manual.object_id,
@@ -173,10 +254,11 @@ def submit_demonstration(
         assignment_id=assignment.id,
         idempotency_key=idempotency_key,
         request_hash=body_hash,
-        waypoints=trajectory_rows(trajectory),
+        waypoints=rows,
         duration_s=stats.duration_s,
         edit_count=stats.edit_count,
         stats=stats.model_dump(),
+        checks=checks,
     )
     db.add(demo)
     assignment.status = "submitted"

@@ -49,6 +49,7 @@ def assignment_payload(
         position=assignment.position,
         status=assignment.status,  # type: ignore[arg-type]
         instruction=step.instruction,
+        object=object_ref(obj),
         scene=schemas.SceneRef(
             url=f"/api/v1/assignments/{assignment.id}/scene.ply",
             levels_of_detail=list(range(len(settings.scene_lod_points))),
@@ -80,6 +81,16 @@ def assignment_payload(
             workspace_half_extent_m=settings.workspace_half_extent_m,
         ),
         lease_s=settings.assignment_lease_s,
+        checks=schemas.ChecksPublic(near_part_m=settings.near_part_m),
+    )
+
+
+def object_ref(obj: models.Object) -> schemas.ObjectRef:
+    """The appliance as the editor names it: its kind ("espresso machine" → "Espresso
+    machine"), never its id."""
+    kind = (obj.kind or "").replace("_", " ").strip()
+    return schemas.ObjectRef(
+        name=obj.name, kind=obj.kind, display_name=kind[:1].upper() + kind[1:] or "Appliance"
     )
 
 
@@ -112,6 +123,12 @@ def _part_points(blobs: BlobStore, points_hash: str, budget: int) -> NDArray[np.
     kept = np.round(xyz[downsample_indices(len(xyz), budget)], 4)
     kept.flags.writeable = False
     return kept
+
+
+def part_points_array(blobs: BlobStore, points_hash: str, budget: int) -> NDArray[np.float64]:
+    """(K, 3) at most ``budget`` of a part's points (part frame, metres), rounded to
+    0.1 mm: what the editor receives (read-only, cached)."""
+    return _part_points(blobs, points_hash, budget)
 
 
 def part_points(blobs: BlobStore, points_hash: str, budget: int) -> list[list[float]]:

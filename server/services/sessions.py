@@ -12,7 +12,9 @@ Identity: a worker is a marketplace identity as held by one browser (``Entry.bro
 the fingerprint of the id in its cookie); the same ids from another browser are
 another worker with its own session. A personal invite's code is itself what its
 participant holds. An MTurk assignmentId (a Prolific SESSION_ID) belongs to one
-workerId (PID) and one HIT (study).
+workerId (PID) and one HIT (study). An invite's worker has one session per study:
+the link reopened (a new tab, the browser closed and opened again: the same cookie)
+resumes it, and once completed gives its completion code again.
 """
 
 from __future__ import annotations
@@ -262,11 +264,12 @@ def _open_session(db: Session, worker: models.Worker, entry: Entry) -> models.Wo
                 models.WorkSession.study == entry.study,
             )
         )
+    # An invite's worker has one session per study: reopening the link, in another tab
+    # or after the browser was closed, resumes it, with its completion code once done.
     return db.scalar(
         query.where(
             models.WorkSession.external_session.is_(None),
             models.WorkSession.study == entry.study,
-            models.WorkSession.status == "open",
         ).order_by(models.WorkSession.id.desc())
     )
 
@@ -408,9 +411,10 @@ class Completion:
 def complete_session(
     *, db: Session, settings: Settings, worker_id: int, session_id: int
 ) -> Completion:
-    """Close a session whose assignments are all submitted; its code (idempotent)."""
+    """Close a session whose assignments are all submitted or skipped; its code
+    (idempotent)."""
     session = get_session(db=db, worker_id=worker_id, session_id=session_id)
-    left = [a for a in session.assignments if a.status != "submitted"]
+    left = [a for a in session.assignments if a.status == "open"]
     if left:
         raise ConflictError(
             f"{len(left)} assignment(s) of session {session_id} are not submitted yet "

@@ -74,6 +74,8 @@ SAMPLES: dict[tuple[str, str], tuple[str, Any]] = {
         "/api/v1/admin/invites",
         {"study": "pilot", "participant": "p-01", "expires_in_days": 7},
     ),
+    # owners and labellers read the workers' skips and problem reports
+    ("GET", "/api/v1/admin/reports"): ("/api/v1/admin/reports?kind=problem&limit=10", None),
 }
 
 

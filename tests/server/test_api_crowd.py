@@ -82,6 +82,22 @@ def test_crowd_flow_invite(client: TestClient, settings: Settings, engine: sa.En
     assert status["status"] == "completed" and status["remaining"] == 0
 
 
+def test_an_invite_reopened_after_completion_gives_the_same_code(
+    client: TestClient, settings: Settings, engine: sa.Engine
+) -> None:
+    entry = invite_entry(settings)  # a plain invite: the worker is this browser
+    headers, session = enter(client, entry)
+    _walk_session(client, headers, session, engine)
+    code = client.post(f"/api/v1/sessions/{session['id']}/complete", headers=headers).json()
+    _, again = enter(client, entry, headers=headers)  # a new tab, the browser reopened
+    assert again["id"] == session["id"] and again["status"] == "completed"
+    assert again["remaining"] == 0
+    done = client.post(f"/api/v1/sessions/{again['id']}/complete", headers=headers).json()
+    assert done["completion_code"] == code["completion_code"]
+    _, stranger = enter(client, entry)  # the link in another browser: another worker
+    assert stranger["id"] != session["id"] and stranger["status"] == "open"
+
+
 def test_crowd_flow_mturk(client: TestClient, engine: sa.Engine) -> None:
     preview = client.post(
         "/api/v1/sessions",

@@ -8,6 +8,7 @@ import sqlalchemy as sa
 from sqlalchemy.orm import Session
 
 from server import models
+from server.blobstore import BlobStore
 from server.config import Settings
 from server.errors import ConflictError
 from server.schemas import DemonstrationStats, WaypointIn
@@ -40,7 +41,9 @@ def test_same_entry_at_once_gives_one_session(engine: sa.Engine, settings: Setti
     assert workers == 1
 
 
-def test_same_submission_at_once_is_stored_once(engine: sa.Engine, settings: Settings) -> None:
+def test_same_submission_at_once_is_stored_once(
+    engine: sa.Engine, settings: Settings, blobs: BlobStore
+) -> None:
     with Session(engine, expire_on_commit=False) as db:
         session = start_session(db=db, settings=settings, entry=Entry("invite", "x:1", None, "s"))
         tutorial, worker = session.assignments[0].id, session.worker_id
@@ -50,6 +53,7 @@ def test_same_submission_at_once_is_stored_once(engine: sa.Engine, settings: Set
         with Session(engine, expire_on_commit=False) as db:
             done = submit_demonstration(
                 db=db,
+                blobs=blobs,
                 settings=settings,
                 worker_id=worker,
                 assignment_id=tutorial,

@@ -9,6 +9,7 @@ from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
 from server import models
+from server.blobstore import BlobStore
 from server.config import Settings
 from server.errors import ConflictError, InvalidInputError, NotFoundError
 from server.schemas import DemonstrationStats, WaypointIn
@@ -42,6 +43,7 @@ def _submit(
     """Submit the standard good waypoints as ``worker_id`` with idempotency key ``key``."""
     return submit_demonstration(
         db=db,
+        blobs=BlobStore(settings.blob_path),
         settings=settings,
         worker_id=worker_id,
         assignment_id=assignment_id,

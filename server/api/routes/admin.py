@@ -6,7 +6,7 @@ from server import schemas
 from server.api.deps import AdminUser, OwnerUser, SessionDep, SettingsDep
 from server.ratelimit import client_address, enforce, limiter_of, parse_limit, refusal
 from server.security import make_admin_token
-from server.services import admins, audit, invites
+from server.services import admins, audit, invites, reports
 
 router = APIRouter(prefix="/admin", tags=["admin"])
 
@@ -94,3 +94,16 @@ def read_audit(
     rows, count = audit.list_entries(db=db, action=action, skip=skip, limit=limit)
     data = [schemas.AuditEntryPublic.model_validate(r, from_attributes=True) for r in rows]
     return schemas.AuditPublic(data=data, count=count)
+
+
+@router.get("/reports")
+def read_reports(
+    db: SessionDep,
+    _admin: AdminUser,
+    kind: schemas.TaskReportKind | None = None,
+    skip: Annotated[int, Query(ge=0, le=10_000_000)] = 0,
+    limit: Annotated[int, Query(ge=1, le=1000)] = 100,
+) -> schemas.TaskReportsPublic:
+    """Workers' skips and problem reports, newest first (``kind`` to choose one)."""
+    data, count = reports.list_reports(db=db, kind=kind, skip=skip, limit=limit)
+    return schemas.TaskReportsPublic(data=data, count=count)

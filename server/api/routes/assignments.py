@@ -5,7 +5,7 @@ from fastapi import APIRouter, Query, Response, status
 from server import schemas
 from server.api.deps import BlobsDep, CurrentWorker, RowId, SessionDep, SettingsDep
 from server.api.responses import PLY_RESPONSES, ply_response
-from server.services import demonstrations, payloads, sessions
+from server.services import demonstrations, payloads, reports, sessions
 
 router = APIRouter(prefix="/assignments", tags=["assignments"])
 
@@ -71,18 +71,24 @@ def submit(
     body: schemas.DemonstrationCreate,
     response: Response,
     db: SessionDep,
+    blobs: BlobsDep,
     settings: SettingsDep,
     worker: CurrentWorker,
 ) -> schemas.DemonstrationPublic:
-    """Submit the demonstration (part frame). A retry with the same key answers 200."""
+    """Submit the demonstration (part frame). A retry with the same key answers 200.
+
+    The answer's ``warnings`` are the server's checks (stored with the demonstration
+    for reviewers, with the ``overridden_warnings`` the editor sent)."""
     done = demonstrations.submit_demonstration(
         db=db,
+        blobs=blobs,
         settings=settings,
         worker_id=worker.id,
         assignment_id=assignment_id,
         idempotency_key=body.idempotency_key,
         waypoints=body.waypoints,
         stats=body.stats,
+        overridden_warnings=body.overridden_warnings,
     )
     if not done.created:
         response.status_code = status.HTTP_200_OK
@@ -92,4 +98,69 @@ def submit(
         uuid=demo.uuid,
         assignment_id=assignment_id,
         waypoints=payloads.waypoints_public(demo.waypoints),
+        warnings=(demo.checks or {}).get("warnings", []),
     )
+
+
+def _report(
+    kind: schemas.TaskReportKind,
+    assignment_id: int,
+    body: schemas.TaskReportCreate,
+    response: Response,
+    db: SessionDep,
+    worker: CurrentWorker,
+) -> schemas.TaskReportPublic:
+    done = reports.report_task(
+        db=db,
+        worker_id=worker.id,
+        assignment_id=assignment_id,
+        kind=kind,
+        reason=body.reason,
+        comment=body.comment,
+    )
+    if not done.created:
+        response.status_code = status.HTTP_200_OK
+    r = done.report
+    return schemas.TaskReportPublic(
+        id=r.id,
+        assignment_id=r.assignment_id,
+        kind=kind,
+        reason=body.reason,
+        comment=r.comment,
+        created_at=r.created_at,
+        assignment_status=r.assignment.status,  # type: ignore[arg-type]
+    )
+
+
+_REPORT_RESPONSES: dict[int | str, dict[str, object]] = {
+    200: {"model": schemas.TaskReportPublic, "description": "the same report again: stored"}
+}
+
+
+@router.post(
+    "/{assignment_id}/skip", status_code=status.HTTP_201_CREATED, responses=_REPORT_RESPONSES
+)
+def skip(
+    assignment_id: RowId,
+    body: schemas.TaskReportCreate,
+    response: Response,
+    db: SessionDep,
+    worker: CurrentWorker,
+) -> schemas.TaskReportPublic:
+    """Skip the task, saying why: the worker moves on to the next one. Nothing counts
+    towards the task's demonstrations; the tutorial cannot be skipped (409)."""
+    return _report("skip", assignment_id, body, response, db, worker)
+
+
+@router.post(
+    "/{assignment_id}/problems", status_code=status.HTTP_201_CREATED, responses=_REPORT_RESPONSES
+)
+def report_problem(
+    assignment_id: RowId,
+    body: schemas.TaskReportCreate,
+    response: Response,
+    db: SessionDep,
+    worker: CurrentWorker,
+) -> schemas.TaskReportPublic:
+    """Report a problem with the task (the admins read it); the task stays open."""
+    return _report("problem", assignment_id, body, response, db, worker)

@@ -29,7 +29,7 @@ def _public(session: models.WorkSession) -> schemas.SessionPublic:
             "marketplace": session.marketplace,
             "status": session.status,
             "assignments": items,
-            "remaining": sum(1 for a in items if a.status != "submitted"),
+            "remaining": sum(1 for a in items if a.status == "open"),
         }
     )
 

@@ -215,6 +215,26 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/v1/admin/reports": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Read Reports
+         * @description Workers' skips and problem reports, newest first (``kind`` to choose one).
+         */
+        get: operations["read_reports_api_v1_admin_reports_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/v1/admin/scenes/{scene_id}": {
         parameters: {
             query?: never;
@@ -286,6 +306,9 @@ export interface paths {
         /**
          * Submit
          * @description Submit the demonstration (part frame). A retry with the same key answers 200.
+         *
+         *     The answer's ``warnings`` are the server's checks (stored with the demonstration
+         *     for reviewers, with the ``overridden_warnings`` the editor sent).
          */
         post: operations["submit_api_v1_assignments__assignment_id__demonstration_post"];
         delete?: never;
@@ -315,6 +338,26 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/v1/assignments/{assignment_id}/problems": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Report Problem
+         * @description Report a problem with the task (the admins read it); the task stays open.
+         */
+        post: operations["report_problem_api_v1_assignments__assignment_id__problems_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/v1/assignments/{assignment_id}/scene.ply": {
         parameters: {
             query?: never;
@@ -326,6 +369,27 @@ export interface paths {
         get: operations["read_scene_api_v1_assignments__assignment_id__scene_ply_get"];
         put?: never;
         post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/assignments/{assignment_id}/skip": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Skip
+         * @description Skip the task, saying why: the worker moves on to the next one. Nothing counts
+         *     towards the task's demonstrations; the tutorial cannot be skipped (409).
+         */
+        post: operations["skip_api_v1_assignments__assignment_id__skip_post"];
         delete?: never;
         options?: never;
         head?: never;
@@ -454,6 +518,7 @@ export interface components {
         };
         /** AssignmentPayload */
         AssignmentPayload: {
+            checks: components["schemas"]["ChecksPublic"];
             /** Id */
             id: number;
             /** Instruction */
@@ -470,6 +535,7 @@ export interface components {
             lease_s: number;
             limits: components["schemas"]["LimitsPublic"];
             manual: components["schemas"]["ManualPublic"];
+            object: components["schemas"]["ObjectRef"];
             part: components["schemas"]["PartPayload"];
             /** Position */
             position: number;
@@ -481,7 +547,7 @@ export interface components {
              * Status
              * @enum {string}
              */
-            status: "open" | "submitted";
+            status: "open" | "submitted" | "skipped";
         };
         /** AssignmentSummary */
         AssignmentSummary: {
@@ -498,7 +564,7 @@ export interface components {
              * Status
              * @enum {string}
              */
-            status: "open" | "submitted";
+            status: "open" | "submitted" | "skipped";
         };
         /**
          * AuditEntryPublic
@@ -539,6 +605,17 @@ export interface components {
             /** Data */
             data: components["schemas"]["AuditEntryPublic"][];
         };
+        /**
+         * ChecksPublic
+         * @description What the checks before submitting use (one source of truth: the settings).
+         */
+        ChecksPublic: {
+            /**
+             * Near Part M
+             * @description the gripper should come this close (metres) to the target part's points
+             */
+            near_part_m: number;
+        };
         /** CompletionPublic */
         CompletionPublic: {
             /** Completion Code */
@@ -554,6 +631,11 @@ export interface components {
              * @description the same key on a retry returns the stored demonstration
              */
             idempotency_key: string;
+            /**
+             * Overridden Warnings
+             * @description the warnings the editor showed before submitting, which the worker chose to override (recorded for reviewers; the server makes its own checks too)
+             */
+            overridden_warnings?: ("unchanged_seed" | "far_from_part")[];
             stats: components["schemas"]["DemonstrationStats"];
             /**
              * Waypoints
@@ -569,6 +651,11 @@ export interface components {
             id: number;
             /** Uuid */
             uuid: string;
+            /**
+             * Warnings
+             * @description what the server's checks found (stored for review)
+             */
+            warnings?: ("unchanged_seed" | "far_from_part")[];
             /** Waypoints */
             waypoints: components["schemas"]["WaypointPublic"][];
         };
@@ -748,7 +835,7 @@ export interface components {
              * Status
              * @enum {string}
              */
-            status: "open" | "submitted";
+            status: "open" | "submitted" | "skipped";
         };
         /** LimitsPublic */
         LimitsPublic: {
@@ -846,6 +933,19 @@ export interface components {
             parts: number;
             /** Scene Id */
             scene_id: number;
+        };
+        /**
+         * ObjectRef
+         * @description The appliance of an assignment: ``display_name`` is what the editor shows
+         *     (its kind, e.g. "Espresso machine"; "Appliance" when the dataset names none).
+         */
+        ObjectRef: {
+            /** Display Name */
+            display_name: string;
+            /** Kind */
+            kind: string | null;
+            /** Name */
+            name: string;
         };
         /** ObjectsPublic */
         ObjectsPublic: {
@@ -982,7 +1082,10 @@ export interface components {
             id: number;
             /** Marketplace */
             marketplace: string;
-            /** Remaining */
+            /**
+             * Remaining
+             * @description assignments still open
+             */
             remaining: number;
             /**
              * Status
@@ -1024,6 +1127,100 @@ export interface components {
             part: string;
             /** Step */
             step: number;
+        };
+        /**
+         * TaskReportCreate
+         * @description Why the worker skips the task or reports a problem with it.
+         */
+        TaskReportCreate: {
+            /** Comment */
+            comment?: string | null;
+            /**
+             * Reason
+             * @enum {string}
+             */
+            reason: "part_mismatch" | "instruction_unclear" | "scene_problem" | "editor_problem" | "cannot_do" | "other";
+        };
+        /** TaskReportPublic */
+        TaskReportPublic: {
+            /** Assignment Id */
+            assignment_id: number;
+            /**
+             * Assignment Status
+             * @enum {string}
+             */
+            assignment_status: "open" | "submitted" | "skipped";
+            /** Comment */
+            comment: string | null;
+            /**
+             * Created At
+             * Format: date-time
+             */
+            created_at: string;
+            /** Id */
+            id: number;
+            /**
+             * Kind
+             * @enum {string}
+             */
+            kind: "skip" | "problem";
+            /**
+             * Reason
+             * @enum {string}
+             */
+            reason: "part_mismatch" | "instruction_unclear" | "scene_problem" | "editor_problem" | "cannot_do" | "other";
+        };
+        /**
+         * TaskReportRecord
+         * @description A skip or problem report, for admins: which worker, task and why.
+         */
+        TaskReportRecord: {
+            /** Assignment Id */
+            assignment_id: number;
+            /** Comment */
+            comment: string | null;
+            /**
+             * Created At
+             * Format: date-time
+             */
+            created_at: string;
+            /** Id */
+            id: number;
+            /** Instruction */
+            instruction: string;
+            /**
+             * Kind
+             * @enum {string}
+             */
+            kind: "skip" | "problem";
+            /** Manual */
+            manual: string;
+            /** Object */
+            object: string;
+            /** Part */
+            part: string;
+            /**
+             * Reason
+             * @enum {string}
+             */
+            reason: "part_mismatch" | "instruction_unclear" | "scene_problem" | "editor_problem" | "cannot_do" | "other";
+            /** Step */
+            step: number;
+            /**
+             * Worker
+             * @description the worker's pseudonym (as in exports)
+             */
+            worker: string;
+        };
+        /** TaskReportsPublic */
+        TaskReportsPublic: {
+            /**
+             * Count
+             * @description matching reports in all (not only this page)
+             */
+            count: number;
+            /** Data */
+            data: components["schemas"]["TaskReportRecord"][];
         };
         /** Token */
         Token: {
@@ -1382,6 +1579,39 @@ export interface operations {
             };
         };
     };
+    read_reports_api_v1_admin_reports_get: {
+        parameters: {
+            query?: {
+                kind?: ("skip" | "problem") | null;
+                skip?: number;
+                limit?: number;
+            };
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["TaskReportsPublic"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
     read_scene_api_v1_admin_scenes__scene_id__get: {
         parameters: {
             query?: never;
@@ -1552,6 +1782,50 @@ export interface operations {
             };
         };
     };
+    report_problem_api_v1_assignments__assignment_id__problems_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                assignment_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["TaskReportCreate"];
+            };
+        };
+        responses: {
+            /** @description the same report again: stored */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["TaskReportPublic"];
+                };
+            };
+            /** @description Successful Response */
+            201: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["TaskReportPublic"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
     read_scene_api_v1_assignments__assignment_id__scene_ply_get: {
         parameters: {
             query?: {
@@ -1572,6 +1846,50 @@ export interface operations {
                 };
                 content: {
                     "application/octet-stream": unknown;
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    skip_api_v1_assignments__assignment_id__skip_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                assignment_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["TaskReportCreate"];
+            };
+        };
+        responses: {
+            /** @description the same report again: stored */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["TaskReportPublic"];
+                };
+            };
+            /** @description Successful Response */
+            201: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["TaskReportPublic"];
                 };
             };
             /** @description Validation Error */

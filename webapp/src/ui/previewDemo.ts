@@ -65,6 +65,7 @@ export function previewAssignment(): { payload: AssignmentPayload; ply: ArrayBuf
     position: 0,
     status: "open",
     instruction: "Pull the lever towards you to start the brewing.",
+    object: { name: "preview", kind: "espresso machine", display_name: "Espresso machine" },
     scene: { url: "", levels_of_detail: [0], lod_points: [xyz.length / 3], n_points: xyz.length / 3 },
     part: {
       name: "lever",
@@ -96,6 +97,7 @@ export function previewAssignment(): { payload: AssignmentPayload; ply: ArrayBuf
     },
     limits: { max_waypoints: 200, workspace_half_extent_m: 1.5 },
     lease_s: 900, // a preview reserves nothing: the editor never renews it
+    checks: { near_part_m: 0.03 },
   };
   return { payload, ply: ply(xyz, rgb) };
 }
