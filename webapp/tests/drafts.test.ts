@@ -36,7 +36,7 @@ describe("DraftStore", () => {
     const store = new DraftStore(storage, "rb");
     const other = new DraftStore(storage, "other");
     const m = new EditBarModel(seed, LIMITS);
-    m.toggleGripper(0);
+    m.cycleGripper(0);
     expect(store.save(7, m.toDraft())).toBe(true);
     const loaded = store.load(7)!;
     expect(loaded.waypoints).toEqual(m.waypoints);
@@ -66,7 +66,7 @@ describe("DraftStore", () => {
 
   it("drops the undo history when the storage is full, and says so when even that fails", () => {
     const m = new EditBarModel(seed, LIMITS);
-    for (let k = 0; k < 40; k++) m.toggleGripper(0);
+    for (let k = 0; k < 40; k++) m.cycleGripper(0);
     const full = JSON.stringify(m.toDraft()).length;
     const small = new DraftStore(new MemoryStorage(full / 2), "rb");
     expect(small.save(1, m.toDraft())).toBe(true);

@@ -1,6 +1,7 @@
 import { describe, expect, it, vi } from "vitest";
 import { DRAFT_HISTORY, EditBarModel, EditError, limitsFromPayload, parseDraft, type Limits } from "../src/model/editbar";
-import { smooth, timeline } from "../src/model/interpolation";
+import { smooth } from "../src/model/interpolation";
+import { timeline } from "../src/model/timeline";
 import { angleBetween, fromAxisAngle } from "../src/model/rotations";
 import type { Gripper, Quat, Vec3, Waypoint } from "../src/model/trajectory";
 
@@ -115,31 +116,45 @@ describe("EditBarModel: remove", () => {
 
   it("refuses an index that does not exist", () => {
     const m = new EditBarModel(seed(), LIMITS);
-    expect(() => m.remove(4)).toThrow(/no waypoint 4: there are 4/);
+    expect(() => m.remove(4)).toThrow(/no waypoint 5: there are 4/);
     expect(() => m.select(7)).toThrow(EditError);
-    expect(() => m.toggleGripper(-1)).toThrow(EditError);
+    expect(() => m.cycleGripper(-1)).toThrow(EditError);
   });
 });
 
-describe("EditBarModel: toggle and pose", () => {
-  it("toggles open <-> closed and holding -> open", () => {
+describe("EditBarModel: gripper and pose", () => {
+  it("cycles open -> closed -> holding -> open: every state is reachable", () => {
     const m = new EditBarModel([wp("open", 0), wp("closed", 0), wp("holding", 0)], LIMITS);
-    m.toggleGripper(0);
-    m.toggleGripper(1);
-    m.toggleGripper(2);
-    expect(grippers(m)).toEqual(["closed", "open", "open"]);
-    m.toggleGripper(0);
-    expect(grippers(m)).toEqual(["open", "open", "open"]);
-    expect(m.stats().edit_count).toBe(4);
+    expect(m.cycleGripper(0)).toBe("closed");
+    expect(m.cycleGripper(1)).toBe("holding");
+    expect(m.cycleGripper(2)).toBe("open");
+    expect(grippers(m)).toEqual(["closed", "holding", "open"]);
+    m.cycleGripper(0);
+    m.cycleGripper(0);
+    expect(grippers(m)).toEqual(["open", "holding", "open"]);
+    expect(m.stats().edit_count).toBe(5);
+  });
+
+  it("sets any state directly; the same state is no edit", () => {
+    const m = new EditBarModel(seed(), LIMITS);
+    m.setGripper(2, "holding");
+    m.setGripper(2, "holding");
+    expect(grippers(m)).toEqual(["open", "open", "holding", "closed"]);
+    expect(m.stats().edit_count).toBe(1);
+    expect(() => m.setGripper(0, "loose" as Gripper)).toThrow(/unknown gripper state/);
   });
 
   it("normalises the rotation and clamps the translation to the workspace", () => {
     const m = new EditBarModel(seed(), LIMITS);
-    m.setPose(1, [0.7, -0.9, 0.2], [0, 0, 2, 2]);
+    expect(m.setPose(1, [0.7, -0.9, 0.2], [0, 0, 2, 2])).toEqual({ clamped: ["x", "y"] });
     expect(m.waypoints[1]!.translation).toEqual([0.5, -0.5, 0.2]);
+    // pushed against the limit again: nothing changes, and it still says why
+    expect(m.setPose(1, [0.9, -0.5, 0.2], [0, 0, 2, 2])).toEqual({ clamped: ["x"] });
+    expect(m.stats().edit_count).toBe(1);
     const q = m.waypoints[1]!.rotation;
     expect(q[2]).toBeCloseTo(Math.SQRT1_2, 15);
     expect(q[3]).toBeCloseTo(Math.SQRT1_2, 15);
+    expect(m.setPose(1, [0.1, 0, 0], I)).toEqual({ clamped: [] });
   });
 
   it("refuses non-finite numbers and a zero quaternion, changing nothing", () => {
@@ -163,7 +178,7 @@ describe("EditBarModel: undo and redo", () => {
   it("undoes and redoes each kind of edit", () => {
     const m = new EditBarModel(seed(), LIMITS);
     m.insertAt(0, 0.5);
-    m.toggleGripper(0);
+    m.cycleGripper(0);
     m.setPose(4, [0.2, 0.2, 0.2], I);
     m.remove(1);
     const edited = m.waypoints;
@@ -188,10 +203,10 @@ describe("EditBarModel: undo and redo", () => {
 
   it("clears redo on a new edit", () => {
     const m = new EditBarModel(seed(), LIMITS);
-    m.toggleGripper(0);
+    m.cycleGripper(0);
     m.undo();
     expect(m.canRedo).toBe(true);
-    m.toggleGripper(1);
+    m.cycleGripper(1);
     expect(m.canRedo).toBe(false);
     expect(m.redo()).toBe(false);
     expect(grippers(m)).toEqual(["open", "closed", "closed", "closed"]);
@@ -229,7 +244,7 @@ describe("EditBarModel: undo and redo", () => {
 
   it("undo during a gesture ends it first, then undoes it", () => {
     const m = new EditBarModel(seed(), LIMITS);
-    m.toggleGripper(0);
+    m.cycleGripper(0);
     m.beginGesture();
     m.setPose(1, [0.3, 0, 0], I);
     expect(m.canUndo).toBe(true);
@@ -240,26 +255,43 @@ describe("EditBarModel: undo and redo", () => {
     expect(m.waypoints[0]!.gripper).toBe("closed");
   });
 
-  it("reset goes back to the seed as one undoable edit", () => {
+  it("reset goes back to the seed as one undoable edit, counting nothing", () => {
     const m = new EditBarModel(seed(), LIMITS);
     m.remove(0);
     m.remove(0);
     m.select(0);
     m.reset();
     expect(m.waypoints).toEqual(seed());
+    expect(m.unchanged).toBe(true);
     expect(m.selected).toBeNull();
+    expect(m.stats()).toEqual({ edit_count: 0, waypoints_added: 0, waypoints_removed: 0 });
     expect(m.undo()).toBe(true);
     expect(m.waypoints).toHaveLength(2);
-    expect(m.stats()).toEqual({ edit_count: 3, waypoints_added: 0, waypoints_removed: 2 });
+    expect(m.stats()).toEqual({ edit_count: 2, waypoints_added: 0, waypoints_removed: 2 });
+    m.redo();
+    m.reset(); // already the seed: no edit
+    expect(m.canRedo).toBe(false);
   });
 
-  it("stats are effort counters: undo neither counts nor takes back", () => {
+  it("counts the edits that made the trajectory: an undone edit no longer counts", () => {
     const m = new EditBarModel(seed(), LIMITS);
     m.insertAt(1, 0.5);
-    m.undo();
-    m.redo();
-    m.undo();
     expect(m.stats()).toEqual({ edit_count: 1, waypoints_added: 1, waypoints_removed: 0 });
+    m.undo();
+    expect(m.stats()).toEqual({ edit_count: 0, waypoints_added: 0, waypoints_removed: 0 });
+    m.redo();
+    expect(m.stats()).toEqual({ edit_count: 1, waypoints_added: 1, waypoints_removed: 0 });
+    m.undo();
+    m.cycleGripper(0);
+    m.cycleGripper(0);
+    m.cycleGripper(0); // back to open: three edits, the trajectory as seeded
+    expect(m.stats().edit_count).toBe(3);
+    expect(m.unchanged).toBe(true);
+    for (let k = 0; k < 3; k++) m.undo();
+    expect(m.stats()).toEqual({ edit_count: 0, waypoints_added: 0, waypoints_removed: 0 });
+    m.select(2);
+    m.setPlayhead(0.1);
+    expect(m.stats().edit_count).toBe(0); // selecting and scrubbing are no edits
   });
 });
 
@@ -275,7 +307,7 @@ describe("EditBarModel: selection, playhead, listeners", () => {
     m.select(1);
     m.setPlayhead(0.5);
     m.setPlayhead(0.5);
-    m.toggleGripper(1);
+    m.cycleGripper(1);
     m.undo();
     expect(listener).toHaveBeenCalledTimes(4);
     off();
@@ -300,7 +332,7 @@ describe("EditBarModel: selection, playhead, listeners", () => {
     const t = m.timeline();
     expect(m.timeline()).toBe(t);
     expect(t).toEqual(timeline(seed()));
-    m.toggleGripper(0);
+    m.cycleGripper(0);
     expect(m.timeline()).not.toBe(t);
   });
 });
@@ -309,7 +341,7 @@ describe("EditBarModel: drafts and the submission body", () => {
   it("round-trips through a draft, undo history included", () => {
     const m = new EditBarModel(seed(), LIMITS);
     m.insertAt(0, 0.5);
-    m.toggleGripper(3);
+    m.cycleGripper(3);
     m.undo();
     m.select(1);
     const draft = JSON.parse(JSON.stringify(m.toDraft()));
@@ -317,10 +349,13 @@ describe("EditBarModel: drafts and the submission body", () => {
     expect(back.waypoints).toEqual(m.waypoints);
     expect(back.stats()).toEqual(m.stats());
     expect(back.selected).toBe(1);
+    expect(back.playhead).toBe(m.playhead);
     expect(back.redo()).toBe(true);
-    expect(back.waypoints[3]!.gripper).toBe("open");
+    expect(back.waypoints[3]!.gripper).toBe("holding");
+    expect(back.stats()).toEqual({ edit_count: 2, waypoints_added: 1, waypoints_removed: 0 });
     expect(back.undo() && back.undo()).toBe(true);
     expect(back.waypoints).toEqual(seed());
+    expect(back.stats()).toEqual({ edit_count: 0, waypoints_added: 0, waypoints_removed: 0 });
     back.remove(0);
     back.reset();
     expect(back.waypoints).toEqual(seed());
@@ -328,7 +363,7 @@ describe("EditBarModel: drafts and the submission body", () => {
 
   it("keeps at most DRAFT_HISTORY undo steps in a draft", () => {
     const m = new EditBarModel(seed(), LIMITS);
-    for (let k = 0; k < DRAFT_HISTORY + 10; k++) m.toggleGripper(0);
+    for (let k = 0; k < DRAFT_HISTORY + 10; k++) m.cycleGripper(0);
     expect(m.toDraft().undo).toHaveLength(DRAFT_HISTORY);
   });
 
@@ -341,6 +376,7 @@ describe("EditBarModel: drafts and the submission body", () => {
       { ...good, undo: [[wp("open", 0, 0, 0, [0, 0, 0, 0])]] },
       { ...good, waypoints: [null] },
       { ...good, seed: "not a list" },
+      { ...good, undo: [seed()], undoStats: [{ edit_count: 1.5, waypoints_added: 0, waypoints_removed: 0 }] },
     ];
     for (const d of broken) {
       expect(() => EditBarModel.fromDraft(d as never, LIMITS)).toThrow(EditError);
@@ -348,6 +384,17 @@ describe("EditBarModel: drafts and the submission body", () => {
     }
     expect(parseDraft(null, LIMITS)).toBeNull();
     expect(parseDraft({ ...good, startedAt: 5 }, LIMITS)?.startedAt).toBe(5);
+  });
+
+  it("reads a draft without per-step counters (written before them)", () => {
+    const m = new EditBarModel(seed(), LIMITS);
+    m.cycleGripper(0);
+    m.cycleGripper(1);
+    const { undoStats: _u, redoStats: _r, ...old } = JSON.parse(JSON.stringify(m.toDraft()));
+    const back = EditBarModel.fromDraft(old, LIMITS);
+    expect(back.stats().edit_count).toBe(2);
+    back.undo();
+    expect(back.stats().edit_count).toBe(2); // the current counters for each older step
   });
 
   it("builds the demonstration body", () => {
@@ -359,6 +406,7 @@ describe("EditBarModel: drafts and the submission body", () => {
       waypoints: seed().slice(0, 3),
       stats: { duration_s: 42.5, edit_count: 1, waypoints_added: 0, waypoints_removed: 1 },
     });
+    expect(m.demonstration("key-12345678", 1, ["far_from_part"]).overridden_warnings).toEqual(["far_from_part"]);
     (body.waypoints[0]!.translation as Vec3)[0] = 7; // a copy: the model is untouched
     expect(m.waypoints[0]!.translation[0]).toBe(0);
   });

@@ -9,11 +9,11 @@ import {
   pairwiseSum,
   poseAt,
   smooth,
-  timeline,
+  smoothSteps,
   type InterpolationConfig,
 } from "../src/model/interpolation";
 import { angleBetween } from "../src/model/rotations";
-import { TrajectoryError, type Waypoint } from "../src/model/trajectory";
+import { TrajectoryError, samePose, type Waypoint } from "../src/model/trajectory";
 
 const TOLERANCE = 1e-9;
 
@@ -128,53 +128,23 @@ describe("normalizeLength input checks beyond Python's", () => {
   });
 });
 
-describe("timeline", () => {
-  it("marks key waypoints and interpolated points with their segment and fraction", () => {
-    const w = [open(0), open(0.03), { ...open(0.03), gripper: "closed" as const }, { ...open(0.05), gripper: "closed" as const }];
-    const samples = timeline(w);
-    expect(samples.filter((s) => s.key !== null).map((s) => s.key)).toEqual([0, 1, 2, 3]);
-    expect(samples[0]!.time).toBe(0);
-    expect(samples[samples.length - 1]!.time).toBe(1);
-    const between = samples.filter((s) => s.key === null);
-    expect(between.map((s) => [s.segment, s.u])).toEqual([
-      [0, 1 / 3],
-      [0, 2 / 3],
-      [2, 1 / 2],
-    ]);
-    // times increase strictly and are proportional to the step count: 3 + 1 + 2 steps
-    expect(samples.map((s) => s.time)).toEqual([0, 1 / 6, 2 / 6, 3 / 6, 4 / 6, 5 / 6, 1]);
-  });
-
-  it("skips the held pose inserted at a change of state with a move, keeping its step", () => {
-    const w: Waypoint[] = [open(0), { gripper: "closed", translation: [0.02, 0, 0], rotation: [0, 0, 0, 1] }];
-    const samples = timeline(w);
-    // smooth: open@0, closed@0 (held), closed@0.01, closed@0.02
-    expect(smooth(w)).toHaveLength(4);
-    expect(samples.map((s) => [s.key, s.segment, s.u, s.time])).toEqual([
-      [0, 0, 0, 0],
-      [null, 0, 0.5, 2 / 3],
-      [1, 1, 0, 1],
-    ]);
-    expect(samples[1]!.waypoint.gripper).toBe("closed");
-  });
-
-  it("interpolateKeys reproduces every interpolated sample", () => {
-    const c = cases.find((x) => x.name.startsWith("gripper change with a move"))!;
-    for (const s of timeline(c.waypoints).filter((x) => x.key === null)) {
-      const p = interpolateKeys(c.waypoints, s.segment, s.u);
-      expect(p.gripper).toBe(s.waypoint.gripper);
-      p.translation.forEach((v, k) => expect(v).toBeCloseTo(s.waypoint.translation[k]!, 12));
-      expect(angleBetween(p.rotation, s.waypoint.rotation)).toBeLessThan(1e-7);
+describe("smoothSteps", () => {
+  it("counts the steps smooth takes between consecutive keys", () => {
+    for (const c of cases) {
+      const w = c.waypoints;
+      const steps = smoothSteps(w, config(c.config));
+      expect(steps).toHaveLength(w.length - 1);
+      // a change of state with a move takes one more step: to the held pose
+      const holds = w.slice(1).filter((b, i) => b.gripper !== w[i]!.gripper && !samePose(b, w[i]!)).length;
+      expect(steps.reduce((a, b) => a + b, 0) + holds + 1, c.name).toBe(smooth(w, config(c.config)).length);
     }
   });
+});
 
-  it("interpolateKeys refuses a segment or fraction that does not exist", () => {
+describe("interpolateKeys", () => {
+  it("refuses a segment or fraction that does not exist", () => {
     expect(() => interpolateKeys([open(0), open(1)], 1, 0.5)).toThrow(TrajectoryError);
     expect(() => interpolateKeys([open(0), open(1)], 0, 1.5)).toThrow(/outside 0..1/);
-  });
-
-  it("has one sample at time 0 for one waypoint", () => {
-    expect(timeline([open(0.1)])).toEqual([{ time: 0, waypoint: open(0.1), key: 0, segment: 0, u: 0 }]);
   });
 });
 

@@ -23,6 +23,9 @@ export type DemonstrationCreate = Schemas["DemonstrationCreate"];
 export type DemonstrationPublic = Schemas["DemonstrationPublic"];
 export type CompletionPublic = Schemas["CompletionPublic"];
 export type LeasePublic = Schemas["LeasePublic"];
+export type TaskReportCreate = Schemas["TaskReportCreate"];
+export type TaskReportPublic = Schemas["TaskReportPublic"];
+export type ReportReason = TaskReportCreate["reason"];
 type ValidationError = Schemas["ValidationError"];
 
 /** One wrong value of a 422: ``path`` such as ["waypoints", 3, "rotation"] (without "body"). */
@@ -159,6 +162,16 @@ export class ApiClient {
   /** ``POST /assignments/{id}/heartbeat``: the worker is editing; keep the task reserved. */
   heartbeat(assignmentId: number): Promise<LeasePublic> {
     return this.json("POST", `/assignments/${assignmentId}/heartbeat`);
+  }
+
+  /** ``POST /assignments/{id}/skip``: the worker moves on (a retry answers the same report). */
+  skip(assignmentId: number, body: TaskReportCreate): Promise<TaskReportPublic> {
+    return this.json("POST", `/assignments/${assignmentId}/skip`, body);
+  }
+
+  /** ``POST /assignments/{id}/problems``: a problem report; the task stays open. */
+  reportProblem(assignmentId: number, body: TaskReportCreate): Promise<TaskReportPublic> {
+    return this.json("POST", `/assignments/${assignmentId}/problems`, body);
   }
 
   complete(sessionId: number): Promise<CompletionPublic> {

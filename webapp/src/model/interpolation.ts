@@ -18,6 +18,7 @@ import {
   TrajectoryError,
   cloneWaypoint,
   expandGripperChanges,
+  samePose,
   type Gripper,
   type Quat,
   type Vec3,
@@ -98,6 +99,19 @@ export function stepLengths(w: readonly Waypoint[], config: InterpolationConfig 
     out.push(Math.max(d, r));
   }
   return out;
+}
+
+/**
+ * For each pair of consecutive key waypoints ``i``, ``i + 1``: how many steps the smooth
+ * trajectory takes from one to the other (1 for a change of state in place), as
+ * {@link smooth} counts them. The edit bar's timeline places its points with these.
+ */
+export function smoothSteps(w: readonly Waypoint[], config: InterpolationConfig = DEFAULT_INTERPOLATION): number[] {
+  checkConfig(config);
+  const lengths = stepLengths(w, config);
+  return lengths.map((length, i) =>
+    samePose(w[i]!, w[i + 1]!) ? 1 : Math.max(1, Math.ceil(length - STEP_SLACK)),
+  );
 }
 
 /** One sample of the smooth trajectory and where it comes from in the expanded input. */
@@ -253,48 +267,6 @@ export function normalizeLength(
   const minimum = lengths.map((l) => (l > 0 ? 2 : 1));
   const counts = allocate(lengths, minimum, n);
   return spans.flatMap(([a, b], s) => resampleSegment(expanded.slice(a, b), counts[s]!, config));
-}
-
-export interface TimelineSample {
-  /** 0..1 along the whole trajectory, proportional to the step count */
-  time: number;
-  waypoint: Waypoint;
-  /** index of the key waypoint, if this sample is one */
-  key: number | null;
-  /** index of the key waypoint before it (the key itself for a key sample) */
-  segment: number;
-  /** fraction 0..1 between key `segment` and `segment + 1` (0 for a key sample) */
-  u: number;
-}
-
-/**
- * The dense (smoothed) samples for the edit bar: every key waypoint and the interpolated
- * points between them, ``time`` proportional to the step count (a gripper change takes one
- * step). The held pose inserted at a change of state with a move is not a sample of its
- * own (it is the key's pose); its step still takes time. ``insertAt(segment, u)`` of an
- * interpolated sample reproduces that sample's pose ({@link interpolateKeys}).
- */
-export function timeline(w: readonly Waypoint[], config: InterpolationConfig = DEFAULT_INTERPOLATION): TimelineSample[] {
-  checkConfig(config);
-  const { waypoints, keyOf } = expandGripperChanges(w);
-  const samples = dense(waypoints, config);
-  const last = Math.max(1, samples.length - 1);
-  const out: TimelineSample[] = [];
-  samples.forEach((s, j) => {
-    const key = keyOf[s.from]!;
-    const time = samples.length === 1 ? 0 : j / last;
-    if (key === null) {
-      // A held pose inserted before key m = keyOf[from + 1]: the move to m starts here.
-      if (s.k === 0) return;
-      const m = keyOf[s.from + 1]!;
-      out.push({ time, waypoint: s.waypoint, key: null, segment: m - 1, u: s.k / s.steps });
-    } else if (s.k === 0) {
-      out.push({ time, waypoint: s.waypoint, key, segment: key, u: 0 });
-    } else {
-      out.push({ time, waypoint: s.waypoint, key: null, segment: key, u: s.k / s.steps });
-    }
-  });
-  return out;
 }
 
 /**

@@ -4,12 +4,12 @@ export type TutorialMove = "orbit" | "select" | "drag" | "add" | "remove" | "tog
 
 export const TUTORIAL_MOVES: readonly { move: TutorialMove; label: string }[] = [
   { move: "orbit", label: "Turn the view: drag the background" },
-  { move: "select", label: "Select a waypoint: click it on the edit bar or in the scene" },
-  { move: "drag", label: "Move the gripper: drag an arrow or ring of the handle" },
-  { move: "add", label: "Add a waypoint: “+” on a point between two waypoints" },
-  { move: "remove", label: "Remove a waypoint: “−” on a waypoint" },
-  { move: "toggle", label: "Open or close the gripper at a waypoint" },
-  { move: "play", label: "Play the trajectory" },
+  { move: "select", label: "Select a waypoint: click its dot" },
+  { move: "drag", label: "Move the gripper: drag an arrow or ring" },
+  { move: "add", label: "Add a waypoint: a gray dot, then “+”" },
+  { move: "remove", label: "Remove a waypoint: “−”" },
+  { move: "toggle", label: "Set the gripper: open, closed, holding" },
+  { move: "play", label: "Play the trajectory: ▶" },
 ];
 
 export class TutorialChecklist {

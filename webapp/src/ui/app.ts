@@ -3,9 +3,10 @@
  * the tasks in order (each: load, edit, submit through the outbox) → completion.
  * MTurk preview shows a built-in example, read-only.
  */
-import { ApiClient, ApiError, type AssignmentPayload, type EntryCreate, type SessionPublic } from "../api/client";
+import { ApiClient, ApiError, type AssignmentPayload, type EntryCreate, type ReportReason, type SessionPublic } from "../api/client";
+import { submitChecks } from "../model/checks";
 import { DraftStore, MemoryStorage, Outbox, flushOutbox, isPermanentFailure, submitThroughOutbox, type StorageLike } from "../model/drafts";
-import { EditBarModel, EditError, limitsFromPayload } from "../model/editbar";
+import { EditBarModel, EditError, limitsFromPayload, type SubmitWarning } from "../model/editbar";
 import { isPreview, readEntry } from "../model/entry";
 import { LeaseKeeper } from "../model/lease";
 import type { Waypoint } from "../model/trajectory";
@@ -14,6 +15,7 @@ import { Viewer } from "../view/viewer";
 import { DEFAULT_POINT_SIZE_MM } from "../view/pointcloud";
 import { previewBanner } from "./banners";
 import { completionPage } from "./completion";
+import { ask, askReason, type Reason } from "./dialog";
 import { h } from "./dom";
 import { Editor, type SubmitState } from "./editor";
 import { showIntro } from "./intro";
@@ -23,11 +25,32 @@ import { Shell } from "./shell";
 import { TutorialPanel } from "./tutorialPanel";
 import { exposeHooks, hooks } from "./testHooks";
 import { chooseLod, maxSceneBytes } from "./sceneLod";
+import { inWorkerWords } from "./serverErrors";
 
 const NS = "robobarista";
 const INTRO_KEY = `${NS}:intro-seen`;
 const AUTO_RETRY_MS = 8000;
 const ACTIVITY_EVENTS = ["pointerdown", "pointermove", "keydown", "wheel"] as const;
+/** ``TaskReportCreate.comment``'s longest (the server refuses more). */
+const MAX_COMMENT = 500;
+
+const SKIP_REASONS: Reason<ReportReason>[] = [
+  { value: "part_mismatch", label: "The highlighted part is not the one the instruction is about" },
+  { value: "instruction_unclear", label: "I do not understand the instruction" },
+  { value: "scene_problem", label: "I cannot see the part or the appliance well enough" },
+  { value: "cannot_do", label: "I cannot make the gripper do it" },
+  { value: "other", label: "Another reason" },
+];
+const PROBLEM_REASONS: Reason<ReportReason>[] = [
+  { value: "part_mismatch", label: "The highlighted part does not match the instruction" },
+  { value: "instruction_unclear", label: "The instruction is unclear or wrong" },
+  { value: "scene_problem", label: "The scene looks wrong, or parts of it are missing" },
+  { value: "editor_problem", label: "The editor does not work as it should" },
+  { value: "other", label: "Something else" },
+];
+
+/** How an assignment ended: submitted, or skipped by the worker. */
+type Outcome = "submitted" | "skipped";
 
 function storage(kind: "localStorage" | "sessionStorage"): Storage | null {
   try {
@@ -54,7 +77,6 @@ export class App {
   private readonly local: StorageLike;
   private readonly drafts: DraftStore;
   private readonly outbox: Outbox;
-  private readonly session = storage("sessionStorage");
   private readonly api: ApiClient;
   private viewer: Viewer | null = null;
   private editor: Editor | null = null;
@@ -96,12 +118,13 @@ export class App {
     let session = await this.resume(entry);
     if (!session) return;
     if (session.status !== "completed" && session.assignments.some((a) => a.kind === "tutorial" && a.status === "open")) {
-      if (!this.session?.getItem(INTRO_KEY)) {
+      // Seen once per browser: a new tab or a reopened browser does not show it again.
+      if (!this.local.getItem(INTRO_KEY)) {
         // The tutorial loads and renders behind the intro, ready when the worker starts.
         this.introOpen = true;
         void showIntro(this.root).then(() => {
           this.introOpen = false;
-          this.session?.setItem(INTRO_KEY, "1");
+          this.local.setItem(INTRO_KEY, "1");
           this.updateReady();
         });
       }
@@ -111,22 +134,56 @@ export class App {
     for (;;) {
       const next = session.assignments.find((a) => a.status === "open");
       if (!next || session.status === "completed") break;
-      await this.runAssignment(session, next.id);
+      const outcome = await this.runAssignment(session, next.id);
       session = await this.persist("Loading your session", () => this.api.session(session!.id));
+      this.confirm(session, next.id, outcome);
     }
     await this.finish(session.id);
   }
 
   // -- session ----------------------------------------------------------------------------
-  /** Enter (or, with the browser's session cookie, resume) the session of the link. */
+  /**
+   * Enter (or, with the browser's session cookie, resume) the session of the link. Network
+   * trouble is retried; a link the server refuses ends on a page that says what to do.
+   */
   private async resume(entry: EntryCreate): Promise<SessionPublic | null> {
-    const answer = await this.persist("Opening your session", () => this.api.enter(entry), false);
-    if (!answer) return null;
-    if (answer.mode === "preview" || !answer.session) {
-      await this.runPreview();
-      return null;
+    for (;;) {
+      try {
+        const answer = await this.api.enter(entry);
+        this.shell.error.hide();
+        if (answer.mode === "preview" || !answer.session) {
+          await this.runPreview();
+          return null;
+        }
+        return answer.session;
+      } catch (error) {
+        if (error instanceof ApiError && !error.retryable) {
+          this.refused(error);
+          return null;
+        }
+        await this.waitForRetry(`Opening your session failed (${describe(error)})`);
+      }
     }
-    return answer.session;
+  }
+
+  /** The entry link was refused: one page with what happened and what to do, nothing else. */
+  private refused(error: ApiError): void {
+    this.viewer?.dispose();
+    this.viewer = null;
+    const invite = error.fields.find((f) => f.path[0] === "invite");
+    if (error.status === 409) {
+      this.page("No task for you right now", `${capital(error.message)}.`, "If you think this is wrong, write to the study's organisers.");
+    } else if (invite && /expired/.test(invite.message)) {
+      this.page("This link has expired", `${capital(invite.message)}.`, "Your earlier work is saved.");
+    } else if (invite) {
+      this.page(
+        "This link does not work",
+        "The invite code in this link is not one the study gave out: part of the link may be missing, or it was changed.",
+        "Open the link again exactly as you received it (copy all of it), or ask the study's organisers for a new one.",
+      );
+    } else {
+      this.page("This link cannot be opened", `The server refused it: ${error.message}.`, "Open the link again exactly as you received it, or ask the study's organisers for help.");
+    }
   }
 
   private async finish(sessionId: number): Promise<void> {
@@ -140,7 +197,7 @@ export class App {
   }
 
   // -- one assignment ---------------------------------------------------------------------
-  private async runAssignment(session: SessionPublic, id: number): Promise<void> {
+  private async runAssignment(session: SessionPublic, id: number): Promise<Outcome> {
     hooks.ready = false;
     this.disposeEditor();
     this.showProgress(session, id);
@@ -154,14 +211,14 @@ export class App {
       this.api.heartbeat(id).catch(() => undefined); // a missed beat only shortens the hold
     }, lease.intervalMs);
     try {
-      await this.editAssignment(id, payload);
+      return await this.editAssignment(id, payload);
     } finally {
       window.clearInterval(heartbeat);
       if (this.lease === lease) this.lease = null;
     }
   }
 
-  private async editAssignment(id: number, payload: AssignmentPayload): Promise<void> {
+  private async editAssignment(id: number, payload: AssignmentPayload): Promise<Outcome> {
     this.shell.setLoading("Loading the scene…");
     const ply = await this.persist("Loading the scene", () => this.api.scene(id, chooseLod(payload.scene, maxSceneBytes(window.location.search))));
     const limits = limitsFromPayload(payload.limits);
@@ -179,34 +236,72 @@ export class App {
     const tutorial =
       payload.kind === "tutorial" ? new TutorialChecklist(readJson<TutorialMove[]>(this.local as Storage, tutorialKey) ?? []) : null;
 
-    await new Promise<void>((resolve) => {
+    return new Promise<Outcome>((resolve) => {
       let busy = false;
       const submitState = (): SubmitState => {
         if (busy) return { enabled: false, label: "Submitting…", hint: "" };
         if (tutorial && !tutorial.allDone) return { enabled: false, label: "Submit", hint: "Finish the checklist first" };
         return { enabled: true, label: payload.kind === "tutorial" ? "Submit & start" : "Submit", hint: "" };
       };
+      const finished = (outcome: Outcome): void => {
+        this.drafts.clear(id);
+        this.local.removeItem(tutorialKey);
+        resolve(outcome);
+      };
       const submit = async (): Promise<void> => {
         if (busy || !submitState().enabled) return;
         busy = true;
         editor.refresh();
-        const duration = (Date.now() - startedAt) / 1000;
         try {
-          await this.deliver(id, (key) => model.demonstration(key, duration));
-          this.drafts.clear(id);
-          this.local.removeItem(tutorialKey);
-          resolve();
+          const overridden = await this.checkBeforeSubmit(payload, model, tutorial !== null);
+          if (overridden === null) return;
+          const duration = (Date.now() - startedAt) / 1000;
+          await this.deliver(id, (key) => model.demonstration(key, duration, overridden));
+          finished("submitted");
         } catch (error) {
-          this.shell.error.show(`The server refused this demonstration: ${describe(error)}`, () => {
-            this.shell.error.hide();
-            void submit();
-          });
+          const words = inWorkerWords(error);
+          editor.flag(words.waypoint);
+          this.shell.error.show(`The server did not accept this demonstration. ${words.text}. Fix it, then submit again.`);
         } finally {
           busy = false;
           if (this.editor === editor) editor.refresh();
         }
       };
-      const editor = this.mountEditor(payload, ply, model, tutorial, false, submitState, () => void submit());
+      const skip = async (): Promise<void> => {
+        const why = await askReason(this.root, {
+          testid: "skip-dialog",
+          title: "Skip this task?",
+          intro: "You will go on to the next task; this one will not come back. Why do you skip it?",
+          reasons: SKIP_REASONS,
+          send: "Skip the task",
+          maxComment: MAX_COMMENT,
+        });
+        if (!why) return;
+        await this.persist("Skipping the task", () => this.api.skip(id, why));
+        finished("skipped");
+      };
+      const report = async (): Promise<void> => {
+        const why = await askReason(this.root, {
+          testid: "report-dialog",
+          title: "Report a problem",
+          intro: "What is wrong with this task? The study's organisers read every report.",
+          reasons: PROBLEM_REASONS,
+          send: "Send the report",
+          maxComment: MAX_COMMENT,
+        });
+        if (!why) return;
+        await this.persist("Sending the report", () => this.api.reportProblem(id, why));
+        this.shell.toast.show(
+          payload.kind === "task"
+            ? "Thank you: your report is sent. Go on with this task, or skip it."
+            : "Thank you: your report is sent. Go on with the tutorial.",
+          6000,
+        );
+      };
+      const editor = this.mountEditor(payload, ply, model, tutorial, false, submitState, () => void submit(), {
+        skip: payload.kind === "task" ? () => void skip() : null,
+        report: () => void report(),
+      });
       model.subscribe(() => this.drafts.save(id, { ...model.toDraft(), startedAt }));
       tutorial?.subscribe(() => {
         this.local.setItem(tutorialKey, JSON.stringify(tutorial.doneMoves));
@@ -214,6 +309,61 @@ export class App {
       });
       this.drafts.save(id, { ...model.toDraft(), startedAt });
     });
+  }
+
+  /**
+   * The checks before submitting (``model/checks.ts``): a refusal sends the worker back to the
+   * editor; warnings can be overridden. The overridden warnings, or null to keep editing. The
+   * tutorial is practice: only refusals.
+   */
+  private async checkBeforeSubmit(payload: AssignmentPayload, model: EditBarModel, practice: boolean): Promise<SubmitWarning[] | null> {
+    const checks = submitChecks({
+      waypoints: model.waypoints,
+      seed: model.seeded,
+      partPoints: payload.part.points,
+      nearPartM: payload.checks.near_part_m,
+      partName: partName(payload),
+    }).filter((c) => c.blocking || !practice);
+    if (checks.length === 0) return [];
+    const refusal = checks.find((c) => c.blocking);
+    if (refusal) {
+      await ask(this.root, {
+        testid: "submit-refused",
+        title: "Not yet",
+        body: [h("p", {}, refusal.message)],
+        answers: [{ value: null, label: "Back to editing", testid: "keep-editing", primary: true }],
+        cancel: null,
+      });
+      return null;
+    }
+    const warnings = checks.map((c) => c.code as SubmitWarning);
+    return ask<SubmitWarning[] | null>(this.root, {
+      testid: "submit-warnings",
+      title: "Before you submit",
+      body: [
+        h("ul", { class: "warnings" }, ...checks.map((c) => h("li", { "data-testid": `warning-${c.code}` }, c.message))),
+        h("p", { class: "muted small" }, "Submit anyway only if you are sure the gripper does what the instruction says."),
+      ],
+      answers: [
+        { value: null, label: "Keep editing", testid: "keep-editing", primary: true },
+        { value: warnings, label: "Submit anyway", testid: "submit-anyway" },
+      ],
+      cancel: null,
+    });
+  }
+
+  /** The confirmation after an assignment: saved (or skipped), and how far the session is. */
+  private confirm(session: SessionPublic, id: number, outcome: Outcome): void {
+    const tasks = session.assignments.filter((a) => a.kind === "task");
+    const done = tasks.filter((a) => a.status !== "open").length;
+    const tutorial = session.assignments.find((a) => a.id === id)?.kind === "tutorial";
+    const text =
+      outcome === "skipped"
+        ? `Skipped. ${done} of ${tasks.length} tasks done.`
+        : tutorial
+          ? "Saved: the tutorial is done. Now the tasks."
+          : `Saved. ${done} of ${tasks.length} tasks done.`;
+    this.shell.toast.show(`✓ ${text}`, 4000, "success");
   }
 
   /** Submit through the outbox; network trouble is retried (same key) until it goes through. */
@@ -270,6 +420,7 @@ export class App {
     readOnly: boolean,
     submitState: () => SubmitState,
     onSubmit: () => void,
+    actions: { skip: (() => void) | null; report: (() => void) | null } = { skip: null, report: null },
   ): Editor {
     const viewer = this.viewer!;
     const editor = new Editor({
@@ -294,13 +445,12 @@ export class App {
       },
     });
     this.editor = editor;
-    const manual = new ManualPanel(payload.manual.name, payload.manual.steps, payload.manual.step, (i) => {
+    const manual = new ManualPanel(payload.object.display_name, payload.manual.steps, payload.manual.step, (i) => {
       manual.select(i);
       this.showStep(payload, manual, editor);
     });
-    const panels: HTMLElement[] = [manual.el];
+    const panels: HTMLElement[] = [manual.el, this.jobPanel(payload, actions)];
     if (tutorial) panels.push(new TutorialPanel(tutorial).el);
-    panels.push(this.seedNote(payload));
     this.shell.side.replaceChildren(...panels);
     this.shell.barSlot.replaceChildren(editor.bar.el);
     this.showStep(payload, manual, editor);
@@ -309,6 +459,8 @@ export class App {
     hooks.model = () => (this.editor === editor ? model : null);
     hooks.assignmentId = () => (this.editor === editor ? payload.id : null);
     hooks.screenOf = (kind, i) => (this.editor === editor ? editor.screenOf(kind, i) : null);
+    hooks.framing = () => (this.editor === editor ? editor.scene.framing() : null);
+    hooks.colours = () => (this.editor === editor ? editor.scene.colours() : null);
     const stop = viewer.onAfterRender(() => {
       stop();
       if (this.editor !== editor) return;
@@ -323,7 +475,7 @@ export class App {
   private showStep(payload: AssignmentPayload, manual: ManualPanel, editor: Editor): void {
     const steps = payload.manual.steps;
     const step = steps[manual.current];
-    this.shell.instruction.textContent = step?.instruction ?? payload.instruction;
+    this.shell.setInstruction(step?.instruction ?? payload.instruction, steps.length > 1 ? `Step ${manual.current + 1} of ${steps.length}` : null);
     editor.setEditBarOpen(manual.isEditable);
     const existing = this.shell.barSlot.querySelector(".context-note");
     existing?.remove();
@@ -344,25 +496,31 @@ export class App {
     }
   }
 
-  private seedNote(payload: AssignmentPayload): HTMLElement {
+  /** "Your job": where the path comes from, what to do; skip the task, report a problem. */
+  private jobPanel(payload: AssignmentPayload, actions: { skip: (() => void) | null; report: (() => void) | null }): HTMLElement {
     const from: Record<string, string> = {
       other_object_same_fold: "another appliance's similar part",
       expert_same_object: "an expert's demonstration",
       crowd_same_object: "another worker's demonstration",
       default: "a plain approach",
     };
+    const buttons = [
+      actions.skip ? h("button", { type: "button", class: "link-button", "data-testid": "skip-task", onclick: actions.skip }, "Skip this task") : null,
+      actions.report ? h("button", { type: "button", class: "link-button", "data-testid": "report-problem", onclick: actions.report }, "Report a problem") : null,
+    ];
     return h(
       "section",
-      { class: "panel note" },
+      { class: "panel note", "data-testid": "your-job" },
       h("h2", {}, "Your job"),
       h(
         "p",
         { class: "small" },
-        `The gripper path starts from ${from[payload.seed.case] ?? "a suggestion"}. `,
-        "Fix it so that the gripper does exactly what the highlighted instruction says to the ",
-        h("strong", { class: "part-name" }, (payload.part.label ?? payload.part.name).replaceAll("_", " ")),
-        " (highlighted in blue). Then press play to check it and submit.",
+        `The path starts from ${from[payload.seed.case] ?? "a suggestion"}. `,
+        "Make the gripper do what the instruction says to the ",
+        h("strong", { class: "part-name" }, partName(payload)),
+        " (in blue); play it to check, then submit.",
       ),
+      buttons.some(Boolean) ? h("div", { class: "job-actions" }, ...buttons) : null,
     );
   }
 
@@ -388,6 +546,8 @@ export class App {
     hooks.model = () => null;
     hooks.assignmentId = () => null;
     hooks.screenOf = () => null;
+    hooks.framing = () => null;
+    hooks.colours = () => null;
   }
 
   // -- errors -----------------------------------------------------------------------------
@@ -422,9 +582,15 @@ export class App {
     });
   }
 
-  private page(title: string, text: string): void {
+  /** A page instead of the editor: what happened and what to do (no spinner, no retry). */
+  private page(title: string, text: string, todo = "Please open the link you were given again."): void {
+    hooks.ready = false;
     this.root.replaceChildren(
-      h("main", { class: "page" }, h("div", { class: "card" }, h("h1", {}, title), h("p", {}, text || "Please open the link you were given again."))),
+      h(
+        "main",
+        { class: "page", "data-testid": "error-page" },
+        h("div", { class: "card", role: "alert" }, h("h1", {}, title), h("p", {}, text || todo), text ? h("p", { class: "todo" }, todo) : null),
+      ),
     );
   }
 }
@@ -432,6 +598,15 @@ export class App {
 /** The seeded waypoints; the model checks their shape (3 + 4 numbers) itself. */
 function seedOf(payload: AssignmentPayload): Waypoint[] {
   return payload.seed.waypoints as Waypoint[];
+}
+
+/** The target part as the worker reads it ("handle", not "part_2"). */
+function partName(payload: AssignmentPayload): string {
+  return (payload.part.label ?? payload.part.name).replaceAll("_", " ");
+}
+
+function capital(text: string): string {
+  return text.charAt(0).toUpperCase() + text.slice(1);
 }
 
 function describe(error: unknown): string {

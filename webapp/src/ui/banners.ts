@@ -1,4 +1,5 @@
-/** The preview banner, the error/retry banner and short notices. */
+/** The preview banner, the error/retry banner and short notices: each over the view, so
+ * that showing one never moves the editor. */
 import { h } from "./dom";
 
 export function previewBanner(): HTMLElement {
@@ -37,11 +38,13 @@ export class ErrorBanner {
 }
 
 export class Toast {
-  readonly el = h("div", { class: "toast", role: "status", "aria-live": "polite", hidden: true });
+  readonly el = h("div", { class: "toast", "data-testid": "toast", role: "status", "aria-live": "polite", hidden: true });
   private timer = 0;
 
-  show(message: string, ms = 3500): void {
+  /** A notice over the view for ``ms``; ``kind`` "success" for a confirmation. */
+  show(message: string, ms = 3500, kind: "info" | "success" = "info"): void {
     this.el.textContent = message;
+    this.el.dataset.kind = kind;
     this.el.hidden = false;
     window.clearTimeout(this.timer);
     this.timer = window.setTimeout(() => (this.el.hidden = true), ms);

@@ -3,10 +3,11 @@
  * bar, and turns pointer and keyboard input into model commands. The model holds the rules.
  */
 import type { AssignmentPayload } from "../api/client";
-import { smooth, type TimelineSample } from "../model/interpolation";
-import { EditError, type EditBarModel } from "../model/editbar";
+import { smooth } from "../model/interpolation";
+import { EditError, MIN_WAYPOINTS, type EditBarModel } from "../model/editbar";
+import { locate, type TimelineSample } from "../model/timeline";
 import type { TutorialChecklist, TutorialMove } from "../model/tutorial";
-import type { Quat, Vec3, Waypoint } from "../model/trajectory";
+import type { Gripper, Quat, Vec3, Waypoint } from "../model/trajectory";
 import { parseJoint } from "../view/jointDrive";
 import { TaskScene } from "../view/taskScene";
 import type { GizmoAxis, GizmoMode } from "../view/gizmo";
@@ -14,6 +15,7 @@ import type { ScreenPoint, Viewer } from "../view/viewer";
 import * as THREE from "three";
 import { EditBar, type EditBarState } from "./editBar";
 import type { Toast } from "./banners";
+import { gripperText } from "./gripperStates";
 import { bindShortcuts, type ShortcutAction } from "./shortcuts";
 
 export interface SubmitState {
@@ -45,7 +47,17 @@ export class Editor {
   private readonly model: EditBarModel;
   private samples: TimelineSample[] = [];
   private smoothPoses: Waypoint[] = [];
-  private drawn: { waypoints: readonly Waypoint[] | null; selected: number | null } = { waypoints: null, selected: null };
+  private drawn: { waypoints: readonly Waypoint[] | null; selected: number | null; flagged: number | null } = {
+    waypoints: null,
+    selected: null,
+    flagged: null,
+  };
+  /** The interpolated point the worker clicked on the timeline: "+" adds there. */
+  private addHere: TimelineSample | null = null;
+  /** A waypoint the server refused, marked until it changes. */
+  private flagged: { index: number; waypoint: Waypoint } | null = null;
+  /** The last workspace-limit notice (not repeated on every pointer move). */
+  private limitNotice = "";
   private playing = false;
   private lastFrame = 0;
   private hoverTime: number | null = null;
@@ -67,6 +79,8 @@ export class Editor {
         this.model.endGesture();
         if (this.gestureStart !== this.model.waypoints) this.mark("drag");
         this.gestureStart = null;
+        this.limitNotice = "";
+        this.sync(); // the gizmo back on the waypoint
       },
     });
     this.scene.setPointSize(o.pointSizeMm);
@@ -82,7 +96,7 @@ export class Editor {
       select: (i) => this.selectWaypoint(i),
       add: () => this.add(),
       remove: () => this.remove(),
-      toggleGripper: () => this.toggleGripper(),
+      setGripper: (state) => this.setGripper(state),
       undo: () => this.undo(),
       redo: () => this.redo(),
       toggleMode: () => this.setMode(this.scene.gizmo.mode === "translate" ? "rotate" : "translate"),
@@ -93,65 +107,79 @@ export class Editor {
     this.cleanups.push(bindShortcuts(document, (a) => this.shortcut(a)));
     this.bindPointer();
     this.bindOrbit();
-    if (this.model.selected !== null) this.model.setPlayhead(this.keyTime(this.model.selected));
     this.sync();
   }
 
   // -- commands ---------------------------------------------------------------------------
   selectWaypoint(i: number | null): void {
     this.stop();
+    this.addHere = null;
     this.model.select(i);
-    if (i !== null) {
-      this.model.setPlayhead(this.keyTime(i));
-      this.mark("select");
-    }
+    if (i !== null) this.mark("select");
   }
 
+  /**
+   * "+": at the interpolated point the worker clicked; else in the middle of the move after
+   * the selected waypoint (before it, for the last) or of the move under the playhead; with a
+   * single waypoint, a second one above it.
+   */
   add(): void {
     if (this.o.readOnly) return;
-    const w = this.model.waypoints;
-    const near = this.bar.nearest(this.model.playhead);
+    const m = this.model;
+    const n = m.waypoints.length;
+    const asked = this.addHere;
     this.attempt(() => {
-      let index: number;
-      if (near && near.key === null && Math.abs(near.time - this.model.playhead) < EPS) {
-        index = this.model.insertAt(near.segment, near.u);
+      if (n === 1) {
+        m.extend();
+      } else if (asked) {
+        m.insertAt(asked.segment, asked.u);
+      } else if (m.selected !== null) {
+        m.insertAt(Math.min(m.selected, n - 2), 0.5);
       } else {
-        const at = near?.key ?? this.model.selected ?? 0;
-        if (w.length < 2) throw new EditError("add a waypoint between two waypoints: there is only one");
-        index = this.model.insertAt(Math.min(at, w.length - 2), 0.5);
+        const { segment, u } = locate(m.playhead, n);
+        m.insertAt(segment, u > 0 && u < 1 ? u : 0.5);
       }
-      this.model.select(index);
-      this.model.setPlayhead(this.keyTime(index));
+      this.addHere = null;
       this.mark("add");
     });
   }
 
   remove(): void {
     if (this.o.readOnly) return;
-    const i = this.model.selected ?? this.keyAtPlayhead();
+    const i = this.model.selected;
     if (i === null) {
       this.o.toast.show("Select a waypoint to remove first.");
       return;
     }
     this.attempt(() => {
       this.model.remove(i);
-      const s = this.model.selected;
-      if (s !== null) this.model.setPlayhead(this.keyTime(s));
+      this.addHere = null;
       this.mark("remove");
     });
   }
 
-  toggleGripper(): void {
+  /** The selected waypoint's gripper state (the edit bar offers all three). */
+  setGripper(state: Gripper): void {
+    const i = this.model.selected;
+    if (this.o.readOnly || i === null) return;
+    this.attempt(() => {
+      this.model.setGripper(i, state);
+      this.mark("toggle");
+    });
+  }
+
+  /** G, or a click on the gripper: the next state of the selected waypoint (open → closed → holding). */
+  cycleGripper(): void {
     if (this.o.readOnly) return;
-    let i = this.model.selected ?? this.keyAtPlayhead();
+    let i = this.model.selected;
     if (i === null) {
       i = this.nearestKey(this.model.playhead);
       this.model.select(i);
-      this.model.setPlayhead(this.keyTime(i));
     }
     const target = i;
     this.attempt(() => {
-      this.model.toggleGripper(target);
+      const state = this.model.cycleGripper(target);
+      this.o.toast.show(`Waypoint ${target + 1}: ${gripperText(state).label.toLowerCase()} — ${gripperText(state).explanation}.`);
       this.mark("toggle");
     });
   }
@@ -159,13 +187,23 @@ export class Editor {
   undo(): void {
     if (this.o.readOnly) return;
     this.stop();
-    if (this.model.undo()) this.followSelection();
+    this.addHere = null;
+    this.model.undo();
   }
 
   redo(): void {
     if (this.o.readOnly) return;
     this.stop();
-    if (this.model.redo()) this.followSelection();
+    this.addHere = null;
+    this.model.redo();
+  }
+
+  /** Mark waypoint ``i`` as refused by the server: select it, ring it, until it changes. */
+  flag(i: number | null): void {
+    const w = i === null ? undefined : this.model.waypoints[i];
+    this.flagged = i === null || !w ? null : { index: i, waypoint: w };
+    if (i !== null && w) this.selectWaypoint(i);
+    this.sync();
   }
 
   setMode(mode: GizmoMode): void {
@@ -180,6 +218,7 @@ export class Editor {
       return;
     }
     this.playing = true;
+    this.addHere = null;
     this.mark("play");
     this.model.select(null);
     if (this.model.playhead >= 1 - EPS) this.model.setPlayhead(0);
@@ -217,6 +256,7 @@ export class Editor {
       return this.o.viewer.screenOf(world);
     }
     if (kind === "gripper") return this.scene.gripperScreenPoint();
+    if (kind === "gizmo") return this.scene.gizmo.index === null ? null : this.o.viewer.screenOf(this.scene.gizmo.worldPosition());
     const axis = kind.replace("gizmo-", "") as GizmoAxis;
     if (axis === "x" || axis === "y" || axis === "z") return this.scene.gizmo.screenOfAxis(axis);
     return null;
@@ -243,25 +283,30 @@ export class Editor {
     this.o.tutorial?.mark(move);
   }
 
+  /**
+   * A gizmo drag: the waypoint follows, up to the workspace's edge; there the gizmo stays on
+   * the waypoint (not on the pointer) and a notice says why it stopped.
+   */
   private setPose(position: THREE.Vector3, quaternion: THREE.Quaternion): void {
     const i = this.model.selected;
     if (i === null || this.o.readOnly) return;
     const t: Vec3 = [position.x, position.y, position.z];
     const q: Quat = [quaternion.x, quaternion.y, quaternion.z, quaternion.w];
-    this.attempt(() => this.model.setPose(i, t, q));
+    this.attempt(() => {
+      const { clamped } = this.model.setPose(i, t, q);
+      if (clamped.length === 0) return;
+      this.scene.gizmo.snap(new THREE.Vector3(...this.model.waypoints[i]!.translation));
+      const bound = this.model.limits.workspaceHalfExtentM;
+      const notice =
+        `Waypoint ${i + 1} stopped at the edge of the workspace: at most ${bound} m from the part ` +
+        `along ${clamped.join(" and ")}. Move it back towards the part.`;
+      if (notice !== this.limitNotice) this.o.toast.show(notice, 5000);
+      this.limitNotice = notice;
+    });
   }
 
   private timeline(): TimelineSample[] {
     return this.model.timeline();
-  }
-
-  private keyTime(i: number): number {
-    return this.timeline().find((s) => s.key === i)?.time ?? 0;
-  }
-
-  private keyAtPlayhead(): number | null {
-    const t = this.model.playhead;
-    return this.timeline().find((s) => s.key !== null && Math.abs(s.time - t) < EPS)?.key ?? null;
   }
 
   private nearestKey(time: number): number {
@@ -276,17 +321,20 @@ export class Editor {
     return best;
   }
 
-  private followSelection(): void {
-    const s = this.model.selected;
-    if (s !== null) this.model.setPlayhead(this.keyTime(s));
-  }
-
+  /** The timeline under the pointer: on a waypoint, select it; on a gray point, "+" may add
+   * there (it shows when the point is clicked, not dragged over). */
   private scrub(time: number, sample: TimelineSample | null, phase: "start" | "move" | "end"): void {
     if (phase === "start") this.stop();
-    this.model.setPlayhead(sample?.time ?? time);
     const key = sample?.key ?? null;
-    this.model.select(key);
-    if (key !== null && phase === "start") this.mark("select");
+    if (key !== null) {
+      this.model.select(key);
+      if (phase === "start") this.mark("select");
+    } else {
+      this.model.setPlayhead(sample?.time ?? time);
+    }
+    if (phase === "start") this.addHere = sample && sample.key === null ? sample : null;
+    else if (this.addHere && sample !== this.addHere) this.addHere = null;
+    this.sync();
   }
 
   private stop(): void {
@@ -326,7 +374,7 @@ export class Editor {
       next: () => this.step(1),
       add: () => this.add(),
       remove: () => this.remove(),
-      toggle: () => this.toggleGripper(),
+      toggle: () => this.cycleGripper(),
       undo: () => this.undo(),
       redo: () => this.redo(),
       translate: () => this.setMode("translate"),
@@ -359,8 +407,8 @@ export class Editor {
       down = null;
       if (!d || d.onGizmo || !this.editBarOpen || Math.hypot(e.clientX - d.x, e.clientY - d.y) > 5) return;
       const hit = this.scene.pick(e);
-      if (hit?.kind === "waypoint") this.selectWaypoint(hit.index);
-      else if (hit?.kind === "gripper") this.toggleGripper();
+      if (hit?.kind === "waypoint") this.pickWaypoint(hit.index, hit.together);
+      else if (hit?.kind === "gripper") this.cycleGripper();
     };
     const onMove = (e: PointerEvent): void => {
       if (down || e.buttons !== 0) return;
@@ -373,6 +421,22 @@ export class Editor {
       for (const [type, fn] of Object.entries(handlers)) canvas.removeEventListener(type, fn as EventListener);
       canvas.style.cursor = "";
     });
+  }
+
+  /**
+   * A click on a waypoint's marker in 3D. Where several waypoints share the place (a change
+   * of state in place), repeated clicks go through them in turn, and a notice says so.
+   */
+  private pickWaypoint(index: number, together: readonly number[]): void {
+    if (together.length < 2) {
+      this.selectWaypoint(index);
+      return;
+    }
+    const at = this.model.selected === null ? -1 : together.indexOf(this.model.selected);
+    const next = together[(at + 1) % together.length]!;
+    this.selectWaypoint(next);
+    const names = together.map((i) => `${i + 1} (${this.model.waypoints[i]!.gripper})`).join(", ");
+    this.o.toast.show(`Waypoints ${names} are at the same place: waypoint ${next + 1} selected. Click again for the next.`);
   }
 
   private bindOrbit(): void {
@@ -401,13 +465,16 @@ export class Editor {
   private sync(): void {
     const m = this.model;
     const w = m.waypoints;
+    if (this.flagged && w[this.flagged.index] !== this.flagged.waypoint) this.flagged = null; // edited: fixed
+    const flagged = this.flagged?.index ?? null;
     if (w !== this.drawn.waypoints) {
       this.samples = this.timeline();
       this.smoothPoses = smooth(w);
+      if (this.addHere && !this.samples.includes(this.addHere)) this.addHere = null;
     }
-    if (w !== this.drawn.waypoints || m.selected !== this.drawn.selected) {
-      this.scene.setTrajectory(this.smoothPoses, w, m.selected);
-      this.drawn = { waypoints: w, selected: m.selected };
+    if (w !== this.drawn.waypoints || m.selected !== this.drawn.selected || flagged !== this.drawn.flagged) {
+      this.scene.setTrajectory(this.smoothPoses, w, m.selected, flagged);
+      this.drawn = { waypoints: w, selected: m.selected, flagged };
     }
     const selected = m.selected;
     const gizmoOn = selected !== null && !this.playing && !this.o.readOnly && this.editBarOpen;
@@ -431,8 +498,14 @@ export class Editor {
       playing: this.playing,
       canUndo: m.canUndo,
       canRedo: m.canRedo,
-      canAdd: w.length < m.limits.maxWaypoints && w.length >= 2,
-      canRemove: selected !== null && w.length > 1,
+      canAdd: m.canAdd,
+      canRemove: m.canRemove(),
+      removeHint:
+        selected === null
+          ? "Select a waypoint to remove it"
+          : `A demonstration needs at least ${MIN_WAYPOINTS} waypoints: add one before removing this one`,
+      addHere: this.addHere,
+      flagged,
       mode: this.scene.gizmo.mode,
       readOnly: this.o.readOnly,
       submit: this.o.submitState(),

@@ -1,5 +1,6 @@
 /** The "?" overlay: every shortcut and gesture, from the shortcut table. */
 import { h } from "./dom";
+import { GRIPPER_STATES } from "./gripperStates";
 import { GESTURES, SHORTCUTS } from "./shortcuts";
 
 export class HelpOverlay {
@@ -30,7 +31,14 @@ export class HelpOverlay {
               "p",
               { class: "help-note" },
               "Select a waypoint, then drag the coloured arrows to move it or the rings to turn it. ",
-              "Green: gripper open · red: closed · amber: holding the part.",
+              "The waypoint stops at the edge of the workspace.",
+            ),
+            h(
+              "ul",
+              { class: "help-states" },
+              ...GRIPPER_STATES.map((g) =>
+                h("li", {}, h("i", { class: `state-dot ${g.state}`, "aria-hidden": "true" }), h("strong", {}, g.label), `: ${g.explanation}`),
+              ),
             ),
           ),
         ),

@@ -34,7 +34,7 @@ const CARDS: Card[] = [
   },
   {
     title: "Grab and operate the part",
-    text: "Close the gripper on the highlighted part, then move it the way the instruction says.",
+    text: "Hold the highlighted part with the gripper (or push it with closed fingers), then move it the way the instruction says.",
     art: SVG(`<rect x="40" y="96" width="160" height="30" rx="4" class="a-machine"/>
       <g class="a-lever"><rect x="112" y="40" width="16" height="60" rx="4" class="a-part"/></g>
       <g transform="translate(120 46)" class="a-grab">${GRIPPER}</g>`),

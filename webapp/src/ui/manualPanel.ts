@@ -11,8 +11,9 @@ export class ManualPanel {
   private readonly items: HTMLButtonElement[];
   private selected: number;
 
+  /** ``appliance``: what the heading names (the appliance's kind, never an id). */
   constructor(
-    name: string,
+    appliance: string,
     steps: readonly ManualStep[],
     private readonly editable: number,
     onSelect: (index: number) => void,
@@ -40,7 +41,7 @@ export class ManualPanel {
     this.el = h(
       "section",
       { class: "panel manual", "aria-label": "Manual" },
-      h("h2", {}, "Manual ", h("span", { class: "muted" }, name.replaceAll("_", " "))),
+      h("h2", { "data-testid": "manual-heading" }, "Manual ", h("span", { class: "appliance" }, appliance)),
       h("ol", { class: "steps" }, ...this.items.map((b) => h("li", {}, b))),
     );
     this.select(editable);

@@ -31,7 +31,7 @@ export const SHORTCUTS: readonly Shortcut[] = [
   { action: "next", keys: ["→"], label: "Next waypoint", match: (e) => plain(e) && e.key === "ArrowRight" },
   { action: "add", keys: ["+"], label: "Add a waypoint at the playhead", match: (e) => plain(e) && (e.key === "+" || e.key === "=") },
   { action: "remove", keys: ["Delete"], label: "Remove the selected waypoint", match: (e) => plain(e) && (e.key === "Delete" || e.key === "Backspace") },
-  { action: "toggle", keys: ["G"], label: "Open / close the gripper", match: (e) => plain(e) && e.key.toLowerCase() === "g" },
+  { action: "toggle", keys: ["G"], label: "Gripper: next state (open → closed → holding)", match: (e) => plain(e) && e.key.toLowerCase() === "g" },
   { action: "translate", keys: ["W"], label: "Gizmo: move (arrows)", match: (e) => plain(e) && e.key.toLowerCase() === "w" },
   { action: "rotate", keys: ["E"], label: "Gizmo: turn (rings)", match: (e) => plain(e) && e.key.toLowerCase() === "e" },
   { action: "undo", keys: ["Ctrl", "Z"], label: "Undo", match: (e) => mod(e) && !e.shiftKey && e.key.toLowerCase() === "z" },
@@ -51,7 +51,7 @@ export const GESTURES: readonly { keys: string[]; label: string }[] = [
   { keys: ["Drag"], label: "Orbit the view" },
   { keys: ["Shift", "Drag"], label: "Pan (or right-drag)" },
   { keys: ["Scroll"], label: "Zoom (pinch on a trackpad)" },
-  { keys: ["Click"], label: "A waypoint dot: select it · the gripper: open / close it" },
+  { keys: ["Click"], label: "A waypoint dot: select it (again: the next one at the same place) · the gripper: its next state" },
 ];
 
 function typingIn(target: EventTarget | null): boolean {
@@ -64,7 +64,7 @@ function typingIn(target: EventTarget | null): boolean {
 /** Listen on `doc`; returns the function that stops listening. */
 export function bindShortcuts(doc: Document, handle: (action: ShortcutAction) => boolean): () => void {
   const onKey = (e: KeyboardEvent): void => {
-    if (e.defaultPrevented || typingIn(e.target) || doc.querySelector(".intro-overlay")) return;
+    if (e.defaultPrevented || typingIn(e.target) || doc.querySelector(".intro-overlay, [data-modal]")) return;
     const shortcut = SHORTCUTS.find((s) => s.match(e));
     if (!shortcut) return;
     // Space and Enter on a focused button press it; leave those to the button.

@@ -1,6 +1,7 @@
 /** The tutorial's checklist: each basic move, ticked once the worker has made it. */
 import type { TutorialChecklist, TutorialMove } from "../model/tutorial";
 import { h, icon } from "./dom";
+import { GRIPPER_STATES } from "./gripperStates";
 
 /** "Turn the view: drag the background" → ["Turn the view", "drag the background"]. */
 function split(label: string): [string, string] {
@@ -33,9 +34,15 @@ export class TutorialPanel {
     this.el = h(
       "section",
       { class: "panel tutorial", "data-testid": "tutorial-checklist", "aria-label": "Tutorial checklist" },
-      h("h2", {}, "Tutorial"),
-      h("p", { class: "muted small" }, "Try each move once. The trajectory here is only practice."),
+      h("h2", {}, "Tutorial ", h("span", { class: "muted" }, "try each move once: only practice")),
       h("ul", { class: "checks" }, ...this.items.values()),
+      h(
+        "ul",
+        { class: "gripper-states", "data-testid": "tutorial-gripper-states", "aria-label": "The gripper's states" },
+        ...GRIPPER_STATES.map((g) =>
+          h("li", {}, h("i", { class: `state-dot ${g.state}`, "aria-hidden": "true" }), h("strong", {}, g.label), ` ${g.explanation}`),
+        ),
+      ),
       this.summary,
     );
     this.unsubscribe = checklist.subscribe(() => this.render());

@@ -96,6 +96,22 @@ export class WaypointGizmo {
     this.viewer.requestRender();
   }
 
+  /**
+   * Put the gizmo at ``position`` (part frame) even while it is dragged: where the workspace
+   * stopped the waypoint, the handle stays on it instead of following the pointer.
+   */
+  snap(position: THREE.Vector3): void {
+    if (this.target.position.equals(position)) return;
+    this.target.position.copy(position);
+    this.target.updateMatrixWorld();
+    this.viewer.requestRender();
+  }
+
+  /** The gizmo's position in the world (its handles' centre). */
+  worldPosition(): THREE.Vector3 {
+    return this.target.getWorldPosition(new THREE.Vector3());
+  }
+
   /** A point ~60 % along the translate arrow of `axis`, in page CSS pixels. */
   screenOfAxis(axis: GizmoAxis): ScreenPoint | null {
     if (this.attachedTo === null || this.controls.mode !== "translate") return null;

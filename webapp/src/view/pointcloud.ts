@@ -2,6 +2,7 @@
 import * as THREE from "three";
 import { PLYLoader } from "three/examples/jsm/loaders/PLYLoader.js";
 import { evenOrder } from "./evenOrder";
+import { PART_HIGHLIGHT } from "./palette";
 
 export const DEFAULT_POINT_SIZE_MM = 4;
 
@@ -47,9 +48,41 @@ export function discTexture(): THREE.Texture {
   return disc;
 }
 
+/** How much of a scan colour's saturation the editor keeps: the appliance in quiet tones. */
+export const NEUTRAL_SATURATION = 0.2;
+
+/** Neutral tones keep the brightness order but lift the darkest off the dark background. */
+const LIGHTEST = 235;
+const DARKEST = 72;
+
+/**
+ * A scan colour in neutral tones (sRGB bytes): its luminance mapped to DARKEST..LIGHTEST
+ * (a black appliance stays visible on the dark background), with
+ * {@link NEUTRAL_SATURATION} of its colour, so that shapes, light and dark parts still read
+ * but nothing competes with the highlighted part and the gripper's state colours.
+ */
+export function neutralColour(r: number, g: number, b: number, out: Uint8Array, at: number): void {
+  const y = 0.2126 * r + 0.7152 * g + 0.0722 * b;
+  const lifted = DARKEST + ((LIGHTEST - DARKEST) * y) / 255;
+  const tone = (c: number): number => Math.round(Math.min(255, Math.max(0, lifted + NEUTRAL_SATURATION * (c - y))));
+  out[at] = tone(r);
+  out[at + 1] = tone(g);
+  out[at + 2] = tone(b);
+}
+
+/** A scan colour as the highlight colour ``hex``, shaded by the point's own brightness. */
+export function highlightColour(hex: number, r: number, g: number, b: number, out: Uint8Array, at: number): void {
+  const shade = 0.6 + 0.4 * ((0.2126 * r + 0.7152 * g + 0.0722 * b) / 255);
+  out[at] = Math.round(((hex >> 16) & 255) * shade);
+  out[at + 1] = Math.round(((hex >> 8) & 255) * shade);
+  out[at + 2] = Math.round((hex & 255) * shade);
+}
+
 /**
  * The scene as two draws over one reordered buffer: everything else, and the points inside
  * `region` (the target part at rest), which can be dimmed while the part proxy moves away.
+ * Colours are neutral ({@link neutralColour}); points for which `highlight` holds (the
+ * target part's own) are in `highlightHex`.
  */
 export class SceneCloud {
   readonly material: THREE.PointsMaterial;
@@ -59,21 +92,37 @@ export class SceneCloud {
   /** The part's rest-pose points: dimmed while the proxy moves, so drawn every frame. */
   readonly region: THREE.Points;
 
+  /** The drawn colours (sRGB bytes, N × 3), in the draw order: [0, head) the rest. */
+  readonly colours: Uint8Array;
+  /** Points drawn in the highlight colour (the target part's own). */
+  readonly highlightedCount: number;
+
   /** Points in the part's region: [head, n) of the shared buffer; the rest is [0, head). */
-  private readonly head: number;
+  readonly head: number;
   private readonly total: number;
   private fraction = 1;
 
-  constructor(geometry: THREE.BufferGeometry, inRegion: (p: THREE.Vector3) => boolean) {
+  constructor(
+    geometry: THREE.BufferGeometry,
+    inRegion: (p: THREE.Vector3) => boolean,
+    highlight: (p: THREE.Vector3) => boolean = () => false,
+    highlightHex = PART_HIGHLIGHT,
+  ) {
     const pos = geometry.getAttribute("position") as THREE.BufferAttribute;
     const col = geometry.getAttribute("color") as THREE.BufferAttribute;
     const n = pos.count;
     const restIndices: number[] = [];
     const regionIndices: number[] = [];
+    const highlighted = new Uint8Array(n);
     const p = new THREE.Vector3();
     for (let i = 0; i < n; i++) {
       p.fromBufferAttribute(pos, i);
-      (inRegion(p) ? regionIndices : restIndices).push(i);
+      if (inRegion(p)) {
+        regionIndices.push(i);
+        highlighted[i] = highlight(p) ? 1 : 0;
+      } else {
+        restIndices.push(i);
+      }
     }
     const head = restIndices.length;
     // Each draw's every prefix is an even spread, so a draw range of k points is a thinned
@@ -90,10 +139,12 @@ export class SceneCloud {
       xyz[k * 3] = srcXyz[i]!;
       xyz[k * 3 + 1] = srcXyz[i + 1]!;
       xyz[k * 3 + 2] = srcXyz[i + 2]!;
-      rgb[k * 3] = srcRgb[i]!;
-      rgb[k * 3 + 1] = srcRgb[i + 1]!;
-      rgb[k * 3 + 2] = srcRgb[i + 2]!;
+      const [r, g, b] = [srcRgb[i]!, srcRgb[i + 1]!, srcRgb[i + 2]!];
+      if (highlighted[order[k]!]) highlightColour(highlightHex, r, g, b, rgb, k * 3);
+      else neutralColour(r, g, b, rgb, k * 3);
     }
+    this.colours = rgb;
+    this.highlightedCount = highlighted.reduce((a, v) => a + v, 0);
     this.head = head;
     this.total = n;
     const position = new THREE.BufferAttribute(xyz, 3);

@@ -25,6 +25,99 @@ export interface PartFrame {
 
 /** Inflation (metres) of the part box when picking its rest-pose points out of the scene. */
 const REGION_MARGIN_M = 0.006;
+/** Waypoint markers this close (metres) are at the same place: a click goes through them. */
+const COINCIDENT_M = 0.002;
+/** A scene point this close (metres) to one of the part's points is drawn highlighted. */
+const PART_POINT_M = 0.003;
+/** The home view shows at least this far (metres) around the part: the appliance around it. */
+export const CONTEXT_RADIUS_M = 0.3;
+/** The appliance right around the part (metres), which the gripper should not hide either. */
+const AROUND_PART_M = 0.05;
+/** Home view candidates: turned from the sensor's side (degrees about the vertical), and raised. */
+const AZIMUTHS_DEG = [0, 15, -15, 30, -30, 45, -45, 60, -60, 75, -75];
+const ELEVATIONS_DEG = [25, 40, 55, 10];
+
+export interface ScreenRect {
+  left: number;
+  top: number;
+  right: number;
+  bottom: number;
+}
+
+/** How the scene cloud is drawn, for checks. */
+export interface CloudColours {
+  /** mean HSV saturation of the points outside the part's region (0: grays) */
+  restSaturation: number;
+  /** points drawn in the highlight colour (the target part's own), and in the part's region */
+  highlighted: number;
+  region: number;
+  points: number;
+}
+
+/** What the view shows, for checks: the part, the gripper and the canvas in page pixels. */
+export interface Framing {
+  canvas: ScreenRect;
+  part: ScreenRect;
+  gripper: ScreenRect;
+  /** share of the part's outline that the gripper's covers */
+  gripperOverPart: number;
+  /** share of the scene points within {@link CONTEXT_RADIUS_M} of the part that are in view */
+  contextInView: number;
+}
+
+function area(r: ScreenRect): number {
+  return Math.max(0, r.right - r.left) * Math.max(0, r.bottom - r.top);
+}
+
+function overlap(a: ScreenRect, b: ScreenRect): number {
+  const i = { left: Math.max(a.left, b.left), top: Math.max(a.top, b.top), right: Math.min(a.right, b.right), bottom: Math.min(a.bottom, b.bottom) };
+  const whole = area(b);
+  return whole > 0 ? area(i) / whole : 0;
+}
+
+/** The rectangle (NDC, clipped to the view) that ``box`` (world) covers seen by ``camera``. */
+function ndcRect(box: THREE.Box3, camera: THREE.Camera): ScreenRect {
+  const r = { left: Infinity, top: Infinity, right: -Infinity, bottom: -Infinity };
+  const c = new THREE.Vector3();
+  for (let k = 0; k < 8; k++) {
+    c.set(k & 1 ? box.max.x : box.min.x, k & 2 ? box.max.y : box.min.y, k & 4 ? box.max.z : box.min.z).project(camera);
+    r.left = Math.min(r.left, c.x);
+    r.right = Math.max(r.right, c.x);
+    r.top = Math.min(r.top, -c.y);
+    r.bottom = Math.max(r.bottom, -c.y);
+  }
+  const clip = (v: number): number => Math.min(1, Math.max(-1, v));
+  return { left: clip(r.left), top: clip(r.top), right: clip(r.right), bottom: clip(r.bottom) };
+}
+
+/** Whether a point (part frame) lies within ``PART_POINT_M`` of one of ``points``. */
+function nearPoints(points: readonly (readonly number[])[]): (p: THREE.Vector3) => boolean {
+  const cell = PART_POINT_M;
+  const grid = new Map<string, number[]>();
+  const key = (x: number, y: number, z: number): string => `${x},${y},${z}`;
+  for (const q of points) {
+    const [x = 0, y = 0, z = 0] = q;
+    const k = key(Math.floor(x / cell), Math.floor(y / cell), Math.floor(z / cell));
+    const list = grid.get(k) ?? [];
+    list.push(x, y, z);
+    grid.set(k, list);
+  }
+  return (p) => {
+    const [cx, cy, cz] = [Math.floor(p.x / cell), Math.floor(p.y / cell), Math.floor(p.z / cell)];
+    for (let dx = -1; dx <= 1; dx++) {
+      for (let dy = -1; dy <= 1; dy++) {
+        for (let dz = -1; dz <= 1; dz++) {
+          const list = grid.get(key(cx + dx, cy + dy, cz + dz));
+          if (!list) continue;
+          for (let j = 0; j < list.length; j += 3) {
+            if ((list[j]! - p.x) ** 2 + (list[j + 1]! - p.y) ** 2 + (list[j + 2]! - p.z) ** 2 <= cell * cell) return true;
+          }
+        }
+      }
+    }
+    return false;
+  };
+}
 
 export function toTrailPoint(p: Pose): TrailPoint {
   const [x = 0, y = 0, z = 0] = p.translation;
@@ -77,7 +170,12 @@ export class TaskScene {
     const toPart = this.partGroup.matrix.clone().invert();
     const region = this.proxy.box.clone().expandByScalar(REGION_MARGIN_M);
     const local = new THREE.Vector3();
-    this.cloud = new SceneCloud(parsePly(ply), (p) => region.containsPoint(local.copy(p).applyMatrix4(toPart)));
+    const ofPart = nearPoints(partPoints);
+    this.cloud = new SceneCloud(
+      parsePly(ply),
+      (p) => region.containsPoint(local.copy(p).applyMatrix4(toPart)),
+      (p) => ofPart(local.copy(p).applyMatrix4(toPart)),
+    );
 
     viewer.staticLayer.scene.add(this.cloud.rest);
     viewer.staticLayer.invalidate();
@@ -88,37 +186,125 @@ export class TaskScene {
   }
 
   /**
-   * Home view: from the sensor's side (the world origin), a little above and to the side so
-   * that depth reads, far enough to see the part and the whole trajectory.
+   * Home view: the part and the whole trajectory, with at least {@link CONTEXT_RADIUS_M} of
+   * the appliance around them, seen from the sensor's side (where the scan shows surfaces)
+   * a little from above — turned and raised as little as will keep the gripper, at the
+   * pose it starts in, off the part.
    */
-  frameView(): void {
+  frameView(start?: Pose): void {
     const m = this.partGroup.matrix;
     const box = this.proxy.box.clone();
     for (const p of this.keyPositions) box.expandByPoint(p);
     const centre = box.getCenter(new THREE.Vector3());
     // The gripper's body reaches about 16 cm behind its fingertips.
-    const radius = Math.max(0.12, box.getSize(new THREE.Vector3()).length() / 2) + 0.12;
+    const radius = Math.max(CONTEXT_RADIUS_M, Math.max(0.12, box.getSize(new THREE.Vector3()).length() / 2) + 0.12);
     const target = centre.clone().applyMatrix4(m);
     const toSensor = target.clone().negate();
-    toSensor.z = Math.max(toSensor.z, 0);
+    toSensor.z = 0;
     if (toSensor.lengthSq() < 1e-6) toSensor.set(0, -1, 0);
     toSensor.normalize();
-    const side = new THREE.Vector3(0, 0, 1).cross(toSensor).normalize();
-    const dir = toSensor.addScaledVector(side, 0.8).add(new THREE.Vector3(0, 0, 0.6)).normalize();
-    const fov = (this.viewer.camera.fov * Math.PI) / 180;
-    const distance = radius / Math.sin(fov / 2);
-    this.viewer.setHome(target, target.clone().addScaledVector(dir, distance));
+    const camera = this.viewer.camera.clone();
+    const fov = (camera.fov * Math.PI) / 180;
+    const distance = radius / Math.sin(Math.min(fov, 2 * Math.atan(Math.tan(fov / 2) * camera.aspect)) / 2);
+    const part = this.proxy.box.clone().applyMatrix4(m);
+    const around = part.clone().expandByScalar(AROUND_PART_M);
+    const gripper = start ? this.gripperBox(start) : null;
+    let best: { score: number; position: THREE.Vector3 } | null = null;
+    for (const a of AZIMUTHS_DEG) {
+      for (const e of ELEVATIONS_DEG) {
+        const [az, el] = [(a * Math.PI) / 180, (e * Math.PI) / 180];
+        const dir = toSensor.clone().applyAxisAngle(new THREE.Vector3(0, 0, 1), az).multiplyScalar(Math.cos(el));
+        dir.z = Math.sin(el);
+        const position = target.clone().addScaledVector(dir, distance);
+        camera.position.copy(position);
+        camera.up.set(0, 0, 1);
+        camera.lookAt(target);
+        camera.updateMatrixWorld(true);
+        const g = gripper ? ndcRect(gripper, camera) : null;
+        const hidden = g ? overlap(g, ndcRect(part, camera)) + 0.5 * overlap(g, ndcRect(around, camera)) : 0;
+        const score = 4 * hidden + Math.abs(a) / 180 + Math.abs(e - 25) / 180;
+        if (!best || score < best.score) best = { score, position };
+      }
+    }
+    this.viewer.setHome(target, best!.position);
+  }
+
+  /** Where the view stands (see {@link Framing}), for checks. */
+  framing(): Framing {
+    const camera = this.viewer.camera;
+    camera.updateMatrixWorld(true);
+    const canvas = this.viewer.renderer.domElement.getBoundingClientRect();
+    const toPage = (r: ScreenRect): ScreenRect => ({
+      left: canvas.left + ((r.left + 1) / 2) * canvas.width,
+      right: canvas.left + ((r.right + 1) / 2) * canvas.width,
+      top: canvas.top + ((r.top + 1) / 2) * canvas.height,
+      bottom: canvas.top + ((r.bottom + 1) / 2) * canvas.height,
+    });
+    const m = this.partGroup.matrix;
+    const part = toPage(ndcRect(this.proxy.box.clone().applyMatrix4(m), camera));
+    this.gripper.object.updateMatrixWorld(true);
+    const gripper = toPage(ndcRect(new THREE.Box3().setFromObject(this.gripper.object), camera));
+    const centre = this.proxy.box.getCenter(new THREE.Vector3()).applyMatrix4(m);
+    const xyz = this.cloud.rest.geometry.getAttribute("position") as THREE.BufferAttribute;
+    const p = new THREE.Vector3();
+    let near = 0;
+    let seen = 0;
+    for (let i = 0; i < xyz.count; i++) {
+      p.fromBufferAttribute(xyz, i);
+      if (p.distanceToSquared(centre) > CONTEXT_RADIUS_M ** 2) continue;
+      near += 1;
+      p.project(camera);
+      if (Math.abs(p.x) <= 1 && Math.abs(p.y) <= 1 && p.z >= -1 && p.z <= 1) seen += 1;
+    }
+    return {
+      canvas: { left: canvas.left, top: canvas.top, right: canvas.right, bottom: canvas.bottom },
+      part,
+      gripper,
+      gripperOverPart: overlap(gripper, part),
+      contextInView: near > 0 ? seen / near : 0,
+    };
+  }
+
+  /** How the cloud is coloured (see {@link CloudColours}). */
+  colours(): CloudColours {
+    const c = this.cloud.colours;
+    const head = this.cloud.head;
+    let sum = 0;
+    for (let i = 0; i < head; i++) {
+      const [r, g, b] = [c[i * 3]!, c[i * 3 + 1]!, c[i * 3 + 2]!];
+      const max = Math.max(r, g, b);
+      sum += max > 0 ? (max - Math.min(r, g, b)) / max : 0;
+    }
+    return {
+      restSaturation: head > 0 ? sum / head : 0,
+      highlighted: this.cloud.highlightedCount,
+      region: this.cloud.pointCount - head,
+      points: this.cloud.pointCount,
+    };
+  }
+
+  /** The world box of the gripper at ``pose`` (part frame); the gripper is put back. */
+  private gripperBox(pose: Pose): THREE.Box3 {
+    const g = this.gripper.object;
+    const [position, quaternion] = [g.position.clone(), g.quaternion.clone()];
+    const p = toTrailPoint(pose);
+    this.gripper.setPose(p.position, p.quaternion);
+    g.updateMatrixWorld(true);
+    const box = new THREE.Box3().setFromObject(g);
+    this.gripper.setPose(position, quaternion);
+    g.updateMatrixWorld(true);
+    return box;
   }
 
   /** Redraw the trail and recompute how the trajectory drives the joint. */
-  setTrajectory(smooth: readonly Pose[], keys: readonly Pose[], selected: number | null): void {
+  setTrajectory(smooth: readonly Pose[], keys: readonly Pose[], selected: number | null, flagged: number | null = null): void {
     const samples = smooth.map(toTrailPoint);
     if (!this.framed) {
       this.keyPositions = keys.map((k) => toTrailPoint(k).position);
       this.framed = true;
-      this.frameView();
+      this.frameView(keys[selected ?? 0]);
     }
-    this.trail.update(samples, keys.map(toTrailPoint), selected);
+    this.trail.update(samples, keys.map(toTrailPoint), selected, flagged);
     const joint = this.proxy.joint;
     const n = samples.length;
     this.jointTimes = samples.map((_, j) => (n > 1 ? j / (n - 1) : 0));
@@ -146,15 +332,23 @@ export class TaskScene {
     this.viewer.requestRender();
   }
 
-  /** The waypoint marker or gripper under a pointer event. */
-  pick(event: { clientX: number; clientY: number }): { kind: "waypoint"; index: number } | { kind: "gripper" } | null {
+  /**
+   * The waypoint marker (before the gripper) or the gripper under a pointer event. ``together``:
+   * every waypoint whose marker is at the same place as the one hit (waypoints at one pose in
+   * different states), in order, so that repeated clicks can go through them.
+   */
+  pick(
+    event: { clientX: number; clientY: number },
+  ): { kind: "waypoint"; index: number; together: number[] } | { kind: "gripper" } | null {
     const ray = this.viewer.rayAt(event);
-    const hits = ray.intersectObjects([...this.trail.markers, ...this.gripper.pickables], false);
-    const first = hits[0];
-    if (!first) return null;
-    const index = first.object.userData.waypoint;
-    if (typeof index === "number") return { kind: "waypoint", index };
-    return { kind: "gripper" };
+    const marker = ray.intersectObjects(this.trail.markers, false)[0];
+    if (marker) {
+      const index = marker.object.userData.waypoint as number;
+      const at = this.trail.markers[index]!.position;
+      const together = this.trail.markers.flatMap((m, i) => (m.position.distanceTo(at) <= COINCIDENT_M ? [i] : []));
+      return { kind: "waypoint", index, together };
+    }
+    return ray.intersectObjects(this.gripper.pickables, false).length > 0 ? { kind: "gripper" } : null;
   }
 
   /** A point on the gripper body in page CSS pixels, clear of the gizmo's handles. */

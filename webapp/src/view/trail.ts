@@ -12,6 +12,8 @@ export interface TrailPoint {
 }
 
 const MARKER_RADIUS = 0.006;
+/** The ring around a waypoint the server refused. */
+const FLAG_COLOUR = 0xff6b6e;
 const TICK_LENGTH = 0.03;
 
 export class GhostTrail {
@@ -20,6 +22,8 @@ export class GhostTrail {
   markers: THREE.Mesh[] = [];
   private readonly markerGeometry = new THREE.SphereGeometry(MARKER_RADIUS, 16, 12);
   private readonly materials = new Map<GripperState, THREE.MeshBasicMaterial>();
+  private readonly flagMaterial = new THREE.MeshBasicMaterial({ color: FLAG_COLOUR, wireframe: true, depthTest: false });
+  private flag: THREE.Mesh | null = null;
   private line: THREE.Line | null = null;
   private ticks: THREE.LineSegments | null = null;
 
@@ -29,8 +33,8 @@ export class GhostTrail {
     }
   }
 
-  /** Redraw from the dense samples and the waypoints. */
-  update(samples: readonly TrailPoint[], waypoints: readonly TrailPoint[], selected: number | null): void {
+  /** Redraw from the dense samples and the waypoints; ``flagged`` gets a warning ring. */
+  update(samples: readonly TrailPoint[], waypoints: readonly TrailPoint[], selected: number | null, flagged: number | null = null): void {
     this.clear();
     const colour = new THREE.Color();
     const xyz = new Float32Array(samples.length * 3);
@@ -59,6 +63,14 @@ export class GhostTrail {
       marker.renderOrder = 3;
       this.markers.push(marker);
       this.object.add(marker);
+      if (i === flagged) {
+        const ring = new THREE.Mesh(this.markerGeometry, this.flagMaterial);
+        ring.position.copy(w.position);
+        ring.scale.setScalar(2.6);
+        ring.renderOrder = 3;
+        this.flag = ring;
+        this.object.add(ring);
+      }
       forward.set(0, 0, -TICK_LENGTH).applyQuaternion(w.quaternion).add(w.position);
       w.position.toArray(tickXyz, i * 6);
       forward.toArray(tickXyz, i * 6 + 3);
@@ -73,6 +85,8 @@ export class GhostTrail {
   }
 
   private clear(): void {
+    if (this.flag) this.object.remove(this.flag);
+    this.flag = null;
     for (const m of this.markers) this.object.remove(m);
     this.markers = [];
     for (const obj of [this.line, this.ticks]) {
