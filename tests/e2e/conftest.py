@@ -19,6 +19,8 @@ from server.harness import ROOT, LocalPlatform, launch_chromium
 
 ARTIFACTS = ROOT / "test-artifacts" / "e2e"
 VIEWPORT = {"width": 1366, "height": 768}
+#: short_platform's workspace half-extent (metres).
+TIGHT_WORKSPACE_M = 0.45
 
 
 @pytest.fixture(scope="session")
@@ -41,8 +43,13 @@ def platform(tmp_path_factory: pytest.TempPathFactory, dataset: Path) -> Iterato
 def short_platform(
     tmp_path_factory: pytest.TempPathFactory, dataset: Path
 ) -> Iterator[LocalPlatform]:
-    """Sessions of the tutorial and one assignment, to reach the completion page."""
-    settings = {"ROBOBARISTA_ASSIGNMENTS_PER_SESSION": "1"}
+    """Sessions of the tutorial and one assignment, to reach the completion page; a
+    workspace of ±0.45 m around the part (the data's trajectories stay within 0.39 m),
+    so that a drag reaches its edge."""
+    settings = {
+        "ROBOBARISTA_ASSIGNMENTS_PER_SESSION": "1",
+        "ROBOBARISTA_WORKSPACE_HALF_EXTENT_M": str(TIGHT_WORKSPACE_M),
+    }
     data = tmp_path_factory.mktemp("data-short")
     with LocalPlatform(dataset=dataset, data_dir=data, settings=settings) as running:
         yield running

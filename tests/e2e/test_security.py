@@ -20,7 +20,7 @@ import pytest
 
 from server.harness import LocalPlatform, free_port, pass_intro, wait_until
 from tests.e2e.conftest import VIEWPORT, shot
-from tests.e2e.test_editor import TIMEOUT_MS, do_the_tutorial, stored, submit_and_wait, wait_ready
+from tests.e2e.driver import TIMEOUT_MS, do_the_tutorial, stored, submit_and_wait, wait_ready
 
 MTURK = {"hitId": "HIT-E2E", "turkSubmitTo": "https://workersandbox.mturk.com"}
 
@@ -174,9 +174,9 @@ def test_mturk_in_a_cross_site_frame_keeps_its_session_by_a_partitioned_cookie(
     # The assignmentId belongs to A1FRAMED: another workerId is refused.
     stranger = _mturk_link(framed_platform, "A2STRANGER", "ASSIGN-FRAMED")
     with _framed(browser, framer, framed_platform, stranger) as (_, frame):
-        banner = frame.get_by_test_id("error-banner")
-        banner.wait_for(timeout=TIMEOUT_MS)
-        assert "belongs to another workerId" in banner.inner_text()
+        refused = frame.get_by_test_id("error-page")
+        refused.wait_for(timeout=TIMEOUT_MS)
+        assert "belongs to another workerId" in refused.inner_text()
 
 
 def test_a_site_not_among_the_frame_ancestors_cannot_frame_the_editor(

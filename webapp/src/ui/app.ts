@@ -171,8 +171,10 @@ export class App {
     this.viewer?.dispose();
     this.viewer = null;
     const invite = error.fields.find((f) => f.path[0] === "invite");
-    if (error.status === 409) {
+    if (error.status === 409 && /no task is left/.test(error.message)) {
       this.page("No task for you right now", `${capital(error.message)}.`, "If you think this is wrong, write to the study's organisers.");
+    } else if (error.status === 409) {
+      this.page("This link cannot be opened", `${capital(error.message)}.`, "Open the task again from the marketplace's page, with your own account.");
     } else if (invite && /expired/.test(invite.message)) {
       this.page("This link has expired", `${capital(invite.message)}.`, "Your earlier work is saved.");
     } else if (invite) {

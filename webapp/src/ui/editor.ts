@@ -397,15 +397,18 @@ export class Editor {
 
   private bindPointer(): void {
     const canvas = this.o.viewer.renderer.domElement;
-    let down: { x: number; y: number; onGizmo: boolean } | null = null;
+    let down: { x: number; y: number; onGizmo: boolean; waypoints: readonly Waypoint[] } | null = null;
     const onDown = (e: PointerEvent): void => {
       if (e.button !== 0) return;
-      down = { x: e.clientX, y: e.clientY, onGizmo: this.scene.gizmo.hovered || this.scene.gizmo.dragging };
+      down = { x: e.clientX, y: e.clientY, onGizmo: this.scene.gizmo.hovered || this.scene.gizmo.dragging, waypoints: this.model.waypoints };
     };
     const onUp = (e: PointerEvent): void => {
       const d = down;
       down = null;
-      if (!d || d.onGizmo || !this.editBarOpen || Math.hypot(e.clientX - d.x, e.clientY - d.y) > 5) return;
+      if (!d || !this.editBarOpen || Math.hypot(e.clientX - d.x, e.clientY - d.y) > 5) return;
+      // A click on the gizmo that moved nothing is a click on its waypoint (and on those
+      // at the same place: the next of them).
+      if (d.onGizmo && this.model.waypoints !== d.waypoints) return;
       const hit = this.scene.pick(e);
       if (hit?.kind === "waypoint") this.pickWaypoint(hit.index, hit.together);
       else if (hit?.kind === "gripper") this.cycleGripper();
