@@ -65,24 +65,52 @@ def browser() -> Iterator[Any]:
         chromium.close()
 
 
+class Watched:
+    """Browser contexts whose pages' uncaught errors and CSP violations are collected."""
+
+    def __init__(self, browser: Any) -> None:
+        self.browser = browser
+        self.contexts: list[Any] = []
+        self.errors: list[str] = []
+        self.violations: list[str] = []
+
+    def context(self, **options: Any) -> Any:
+        """A new context (a browser of its own: ``storage_state`` to reopen one)."""
+        context = self.browser.new_context(viewport=VIEWPORT, **options)
+        context.on("page", self.watch)
+        self.contexts.append(context)
+        return context
+
+    def watch(self, page: Any) -> None:
+        page.on("pageerror", lambda error: self.errors.append(str(error)))
+        # The editor works under the app's CSP (no inline script or style, no eval).
+        page.on("console", self._console)
+
+    def _console(self, message: Any) -> None:
+        if "Content Security Policy" in message.text:
+            self.violations.append(message.text)
+
+    def close(self) -> None:
+        for context in self.contexts:
+            context.close()
+        assert not self.errors, f"uncaught errors in the page: {self.errors}"
+        assert not self.violations, f"Content Security Policy violations: {self.violations}"
+
+
 @pytest.fixture
-def page(browser: Any, request: pytest.FixtureRequest) -> Iterator[Any]:
-    context = browser.new_context(viewport=VIEWPORT)
-    page = context.new_page()
-    errors: list[str] = []
-    page.on("pageerror", lambda error: errors.append(str(error)))
-    # The editor works under the app's CSP (no inline script or style, no eval).
-    violations: list[str] = []
-    page.on(
-        "console",
-        lambda m: violations.append(m.text) if "Content Security Policy" in m.text else None,
-    )
+def watched(browser: Any) -> Iterator[Watched]:
+    """New browser contexts on demand, checked like ``page``'s when the test ends."""
+    contexts = Watched(browser)
+    yield contexts
+    contexts.close()
+
+
+@pytest.fixture
+def page(watched: Watched, request: pytest.FixtureRequest) -> Iterator[Any]:
+    page = watched.context().new_page()
     yield page
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
     page.screenshot(path=str(ARTIFACTS / f"{request.node.name}-last.png"))
-    context.close()
-    assert not errors, f"uncaught errors in the page: {errors}"
-    assert not violations, f"Content Security Policy violations: {violations}"
 
 
 def shot(page: Any, name: str) -> Path:

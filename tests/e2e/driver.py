@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import json
 import math
-from typing import Any
+from typing import Any, NamedTuple
 
 from robobarista_core.trajectory import Trajectory, Waypoint
 from server.harness import LocalPlatform, wait_until
@@ -34,6 +34,17 @@ def wait_ready(page: Any) -> int:
         page,
         "window.__robobarista && window.__robobarista.ready && "
         "window.__robobarista.assignmentId() !== null",
+        timeout_ms=TIMEOUT_MS,
+    )
+    return int(page.evaluate("window.__robobarista.assignmentId()"))
+
+
+def wait_next(page: Any, previous: int) -> int:
+    """Wait until the editor is interactive on another assignment than ``previous``; its id."""
+    wait_until(
+        page,
+        "window.__robobarista && window.__robobarista.ready && "
+        f"![null, {previous}].includes(window.__robobarista.assignmentId())",
         timeout_ms=TIMEOUT_MS,
     )
     return int(page.evaluate("window.__robobarista.assignmentId()"))
@@ -133,6 +144,41 @@ def drag_with_gizmo(page: Any, index: int, pixels: float = 70) -> None:
     assert after["gripper"] == before["gripper"]
     turned = [abs(a - b) for a, b in zip(after["rotation"], before["rotation"], strict=True)]
     assert max(turned) < 1e-6, "a translate drag turned the gripper"  # renormalised only
+
+
+class Arrow(NamedTuple):
+    """A gizmo arrow on the screen: its axis, tip, unit direction (tip from centre), length."""
+
+    axis: str
+    tip: tuple[float, float]
+    unit: tuple[float, float]
+    length: float
+
+    def room(self, page: Any, sign: int) -> float:
+        """Pixels from the tip to the window's edge along ``sign`` × the arrow."""
+        view = page.viewport_size
+        limits = []
+        for c, u, size in zip(self.tip, self.unit, (view["width"], view["height"]), strict=True):
+            if abs(u) > 1e-6:
+                limits.append(((size - 2 - c) if u * sign > 0 else (c - 2)) / abs(u))
+        return min(limits)
+
+    def roomier(self, page: Any) -> int:
+        """The way along the arrow (+1 or -1) with more room to drag."""
+        return 1 if self.room(page, 1) >= self.room(page, -1) else -1
+
+
+def longest_arrow(page: Any, index: int) -> Arrow:
+    """The gizmo arrow of (selected) waypoint ``index`` that is longest on the screen (an
+    arrow that points at the camera is hidden)."""
+    centre = screen_of(page, "waypoint", index)
+    arrows = {a: page.evaluate(f"window.__robobarista.screenOf('gizmo-{a}')") for a in "xyz"}
+    shown = {a: (float(p["x"]), float(p["y"])) for a, p in arrows.items() if p is not None}
+    axis = max(shown, key=lambda a: math.dist(shown[a], centre))
+    tip = shown[axis]
+    length = math.dist(tip, centre)
+    unit = ((tip[0] - centre[0]) / length, (tip[1] - centre[1]) / length)
+    return Arrow(axis, tip, unit, length)
 
 
 def add_and_remove(page: Any) -> None:

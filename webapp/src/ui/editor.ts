@@ -476,7 +476,8 @@ export class Editor {
       if (this.addHere && !this.samples.includes(this.addHere)) this.addHere = null;
     }
     if (w !== this.drawn.waypoints || m.selected !== this.drawn.selected || flagged !== this.drawn.flagged) {
-      this.scene.setTrajectory(this.smoothPoses, w, m.selected, flagged);
+      const drive = { poses: this.samples.map((x) => x.waypoint), times: this.samples.map((x) => x.time) };
+      this.scene.setTrajectory(this.smoothPoses, w, m.selected, flagged, drive);
       this.drawn = { waypoints: w, selected: m.selected, flagged };
     }
     const selected = m.selected;

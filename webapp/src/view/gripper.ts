@@ -85,7 +85,9 @@ export class GripperModel {
     this.object.quaternion.copy(quaternion);
   }
 
-  /** Points on the body (gripper frame) that a click can aim at, palm first. */
+  /** The gripper's box in its own frame (fingers open): what it can hide of the scene. */
+  static readonly bounds = new THREE.Box3(new THREE.Vector3(-0.065, -0.025, -0.165), new THREE.Vector3(0.065, 0.025, 0.004));
+
   /** Points on the body (gripper frame) that a click can aim at: palm, rail, wrist, fingers. */
   static readonly aimPoints: readonly THREE.Vector3[] = [
     [0.035, -0.09], [-0.035, -0.09], [0, -0.09], [0.045, -0.1], [-0.045, -0.1], [0.05, -0.062], [-0.05, -0.062],

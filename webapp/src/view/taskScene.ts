@@ -34,8 +34,8 @@ export const CONTEXT_RADIUS_M = 0.3;
 /** The appliance right around the part (metres), which the gripper should not hide either. */
 const AROUND_PART_M = 0.05;
 /** Home view candidates: turned from the sensor's side (degrees about the vertical), and raised. */
-const AZIMUTHS_DEG = [0, 15, -15, 30, -30, 45, -45, 60, -60, 75, -75];
-const ELEVATIONS_DEG = [25, 40, 55, 10];
+const AZIMUTHS_DEG = [0, 15, -15, 30, -30, 45, -45, 60, -60];
+const ELEVATIONS_DEG = [25, 40, 55, 10, 70];
 
 export interface ScreenRect {
   left: number;
@@ -75,12 +75,20 @@ function overlap(a: ScreenRect, b: ScreenRect): number {
   return whole > 0 ? area(i) / whole : 0;
 }
 
-/** The rectangle (NDC, clipped to the view) that ``box`` (world) covers seen by ``camera``. */
-function ndcRect(box: THREE.Box3, camera: THREE.Camera): ScreenRect {
+/** The 8 corners of ``box`` (in its object's frame), through ``matrix`` (to the world). */
+function corners(box: THREE.Box3, matrix?: THREE.Matrix4): THREE.Vector3[] {
+  return Array.from({ length: 8 }, (_, k) => {
+    const c = new THREE.Vector3(k & 1 ? box.max.x : box.min.x, k & 2 ? box.max.y : box.min.y, k & 4 ? box.max.z : box.min.z);
+    return matrix ? c.applyMatrix4(matrix) : c;
+  });
+}
+
+/** The rectangle (NDC, y down, clipped to the view) that world ``points`` cover seen by ``camera``. */
+function ndcRect(points: readonly THREE.Vector3[], camera: THREE.Camera): ScreenRect {
   const r = { left: Infinity, top: Infinity, right: -Infinity, bottom: -Infinity };
   const c = new THREE.Vector3();
-  for (let k = 0; k < 8; k++) {
-    c.set(k & 1 ? box.max.x : box.min.x, k & 2 ? box.max.y : box.min.y, k & 4 ? box.max.z : box.min.z).project(camera);
+  for (const p of points) {
+    c.copy(p).project(camera);
     r.left = Math.min(r.left, c.x);
     r.right = Math.max(r.right, c.x);
     r.top = Math.min(r.top, -c.y);
@@ -206,9 +214,9 @@ export class TaskScene {
     const camera = this.viewer.camera.clone();
     const fov = (camera.fov * Math.PI) / 180;
     const distance = radius / Math.sin(Math.min(fov, 2 * Math.atan(Math.tan(fov / 2) * camera.aspect)) / 2);
-    const part = this.proxy.box.clone().applyMatrix4(m);
-    const around = part.clone().expandByScalar(AROUND_PART_M);
-    const gripper = start ? this.gripperBox(start) : null;
+    const part = corners(this.proxy.box, m);
+    const around = corners(this.proxy.box.clone().expandByScalar(AROUND_PART_M), m);
+    const gripper = start ? this.gripperCorners(start) : null;
     let best: { score: number; position: THREE.Vector3 } | null = null;
     for (const a of AZIMUTHS_DEG) {
       for (const e of ELEVATIONS_DEG) {
@@ -221,8 +229,9 @@ export class TaskScene {
         camera.lookAt(target);
         camera.updateMatrixWorld(true);
         const g = gripper ? ndcRect(gripper, camera) : null;
-        const hidden = g ? overlap(g, ndcRect(part, camera)) + 0.5 * overlap(g, ndcRect(around, camera)) : 0;
-        const score = 4 * hidden + Math.abs(a) / 180 + Math.abs(e - 25) / 180;
+        // The part hidden costs most, then the appliance right around it, then turning away.
+        const hidden = g ? 4 * overlap(g, ndcRect(part, camera)) + 0.6 * overlap(g, ndcRect(around, camera)) : 0;
+        const score = hidden + Math.abs(a) / 180 + Math.abs(e - 25) / 180;
         if (!best || score < best.score) best = { score, position };
       }
     }
@@ -241,9 +250,9 @@ export class TaskScene {
       bottom: canvas.top + ((r.bottom + 1) / 2) * canvas.height,
     });
     const m = this.partGroup.matrix;
-    const part = toPage(ndcRect(this.proxy.box.clone().applyMatrix4(m), camera));
+    const part = toPage(ndcRect(corners(this.proxy.box, m), camera));
     this.gripper.object.updateMatrixWorld(true);
-    const gripper = toPage(ndcRect(new THREE.Box3().setFromObject(this.gripper.object), camera));
+    const gripper = toPage(ndcRect(corners(GripperModel.bounds, this.gripper.object.matrixWorld), camera));
     const centre = this.proxy.box.getCenter(new THREE.Vector3()).applyMatrix4(m);
     const xyz = this.cloud.rest.geometry.getAttribute("position") as THREE.BufferAttribute;
     const p = new THREE.Vector3();
@@ -283,21 +292,25 @@ export class TaskScene {
     };
   }
 
-  /** The world box of the gripper at ``pose`` (part frame); the gripper is put back. */
-  private gripperBox(pose: Pose): THREE.Box3 {
-    const g = this.gripper.object;
-    const [position, quaternion] = [g.position.clone(), g.quaternion.clone()];
+  /** The corners (world) of the gripper's box at ``pose`` (part frame). */
+  private gripperCorners(pose: Pose): THREE.Vector3[] {
     const p = toTrailPoint(pose);
-    this.gripper.setPose(p.position, p.quaternion);
-    g.updateMatrixWorld(true);
-    const box = new THREE.Box3().setFromObject(g);
-    this.gripper.setPose(position, quaternion);
-    g.updateMatrixWorld(true);
-    return box;
+    const local = new THREE.Matrix4().compose(p.position, p.quaternion, new THREE.Vector3(1, 1, 1));
+    return corners(GripperModel.bounds, this.partGroup.matrixWorld.clone().multiply(local));
   }
 
-  /** Redraw the trail and recompute how the trajectory drives the joint. */
-  setTrajectory(smooth: readonly Pose[], keys: readonly Pose[], selected: number | null, flagged: number | null = null): void {
+  /**
+   * Redraw the trail and recompute how the trajectory drives the joint. ``drive``: the poses
+   * and times (0..1) that ``showAt`` is given along the trajectory (the edit bar's timeline);
+   * by default the smooth samples, evenly in time.
+   */
+  setTrajectory(
+    smooth: readonly Pose[],
+    keys: readonly Pose[],
+    selected: number | null,
+    flagged: number | null = null,
+    drive?: { poses: readonly Pose[]; times: readonly number[] },
+  ): void {
     const samples = smooth.map(toTrailPoint);
     if (!this.framed) {
       this.keyPositions = keys.map((k) => toTrailPoint(k).position);
@@ -306,9 +319,10 @@ export class TaskScene {
     }
     this.trail.update(samples, keys.map(toTrailPoint), selected, flagged);
     const joint = this.proxy.joint;
-    const n = samples.length;
-    this.jointTimes = samples.map((_, j) => (n > 1 ? j / (n - 1) : 0));
-    this.jointValues = joint ? driveJoint(joint, this.proxy.box, samples as DriveSample[]) : new Float64Array(n);
+    const driving = drive ? drive.poses.map(toTrailPoint) : samples;
+    const n = driving.length;
+    this.jointTimes = drive ? [...drive.times] : driving.map((_, j) => (n > 1 ? j / (n - 1) : 0));
+    this.jointValues = joint ? driveJoint(joint, this.proxy.box, driving as DriveSample[]) : new Float64Array(n);
     this.viewer.requestRender();
   }
 
@@ -341,6 +355,8 @@ export class TaskScene {
     event: { clientX: number; clientY: number },
   ): { kind: "waypoint"; index: number; together: number[] } | { kind: "gripper" } | null {
     const ray = this.viewer.rayAt(event);
+    // Markers made since the last frame have no world matrix yet.
+    this.partGroup.updateMatrixWorld(true);
     const marker = ray.intersectObjects(this.trail.markers, false)[0];
     if (marker) {
       const index = marker.object.userData.waypoint as number;
