@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+from collections.abc import Mapping
 from pathlib import Path
 
 from fastapi import FastAPI, Request
@@ -24,8 +25,11 @@ from server.db import make_engine, make_session_factory
 from server.errors import InvalidInputError, RateLimitedError, ServiceError
 from server.proxy import TrustedProxy
 from server.ratelimit import Limiter, RequestRateLimit, make_storage
+from server.services.quality import QualityCache
 
 API_PREFIX = "/api/v1"
+#: The one route that takes bodies over ``max_request_bytes``: an admin's scene file.
+SCENE_UPLOAD_PATH = f"{API_PREFIX}/admin/scenes"
 
 
 class BodyLimit:
@@ -34,20 +38,29 @@ class BodyLimit:
     A declared Content-Length over the limit is refused at once; a body without one
     (chunked) is read up to the limit here, then handed on, so that reading more than
     the limit is a 413 and never a parse error inside the app.
+
+    ``uploads``: paths that take larger bodies (POST, with credentials: an anonymous
+    caller gets the ordinary limit, so it cannot make the server take a big body only to
+    be refused).
     """
 
-    def __init__(self, app: ASGIApp, limit: int) -> None:
+    def __init__(self, app: ASGIApp, limit: int, uploads: Mapping[str, int] | None = None) -> None:
         self.app = app
         self.limit = limit
+        self.uploads = dict(uploads or {})
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] != "http":
             await self.app(scope, receive, send)
             return
-        declared = dict(scope.get("headers", [])).get(b"content-length")
+        headers = dict(scope.get("headers", []))
+        limit = self.limit
+        if scope.get("method") == "POST" and b"authorization" in headers:
+            limit = self.uploads.get(scope.get("path", ""), limit)
+        declared = headers.get(b"content-length")
         if declared is not None:
-            if not declared.isdigit() or int(declared) > self.limit:
-                await _too_large(self.limit)(scope, receive, send)
+            if not declared.isdigit() or int(declared) > limit:
+                await _too_large(limit)(scope, receive, send)
                 return
             await self.app(scope, receive, send)  # the server holds the body to its length
             return
@@ -59,8 +72,8 @@ class BodyLimit:
                 return
             chunk = message.get("body", b"")
             size += len(chunk)
-            if size > self.limit:
-                await _too_large(self.limit)(scope, receive, send)
+            if size > limit:
+                await _too_large(limit)(scope, receive, send)
                 return
             chunks.append(chunk)
             if not message.get("more_body", False):
@@ -124,6 +137,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.blobs = BlobStore(settings.blob_path)
     app.state.proxy = proxy = TrustedProxy(settings)
     app.state.limiter = limiter = Limiter(make_storage(settings, engine))
+    app.state.quality_cache = QualityCache()
 
     @app.exception_handler(InvalidInputError)
     async def _invalid(_request: Request, error: InvalidInputError) -> JSONResponse:
@@ -168,7 +182,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             allow_headers=["*"],
         )
     app.add_middleware(ConcurrencyLimit, limit=settings.max_concurrent_requests)
-    app.add_middleware(BodyLimit, limit=settings.max_request_bytes)
+    app.add_middleware(
+        BodyLimit,
+        limit=settings.max_request_bytes,
+        uploads={SCENE_UPLOAD_PATH: settings.max_scene_upload_bytes},
+    )
     app.add_middleware(
         RequestRateLimit,
         limiter=limiter,

@@ -56,13 +56,7 @@ def assignment_payload(
             lod_points=[min(obj.scene.n_points, b) for b in settings.scene_lod_points],
             n_points=obj.scene.n_points,
         ),
-        part=schemas.PartPayload(
-            name=part.name,
-            label=part.label,
-            frame=schemas.PartFramePublic(origin=part.frame_origin, rotation=part.frame_rotation),
-            points=part_points(blobs, part.points_hash, settings.part_max_points),
-            joint=part.joint,
-        ),
+        part=part_payload(blobs=blobs, settings=settings, part=part),
         manual=schemas.ManualPublic(
             name=manual.name,
             steps=[
@@ -91,6 +85,17 @@ def object_ref(obj: models.Object) -> schemas.ObjectRef:
     kind = (obj.kind or "").replace("_", " ").strip()
     return schemas.ObjectRef(
         name=obj.name, kind=obj.kind, display_name=kind[:1].upper() + kind[1:] or "Appliance"
+    )
+
+
+def part_payload(*, blobs: BlobStore, settings: Settings, part: models.Part) -> schemas.PartPayload:
+    """A part as the 3D views draw it: frame, downsampled part-frame points, joint."""
+    return schemas.PartPayload(
+        name=part.name,
+        label=part.label,
+        frame=schemas.PartFramePublic(origin=part.frame_origin, rotation=part.frame_rotation),
+        points=part_points(blobs, part.points_hash, settings.part_max_points),
+        joint=part.joint,
     )
 
 

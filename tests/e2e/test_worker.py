@@ -17,8 +17,10 @@ import itertools
 import json
 import math
 import re
+import time
 from typing import Any
 
+from server.api.cookies import WORKER_COOKIE
 from server.harness import LocalPlatform, pass_intro, wait_until
 from tests.e2e.conftest import TIGHT_WORKSPACE_M, Watched, shot
 from tests.e2e.driver import (
@@ -119,6 +121,9 @@ def test_p2_a_plain_invite_is_the_same_worker_in_a_new_tab_and_a_reopened_browse
     assert tab.get_by_test_id("progress").inner_text() == "1 of 1"
 
     state = first.storage_state()  # the browser closed, then opened again
+    (cookie,) = [c for c in state["cookies"] if c["name"] == WORKER_COOKIE]
+    # kept when the browser closes (not a session cookie), out of the page's scripts' reach
+    assert cookie["expires"] > time.time() + 24 * 3600 and cookie["httpOnly"], cookie
     first.close()
     again = watched.context(storage_state=state).new_page()
     again.goto(link)

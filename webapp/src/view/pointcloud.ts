@@ -78,6 +78,17 @@ export function highlightColour(hex: number, r: number, g: number, b: number, ou
   out[at + 2] = Math.round((hex & 255) * shade);
 }
 
+/** The material of a scene cloud: round dots of ``sizeMm``, coloured per point. */
+export function cloudMaterial(sizeMm = DEFAULT_POINT_SIZE_MM): THREE.PointsMaterial {
+  return new THREE.PointsMaterial({
+    size: sizeMm / 1000,
+    sizeAttenuation: true,
+    vertexColors: true,
+    map: discTexture(),
+    alphaTest: 0.5,
+  });
+}
+
 /**
  * The scene as two draws over one reordered buffer: everything else, and the points inside
  * `region` (the target part at rest), which can be dimmed while the part proxy moves away.
@@ -162,13 +173,7 @@ export class SceneCloud {
     regionGeometry.computeBoundingSphere();
     geometry.dispose();
 
-    this.material = new THREE.PointsMaterial({
-      size: DEFAULT_POINT_SIZE_MM / 1000,
-      sizeAttenuation: true,
-      vertexColors: true,
-      map: discTexture(),
-      alphaTest: 0.5,
-    });
+    this.material = cloudMaterial();
     this.regionMaterial = this.material.clone();
     this.regionMaterial.transparent = true;
     this.rest = new THREE.Points(restGeometry, this.material);
