@@ -6,24 +6,13 @@ import { describe, expect, it } from "vitest";
 import { EditBarModel, type Limits } from "../src/model/editbar";
 import { GRIPPERS, type Quat, type Vec3, type Waypoint } from "../src/model/trajectory";
 import { keyTime, minimumGap } from "../src/model/timeline";
+import { seeded } from "./seeded";
 
 const LIMITS: Limits = { maxWaypoints: 8, workspaceHalfExtentM: 0.5 };
 const SEQUENCES = 200;
 // Each sequence computes its timeline after every step: some seconds in all.
 const TIMEOUT_MS = 60_000;
 const STEPS = 40;
-
-/** mulberry32: a small seeded generator. */
-function random(seed: number): () => number {
-  let a = seed >>> 0;
-  return () => {
-    a = (a + 0x6d2b79f5) >>> 0;
-    let t = a;
-    t = Math.imul(t ^ (t >>> 15), t | 1);
-    t ^= t + Math.imul(t ^ (t >>> 7), t | 61);
-    return ((t ^ (t >>> 14)) >>> 0) / 4294967296;
-  };
-}
 
 /** A unit quaternion (seeds need one; setPose normalises whatever it gets). */
 function randomQuat(r: () => number): Quat {
@@ -109,7 +98,7 @@ function checkTimeline(m: EditBarModel, where: string): void {
 describe("EditBarModel under random edit sequences", () => {
   it("keeps the selected waypoint under the playhead and the markers apart; edits move neither", () => {
     for (let seq = 0; seq < SEQUENCES; seq++) {
-      const r = random(seq + 1);
+      const r = seeded(seq + 1);
       const m = new EditBarModel(seedOf(r), LIMITS);
       for (let k = 0; k < STEPS; k++) {
         const kind = KINDS[Math.floor(r() * KINDS.length)]!;
@@ -124,9 +113,9 @@ describe("EditBarModel under random edit sequences", () => {
 
   it("counts only the edits in effect: undoing them all gives the seed and zero counts, redoing gives them back", () => {
     for (let seq = 0; seq < SEQUENCES; seq++) {
-      const r = random(10_000 + seq);
-      const seeded = seedOf(r);
-      const m = new EditBarModel(seeded, LIMITS);
+      const r = seeded(10_000 + seq);
+      const seed = seedOf(r);
+      const m = new EditBarModel(seed, LIMITS);
       for (let k = 0; k < STEPS; k++) step(m, r, KINDS[Math.floor(r() * KINDS.length)]!);
       const edited = m.waypoints;
       const stats = m.stats();

@@ -1,21 +1,10 @@
 import { describe, expect, it } from "vitest";
 import { evenOrder } from "../src/view/evenOrder";
-
-/** A seeded generator (mulberry32), so the tests are repeatable. */
-function rng(seed: number): () => number {
-  let a = seed >>> 0;
-  return () => {
-    a = (a + 0x6d2b79f5) >>> 0;
-    let t = a;
-    t = Math.imul(t ^ (t >>> 15), t | 1);
-    t ^= t + Math.imul(t ^ (t >>> 7), t | 61);
-    return ((t ^ (t >>> 14)) >>> 0) / 4294967296;
-  };
-}
+import { seeded } from "./seeded";
 
 /** n points: a dense blob in one corner and a sparse spread over the unit cube. */
 function cloud(n: number, seed = 1): Float32Array {
-  const r = rng(seed);
+  const r = seeded(seed);
   const xyz = new Float32Array(n * 3);
   for (let i = 0; i < n; i++) {
     const dense = i % 3 === 0;

@@ -90,8 +90,7 @@ def submit(
         stats=body.stats,
         overridden_warnings=body.overridden_warnings,
     )
-    if not done.created:
-        response.status_code = status.HTTP_200_OK
+    _answered_before(response, created=done.created)
     demo = done.demonstration
     return schemas.DemonstrationPublic(
         id=demo.id,
@@ -100,6 +99,12 @@ def submit(
         waypoints=payloads.waypoints_public(demo.waypoints),
         warnings=(demo.checks or {}).get("warnings", []),
     )
+
+
+def _answered_before(response: Response, *, created: bool) -> None:
+    """A retry of a stored request answers 200 with the stored record (201 when new)."""
+    if not created:
+        response.status_code = status.HTTP_200_OK
 
 
 def _report(
@@ -118,8 +123,7 @@ def _report(
         reason=body.reason,
         comment=body.comment,
     )
-    if not done.created:
-        response.status_code = status.HTTP_200_OK
+    _answered_before(response, created=done.created)
     r = done.report
     return schemas.TaskReportPublic(
         id=r.id,
