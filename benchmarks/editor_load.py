@@ -5,8 +5,9 @@ uvicorn on 127.0.0.1) and Debian's Chromium (SwiftShader WebGL, no GPU). Each ru
 opens a worker's entry link in a fresh browser context (cold cache, first visit)
 and reads ``performance.mark("robobarista:first-render")``, which the editor sets
 right after the first frame that shows the assignment's scene: the time from
-navigation start to that frame. The bytes are the encoded (on-the-wire) sizes of
-every response until then, and of the scene alone.
+navigation start to that frame; then ``robobarista:scene-complete``, once the finer level
+of detail is drawn too. The bytes are the encoded (on-the-wire) sizes of every response
+until then, and of the scene's levels alone (both of them).
 
 Baseline, same browser, same server: the same built page opened without an entry
 link, which loads the same scripts and stops at its first paint with a message;
@@ -14,15 +15,16 @@ link, which loads the same scripts and stops at its first paint with a message;
 
 The default scene is a whole appliance in its surroundings (the synthetic generator's
 appliance body, its parts and its support, scanned from one to three viewpoints and
-stitched: 30k-300k points). It travels in levels of detail: the editor fetches the finest
-level whose PLY stays under 1 MB (64k points by default), as gzip-compressed binary PLY,
-while the target part's own points come whole with the assignment (up to
-``part_max_points``), so the part stays at full density however far the appliance is
-thinned. The default set's scene sizes are read from the platform's database.
+stitched: 30k-300k points). It travels in levels of detail, as gzip-compressed binary PLY:
+the editor fetches the coarsest (4k points) and draws it at once, then the finest that
+keeps the two under 1 MB together (60k points by default) and draws that instead; the
+target part's own points come whole with the assignment (up to ``part_max_points``), so
+the part stays at full density however far the appliance is thinned. The default set's
+scene sizes are read from the platform's database.
 
 Second part, smoothness: the tutorial of the default platform (the scene as a worker gets
 it), then a second platform serving a small synthetic set with a level that holds the
-whole scan (``ROBOBARISTA_SCENE_LOD_POINTS=[4000, 16000, 64000, 300000]``, the editor
+whole scan (``ROBOBARISTA_SCENE_LOD_POINTS=[4000, 16000, 60000, 300000]``, the editor
 opened with ``detail=full``: every point of the appliance). Each is orbited by a scripted
 mouse drag and played back, once with the adaptive point budget (thinned while moving,
 whole at rest) and once drawing every point every frame. Frame times are the deltas
@@ -33,9 +35,9 @@ Software WebGL (SwiftShader on the machine's CPU cores) is a worst case: a lapto
 draws 300k points far faster; the budget then grows to the whole cloud.
 
 The table goes to stdout; the LAST line is one JSON object (``first_render_ms``,
-``scene_bytes``, ``scene_points``, ``orbit_fps``, ``orbit_fps_full``, ...). Targets: first
-render under 2 s, scene under 1 MB on the wire, a whole appliance (>= 30k points in the
-default set's scenes), the full level loaded whole.
+``scene_complete_ms``, ``scene_bytes``, ``scene_points``, ``orbit_fps``, ``orbit_fps_full``,
+...). Targets: first render under 2 s, the scene's levels under 1 MB on the wire, whole
+appliances (>= 30k points in the default set's scenes), the full level drawn whole at rest.
 
     python benchmarks/editor_load.py [--runs 5] [--motion-s 4]
 """
@@ -60,7 +62,8 @@ from robobarista_core.synth import SynthConfig, generate
 from server.harness import LocalPlatform, launch_chromium, pass_intro, wait_until
 
 FIRST_RENDER = "robobarista:first-render"
-FULL_LEVELS = json.dumps([4_000, 16_000, 64_000, 300_000])
+SCENE_COMPLETE = "robobarista:scene-complete"
+FULL_LEVELS = json.dumps([4_000, 16_000, 60_000, 300_000])
 WHOLE_APPLIANCE_POINTS = 30_000
 VIEWPORT = {"width": 1366, "height": 768}
 READY = "window.__robobarista && window.__robobarista.ready"
@@ -86,9 +89,24 @@ def first_render(browser: Any, url: str, timeout_ms: float) -> dict[str, float]:
             timeout_ms=timeout_ms,
         )
         ms = float(page.evaluate(f"performance.getEntriesByName({FIRST_RENDER!r})[0].startTime"))
+        first = sum(v for k, v in _encoded_sizes(page).items() if "scene.ply" in k)
+        wait_until(
+            page,
+            f"performance.getEntriesByName({SCENE_COMPLETE!r}).length > 0",
+            timeout_ms=timeout_ms,
+        )
+        complete = float(
+            page.evaluate(f"performance.getEntriesByName({SCENE_COMPLETE!r})[0].startTime")
+        )
         sizes = _encoded_sizes(page)
         scene = sum(v for k, v in sizes.items() if "scene.ply" in k)
-        return {"ms": ms, "scene_bytes": scene, "total_bytes": sum(sizes.values())}
+        return {
+            "ms": ms,
+            "complete_ms": complete,
+            "first_scene_bytes": first,
+            "scene_bytes": scene,
+            "total_bytes": sum(sizes.values()),
+        }
     finally:
         context.close()
 
@@ -187,6 +205,7 @@ def motion(browser: Any, url: str, seconds: float, timeout_ms: float) -> dict[st
         page.goto(url)
         pass_intro(page, timeout_ms)
         wait_until(page, READY, timeout_ms=timeout_ms)
+        wait_until(page, "window.__robobarista.sceneComplete", timeout_ms=timeout_ms)
         out: dict[str, Any] = {
             "points": int(page.evaluate("window.__robobarista.scenePoints()")),
             "first_render_ms": float(
@@ -290,9 +309,17 @@ def main(argv: list[str] | None = None) -> int:
     median = statistics.median(ms)
     scene = int(statistics.median(r["scene_bytes"] for r in runs))
     total = int(statistics.median(r["total_bytes"] for r in runs))
-    print(f"{'run':>4} {'first render ms':>16} {'scene bytes':>12} {'all bytes':>10}")
+    complete = statistics.median(r["complete_ms"] for r in runs)
+    first_scene = int(statistics.median(r["first_scene_bytes"] for r in runs))
+    print(
+        f"{'run':>4} {'first render ms':>16} {'fine level ms':>14} {'coarse bytes':>13}"
+        f" {'scene bytes':>12} {'all bytes':>10}"
+    )
     for i, r in enumerate(runs):
-        print(f"{i:4d} {r['ms']:16.0f} {int(r['scene_bytes']):12d} {int(r['total_bytes']):10d}")
+        print(
+            f"{i:4d} {r['ms']:16.0f} {r['complete_ms']:14.0f} {int(r['first_scene_bytes']):13d}"
+            f" {int(r['scene_bytes']):12d} {int(r['total_bytes']):10d}"
+        )
     print(f"baseline (page alone, first paint): {base:.0f} ms; first render {median / base:.1f}×")
     print(
         f"default set: scenes of {smallest}-{largest} points (mean {float(mean):.0f}); "
@@ -316,6 +343,8 @@ def main(argv: list[str] | None = None) -> int:
             {
                 "first_render_ms": round(median, 1),
                 "first_render_ms_max": round(max(ms), 1),
+                "scene_complete_ms": round(complete, 1),
+                "first_scene_bytes": first_scene,
                 "scene_bytes": scene,
                 "total_bytes": total,
                 "baseline_first_paint_ms": round(base, 1),

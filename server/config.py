@@ -188,8 +188,10 @@ class Settings(BaseSettings):
     new_sessions_per_address_per_hour: int = Field(default=60, ge=0)
 
     # -- payloads --------------------------------------------------------------------------
-    #: Point budget of the scene PLY at each level of detail, coarse to fine.
-    scene_lod_points: list[int] = Field(default_factory=lambda: [4_000, 16_000, 64_000])
+    #: Point budget of the scene PLY at each level of detail, coarse to fine. The editor
+    #: shows the coarsest at once, then the finest that keeps both under 1 MB (4k + 60k
+    #: points: 0.96 MB before gzip); the target part's own points come whole with the payload.
+    scene_lod_points: list[int] = Field(default_factory=lambda: [4_000, 16_000, 60_000])
     part_max_points: int = Field(default=4_000, ge=1)
 
     # -- demonstration limits ----------------------------------------------------------------

@@ -50,6 +50,13 @@ def wait_next(page: Any, previous: int) -> int:
     return int(page.evaluate("window.__robobarista.assignmentId()"))
 
 
+def wait_scene_complete(page: Any) -> None:
+    """Wait until the open task's scene is drawn at the finest level the editor fetches."""
+    wait_until(
+        page, "window.__robobarista && window.__robobarista.sceneComplete", timeout_ms=TIMEOUT_MS
+    )
+
+
 def submit_tutorial(page: Any, platform: LocalPlatform, invite: str) -> None:
     """Submit the open tutorial through the API with the page's own cookie (its seeded
     trajectory), then reload: the first task opens."""

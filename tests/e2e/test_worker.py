@@ -40,6 +40,7 @@ from tests.e2e.driver import (
     toast,
     wait_next,
     wait_ready,
+    wait_scene_complete,
     waypoints,
 )
 
@@ -74,6 +75,7 @@ def assert_markers_apart(page: Any) -> None:
 
 # -- 1 ------------------------------------------------------------------------------------------
 def check_scene(page: Any) -> None:
+    wait_scene_complete(page)
     points = int(page.evaluate("window.__robobarista.scenePoints()"))
     assert points >= 30_000, f"{points} scene points: not a whole appliance"
     colours = hook(page, "colours")
@@ -90,8 +92,12 @@ def check_scene(page: Any) -> None:
 def test_p1_the_whole_appliance_in_quiet_tones_the_part_highlighted_and_in_view(
     page: Any, platform: LocalPlatform
 ) -> None:
+    levels: list[str] = []
+    page.on("request", lambda r: levels.append(r.url) if "scene.ply" in r.url else None)
     code = enter(page, platform, "p1-scene")
     check_scene(page)
+    # the coarsest level first (on the screen at once), then the finest under 1 MB with it
+    assert [url.rsplit("lod=", 1)[1] for url in levels] == ["0", "2"], levels
     shot(page, "p1-tutorial-scene")
     submit_tutorial(page, platform, code)
     wait_ready(page)

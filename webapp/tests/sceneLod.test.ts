@@ -1,5 +1,5 @@
 import { describe, expect, it } from "vitest";
-import { MAX_SCENE_BYTES, chooseLod, maxSceneBytes } from "../src/ui/sceneLod";
+import { MAX_SCENE_BYTES, chooseLod, loadPlan, maxSceneBytes } from "../src/ui/sceneLod";
 
 const scene = (lod_points: number[], n_points: number) => ({
   url: "/scene.ply",
@@ -34,5 +34,23 @@ describe("maxSceneBytes", () => {
   it("keeps the 1 MB cap otherwise", () => {
     expect(maxSceneBytes("")).toBe(MAX_SCENE_BYTES);
     expect(maxSceneBytes("?detail=high")).toBe(MAX_SCENE_BYTES);
+  });
+});
+
+describe("loadPlan", () => {
+  const levels = (lod_points: number[], n_points: number) => scene(lod_points, n_points);
+  it("fetches the coarsest first, then the finest that keeps both under 1 MB", () => {
+    expect(loadPlan(levels([4_000, 16_000, 60_000], 200_000))).toEqual([0, 2]);
+    // 4k + 64k points would pass 1 MB together: the 16k level instead
+    expect(loadPlan(levels([4_000, 16_000, 64_000], 200_000))).toEqual([0, 1]);
+  });
+  it("fetches one level when nothing finer fits, or the scene is smaller than the levels", () => {
+    expect(loadPlan(levels([60_000, 100_000], 200_000))).toEqual([0]);
+    expect(loadPlan(levels([3_000, 3_000, 3_000], 3_000))).toEqual([0]);
+    expect(loadPlan(levels([], 10))).toEqual([0]);
+  });
+  it("fetches the finest of all after the coarsest with detail=full", () => {
+    const plan = loadPlan(levels([4_000, 16_000, 60_000, 300_000], 310_000), maxSceneBytes("?detail=full"));
+    expect(plan).toEqual([0, 3]);
   });
 });

@@ -24,12 +24,14 @@ import { previewAssignment } from "./previewDemo";
 import { Shell } from "./shell";
 import { TutorialPanel } from "./tutorialPanel";
 import { exposeHooks, hooks } from "./testHooks";
-import { chooseLod, maxSceneBytes } from "./sceneLod";
+import { loadPlan, maxSceneBytes } from "./sceneLod";
 import { inWorkerWords } from "./serverErrors";
 
 const NS = "robobarista";
 const INTRO_KEY = `${NS}:intro-seen`;
 const AUTO_RETRY_MS = 8000;
+/** Marked once the first task's scene is drawn at the finest level the editor fetches. */
+const SCENE_COMPLETE = "robobarista:scene-complete";
 const ACTIVITY_EVENTS = ["pointerdown", "pointermove", "keydown", "wheel"] as const;
 /** ``TaskReportCreate.comment``'s longest (the server refuses more). */
 const MAX_COMMENT = 500;
@@ -222,7 +224,10 @@ export class App {
 
   private async editAssignment(id: number, payload: AssignmentPayload): Promise<Outcome> {
     this.shell.setLoading("Loading the scene…");
-    const ply = await this.persist("Loading the scene", () => this.api.scene(id, chooseLod(payload.scene, maxSceneBytes(window.location.search))));
+    // The coarsest level first: the appliance is on the screen at once; the finer one follows.
+    const [coarse = 0, finer] = loadPlan(payload.scene, maxSceneBytes(window.location.search));
+    hooks.sceneComplete = false;
+    const ply = await this.persist("Loading the scene", () => this.api.scene(id, coarse));
     const limits = limitsFromPayload(payload.limits);
     const seed = seedOf(payload);
     const draft = this.drafts.load(id);
@@ -304,6 +309,7 @@ export class App {
         skip: payload.kind === "task" ? () => void skip() : null,
         report: () => void report(),
       });
+      void this.refineScene(id, finer, editor);
       model.subscribe(() => this.drafts.save(id, { ...model.toDraft(), startedAt }));
       tutorial?.subscribe(() => {
         this.local.setItem(tutorialKey, JSON.stringify(tutorial.doneMoves));
@@ -311,6 +317,25 @@ export class App {
       });
       this.drafts.save(id, { ...model.toDraft(), startedAt });
     });
+  }
+
+  /**
+   * Draw the scene from the finer level of detail ``lod`` once it has come (none: the coarse
+   * one is all). A failure keeps the coarse level: the task can be done with it.
+   */
+  private async refineScene(id: number, lod: number | undefined, editor: Editor): Promise<void> {
+    try {
+      if (lod === undefined) return;
+      const ply = await this.api.scene(id, lod);
+      if (this.editor === editor) editor.scene.refine(ply);
+    } catch {
+      // the coarse level stays
+    } finally {
+      if (this.editor === editor) {
+        hooks.sceneComplete = true;
+        if (performance.getEntriesByName(SCENE_COMPLETE).length === 0) performance.mark(SCENE_COMPLETE);
+      }
+    }
   }
 
   /**

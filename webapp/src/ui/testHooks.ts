@@ -8,6 +8,8 @@ export type ScreenKind = "waypoint" | "gizmo-x" | "gizmo-y" | "gizmo-z" | "gizmo
 
 export interface Hooks {
   ready: boolean;
+  /** The open task's scene is drawn at the finest level of detail the editor fetches. */
+  sceneComplete: boolean;
   model(): EditBarModel | null;
   assignmentId(): number | null;
   screenOf(kind: ScreenKind, i?: number): ScreenPoint | null;
@@ -32,6 +34,7 @@ type Internal = Omit<Hooks, "framesRendered" | "adaptive"> & {
 
 export const hooks: Internal = {
   ready: false,
+  sceneComplete: false,
   model: () => null,
   assignmentId: () => null,
   screenOf: () => null,
@@ -55,6 +58,7 @@ export function exposeHooks(frames?: () => number): void {
   const api = {} as Hooks;
   Object.defineProperties(api, {
     ready: { get: () => hooks.ready, enumerable: true },
+    sceneComplete: { get: () => hooks.sceneComplete, enumerable: true },
     framesRendered: { get: () => hooks.frames(), enumerable: true },
     model: { value: () => hooks.model(), enumerable: true },
     assignmentId: { value: () => hooks.assignmentId(), enumerable: true },

@@ -137,7 +137,10 @@ export function toTrailPoint(p: Pose): TrailPoint {
 
 export class TaskScene {
   readonly partGroup = new THREE.Group();
-  readonly cloud: SceneCloud;
+  private sceneCloud: SceneCloud;
+  private readonly cloudOf: (ply: ArrayBuffer) => SceneCloud;
+  private pointSizeMm: number | null = null;
+  private regionOpacity = 1;
   readonly proxy: PartProxy;
   readonly trail = new GhostTrail();
   readonly gripper = new GripperModel();
@@ -165,18 +168,48 @@ export class TaskScene {
     const region = this.proxy.box.clone().expandByScalar(REGION_MARGIN_M);
     const local = new THREE.Vector3();
     const ofPart = nearPoints(partPoints);
-    this.cloud = new SceneCloud(
-      parsePly(ply),
-      (p) => region.containsPoint(local.copy(p).applyMatrix4(toPart)),
-      (p) => ofPart(local.copy(p).applyMatrix4(toPart)),
-    );
-
-    viewer.staticLayer.scene.add(this.cloud.rest);
-    viewer.staticLayer.invalidate();
-    viewer.detail.add(this.cloud);
-    viewer.scene.add(this.cloud.region, this.partGroup);
+    this.cloudOf = (bytes) =>
+      new SceneCloud(
+        parsePly(bytes),
+        (p) => region.containsPoint(local.copy(p).applyMatrix4(toPart)),
+        (p) => ofPart(local.copy(p).applyMatrix4(toPart)),
+      );
+    this.sceneCloud = this.cloudOf(ply);
+    this.showCloud();
+    viewer.scene.add(this.partGroup);
     this.partGroup.add(this.proxy.object, this.trail.object, this.gripper.object);
     this.gizmo = new WaypointGizmo(viewer, this.partGroup, gizmoEvents);
+  }
+
+  /** The scene cloud drawn now (a finer level of detail replaces it: {@link refine}). */
+  get cloud(): SceneCloud {
+    return this.sceneCloud;
+  }
+
+  /** Draw the scene from a finer level of detail's PLY instead (same colours, same view). */
+  refine(ply: ArrayBuffer): void {
+    const finer = this.cloudOf(ply);
+    this.hideCloud();
+    this.sceneCloud.dispose();
+    this.sceneCloud = finer;
+    if (this.pointSizeMm !== null) finer.setPointSize(this.pointSizeMm);
+    finer.setRegionOpacity(this.regionOpacity);
+    this.showCloud();
+    this.viewer.requestRender();
+  }
+
+  private showCloud(): void {
+    this.viewer.staticLayer.scene.add(this.sceneCloud.rest);
+    this.viewer.staticLayer.invalidate();
+    this.viewer.detail.add(this.sceneCloud);
+    this.viewer.scene.add(this.sceneCloud.region);
+  }
+
+  private hideCloud(): void {
+    this.viewer.scene.remove(this.sceneCloud.region);
+    this.viewer.staticLayer.scene.remove(this.sceneCloud.rest);
+    this.viewer.staticLayer.invalidate();
+    this.viewer.detail.remove(this.sceneCloud);
   }
 
   /**
@@ -321,11 +354,13 @@ export class TaskScene {
       if (animateFingers) this.viewer.animate(this.tween);
     }
     this.proxy.setJointValue(valueAt(this.jointTimes, this.jointValues, time));
-    this.cloud.setRegionOpacity(1 - 0.85 * Math.min(1, this.proxy.travelled * 4));
+    this.regionOpacity = 1 - 0.85 * Math.min(1, this.proxy.travelled * 4);
+    this.cloud.setRegionOpacity(this.regionOpacity);
     this.viewer.requestRender();
   }
 
   setPointSize(mm: number): void {
+    this.pointSizeMm = mm;
     this.cloud.setPointSize(mm);
     this.viewer.staticLayer.invalidate();
     this.proxy.setPointSize(mm);
@@ -373,10 +408,8 @@ export class TaskScene {
     this.viewer.stopAnimation(this.tween);
     this.gizmo.controls.detach();
     this.gizmo.controls.dispose();
-    this.viewer.scene.remove(this.gizmo.controls.getHelper(), this.cloud.region, this.partGroup);
-    this.viewer.staticLayer.scene.remove(this.cloud.rest);
-    this.viewer.staticLayer.invalidate();
-    this.viewer.detail.remove(this.cloud);
-    this.cloud.dispose();
+    this.viewer.scene.remove(this.gizmo.controls.getHelper(), this.partGroup);
+    this.hideCloud();
+    this.sceneCloud.dispose();
   }
 }
