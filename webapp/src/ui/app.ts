@@ -319,13 +319,29 @@ export class App {
     });
   }
 
+  /** Resolves once the viewer has drawn a frame and the browser has had a turn to show it. */
+  private firstFrame(): Promise<void> {
+    const viewer = this.viewer;
+    if (!viewer) return Promise.resolve();
+    return new Promise((resolve) => {
+      const stop = viewer.onAfterRender(() => {
+        stop();
+        window.setTimeout(resolve, 0);
+      });
+      viewer.requestRender();
+    });
+  }
+
   /**
    * Draw the scene from the finer level of detail ``lod`` once it has come (none: the coarse
-   * one is all). A failure keeps the coarse level: the task can be done with it.
+   * one is all), fetched after the coarse one is on the screen so that nothing delays that
+   * first frame. A failure keeps the coarse level: the task can be done with it.
    */
   private async refineScene(id: number, lod: number | undefined, editor: Editor): Promise<void> {
     try {
       if (lod === undefined) return;
+      await this.firstFrame();
+      if (this.editor !== editor) return;
       const ply = await this.api.scene(id, lod);
       if (this.editor === editor) editor.scene.refine(ply);
     } catch {
