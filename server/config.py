@@ -188,14 +188,20 @@ class Settings(BaseSettings):
     new_sessions_per_address_per_hour: int = Field(default=60, ge=0)
 
     # -- payloads --------------------------------------------------------------------------
-    #: Point budget of the scene PLY at each level of detail, coarse to fine.
-    scene_lod_points: list[int] = Field(default_factory=lambda: [4_000, 16_000, 64_000])
+    #: Point budget of the scene PLY at each level of detail, coarse to fine. The editor
+    #: shows the coarsest at once, then the finest that keeps both under 1 MB (4k + 60k
+    #: points: 0.96 MB before gzip); the target part's own points come whole with the payload.
+    scene_lod_points: list[int] = Field(default_factory=lambda: [4_000, 16_000, 60_000])
     part_max_points: int = Field(default=4_000, ge=1)
 
     # -- demonstration limits ----------------------------------------------------------------
     max_waypoints: int = Field(default=200, ge=2)
     #: A waypoint may lie at most this far (metres) from the part frame origin, per axis.
     workspace_half_extent_m: float = Field(default=1.5, gt=0)
+    #: The checks before submitting warn when the gripper (the point between its
+    #: fingertips, along the smooth trajectory) never comes this close to the target
+    #: part's points (metres).
+    near_part_m: float = Field(default=0.03, gt=0, le=1)
     max_duration_s: float = Field(default=4 * 3600, gt=0)
     max_request_bytes: int = Field(default=1_000_000, ge=1_000)
 

@@ -6,7 +6,7 @@ MTurk hitId, a Prolific STUDY_ID) becomes a study row without tasks (it serves e
 task, as before), and those sessions point at it: no session loses its study.
 
 Revision ID: 0007
-Revises: 0005
+Revises: 0006
 Create Date: 2026-12-15 06:30:00
 """
 
@@ -16,7 +16,7 @@ import sqlalchemy as sa
 from alembic import op
 
 revision: str = "0007"
-down_revision: str | None = "0005"
+down_revision: str | None = "0006"
 branch_labels: str | Sequence[str] | None = None
 depends_on: str | Sequence[str] | None = None
 

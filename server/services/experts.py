@@ -24,7 +24,13 @@ from server.config import Settings
 from server.errors import ConflictError
 from server.services import audit
 from server.services.demonstrations import validate_waypoints
-from server.services.payloads import manual_public, part_payload, scene_ref, waypoints_public
+from server.services.payloads import (
+    limits_public,
+    manual_public,
+    part_payload,
+    scene_ref,
+    waypoints_public,
+)
 from server.services.quality import QualityCache, task_quality
 from server.services.rows import get_row, next_position
 from server.services.seeding import DEFAULT_SEED
@@ -77,10 +83,7 @@ def expert_task(
         start=started,
         start_demonstration_id=consensus.id if started == "consensus" and consensus else None,
         seed=seed,
-        limits=schemas.LimitsPublic(
-            max_waypoints=settings.max_waypoints,
-            workspace_half_extent_m=settings.workspace_half_extent_m,
-        ),
+        limits=limits_public(settings),
         experts=quality.experts,
     )
 

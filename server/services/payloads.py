@@ -40,8 +40,7 @@ def assignment_payload(
 ) -> schemas.AssignmentPayload:
     step = assignment.step
     part = step.part
-    manual = step.manual
-    obj = manual.object
+    obj = step.manual.object
     return schemas.AssignmentPayload(
         id=assignment.id,
         session_id=assignment.session_id,
@@ -49,31 +48,29 @@ def assignment_payload(
         position=assignment.position,
         status=assignment.status,  # type: ignore[arg-type]
         instruction=step.instruction,
-        scene=schemas.SceneRef(
-            url=f"/api/v1/assignments/{assignment.id}/scene.ply",
-            levels_of_detail=list(range(len(settings.scene_lod_points))),
-            lod_points=[min(obj.scene.n_points, b) for b in settings.scene_lod_points],
-            n_points=obj.scene.n_points,
+        object=object_ref(obj),
+        scene=scene_ref(
+            settings=settings, scene=obj.scene, url=f"/api/v1/assignments/{assignment.id}/scene.ply"
         ),
         part=part_payload(blobs=blobs, settings=settings, part=part),
-        manual=schemas.ManualPublic(
-            name=manual.name,
-            steps=[
-                schemas.ManualStepPublic(part=s.part.name, instruction=s.instruction)
-                for s in manual.steps
-            ],
-            step=step.position,
-        ),
+        manual=manual_public(step),
         seed=schemas.SeedPublic(
             case=assignment.seed_case,  # type: ignore[arg-type]
             source=assignment.seed_source,  # type: ignore[arg-type]
             waypoints=waypoints_public(assignment.seed_trajectory),
         ),
-        limits=schemas.LimitsPublic(
-            max_waypoints=settings.max_waypoints,
-            workspace_half_extent_m=settings.workspace_half_extent_m,
-        ),
+        limits=limits_public(settings),
         lease_s=settings.assignment_lease_s,
+        checks=schemas.ChecksPublic(near_part_m=settings.near_part_m),
+    )
+
+
+def object_ref(obj: models.Object) -> schemas.ObjectRef:
+    """The appliance as the editor names it: its kind ("espresso machine" → "Espresso
+    machine"), never its id."""
+    kind = (obj.kind or "").replace("_", " ").strip()
+    return schemas.ObjectRef(
+        name=obj.name, kind=obj.kind, display_name=kind[:1].upper() + kind[1:] or "Appliance"
     )
 
 
@@ -119,6 +116,12 @@ def _part_points(blobs: BlobStore, points_hash: str, budget: int) -> NDArray[np.
     return kept
 
 
+def part_points_array(blobs: BlobStore, points_hash: str, budget: int) -> NDArray[np.float64]:
+    """(K, 3) at most ``budget`` of a part's points (part frame, metres), rounded to
+    0.1 mm: what the editor receives (read-only, cached)."""
+    return _part_points(blobs, points_hash, budget)
+
+
 def part_points(blobs: BlobStore, points_hash: str, budget: int) -> list[list[float]]:
     """At most ``budget`` of a part's points (part frame), rounded to 0.1 mm for the wire.
 
@@ -148,4 +151,12 @@ def manual_public(step: models.ManualStep) -> schemas.ManualPublic:
             for s in step.manual.steps
         ],
         step=step.position,
+    )
+
+
+def limits_public(settings: Settings) -> schemas.LimitsPublic:
+    """What the editor may not exceed (the server checks the same)."""
+    return schemas.LimitsPublic(
+        max_waypoints=settings.max_waypoints,
+        workspace_half_extent_m=settings.workspace_half_extent_m,
     )

@@ -56,7 +56,7 @@ from tests.e2e.admin_driver import (
     write_manual,
 )
 from tests.e2e.conftest import VIEWPORT, shot
-from tests.e2e.test_editor import do_the_tutorial, drag_with_gizmo, submit_and_wait, wait_ready
+from tests.e2e.driver import do_the_tutorial, drag_with_gizmo, submit_and_wait, wait_ready
 from tests.server.scans import full_frame, valid
 
 OBJECT = "obj950"

@@ -104,6 +104,7 @@ def submit_session(
     """A worker's session through the services, every assignment submitted: the seed as
     it was at the positions in ``keep_seed``, else :func:`good_waypoints`; each taking
     30 s + its position."""
+    from server.blobstore import BlobStore
     from server.schemas import DemonstrationStats, WaypointIn
     from server.services.demonstrations import submit_demonstration
     from server.services.payloads import GRIPPER_NAMES
@@ -125,6 +126,7 @@ def submit_session(
         )
         submit_demonstration(
             db=db,
+            blobs=BlobStore(settings.blob_path),
             settings=settings,
             worker_id=session.worker_id,
             assignment_id=a.id,

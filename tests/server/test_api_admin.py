@@ -294,6 +294,8 @@ SAMPLES: dict[tuple[str, str], Sample] = {
             "start": "neutral",
         },
     ),
+    # owners and labellers read the workers' skips and problem reports
+    ("GET", "/api/v1/admin/reports"): Sample("/api/v1/admin/reports?kind=problem&limit=10"),
 }
 
 
