@@ -1,10 +1,10 @@
-"""Responses shared by routes: the scene as compressed binary PLY."""
+"""Responses shared by routes: the scene as compressed binary PLY; a retry's status."""
 
 from __future__ import annotations
 
 from typing import Any
 
-from fastapi import Response
+from fastapi import Response, status
 
 #: The OpenAPI description of a scene PLY answer.
 PLY_RESPONSES: dict[int | str, dict[str, Any]] = {
@@ -22,3 +22,9 @@ def ply_response(gzipped: bytes) -> Response:
         media_type="application/octet-stream",
         headers={"Content-Encoding": "gzip", "Cache-Control": "private, max-age=3600"},
     )
+
+
+def answered_before(response: Response, *, created: bool) -> None:
+    """A retry of a stored request answers 200 with the stored record (201 when new)."""
+    if not created:
+        response.status_code = status.HTTP_200_OK

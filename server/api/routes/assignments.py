@@ -4,7 +4,7 @@ from fastapi import APIRouter, Query, Response, status
 
 from server import schemas
 from server.api.deps import BlobsDep, CurrentWorker, RowId, SessionDep, SettingsDep
-from server.api.responses import PLY_RESPONSES, ply_response
+from server.api.responses import PLY_RESPONSES, answered_before, ply_response
 from server.services import demonstrations, payloads, reports, sessions
 
 router = APIRouter(prefix="/assignments", tags=["assignments"])
@@ -90,7 +90,7 @@ def submit(
         stats=body.stats,
         overridden_warnings=body.overridden_warnings,
     )
-    _answered_before(response, created=done.created)
+    answered_before(response, created=done.created)
     demo = done.demonstration
     return schemas.DemonstrationPublic(
         id=demo.id,
@@ -99,12 +99,6 @@ def submit(
         waypoints=payloads.waypoints_public(demo.waypoints),
         warnings=(demo.checks or {}).get("warnings", []),
     )
-
-
-def _answered_before(response: Response, *, created: bool) -> None:
-    """A retry of a stored request answers 200 with the stored record (201 when new)."""
-    if not created:
-        response.status_code = status.HTTP_200_OK
 
 
 def _report(
@@ -123,7 +117,7 @@ def _report(
         reason=body.reason,
         comment=body.comment,
     )
-    _answered_before(response, created=done.created)
+    answered_before(response, created=done.created)
     r = done.report
     return schemas.TaskReportPublic(
         id=r.id,

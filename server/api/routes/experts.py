@@ -4,6 +4,7 @@ from fastapi import APIRouter, Query, Response, status
 
 from server import schemas
 from server.api.deps import AdminUser, BlobsDep, QualityCacheDep, RowId, SessionDep, SettingsDep
+from server.api.responses import answered_before
 from server.services import experts
 
 router = APIRouter(prefix="/admin/expert/tasks", tags=["expert"])
@@ -40,8 +41,7 @@ def record_expert_demonstration(
     recorded = experts.record_expert(
         db=db, settings=settings, step_id=step_id, body=body, admin=admin
     )
-    if not recorded.created:
-        response.status_code = status.HTTP_200_OK
+    answered_before(response, created=recorded.created)
     demo = recorded.demonstration
     return schemas.ExpertPublic(
         id=demo.id,
