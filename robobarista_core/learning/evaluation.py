@@ -16,7 +16,7 @@ import multiprocessing
 import os
 import queue
 import sys
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field
 from typing import Any, Literal
@@ -29,6 +29,7 @@ from robobarista_core.dataset.model import Dataset, Task
 from robobarista_core.dtw import consensus_index, dtw_mt_matrix, dtw_mt_paired, pack
 from robobarista_core.errors import RobobaristaError
 from robobarista_core.learning.base import ModelConfig, create, model_class
+from robobarista_core.learning.progress import report
 from robobarista_core.learning.training_data import InsufficientDataError
 from robobarista_core.trajectory import Trajectory
 
@@ -121,6 +122,84 @@ def ground_truth(task: Task, config: DTWConfig) -> tuple[Trajectory, GroundTruth
     return None
 
 
+@dataclass(frozen=True)
+class Contender:
+    """A model in an evaluation: ``label`` names it in the results; ``model`` is its
+    registry name, ``config`` its configuration (None: the default); ``train`` the data
+    it learns from (None: the evaluated dataset itself).
+
+    On each fold a contender is fitted on the objects of its ``train`` outside that fold
+    and scored on the evaluated dataset's tasks of the fold, so contenders that learn
+    from different data (a serving model and its successor) meet the same test tasks
+    and the same ground truth.
+    """
+
+    label: str
+    model: str
+    config: ModelConfig | None = None
+    train: Dataset | None = None
+
+
+def _score_fold(
+    dataset: Dataset,
+    contenders: Sequence[Contender],
+    fold: int,
+    config: DTWConfig,
+    before_fit: Callable[[str], None] | None = None,
+    after_fit: Callable[[str], None] | None = None,
+) -> tuple[list[FoldResult], dict[str, str]]:
+    """Fit every contender without ``fold``'s objects and score it on ``fold``."""
+    import time
+
+    own_train, test = dataset.split(fold)
+    held_out = set(test.objects)
+    targets = []
+    for task in test.tasks():
+        truth = ground_truth(task, config)
+        if truth is not None:
+            targets.append((task, truth[0], truth[1]))
+    if not targets:
+        raise RobobaristaError(f"fold {fold} has no task with a demonstration to test against")
+    packed_truth = pack([t[1] for t in targets], config)
+    results: list[FoldResult] = []
+    skipped: dict[str, str] = {}
+    for contender in contenders:
+        if before_fit:
+            before_fit(contender.label)
+        data = contender.train
+        train = own_train if data is None else data.subset(set(data.objects) - held_out)
+        model = create(contender.model, contender.config)
+        start = time.perf_counter()
+        try:
+            model.fit(train)
+        except InsufficientDataError as error:
+            skipped[contender.label] = str(error)
+            if after_fit:
+                after_fit(contender.label)
+            continue
+        trained = time.perf_counter()
+        predictions = [model.predict(task.part.points, task.instruction) for task, _, _ in targets]
+        predicted = time.perf_counter()
+        distances = dtw_mt_paired(pack(predictions, config), packed_truth, config)
+        results.append(
+            FoldResult(
+                model=contender.label,
+                fold=fold,
+                tasks=[
+                    TaskResult(
+                        str(task.key), f"{task.key.object_id}/{task.key.manual_id}", float(d), kind
+                    )
+                    for (task, _, kind), d in zip(targets, distances, strict=True)
+                ],
+                train_seconds=trained - start,
+                predict_seconds=(predicted - trained) / len(targets),
+            )
+        )
+        if after_fit:
+            after_fit(contender.label)
+    return results, skipped
+
+
 def evaluate_fold(
     dataset: Dataset,
     model_names: Sequence[str],
@@ -133,50 +212,8 @@ def evaluate_fold(
 
     ``on_model_done(name)`` is called after each model, for progress reports.
     """
-    import time
-
-    train, test = dataset.split(fold)
-    targets = []
-    for task in test.tasks():
-        truth = ground_truth(task, config)
-        if truth is not None:
-            targets.append((task, truth[0], truth[1]))
-    if not targets:
-        raise RobobaristaError(f"fold {fold} has no task with a demonstration to test against")
-    packed_truth = pack([t[1] for t in targets], config)
-    results: list[FoldResult] = []
-    skipped: dict[str, str] = {}
-    for name in model_names:
-        model = create(name, (model_configs or {}).get(name))
-        start = time.perf_counter()
-        try:
-            model.fit(train)
-        except InsufficientDataError as error:
-            skipped[name] = str(error)
-            if on_model_done:
-                on_model_done(name)
-            continue
-        trained = time.perf_counter()
-        predictions = [model.predict(task.part.points, task.instruction) for task, _, _ in targets]
-        predicted = time.perf_counter()
-        distances = dtw_mt_paired(pack(predictions, config), packed_truth, config)
-        results.append(
-            FoldResult(
-                model=name,
-                fold=fold,
-                tasks=[
-                    TaskResult(
-                        str(task.key), f"{task.key.object_id}/{task.key.manual_id}", float(d), kind
-                    )
-                    for (task, _, kind), d in zip(targets, distances, strict=True)
-                ],
-                train_seconds=trained - start,
-                predict_seconds=(predicted - trained) / len(targets),
-            )
-        )
-        if on_model_done:
-            on_model_done(name)
-    return results, skipped
+    contenders = [Contender(name, name, (model_configs or {}).get(name)) for name in model_names]
+    return _score_fold(dataset, contenders, fold, config, after_fit=on_model_done)
 
 
 def _fold_worker(
@@ -282,6 +319,25 @@ def cross_validate(
                         break
             outcomes = [future.result() for future in futures]
     bar.close()
+    return _result(
+        outcomes,
+        names,
+        {name: configs[name].to_json() for name in names},
+        folded,
+        config,
+        params,
+    )
+
+
+def _result(
+    outcomes: list[tuple[list[FoldResult], dict[str, str]]],
+    labels: list[str],
+    model_params: dict[str, Any],
+    folded: Dataset,
+    config: DTWConfig,
+    params: dict[str, Any] | None,
+) -> EvaluationResult:
+    """The summary of every label's fold results (in ``labels`` order)."""
     by_model: dict[str, list[FoldResult]] = {}
     skipped: dict[str, str] = {}
     for results, skips in outcomes:
@@ -294,15 +350,57 @@ def cross_validate(
         ground_truth=truth,
         params={
             "dtw": config.as_dict(),
-            "folds": {str(f): len(folded.objects_in_fold(f)) for f in fold_ids},
+            "folds": {str(f): len(folded.objects_in_fold(f)) for f in folded.fold_ids},
             "accuracy_threshold": config.accuracy_threshold,
-            "models": {name: configs[name].to_json() for name in names},
+            "models": model_params,
             **(params or {}),
         },
         skipped={name: reason for name, reason in skipped.items() if name not in by_model},
     )
-    for name in names:
+    for name in labels:
         if name in by_model:
             folds = sorted(by_model[name], key=lambda r: r.fold)
             result.models[name] = _summarise(name, folds, config.accuracy_threshold)
     return result
+
+
+def compare(
+    dataset: Dataset,
+    contenders: Sequence[Contender],
+    *,
+    dtw_config: DTWConfig | None = None,
+    n_folds: int = 5,
+    params: dict[str, Any] | None = None,
+) -> EvaluationResult:
+    """Cross-validate ``contenders`` by object on the same folds and ground truth.
+
+    The folds and the test tasks (with their ground truth) are ``dataset``'s; each
+    contender learns from its own ``train`` (see :class:`Contender`). Folds run one after
+    the other in this process; each fit is reported (phase ``"fit"``, see
+    :mod:`robobarista_core.learning.progress`) before it starts, and once more at the end.
+    Results are keyed by label.
+    """
+    config = dtw_config or DTWConfig()
+    labels = [c.label for c in contenders]
+    if len(set(labels)) != len(labels):
+        raise RobobaristaError(f"contenders need distinct labels, got {labels}")
+    configs = {
+        c.label: c.config or model_class(c.model).config_class()
+        for c in contenders  # unknown names fail here, before any work
+    }
+    folded = Dataset(objects=dataset.objects, folds=assign_folds(dataset, n_folds))
+    fold_ids = folded.fold_ids
+    if len(fold_ids) < 2:
+        raise RobobaristaError("cross-validation needs objects in at least two folds")
+    total = len(fold_ids) * len(contenders)
+    outcomes: list[tuple[list[FoldResult], dict[str, str]]] = []
+    for k, fold in enumerate(fold_ids):
+        steps = iter(range(k * len(contenders), (k + 1) * len(contenders)))
+
+        def before_fit(label: str, fold: int = fold, steps: Iterator[int] = steps) -> None:
+            report("fit", next(steps), total, fold=fold, model=label)
+
+        outcomes.append(_score_fold(folded, contenders, fold, config, before_fit=before_fit))
+    report("fit", total, total)
+    model_params = {c.label: {"model": c.model, **configs[c.label].to_json()} for c in contenders}
+    return _result(outcomes, labels, model_params, folded, config, params)

@@ -62,6 +62,7 @@ from robobarista_core.dataset.model import Dataset, PointCloud
 from robobarista_core.errors import ConfigError
 from robobarista_core.learning.base import ModelConfig, ModelFileError, PoolModel, register
 from robobarista_core.learning.features import Vocabulary, point_cloud_features
+from robobarista_core.learning.progress import report
 from robobarista_core.learning.training_data import (
     InsufficientDataError,
     NoiseConfig,
@@ -870,6 +871,7 @@ class DeepModelBase(TorchPoolModel):
                 net.max_norm_(cfg.max_norm)
             if cfg.mine_negatives and self.noise_handling:
                 sampler.mine(self._scores(net, arrays, sampler.tasks, sampler.pool))
+            report("epoch", epoch + 1, epochs, model=self.name)
             if validation is not None:
                 error = self._validate(net, arrays, validation)
                 bar.set_postfix(validation=f"{error:.2f}")

@@ -54,6 +54,7 @@ from robobarista_core.learning.models.deep import (
     transfer_error,
     trusted_pool,
 )
+from robobarista_core.learning.progress import report
 from robobarista_core.learning.training_data import (
     InsufficientDataError,
     NoiseConfig,
@@ -281,6 +282,7 @@ class DMEModel(TorchPoolModel):
                 loss.backward()
                 optimiser.step()
                 net.max_norm_(cfg.max_norm)
+            report("epoch", epoch + 1, epochs, model=self.name)
             if split is not None:
                 error = self._validate(net, arrays, data, split)
                 bar.set_postfix(validation=f"{error:.2f}")

@@ -7,14 +7,18 @@ import pytest
 from robobarista_core.dataset import Dataset
 from robobarista_core.errors import RobobaristaError
 from robobarista_core.learning.evaluation import (
+    Contender,
     EvaluationResult,
     ModelSummary,
     assign_folds,
+    compare,
     cross_validate,
     ground_truth,
 )
+from robobarista_core.learning.progress import ProgressEvent, listening
 from robobarista_core.learning.report import markdown_table, write_report
 from robobarista_core.synth import SynthConfig, generate
+from tests.core.examples import with_random_trajectories
 
 GOLDEN = Path(__file__).parent / "golden" / "results_table.md"
 TIMING_KEYS = {"train_seconds", "predict_ms", "train_seconds_per_fold"}
@@ -131,3 +135,52 @@ def test_models_that_need_missing_labels_are_skipped_not_faked():
     assert set(result.models) == {"chance"}
     assert "label" in result.skipped["part-classifier"]
     assert "Skipped `part-classifier`" in markdown_table(result)
+
+
+@pytest.fixture(scope="module")
+def ten_objects():
+    return generate(SynthConfig(objects=10, seed=5))
+
+
+def test_compare_one_contender_matches_cross_validation(ten_objects):
+    crossed = cross_validate(ten_objects, ["similarity-weights"], jobs=1)
+    compared = compare(ten_objects, [Contender("similarity-weights", "similarity-weights")])
+    assert _without_timings(compared.to_json()["models"]) == _without_timings(
+        crossed.to_json()["models"]
+    )
+    assert compared.params["models"]["similarity-weights"]["model"] == "similarity-weights"
+
+
+def test_compare_scores_contenders_with_their_own_data_on_the_same_tasks(ten_objects):
+    """A contender that learnt from random trajectories meets the same test tasks and
+    ground truth as one that learnt from the crowd, and loses."""
+    noise = with_random_trajectories(ten_objects, seed=3)
+    events: list[ProgressEvent] = []
+    with listening(events.append):
+        result = compare(
+            ten_objects,
+            [
+                Contender("crowd", "similarity-weights"),
+                Contender("random", "similarity-weights", train=noise),
+            ],
+        )
+    crowd, random = result.models["crowd"], result.models["random"]
+    assert [f["fold"] for f in crowd.folds] == [f["fold"] for f in random.folds] == [1, 2, 3, 4, 5]
+    assert random.accuracy["mean"] < crowd.accuracy["mean"] - 20
+    assert random.per_instruction_dtw["mean"] > crowd.per_instruction_dtw["mean"] + 5
+    assert result.ground_truth == "expert"
+    fits = [e for e in events if e.phase == "fit"]
+    assert [e.done for e in fits] == list(range(11)) and {e.total for e in fits} == {10}
+    assert [(e.fields["fold"], e.fields["model"]) for e in fits[:3]] == [
+        (1, "crowd"),
+        (1, "random"),
+        (2, "crowd"),
+    ]
+    assert "`random`" in markdown_table(result)
+
+
+def test_compare_refuses_duplicate_labels_and_unknown_models(small_dataset):
+    with pytest.raises(RobobaristaError, match="distinct labels"):
+        compare(small_dataset, [Contender("a", "chance"), Contender("a", "chance")])
+    with pytest.raises(RobobaristaError, match="unknown model 'nope'"):
+        compare(small_dataset, [Contender("a", "nope")])
