@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from functools import lru_cache
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 from pydantic import Field, SecretStr, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
@@ -76,6 +76,47 @@ class Settings(BaseSettings):
     )
     prolific_completion_url: str = "https://app.prolific.com/submissions/complete"
     prolific_completion_code: str = "ROBOBARISTA"
+
+    # -- the learning loop (worker, registry, predictions) -----------------------------------
+    #: A retrain job is enqueued with the submission that brings the accepted crowd
+    #: demonstrations that no retraining has seen yet to this many.
+    retrain_every: int = Field(default=50, ge=1)
+    #: What a retrain job trains (unless its payload says otherwise): a registry name,
+    #: its configuration preset ("default", or "quick": the model's small budgets) and
+    #: options of that model over the preset (JSON), e.g. {"epochs": 10}.
+    retrain_model: str = "ours"
+    retrain_preset: Literal["default", "quick"] = "default"
+    retrain_config: dict[str, Any] = Field(default_factory=dict)
+    #: The promotion guard: a candidate is promoted unless its accuracy (%) is lower
+    #: than the serving model's by more than this many points, or its per-instruction
+    #: DTW-MT higher by more than ``promotion_dtw_tolerance``.
+    promotion_tolerance: float = Field(default=1.0, ge=0)
+    promotion_dtw_tolerance: float = Field(default=0.5, ge=0)
+    #: A claimed job's lease (seconds), renewed by the worker's heartbeat; a job whose
+    #: lease expired (its worker died) is claimed again, up to ``job_max_attempts``.
+    job_lease_s: float = Field(default=60.0, gt=0)
+    job_heartbeat_s: float = Field(default=10.0, gt=0)
+    job_max_attempts: int = Field(default=3, ge=1, le=100)
+    #: How often an idle worker looks for a job, and a server process for a newly
+    #: promoted model version (seconds).
+    worker_poll_s: float = Field(default=2.0, gt=0)
+    model_poll_s: float = Field(default=2.0, gt=0)
+    #: Limits of a prediction request.
+    predict_max_points: int = Field(default=20_000, ge=1)
+    predict_max_k: int = Field(default=10, ge=1)
+    predict_max_batch: int = Field(default=16, ge=1)
+    predict_max_instruction_chars: int = Field(default=500, ge=1)
+    #: Predictions per minute per API key (in each server process); 0: no limit.
+    api_key_rate_limit_per_minute: int = Field(default=600, ge=0)
+
+    @model_validator(mode="after")
+    def _heartbeat_within_lease(self) -> Settings:
+        if self.job_heartbeat_s >= self.job_lease_s:
+            raise ValueError(
+                f"job_heartbeat_s ({self.job_heartbeat_s}) must be shorter than job_lease_s "
+                f"({self.job_lease_s}): the heartbeat renews the lease before it expires"
+            )
+        return self
 
     @model_validator(mode="after")
     def _concurrency_below_connections(self) -> Settings:

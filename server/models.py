@@ -24,7 +24,9 @@ from sqlalchemy import (
     String,
     Text,
     UniqueConstraint,
+    false,
     func,
+    text,
 )
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
 
@@ -306,20 +308,58 @@ class ExpertDemonstration(Timestamped, Base):
 
 
 class ModelVersion(Timestamped, Base):
-    """A trained transfer model: ``status`` candidate | serving | retired."""
+    """A trained transfer model in the registry: ``status`` candidate → serving → retired.
+
+    ``artifact_hash``: the core's saved model folder as a zip in the blob store.
+    ``training`` records exactly what it was trained on (demonstration ids and their
+    hash, model name and configuration, library version, feature and DTW configs,
+    training time); ``metrics`` its own figures on the promotion guard's folds;
+    ``evaluation`` the guard's comparison with the serving model (both models' figures),
+    ``decision`` ("pending", "promoted", "refused") and ``decision_reason`` why;
+    ``report`` the evaluation table (Markdown) and its plots (PNG blob hashes).
+    ``parent_id``: the version that served when this one was trained (the one it was
+    compared with); ``previous_id``: the version that served before this one was
+    promoted (where a rollback goes). At most one version is serving (a partial unique
+    index).
+    """
 
     __tablename__ = "model_versions"
+    __table_args__ = (
+        Index(
+            "uq_model_versions_one_serving",
+            "status",
+            unique=True,
+            sqlite_where=text("status = 'serving'"),
+            postgresql_where=text("status = 'serving'"),
+        ),
+    )
     id: Mapped[int] = mapped_column(primary_key=True)
     model_name: Mapped[str] = mapped_column(String(100))
     status: Mapped[str] = mapped_column(String(20), default="candidate", index=True)
     artifact_hash: Mapped[str | None] = mapped_column(Hash)
     metrics: Mapped[dict[str, Any]] = mapped_column(default=dict)
     config: Mapped[dict[str, Any]] = mapped_column(default=dict)
-    job_id: Mapped[int | None] = mapped_column(ForeignKey("jobs.id"))
+    job_id: Mapped[int | None] = mapped_column(ForeignKey("jobs.id"), index=True)
+    parent_id: Mapped[int | None] = mapped_column(ForeignKey("model_versions.id"))
+    previous_id: Mapped[int | None] = mapped_column(ForeignKey("model_versions.id"))
+    training: Mapped[dict[str, Any]] = mapped_column(default=dict, server_default="{}")
+    evaluation: Mapped[dict[str, Any] | None] = mapped_column(JSON)
+    decision: Mapped[str] = mapped_column(String(20), default="pending", server_default="pending")
+    decision_reason: Mapped[str | None] = mapped_column(Text)
+    report: Mapped[dict[str, Any] | None] = mapped_column(JSON)
+    promoted_at: Mapped[dt.datetime | None] = mapped_column(DateTime(timezone=True))
+    retired_at: Mapped[dt.datetime | None] = mapped_column(DateTime(timezone=True))
 
 
 class Job(Timestamped, Base):
-    """A background job (retraining...): queued → running → succeeded | failed."""
+    """A background job: queued → running → succeeded | failed | cancelled.
+
+    A worker claims a job with a lease (``lease_until``), renewed by its heartbeat;
+    each claim gets a fresh ``claim_token`` and counts in ``attempts``. A job whose
+    lease has expired (its worker was killed) is claimed again, up to ``max_attempts``,
+    then fails with the reason. ``progress``: phase, fold, epoch, percent, message.
+    ``dedupe_key`` (unique) keeps automatic jobs from being enqueued twice.
+    """
 
     __tablename__ = "jobs"
     id: Mapped[int] = mapped_column(primary_key=True)
@@ -331,3 +371,27 @@ class Job(Timestamped, Base):
     claimed_by: Mapped[str | None] = mapped_column(String(200))
     claimed_at: Mapped[dt.datetime | None] = mapped_column(DateTime(timezone=True))
     finished_at: Mapped[dt.datetime | None] = mapped_column(DateTime(timezone=True))
+    lease_until: Mapped[dt.datetime | None] = mapped_column(DateTime(timezone=True))
+    heartbeat_at: Mapped[dt.datetime | None] = mapped_column(DateTime(timezone=True))
+    claim_token: Mapped[str | None] = mapped_column(String(32))
+    attempts: Mapped[int] = mapped_column(default=0, server_default="0")
+    max_attempts: Mapped[int] = mapped_column(default=3, server_default="3")
+    cancel_requested: Mapped[bool] = mapped_column(Boolean, default=False, server_default=false())
+    progress: Mapped[dict[str, Any]] = mapped_column(default=dict, server_default="{}")
+    dedupe_key: Mapped[str | None] = mapped_column(String(100), unique=True)
+
+
+class ApiKey(Base):
+    """A robot's API key: only the SHA-256 of the key is stored (``key_hash``), with its
+    first characters (``prefix``) so that owners can tell keys apart."""
+
+    __tablename__ = "api_keys"
+    id: Mapped[int] = mapped_column(primary_key=True)
+    name: Mapped[str] = mapped_column(String(100))
+    prefix: Mapped[str] = mapped_column(String(16))
+    key_hash: Mapped[str] = mapped_column(Hash, unique=True)
+    created_at: Mapped[dt.datetime] = mapped_column(
+        DateTime(timezone=True), default=utcnow, server_default=func.now()
+    )
+    created_by: Mapped[int | None] = mapped_column(ForeignKey("admins.id"))
+    revoked_at: Mapped[dt.datetime | None] = mapped_column(DateTime(timezone=True))

@@ -10,11 +10,12 @@ mapped to the world by ``info["part_poses"]`` (identity where a pose is absent).
 from __future__ import annotations
 
 import json
+from collections.abc import Collection
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeVarTuple
 
 import numpy as np
-from sqlalchemy import func, select
+from sqlalchemy import Select, func, select
 from sqlalchemy.orm import Session
 
 from robobarista_core.dataset.model import (
@@ -212,8 +213,40 @@ def _cloud(blobs: BlobStore, points_hash: str, colours_hash: str | None) -> Poin
     return PointCloud.make(xyz, rgb)
 
 
-def export_dataset(*, db: Session, blobs: BlobStore) -> Dataset:
-    """The whole database as a core :class:`Dataset` (tutorial submissions left out)."""
+Columns = TypeVarTuple("Columns")
+
+
+def without_practice(query: Select[*Columns]) -> Select[*Columns]:
+    """``query`` over crowd demonstrations without the tutorial's practice submissions."""
+    return query.outerjoin(
+        models.Assignment, models.CrowdDemonstration.assignment_id == models.Assignment.id
+    ).where((models.Assignment.kind.is_(None)) | (models.Assignment.kind != "tutorial"))
+
+
+@dataclass(frozen=True)
+class Exported:
+    """A dataset read from the database, and the rows of its demonstrations."""
+
+    dataset: Dataset
+    crowd_ids: list[int]
+    expert_ids: list[int]
+
+
+def export_selection(
+    *,
+    db: Session,
+    blobs: BlobStore,
+    include_rejected: bool = False,
+    crowd_ids: Collection[int] | None = None,
+    experts: bool | Collection[int] = True,
+) -> Exported:
+    """The database as a core :class:`Dataset`: every object, part and manual, with a
+    selection of demonstrations (tutorial submissions are always left out).
+
+    Crowd demonstrations: the accepted ones (and the rejected ones with
+    ``include_rejected``), or exactly those of ``crowd_ids`` whatever their review.
+    Expert demonstrations: all, none (``experts=False``) or those of the ids given.
+    """
     objects: dict[str, ObjectRecord] = {}
     fold_order: list[tuple[int, str, int]] = []
     rows = db.scalars(select(models.Object).order_by(models.Object.position, models.Object.id))
@@ -240,32 +273,50 @@ def export_dataset(*, db: Session, blobs: BlobStore) -> Dataset:
         if row.fold_id is not None:
             position = row.fold_position if row.fold_position is not None else 1 << 30
             fold_order.append((position, row.name, row.fold_id))
-    crowd = db.execute(
-        select(models.CrowdDemonstration, models.Worker.public_name)
-        .outerjoin(models.Worker, models.CrowdDemonstration.worker_id == models.Worker.id)
-        .outerjoin(
-            models.Assignment, models.CrowdDemonstration.assignment_id == models.Assignment.id
+    crowd_query = without_practice(
+        select(models.CrowdDemonstration, models.Worker.public_name).outerjoin(
+            models.Worker, models.CrowdDemonstration.worker_id == models.Worker.id
         )
-        .where((models.Assignment.kind.is_(None)) | (models.Assignment.kind != "tutorial"))
-        .order_by(models.CrowdDemonstration.position, models.CrowdDemonstration.id)
+    )
+    if crowd_ids is None and not include_rejected:
+        crowd_query = crowd_query.where(models.CrowdDemonstration.review == "accepted")
+    crowd = db.execute(
+        crowd_query.order_by(models.CrowdDemonstration.position, models.CrowdDemonstration.id)
     ).all()
+    wanted = None if crowd_ids is None else set(crowd_ids)
+    chosen_crowd: list[int] = []
     for demo, worker_name in crowd:
+        if wanted is not None and demo.id not in wanted:
+            continue
+        chosen_crowd.append(demo.id)
         by_object_id[demo.object_id].crowd.append(
             _demonstration(demo, "crowd", worker_name, parts_by_id, steps_by_id, by_object_id)
         )
-    experts = db.scalars(
-        select(models.ExpertDemonstration).order_by(
-            models.ExpertDemonstration.position, models.ExpertDemonstration.id
-        )
-    ).all()
-    for expert in experts:
-        by_object_id[expert.object_id].expert.append(
-            _demonstration(
-                expert, "expert", expert.expert_name, parts_by_id, steps_by_id, by_object_id
+    chosen_experts: list[int] = []
+    if experts is not False:
+        wanted = None if experts is True else set(experts)
+        rows_experts = db.scalars(
+            select(models.ExpertDemonstration).order_by(
+                models.ExpertDemonstration.position, models.ExpertDemonstration.id
             )
-        )
+        ).all()
+        for expert in rows_experts:
+            if wanted is not None and expert.id not in wanted:
+                continue
+            chosen_experts.append(expert.id)
+            by_object_id[expert.object_id].expert.append(
+                _demonstration(
+                    expert, "expert", expert.expert_name, parts_by_id, steps_by_id, by_object_id
+                )
+            )
     folds = {name: fold for _, name, fold in sorted(fold_order)}
-    return Dataset(objects=objects, folds=folds)
+    return Exported(Dataset(objects=objects, folds=folds), chosen_crowd, chosen_experts)
+
+
+def export_dataset(*, db: Session, blobs: BlobStore, include_rejected: bool = False) -> Dataset:
+    """The whole database as a core :class:`Dataset`: accepted crowd demonstrations (and
+    rejected ones with ``include_rejected``), every expert one, no tutorial submission."""
+    return export_selection(db=db, blobs=blobs, include_rejected=include_rejected).dataset
 
 
 def _demonstration(

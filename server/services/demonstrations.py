@@ -4,7 +4,9 @@ Checks, each error naming the waypoint and field: the number of waypoints, finit
 numbers (the schema), unit quaternions, the workspace bounds around the part, and
 that the trajectory is one the core accepts. A retried POST with the same
 idempotency key returns the stored demonstration; only the assigned worker may
-submit, only while the assignment is open and unexpired, the tutorial first.
+submit, only while the assignment is open and unexpired, the tutorial first. The
+submission that brings the new accepted demonstrations to ``retrain_every`` enqueues
+a retrain job in its own transaction (:mod:`server.services.retraining`).
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ from server.errors import (
 )
 from server.schemas import DemonstrationStats, WaypointIn
 from server.services.datasets import SUBMITTED_POSITION
+from server.services.retraining import enqueue_retrain_if_due
 from server.services.sessions import as_utc, utcnow
 from server.services.trajectories import trajectory_rows
 
@@ -155,6 +158,9 @@ def submit_demonstration(
     db.add(demo)
     assignment.status = "submitted"
     try:
+        db.flush()
+        if assignment.kind == "task":  # in this transaction: enqueued exactly with it
+            enqueue_retrain_if_due(db=db, settings=settings)
         db.commit()
     except IntegrityError:
         db.rollback()  # a concurrent retry stored it first

@@ -1,67 +1,307 @@
-"""Background jobs in the database, claimed with row locks.
+"""Background jobs in the database: enqueued, claimed with a lease, renewed, finished.
 
-On PostgreSQL ``FOR UPDATE SKIP LOCKED`` lets several workers on several hosts claim
-jobs at once without blocking each other or claiming one twice; SQLite serialises
-writers, so the same statement (without the lock clause) is safe there too.
+A worker *claims* the oldest claimable job: a queued one, or a running one whose
+lease has expired (its worker was killed or lost the database). On PostgreSQL
+``FOR UPDATE SKIP LOCKED`` lets several workers on several hosts claim at once without
+blocking each other; the claim itself is a compare-and-set on the job's status and
+attempt count, so a job goes to one claimer also where there are no row locks
+(SQLite). Each claim gets a fresh ``claim_token``: heartbeats, progress and the end of
+the job are written only while the token is the job's, so a worker that lost its
+lease (paused, cut off) cannot overwrite what the next one does.
+
+A job whose lease expires ``max_attempts`` times fails with the reason; a job asked to
+stop is cancelled (at once when queued; at the worker's next heartbeat when running).
+Hosts' clocks are compared (leases are UTC instants), so keep them synchronised (NTP).
 """
 
 from __future__ import annotations
 
-from typing import Any
+import datetime as dt
+import uuid
+from dataclasses import dataclass
+from typing import Any, Literal
 
-from sqlalchemy import select, update
+from sqlalchemy import and_, func, or_, select, update
+from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from server import models
 from server.errors import ConflictError, NotFoundError
+from server.services import audit
 from server.services.sessions import utcnow
 
+JobStatus = Literal["queued", "running", "succeeded", "failed", "cancelled"]
+FINISHED = ("succeeded", "failed", "cancelled")
 
-def enqueue_job(*, db: Session, kind: str, payload: dict[str, Any] | None = None) -> models.Job:
-    job = models.Job(kind=kind, status="queued", payload=payload or {})
-    db.add(job)
-    db.commit()
+
+@dataclass(frozen=True)
+class Claim:
+    """A worker's hold on a running job: valid while ``token`` is the job's claim token."""
+
+    job_id: int
+    kind: str
+    payload: dict[str, Any]
+    token: str
+    attempt: int
+    worker_name: str
+
+
+def _update() -> Any:
+    """An UPDATE of jobs that leaves the session's objects alone (they are re-read with
+    ``populate_existing``; SQLite's naive datetimes cannot be compared in Python)."""
+    return update(models.Job).execution_options(synchronize_session=False)
+
+
+def enqueue_job(
+    *,
+    db: Session,
+    kind: str,
+    payload: dict[str, Any] | None = None,
+    max_attempts: int = 3,
+    dedupe_key: str | None = None,
+    admin: models.Admin | None = None,
+    commit: bool = True,
+) -> models.Job:
+    """A queued job. ``commit=False`` adds it to the caller's transaction.
+
+    With a ``dedupe_key`` that another job holds, the job is not added:
+    :class:`ConflictError` (the caller's transaction is left as it was).
+    """
+    job = models.Job(
+        kind=kind,
+        status="queued",
+        payload=payload or {},
+        max_attempts=max_attempts,
+        dedupe_key=dedupe_key,
+    )
+    if dedupe_key is None:
+        db.add(job)
+        db.flush()
+    else:  # in a savepoint, so that a clash leaves the caller's transaction usable
+        try:
+            with db.begin_nested():
+                db.add(job)
+        except IntegrityError:
+            raise ConflictError(f"a {kind} job with key {dedupe_key!r} exists already") from None
+    if admin is not None:
+        audit.record(
+            db=db, admin=admin, action="job.create", target=f"job:{job.id}", after={"kind": kind}
+        )
+    if commit:
+        db.commit()
     return job
 
 
-def claim_next_job(
-    *, db: Session, worker_name: str, kinds: set[str] | None = None
-) -> models.Job | None:
-    """The oldest queued job, now ``running`` and claimed by ``worker_name`` (commits).
+def _expire_leases(db: Session, now: dt.datetime) -> None:
+    """Finish the running jobs whose lease expired and that may not be claimed again:
+    cancelled ones (a stop was asked) and those out of attempts (failed, with why)."""
+    expired = and_(models.Job.status == "running", models.Job.lease_until < now)
+    stale = db.execute(
+        select(
+            models.Job.id, models.Job.attempts, models.Job.claimed_by, models.Job.cancel_requested
+        ).where(
+            expired,
+            or_(models.Job.cancel_requested, models.Job.attempts >= models.Job.max_attempts),
+        )
+    ).all()
+    for row in stale:
+        values: dict[str, Any] = {"finished_at": now, "lease_until": None, "claim_token": None}
+        if row.cancel_requested:
+            values["status"] = "cancelled"
+        else:
+            values["status"] = "failed"
+            values["error"] = (
+                f"the lease expired on each of {row.attempts} attempts: the worker stopped "
+                f"without finishing (killed or cut off); last claimed by {row.claimed_by}"
+            )
+        # Only if nothing changed since (a late heartbeat may have renewed the lease).
+        db.execute(
+            _update()
+            .where(models.Job.id == row.id, models.Job.attempts == row.attempts, expired)
+            .values(**values)
+        )
+    if stale:
+        db.commit()
 
-    The claim is a compare-and-set (``UPDATE ... WHERE status = 'queued'``), so that a
-    job goes to one claimer even where the database has no row locks (SQLite).
-    """
+
+def claim_next_job(
+    *, db: Session, worker_name: str, lease_s: float, kinds: set[str] | None = None
+) -> Claim | None:
+    """The oldest claimable job, now ``running`` under a new lease for ``worker_name``
+    (commits), or None when there is none."""
+    now = utcnow()
+    _expire_leases(db, now)
     while True:
-        query = select(models.Job.id).where(models.Job.status == "queued")
+        claimable = or_(
+            models.Job.status == "queued",
+            and_(models.Job.status == "running", models.Job.lease_until < now),
+        )
+        query = select(models.Job.id, models.Job.status, models.Job.attempts).where(claimable)
         if kinds:
             query = query.where(models.Job.kind.in_(kinds))
-        job_id = db.scalar(query.order_by(models.Job.id).limit(1).with_for_update(skip_locked=True))
-        if job_id is None:
+        row = db.execute(
+            query.order_by(models.Job.id).limit(1).with_for_update(skip_locked=True)
+        ).first()
+        if row is None:
             db.rollback()
             return None
+        token = uuid.uuid4().hex
         claimed = db.execute(
-            update(models.Job)
-            .where(models.Job.id == job_id, models.Job.status == "queued")
-            .values(status="running", claimed_by=worker_name, claimed_at=utcnow())
+            _update()
+            .where(
+                models.Job.id == row.id,
+                models.Job.status == row.status,
+                models.Job.attempts == row.attempts,
+            )
+            .values(
+                status="running",
+                claimed_by=worker_name,
+                claimed_at=now,
+                heartbeat_at=now,
+                lease_until=now + dt.timedelta(seconds=lease_s),
+                claim_token=token,
+                attempts=models.Job.attempts + 1,
+            )
         )
         db.commit()
         if claimed.rowcount == 1:  # type: ignore[attr-defined]
-            return db.get(models.Job, job_id, populate_existing=True)
+            job = db.get(models.Job, row.id, populate_existing=True)
+            assert job is not None
+            return Claim(job.id, job.kind, dict(job.payload), token, job.attempts, worker_name)
+
+
+def _held(claim: Claim) -> Any:
+    return and_(
+        models.Job.id == claim.job_id,
+        models.Job.claim_token == claim.token,
+        models.Job.status == "running",
+    )
+
+
+HeartbeatState = Literal["running", "cancel", "lost"]
+
+
+def heartbeat(
+    *, db: Session, claim: Claim, lease_s: float, progress: dict[str, Any] | None = None
+) -> HeartbeatState:
+    """Renew the lease (and write ``progress``) while the claim holds (commits).
+
+    "cancel": an admin asked the job to stop; "lost": the claim no longer holds (the
+    lease expired and another worker took the job, or it was finished elsewhere).
+    """
+    now = utcnow()
+    values: dict[str, Any] = {"lease_until": now + dt.timedelta(seconds=lease_s)}
+    values["heartbeat_at"] = now
+    if progress is not None:
+        values["progress"] = progress
+    renewed = db.execute(_update().where(_held(claim)).values(**values))
+    cancel = db.scalar(select(models.Job.cancel_requested).where(models.Job.id == claim.job_id))
+    db.commit()
+    if renewed.rowcount != 1:  # type: ignore[attr-defined]
+        return "lost"
+    return "cancel" if cancel else "running"
+
+
+def holds(*, db: Session, claim: Claim) -> bool:
+    """Whether ``claim`` still holds its job (for a check inside a caller's transaction)."""
+    return db.scalar(select(models.Job.id).where(_held(claim))) is not None
 
 
 def finish_job(
-    *, db: Session, job_id: int, result: dict[str, Any] | None = None, error: str | None = None
+    *,
+    db: Session,
+    claim: Claim,
+    result: dict[str, Any] | None = None,
+    error: str | None = None,
+    status: Literal["succeeded", "failed", "cancelled"] | None = None,
+    progress: dict[str, Any] | None = None,
 ) -> models.Job:
-    """Mark a running job ``succeeded`` (with ``result``) or ``failed`` (with ``error``)."""
-    job = db.get(models.Job, job_id)
+    """End a claimed job: ``succeeded`` (with ``result``), ``failed`` (with ``error``) or
+    ``cancelled`` (commits), with its last ``progress``. :class:`ConflictError` when the
+    claim no longer holds."""
+    final = status or ("failed" if error is not None else "succeeded")
+    values: dict[str, Any] = {
+        "status": final,
+        "result": result,
+        "error": error,
+        "finished_at": utcnow(),
+        "lease_until": None,
+    }
+    if progress is not None:
+        values["progress"] = progress
+    done = db.execute(_update().where(_held(claim)).values(**values))
+    db.commit()
+    if done.rowcount != 1:  # type: ignore[attr-defined]
+        raise ConflictError(
+            f"job {claim.job_id} is no longer held by this claim (its lease expired and "
+            "another worker took it, or it was finished)"
+        )
+    return get_job(db=db, job_id=claim.job_id)
+
+
+def release_job(*, db: Session, claim: Claim, reason: str) -> bool:
+    """Give a claimed job back to the queue, the attempt not counted (a worker stopping
+    on SIGTERM). False when the claim no longer held."""
+    released = db.execute(
+        _update()
+        .where(_held(claim))
+        .values(
+            status="queued",
+            claim_token=None,
+            lease_until=None,
+            attempts=models.Job.attempts - 1,
+            progress={"message": reason},
+        )
+    )
+    db.commit()
+    return bool(released.rowcount == 1)  # type: ignore[attr-defined]
+
+
+def get_job(*, db: Session, job_id: int) -> models.Job:
+    job = db.get(models.Job, job_id, populate_existing=True)
     if job is None:
         raise NotFoundError(f"no job {job_id}")
-    if job.status != "running":
-        raise ConflictError(f"job {job_id} is {job.status}, not running")
-    job.status = "failed" if error is not None else "succeeded"
-    job.result = result
-    job.error = error
-    job.finished_at = utcnow()
+    return job
+
+
+def list_jobs(
+    *,
+    db: Session,
+    status: str | None = None,
+    kind: str | None = None,
+    skip: int = 0,
+    limit: int = 100,
+) -> tuple[list[models.Job], int]:
+    """Newest first, filtered by status and kind; and how many match in all."""
+    query = select(models.Job)
+    if status:
+        query = query.where(models.Job.status == status)
+    if kind:
+        query = query.where(models.Job.kind == kind)
+    count = db.scalar(select(func.count()).select_from(query.subquery())) or 0
+    rows = db.scalars(query.order_by(models.Job.id.desc()).offset(skip).limit(limit)).all()
+    return list(rows), count
+
+
+def cancel_job(*, db: Session, job_id: int, admin: models.Admin | None) -> models.Job:
+    """Stop a job: a queued one is cancelled now, a running one at its worker's next
+    heartbeat (commits; recorded in the audit log)."""
+    job = get_job(db=db, job_id=job_id)
+    if job.status in FINISHED:
+        raise ConflictError(f"job {job_id} is already {job.status}")
+    before = {"status": job.status}
+    if job.status == "queued":
+        job.status = "cancelled"
+        job.finished_at = utcnow()
+    else:
+        job.cancel_requested = True
+    audit.record(
+        db=db,
+        admin=admin,
+        action="job.cancel",
+        target=f"job:{job_id}",
+        before=before,
+        after={"status": job.status, "cancel_requested": job.cancel_requested},
+    )
     db.commit()
     return job

@@ -1,0 +1,272 @@
+"""Retraining: when to retrain, what to train, and the ``retrain`` and ``evaluate`` jobs.
+
+A ``retrain`` job is enqueued in the same transaction as the submission that brings
+the accepted crowd demonstrations that no retrain job has seen yet (those after the
+newest retrain job's ``through_crowd_id``) to ``retrain_every``; a unique
+``dedupe_key`` ("retrain-after-<that id>") keeps concurrent submissions from enqueuing
+two. An admin enqueues one by hand (``POST /admin/jobs``).
+
+The ``retrain`` job: read today's training data; train the recipe (payload ``model``,
+``preset``, ``config``, else the settings'); store the candidate (artefact, what it was
+trained on); if no model serves, promote it at once; evaluate it against the serving
+model (:mod:`server.services.promotion`); promote it if the guard says so. A retried
+job (its first worker died) reuses the candidate its first attempt stored. A crash
+anywhere leaves the serving model serving: promotion is one transaction, made only
+while the job still holds its lease and the serving model is the one compared with.
+The ``evaluate`` job evaluates a stored version against the serving one and stores
+the figures and the verdict without promoting.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict
+from typing import Any
+
+from sqlalchemy import func, select
+from sqlalchemy.orm import Session
+
+from robobarista_core import DTWConfig, __version__
+from robobarista_core.errors import RobobaristaError
+from robobarista_core.learning import ModelConfig, create, model_class
+from robobarista_core.learning.features import FeatureConfig
+from server import models
+from server.config import Settings
+from server.errors import ConflictError, FieldError, InvalidInputError
+from server.services import jobs, promotion, registry
+from server.services.datasets import without_practice
+from server.services.sessions import utcnow
+from server.services.training_data import current_training_set
+from server.worker import JobContext, job_handler
+
+RETRAIN = "retrain"
+EVALUATE = "evaluate"
+
+
+def _merged(base: dict[str, Any], options: dict[str, Any]) -> dict[str, Any]:
+    """``base`` with ``options`` over it; nested dicts (``noise``, ``pretrain``) merge."""
+    out = dict(base)
+    for key, value in options.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merged(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def recipe(settings: Settings, payload: dict[str, Any]) -> tuple[str, ModelConfig]:
+    """The model name and configuration a retrain job trains: the payload's ``model``,
+    ``preset`` and ``config`` over the settings' (``retrain_config`` holds options of
+    ``retrain_model``, so it applies to that model only)."""
+    name = payload.get("model") or settings.retrain_model
+    cls = model_class(name)
+    preset = payload.get("preset") or settings.retrain_preset
+    base = cls.config_class.quick() if preset == "quick" else cls.config_class()
+    own = settings.retrain_config if name == settings.retrain_model else {}
+    options = _merged(own, payload.get("config") or {})
+    return name, cls.config_class.from_json(_merged(base.to_json(), options))
+
+
+def _newest_crowd_id(db: Session) -> int:
+    return int(db.scalar(select(func.max(models.CrowdDemonstration.id))) or 0)
+
+
+def enqueue_retrain(
+    *,
+    db: Session,
+    settings: Settings,
+    trigger: str,
+    model: str | None = None,
+    preset: str | None = None,
+    config: dict[str, Any] | None = None,
+    admin: models.Admin | None = None,
+    dedupe_key: str | None = None,
+    commit: bool = True,
+) -> models.Job:
+    """A queued retrain job, its recipe checked first (:class:`InvalidInputError`)."""
+    payload: dict[str, Any] = {"trigger": trigger, "through_crowd_id": _newest_crowd_id(db)}
+    payload |= {k: v for k, v in (("model", model), ("preset", preset), ("config", config)) if v}
+    try:
+        recipe(settings, payload)
+    except (RobobaristaError, TypeError, ValueError) as error:
+        where = "model" if model and "unknown model" in str(error) else "config"
+        raise InvalidInputError([FieldError(("body", where), str(error))]) from None
+    return jobs.enqueue_job(
+        db=db,
+        kind=RETRAIN,
+        payload=payload,
+        max_attempts=settings.job_max_attempts,
+        dedupe_key=dedupe_key,
+        admin=admin,
+        commit=commit,
+    )
+
+
+def new_demonstrations(*, db: Session) -> tuple[int, int]:
+    """(accepted crowd demonstrations after the newest retrain job's, that job's
+    ``through_crowd_id``)."""
+    newest = db.scalar(
+        select(models.Job).where(models.Job.kind == RETRAIN).order_by(models.Job.id.desc()).limit(1)
+    )
+    through = int(newest.payload.get("through_crowd_id", 0)) if newest is not None else 0
+    count = db.scalar(
+        without_practice(
+            select(func.count(models.CrowdDemonstration.id)).where(
+                models.CrowdDemonstration.id > through,
+                models.CrowdDemonstration.review == "accepted",
+            )
+        )
+    )
+    return int(count or 0), through
+
+
+def enqueue_retrain_if_due(*, db: Session, settings: Settings) -> models.Job | None:
+    """In the caller's transaction (a submission, flushed): a retrain job when the new
+    accepted demonstrations reach ``retrain_every``; else, or when a concurrent
+    submission enqueued it, None."""
+    count, through = new_demonstrations(db=db)
+    if count < settings.retrain_every:
+        return None
+    try:
+        return enqueue_retrain(
+            db=db,
+            settings=settings,
+            trigger=f"{count} new accepted demonstrations",
+            dedupe_key=f"retrain-after-{through}",
+            commit=False,
+        )
+    except ConflictError:
+        return None
+
+
+def enqueue_evaluation(
+    *, db: Session, settings: Settings, version_id: int, admin: models.Admin | None
+) -> models.Job:
+    registry.get_version(db=db, version_id=version_id)
+    return jobs.enqueue_job(
+        db=db,
+        kind=EVALUATE,
+        payload={"version": version_id},
+        max_attempts=settings.job_max_attempts,
+        admin=admin,
+    )
+
+
+# -- the jobs ----------------------------------------------------------------------------
+def _training_record(training: dict[str, Any], name: str, config: ModelConfig) -> dict[str, Any]:
+    return {
+        **training,
+        "model": name,
+        "config": config.to_json(),
+        "library_version": __version__,
+        "feature_config": asdict(FeatureConfig()),
+        "dtw_config": DTWConfig().as_dict(),
+    }
+
+
+@job_handler(RETRAIN)
+def run_retrain(ctx: JobContext) -> dict[str, Any]:
+    """Train, store, evaluate, and promote when the guard allows (see the module)."""
+    name, config = recipe(ctx.settings, ctx.payload)
+    progress = ctx.progress
+    progress.update(phase="reading data", percent=1, model=name)
+    with ctx.sessions() as db:
+        version = registry.version_of_job(db=db, job_id=ctx.job_id)
+        serving = registry.serving_version(db=db)
+        training = (
+            None if version else current_training_set(db=db, blobs=ctx.blobs, model_name=name)
+        )
+    if version is None:
+        assert training is not None
+        progress.update(phase="training", percent=5)
+        started = time.perf_counter()
+        with progress.listen(5, 40):
+            model = create(name, config).fit(training.dataset)
+        record = _training_record(training.record, name, config)
+        record |= {
+            "trained_at": utcnow().isoformat(),
+            "training_seconds": time.perf_counter() - started,
+        }
+        progress.update(phase="storing", percent=40)
+        with ctx.sessions() as db:
+            version = registry.add_candidate(
+                db=db,
+                blobs=ctx.blobs,
+                model=model,
+                training=record,
+                job_id=ctx.job_id,
+                parent_id=None if serving is None else serving.id,
+            )
+        ctx.log(f"job {ctx.job_id}: candidate version {version.id} stored")
+    else:
+        ctx.log(f"job {ctx.job_id}: version {version.id} was stored by an earlier attempt")
+    if serving is None:
+        with ctx.sessions() as db:
+            registry.promote(db=db, version_id=version.id, claim=ctx.claim, expected_serving=None)
+            serving = registry.get_version(db=db, version_id=version.id)
+        ctx.log(f"job {ctx.job_id}: version {version.id} serves (no model was serving)")
+        first = True
+    else:
+        first = serving.id == version.id
+    progress.update(phase="evaluating", percent=42)
+    with progress.listen(42, 96):
+        evaluation = promotion.evaluate(
+            sessions=ctx.sessions,
+            blobs=ctx.blobs,
+            candidate=version,
+            serving=None if first else serving,
+        )
+    verdict = (
+        promotion.Verdict(True, "promoted at once: no model was serving")
+        if first
+        else promotion.judge(evaluation, ctx.settings)
+    )
+    progress.update(phase="deciding", percent=97)
+    with ctx.sessions() as db:
+        promotion.store(
+            db=db,
+            blobs=ctx.blobs,
+            version_id=version.id,
+            evaluation=evaluation,
+            verdict=verdict,
+            decide=True,
+        )
+        if verdict.promote and not first:
+            registry.promote(
+                db=db, version_id=version.id, claim=ctx.claim, expected_serving=serving.id
+            )
+    ctx.log(f"job {ctx.job_id}: version {version.id}: {verdict.reason}")
+    figures = evaluation.figures("candidate") or {}
+    return {
+        "version": version.id,
+        "promoted": verdict.promote,
+        "reason": verdict.reason,
+        "accuracy": figures.get("accuracy", {}).get("mean"),
+        "per_instruction_dtw": figures.get("per_instruction_dtw", {}).get("mean"),
+    }
+
+
+@job_handler(EVALUATE)
+def run_evaluate(ctx: JobContext) -> dict[str, Any]:
+    """Evaluate a stored version against the serving one; store figures and verdict."""
+    ctx.progress.update(phase="reading data", percent=1)
+    with ctx.sessions() as db:
+        version = registry.get_version(db=db, version_id=int(ctx.payload["version"]))
+        serving = registry.serving_version(db=db)
+    against = None if serving is None or serving.id == version.id else serving
+    ctx.progress.update(phase="evaluating", percent=2)
+    with ctx.progress.listen(2, 97):
+        evaluation = promotion.evaluate(
+            sessions=ctx.sessions, blobs=ctx.blobs, candidate=version, serving=against
+        )
+    verdict = promotion.judge(evaluation, ctx.settings)
+    with ctx.sessions() as db:
+        promotion.store(
+            db=db,
+            blobs=ctx.blobs,
+            version_id=version.id,
+            evaluation=evaluation,
+            verdict=verdict,
+            decide=False,
+        )
+    return {"version": version.id, "would_promote": verdict.promote, "reason": verdict.reason}
