@@ -5,6 +5,8 @@ from __future__ import annotations
 import asyncio
 import time
 from collections import defaultdict, deque
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
 from pathlib import Path
 
 from fastapi import FastAPI, Request
@@ -22,6 +24,7 @@ from server.blobstore import BlobNotFoundError, BlobStore
 from server.config import Settings, get_settings
 from server.db import make_engine, make_session_factory
 from server.errors import InvalidInputError, ServiceError
+from server.services.predictions import ServingModel
 
 API_PREFIX = "/api/v1"
 
@@ -128,6 +131,16 @@ def _too_large(limit: int) -> JSONResponse:
     return JSONResponse({"detail": f"request body over {limit} bytes"}, status_code=413)
 
 
+@asynccontextmanager
+async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
+    """The serving model's poller runs while the app serves (see services/predictions)."""
+    app.state.serving.start()
+    try:
+        yield
+    finally:
+        app.state.serving.stop()
+
+
 def create_app(settings: Settings | None = None) -> FastAPI:
     settings = settings or get_settings()
     app = FastAPI(
@@ -135,6 +148,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         summary="Crowd-sourced manipulation demonstrations for household object parts",
         openapi_url=f"{API_PREFIX}/openapi.json",
         docs_url="/docs",
+        lifespan=_lifespan,
     )
     engine = make_engine(
         settings.sqlalchemy_url,
@@ -145,6 +159,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.engine = engine
     app.state.session_factory = make_session_factory(engine)
     app.state.blobs = BlobStore(settings.blob_path)
+    app.state.serving = ServingModel(
+        sessions=app.state.session_factory, blobs=app.state.blobs, poll_s=settings.model_poll_s
+    )
 
     @app.exception_handler(InvalidInputError)
     async def _invalid(_request: Request, error: InvalidInputError) -> JSONResponse:

@@ -343,3 +343,201 @@ class DemonstrationRecord(BaseModel):
 class DemonstrationsPublic(BaseModel):
     data: list[DemonstrationRecord]
     count: int = Field(description="matching demonstrations in all (not only this page)")
+
+
+# -- the learning loop: predictions for robots ---------------------------------------------
+#: "part": points and trajectories in the part frame; "world": points in the world frame
+#: (z up), the part frame computed from them as the core does, trajectories returned in
+#: the world frame.
+Frame = Literal["part", "world"]
+
+
+class PredictCreate(Strict):
+    """One (part, instruction): the part's points and what to do with it."""
+
+    points: list[list[float]] = Field(
+        description="(N, 3) x, y, z metres, or (N, 6) with r, g, b 0..255, one row a point"
+    )
+    instruction: str = Field(description='e.g. "Pull the lever down"')
+    frame: Frame = "part"
+    k: int = Field(default=1, description="how many trajectories, best first")
+    viewpoint: Annotated[list[Finite], Field(min_length=3, max_length=3)] | None = Field(
+        default=None,
+        description="world frame only: the sensor's position (default: the origin); the "
+        "part frame's x axis points towards it",
+    )
+
+
+class PredictBatchCreate(Strict):
+    queries: list[PredictCreate] = Field(min_length=1)
+
+
+class TrajectorySource(BaseModel):
+    """The training demonstration a trajectory is (None where it is unknown)."""
+
+    uuid: str
+    demonstration_id: int | None
+    source: Literal["crowd", "expert"] | None
+    object: str | None
+
+
+class RankedTrajectory(BaseModel):
+    rank: int
+    score: float = Field(description="the model's score; higher is better")
+    source: TrajectorySource
+    waypoints: list[WaypointPublic]
+
+
+class PredictionPublic(BaseModel):
+    model_version: int
+    model: str
+    frame: Frame
+    part_frame: PartFramePublic | None = Field(
+        description="world frame: the part frame computed from the points"
+    )
+    trajectories: list[RankedTrajectory]
+
+
+class PredictionsPublic(BaseModel):
+    """A batch's answers, in the order of its queries, all from one model version."""
+
+    model_version: int
+    model: str
+    data: list[PredictionPublic]
+    count: int
+
+
+class RetrainStatus(BaseModel):
+    job_id: int
+    status: str
+    phase: str | None
+    percent: float | None
+
+
+class ServingStatus(BaseModel):
+    """Whether this server process can predict, and the newest retraining."""
+
+    status: Literal["serving", "loading", "no_model"]
+    version: int | None
+    model: str | None
+    message: str
+    retrain: RetrainStatus | None
+
+
+# -- the learning loop: the admin's side (model registry, jobs, API keys) ----------------
+ModelStatus = Literal["candidate", "serving", "retired"]
+ModelDecision = Literal["pending", "promoted", "refused"]
+JobStatus = Literal["queued", "running", "succeeded", "failed", "cancelled"]
+
+
+class ModelVersionPublic(BaseModel):
+    """A model version; ``training`` says what it was trained on (counts, the SHA-256 of
+    the demonstration ids, model, configs, library version, time), ``metrics`` its own
+    figures on the promotion guard's folds, ``decision`` the guard's."""
+
+    id: int
+    model_name: str
+    status: ModelStatus
+    decision: ModelDecision
+    decision_reason: str | None
+    created_at: dt.datetime
+    promoted_at: dt.datetime | None
+    retired_at: dt.datetime | None
+    parent_id: int | None = Field(description="the version serving when this one was trained")
+    previous_id: int | None = Field(description="the version that served before this one")
+    job_id: int | None
+    metrics: dict[str, Any]
+    training: dict[str, Any]
+
+
+class ModelVersionsPublic(BaseModel):
+    data: list[ModelVersionPublic]
+    count: int = Field(description="matching versions in all (not only this page)")
+
+
+class ModelVersionDetail(ModelVersionPublic):
+    """With the configuration, the demonstration ids, the evaluation (both models'
+    figures, fold by fold), the report table and the plots' URLs."""
+
+    config: dict[str, Any]
+    evaluation: dict[str, Any] | None
+    report_markdown: str | None
+    plots: dict[str, str] = Field(description="plot name → URL of the PNG")
+    artifact_url: str | None = Field(description="the core's saved model folder as a zip")
+
+
+class JobProgress(BaseModel):
+    phase: str | None = None
+    percent: float | None = None
+    fold: int | None = None
+    model: str | None = None
+    epoch: int | None = None
+    epochs: int | None = None
+    step: int | None = None
+    steps: int | None = None
+    message: str | None = None
+
+
+class JobPublic(BaseModel):
+    id: int
+    kind: str
+    status: JobStatus
+    payload: dict[str, Any]
+    result: dict[str, Any] | None
+    error: str | None
+    progress: JobProgress
+    attempts: int
+    max_attempts: int
+    cancel_requested: bool
+    claimed_by: str | None
+    claimed_at: dt.datetime | None
+    lease_until: dt.datetime | None
+    finished_at: dt.datetime | None
+    created_at: dt.datetime
+
+
+class JobsPublic(BaseModel):
+    data: list[JobPublic]
+    count: int = Field(description="matching jobs in all (not only this page)")
+
+
+class RetrainJobCreate(Strict):
+    """Retrain now: the recipe defaults to the settings' (``RETRAIN_MODEL`` ...)."""
+
+    kind: Literal["retrain"]
+    model: str | None = Field(default=None, max_length=100, description="a registry name")
+    preset: Literal["default", "quick"] | None = None
+    config: dict[str, Any] | None = Field(default=None, description="options over the preset")
+
+
+class EvaluateJobCreate(Strict):
+    """Evaluate a stored version against the serving one (figures stored, no promotion)."""
+
+    kind: Literal["evaluate"]
+    version: int = Field(ge=1, le=2_147_483_647)
+
+
+JobCreate = Annotated[RetrainJobCreate | EvaluateJobCreate, Field(discriminator="kind")]
+
+
+class ApiKeyCreate(Strict):
+    name: str = Field(min_length=1, max_length=100, pattern=r"^[\w .:@\-]+$")
+
+
+class ApiKeyPublic(BaseModel):
+    """A robot's API key: ``prefix`` is its first characters (the rest is never shown)."""
+
+    id: int
+    name: str
+    prefix: str
+    created_at: dt.datetime
+    revoked_at: dt.datetime | None
+
+
+class ApiKeyCreated(ApiKeyPublic):
+    key: str = Field(description="the key itself: shown this once, stored hashed")
+
+
+class ApiKeysPublic(BaseModel):
+    data: list[ApiKeyPublic]
+    count: int

@@ -1,6 +1,18 @@
 from fastapi import APIRouter
 
-from server.api.routes import admin, assignments, export, objects, scenes, sessions, utils
+from server.api.routes import (
+    admin,
+    api_keys,
+    assignments,
+    export,
+    jobs,
+    models,
+    objects,
+    predict,
+    scenes,
+    sessions,
+    utils,
+)
 
 api_router = APIRouter()
 api_router.include_router(utils.router)
@@ -10,3 +22,7 @@ api_router.include_router(admin.router)
 api_router.include_router(objects.router)
 api_router.include_router(scenes.router)
 api_router.include_router(export.router)
+api_router.include_router(predict.router)
+api_router.include_router(models.router)
+api_router.include_router(jobs.router)
+api_router.include_router(api_keys.router)

@@ -20,7 +20,7 @@ from __future__ import annotations
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal, get_args
 
 from sqlalchemy.orm import Session
 
@@ -33,7 +33,8 @@ from server.config import Settings
 from server.services.training_data import evaluation_dataset, recorded_training_set
 
 #: The plots of an evaluation report, as ``robobarista evaluate`` draws them.
-PLOTS = ("accuracy_curves.png", "fold_accuracy.png")
+PlotName = Literal["accuracy_curves.png", "fold_accuracy.png"]
+PLOTS: tuple[str, ...] = get_args(PlotName)
 
 
 @dataclass(frozen=True)

@@ -25,12 +25,18 @@ from fastapi.testclient import TestClient
 from sqlalchemy.orm import Session
 
 from robobarista_core.dataset.model import Dataset
+from robobarista_core.learning import TransferModel, create, model_class
 from robobarista_core.synth import SynthConfig, generate
+from server import models
 from server.blobstore import BlobStore
 from server.config import Settings
 from server.db import make_engine
 from server.main import create_app
+from server.services import registry
+from server.services.admins import ensure_first_admin
 from server.services.datasets import import_dataset
+from server.services.training_data import current_training_set
+from tests.server.helpers import login
 from tests.server.postgres import Cluster, find_bindir, start_cluster
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -215,3 +221,41 @@ def empty_db(databases: EmptyDatabases, empty_template_url: str) -> Iterator[Ses
         yield session
     engine.dispose()
     databases.drop(url)
+
+
+@pytest.fixture(scope="session")
+def fitted_similarity(synth_dataset: Dataset) -> TransferModel:
+    """Similarity + weights fitted on the test set (what the template database holds)."""
+    model = create("similarity-weights", model_class("similarity-weights").config_class.quick())
+    return model.fit(synth_dataset)
+
+
+@pytest.fixture
+def served(
+    db: Session, blobs: BlobStore, fitted_similarity: TransferModel
+) -> tuple[models.ModelVersion, TransferModel]:
+    """Version 1, serving (as a first retrain job leaves it, without the evaluation), and
+    its model: similarity + weights fitted on the test set's accepted demonstrations."""
+    training = current_training_set(db=db, blobs=blobs, model_name="similarity-weights")
+    version = registry.add_candidate(
+        db=db,
+        blobs=blobs,
+        model=fitted_similarity,
+        training={**training.record, "model": "similarity-weights"},
+        job_id=None,
+        parent_id=None,
+    )
+    return registry.promote(db=db, version_id=version.id), fitted_similarity
+
+
+@pytest.fixture
+def serving(served: tuple[models.ModelVersion, TransferModel]) -> models.ModelVersion:
+    return served[0]
+
+
+@pytest.fixture
+def admin_headers(client: TestClient, db: Session, settings: Settings) -> dict[str, str]:
+    """The first admin (an owner), logged in."""
+    ensure_first_admin(db=db, settings=settings)
+    assert settings.first_admin_password is not None
+    return login(client, "admin", settings.first_admin_password.get_secret_value())

@@ -87,3 +87,10 @@ def enter(client: TestClient, entry: dict[str, Any]) -> tuple[dict[str, str], di
     data = response.json()
     assert data["mode"] == "session"
     return {"Authorization": f"Bearer {data['token']}"}, data["session"]
+
+
+def login(client: TestClient, username: str, password: str) -> dict[str, str]:
+    """The auth headers of an admin logged in through the API."""
+    response = client.post("/api/v1/admin/login", json={"username": username, "password": password})
+    assert response.status_code == 200, response.text
+    return {"Authorization": f"Bearer {response.json()['access_token']}"}

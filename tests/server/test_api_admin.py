@@ -20,12 +20,18 @@ from sqlalchemy.orm import Session
 
 from robobarista_core.dataset.format import read_dataset
 from robobarista_core.dataset.model import Dataset
+from robobarista_core.learning import TransferModel
+from server import models
 from server.api.deps import get_owner
 from server.api.main import api_router
+from server.blobstore import BlobStore
 from server.config import Settings
 from server.main import API_PREFIX, create_app
+from server.services import registry
 from server.services.admins import create_admin, ensure_first_admin
-from tests.server.helpers import demonstration_body, enter, invite_entry
+from server.services.api_keys import create_api_key
+from server.services.jobs import enqueue_job
+from tests.server.helpers import demonstration_body, enter, invite_entry, login
 
 
 def _api_routes(router: APIRouter) -> Iterator[APIRoute]:
@@ -69,7 +75,37 @@ ADMIN_ROUTES = _admin_routes()
 #: A request that an allowed admin can make successfully, for every admin route that a
 #: bare GET of ``_concrete(path)`` would not satisfy: (method, path) → (url, JSON body).
 #: A new write route must add its sample here (the matrix test fails without one).
-SAMPLES: dict[tuple[str, str], tuple[str, Any]] = {}
+SAMPLES: dict[tuple[str, str], tuple[str, Any]] = {
+    # The learning loop (rows from ``learning_rows``): v1 retired, v2 serving, job 1, key 1.
+    ("GET", f"{API_PREFIX}/admin/models/{{version_id}}"): (f"{API_PREFIX}/admin/models/1", None),
+    ("GET", f"{API_PREFIX}/admin/models/{{version_id}}/artifact.zip"): (
+        f"{API_PREFIX}/admin/models/1/artifact.zip",
+        None,
+    ),
+    ("GET", f"{API_PREFIX}/admin/models/{{version_id}}/plots/{{name}}"): (
+        f"{API_PREFIX}/admin/models/1/plots/accuracy_curves.png",
+        None,
+    ),
+    ("POST", f"{API_PREFIX}/admin/models/{{version_id}}/promote"): (
+        f"{API_PREFIX}/admin/models/1/promote",
+        None,
+    ),
+    ("POST", f"{API_PREFIX}/admin/models/rollback"): (f"{API_PREFIX}/admin/models/rollback", None),
+    ("GET", f"{API_PREFIX}/admin/jobs/{{job_id}}"): (f"{API_PREFIX}/admin/jobs/1", None),
+    ("POST", f"{API_PREFIX}/admin/jobs"): (
+        f"{API_PREFIX}/admin/jobs",
+        {"kind": "evaluate", "version": 1},
+    ),
+    ("POST", f"{API_PREFIX}/admin/jobs/{{job_id}}/cancel"): (
+        f"{API_PREFIX}/admin/jobs/1/cancel",
+        None,
+    ),
+    ("POST", f"{API_PREFIX}/admin/api-keys"): (f"{API_PREFIX}/admin/api-keys", {"name": "arm-1"}),
+    ("POST", f"{API_PREFIX}/admin/api-keys/{{key_id}}/revoke"): (
+        f"{API_PREFIX}/admin/api-keys/1/revoke",
+        None,
+    ),
+}
 
 
 def _concrete(path: str) -> str:
@@ -83,23 +119,26 @@ def _sample(method: str, path: str) -> tuple[str, Any]:
     return _concrete(path), None
 
 
-def _login(client: TestClient, username: str, password: str) -> dict[str, str]:
-    response = client.post("/api/v1/admin/login", json={"username": username, "password": password})
-    assert response.status_code == 200, response.text
-    return {"Authorization": f"Bearer {response.json()['access_token']}"}
-
-
 @pytest.fixture
-def admin_headers(client: TestClient, db: Session, settings: Settings) -> dict[str, str]:
-    ensure_first_admin(db=db, settings=settings)
-    assert settings.first_admin_password is not None
-    return _login(client, "admin", settings.first_admin_password.get_secret_value())
+def learning_rows(
+    db: Session, blobs: BlobStore, served: tuple[models.ModelVersion, TransferModel]
+) -> None:
+    """Model version 1 (retired, with a plot), 2 (serving, after 1), job 1, API key 1."""
+    first, model = served
+    first.report = {"markdown": "", "plots": {"accuracy_curves.png": blobs.put(b"\x89PNG")}}
+    db.commit()
+    second = registry.add_candidate(
+        db=db, blobs=blobs, model=model, training=first.training, job_id=None, parent_id=1
+    )
+    registry.promote(db=db, version_id=second.id)
+    enqueue_job(db=db, kind="evaluate", payload={"version": 1})
+    create_api_key(db=db, name="arm-0", admin=None)
 
 
 @pytest.fixture
 def labeller_headers(client: TestClient, db: Session) -> dict[str, str]:
     create_admin(db=db, username="lab", password="labeller-password", role="labeller")
-    return _login(client, "lab", "labeller-password")
+    return login(client, "lab", "labeller-password")
 
 
 def test_admin_routes_are_listed() -> None:
@@ -124,8 +163,11 @@ def test_admin_route_role_matrix(
     settings: Settings,
     admin_headers: dict[str, str],
     labeller_headers: dict[str, str],
+    request: pytest.FixtureRequest,
 ) -> None:
     """No token 401; worker or forged token 403; labeller 403 on owner routes; owner 200."""
+    if path.startswith(tuple(f"{API_PREFIX}/admin/{r}" for r in ("models", "jobs", "api-keys"))):
+        request.getfixturevalue("learning_rows")
     url, body = _sample(method, path)
     anonymous = client.request(method, url, json=body)
     assert anonymous.status_code == 401, anonymous.text

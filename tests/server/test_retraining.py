@@ -15,7 +15,7 @@ from sqlalchemy.orm import Session
 
 from robobarista_core import __version__
 from robobarista_core.dataset.model import PointCloud
-from robobarista_core.learning import TransferModel, create, model_class
+from robobarista_core.learning import TransferModel
 from server import models
 from server.blobstore import BlobStore
 from server.config import Settings
@@ -54,29 +54,6 @@ def loop_settings(tmp_path: Path, db_url: str, blob_dir: Path) -> Settings:
 @pytest.fixture
 def ours_settings(tmp_path: Path, db_url: str, blob_dir: Path) -> Settings:
     return make_settings(tmp_path, db_url, blob_dir, **FAST_OURS)
-
-
-@pytest.fixture
-def served(db: Session, blobs: BlobStore) -> tuple[models.ModelVersion, TransferModel]:
-    """Version 1, serving (as a first retrain job leaves it, without the evaluation):
-    similarity + weights fitted on the test set's accepted demonstrations."""
-    training = current_training_set(db=db, blobs=blobs, model_name="similarity-weights")
-    model = create("similarity-weights", model_class("similarity-weights").config_class.quick())
-    model.fit(training.dataset)
-    version = registry.add_candidate(
-        db=db,
-        blobs=blobs,
-        model=model,
-        training={**training.record, "model": "similarity-weights"},
-        job_id=None,
-        parent_id=None,
-    )
-    return registry.promote(db=db, version_id=version.id), model
-
-
-@pytest.fixture
-def serving(served: tuple[models.ModelVersion, TransferModel]) -> models.ModelVersion:
-    return served[0]
 
 
 def _worker(settings: Settings, engine: sa.Engine) -> Worker:

@@ -1,0 +1,61 @@
+from typing import Annotated
+
+from fastapi import APIRouter, Query, status
+
+from server import models, schemas
+from server.api.deps import AdminUser, OwnerUser, RowId, SessionDep, SettingsDep
+from server.services import jobs, retraining
+
+router = APIRouter(prefix="/admin/jobs", tags=["jobs"])
+
+
+def _public(job: models.Job) -> schemas.JobPublic:
+    return schemas.JobPublic.model_validate(job, from_attributes=True)
+
+
+@router.get("")
+def read_jobs(
+    db: SessionDep,
+    _admin: AdminUser,
+    status: schemas.JobStatus | None = None,
+    kind: Annotated[str | None, Query(max_length=40, pattern=r"^[a-z_.\-]+$")] = None,
+    skip: Annotated[int, Query(ge=0, le=10_000_000)] = 0,
+    limit: Annotated[int, Query(ge=1, le=1000)] = 100,
+) -> schemas.JobsPublic:
+    """Background jobs, newest first, with their progress (phase, fold, epoch, %)."""
+    rows, count = jobs.list_jobs(db=db, status=status, kind=kind, skip=skip, limit=limit)
+    return schemas.JobsPublic(data=[_public(j) for j in rows], count=count)
+
+
+@router.get("/{job_id}")
+def read_job(job_id: RowId, db: SessionDep, _admin: AdminUser) -> schemas.JobPublic:
+    return _public(jobs.get_job(db=db, job_id=job_id))
+
+
+@router.post("", status_code=status.HTTP_201_CREATED)
+def create_job(
+    body: schemas.JobCreate, db: SessionDep, settings: SettingsDep, owner: OwnerUser
+) -> schemas.JobPublic:
+    """Enqueue a retrain job (a recipe other than the settings' if given) or an
+    evaluation of a stored version; a worker runs it (audited)."""
+    if isinstance(body, schemas.RetrainJobCreate):
+        job = retraining.enqueue_retrain(
+            db=db,
+            settings=settings,
+            trigger=f"asked by {owner.username}",
+            model=body.model,
+            preset=body.preset,
+            config=body.config,
+            admin=owner,
+        )
+    else:
+        job = retraining.enqueue_evaluation(
+            db=db, settings=settings, version_id=body.version, admin=owner
+        )
+    return _public(job)
+
+
+@router.post("/{job_id}/cancel")
+def cancel(job_id: RowId, db: SessionDep, owner: OwnerUser) -> schemas.JobPublic:
+    """Stop a job: a queued one now, a running one at its worker's next heartbeat."""
+    return _public(jobs.cancel_job(db=db, job_id=job_id, admin=owner))

@@ -1,0 +1,279 @@
+"""Predictions for robots: the serving model of this process, and what it answers.
+
+Each server process holds the serving version's model in memory (:class:`ServingModel`).
+A background thread looks at the registry every ``model_poll_s`` seconds (one small
+query); when another version serves, it loads that version's artefact off the request
+path and swaps it in with one assignment, so a request uses either the old model or
+the new one, whole. The last two loaded versions are kept, so a rollback swaps at once.
+
+A query's points are in the part frame, or in the world frame (z up): then the part
+frame is computed from them as the core does (``part_frame_from_points``) and the
+trajectories are returned in the world frame.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from collections import OrderedDict
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from sqlalchemy import select
+from sqlalchemy.orm import Session
+
+from robobarista_core.dataset.model import PointCloud
+from robobarista_core.learning import TransferModel
+from robobarista_core.part_frame import PartFrame, part_frame_from_points
+from server import models, schemas
+from server.blobstore import BlobStore
+from server.config import Settings
+from server.errors import FieldError, InvalidInputError
+from server.services import registry
+from server.services.payloads import waypoints_public
+from server.services.trajectories import trajectory_rows
+
+log = logging.getLogger("robobarista.predictions")
+
+Where = tuple[str | int, ...]
+
+
+@dataclass(frozen=True)
+class LoadedModel:
+    """A serving version in memory; ``sources`` maps a trajectory's uuid to its
+    demonstration (id, "crowd" | "expert", object name)."""
+
+    version: int
+    model_name: str
+    model: TransferModel
+    sources: dict[str, tuple[int, str, str]]
+
+
+def _sources(db: Session, training: dict[str, Any]) -> dict[str, tuple[int, str, str]]:
+    out: dict[str, tuple[int, str, str]] = {}
+    tables: tuple[tuple[str, Any], ...] = (
+        ("crowd", models.CrowdDemonstration),
+        ("expert", models.ExpertDemonstration),
+    )
+    for source, table in tables:
+        wanted = set(training.get(f"{source}_ids", []))
+        if not wanted:
+            continue
+        rows = db.execute(
+            select(table.id, table.uuid, models.Object.name).join(
+                models.Object, table.object_id == models.Object.id
+            )
+        ).all()
+        for row_id, uuid, name in rows:
+            if row_id in wanted:
+                out.setdefault(uuid, (row_id, source, name))
+    return out
+
+
+class ServingModel:
+    """The serving model of this process, swapped when another version serves."""
+
+    def __init__(self, *, sessions: Callable[[], Session], blobs: BlobStore, poll_s: float) -> None:
+        self.sessions, self.blobs, self.poll_s = sessions, blobs, poll_s
+        self.current: LoadedModel | None = None
+        #: The version the registry says serves (None: none), as last seen.
+        self.registered: int | None = None
+        self.error: str | None = None
+        self._cache: OrderedDict[int, LoadedModel] = OrderedDict()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    def refresh(self) -> None:
+        """Look at the registry once; load and swap in the serving version if it changed."""
+        with self.sessions() as db:
+            version = registry.serving_version(db=db)
+            self.registered = None if version is None else version.id
+            if version is None:
+                self.current = None
+                return
+            if self.current is not None and self.current.version == version.id:
+                return
+            loaded = self._cache.get(version.id)
+            if loaded is None:
+                started = time.perf_counter()
+                model = registry.load_version(blobs=self.blobs, version=version)
+                loaded = LoadedModel(
+                    version.id, version.model_name, model, _sources(db, version.training)
+                )
+                log.info(
+                    "model version %s (%s) loaded in %.2f s",
+                    version.id,
+                    version.model_name,
+                    time.perf_counter() - started,
+                )
+        self._cache[loaded.version] = loaded
+        self._cache.move_to_end(loaded.version)
+        while len(self._cache) > 2:
+            self._cache.popitem(last=False)
+        self.current = loaded  # the swap: one assignment
+        self.error = None
+
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            try:
+                self.refresh()
+            except Exception as error:  # keep serving what is loaded; try again later
+                self.error = f"{type(error).__name__}: {error}"
+                log.exception("cannot load the serving model")
+                self._stop.wait(5 * self.poll_s)
+                continue
+            self._stop.wait(self.poll_s)
+
+    def start(self) -> None:
+        self._stop.clear()
+        self._thread = threading.Thread(target=self._run, name="serving-model", daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=10)
+            self._thread = None
+
+
+# -- queries -----------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Query:
+    cloud: PointCloud
+    instruction: str
+    frame: schemas.Frame
+    k: int
+    viewpoint: tuple[float, float, float]
+
+
+def make_query(
+    *,
+    settings: Settings,
+    xyz: NDArray[np.float64],
+    rgb: NDArray[np.uint8] | None,
+    instruction: str,
+    frame: schemas.Frame,
+    k: int,
+    viewpoint: Sequence[float] | None = None,
+    where: Where = ("body",),
+) -> Query:
+    """A checked query, or :class:`InvalidInputError` naming every wrong field."""
+    errors: list[FieldError] = []
+    n = len(xyz)
+    if n == 0:
+        errors.append(FieldError((*where, "points"), "no points: the part's cloud is empty"))
+    elif n > settings.predict_max_points:
+        errors.append(
+            FieldError((*where, "points"), f"{n} points; at most {settings.predict_max_points}")
+        )
+    else:
+        bad = np.flatnonzero(~np.isfinite(xyz).all(axis=1))
+        if len(bad):
+            errors.append(
+                FieldError(
+                    (*where, "points", int(bad[0])),
+                    f"coordinates must be finite numbers ({len(bad)} points are not)",
+                )
+            )
+    text = instruction.strip()
+    if not text:
+        errors.append(FieldError((*where, "instruction"), "the instruction is empty"))
+    elif len(text) > settings.predict_max_instruction_chars:
+        errors.append(
+            FieldError(
+                (*where, "instruction"),
+                f"{len(text)} characters; at most {settings.predict_max_instruction_chars}",
+            )
+        )
+    if not 1 <= k <= settings.predict_max_k:
+        errors.append(FieldError((*where, "k"), f"k must be 1..{settings.predict_max_k}, got {k}"))
+    if errors:
+        raise InvalidInputError(errors)
+    point = (0.0, 0.0, 0.0) if viewpoint is None else tuple(float(v) for v in viewpoint)
+    return Query(PointCloud.make(xyz, rgb), text, frame, k, point)  # type: ignore[arg-type]
+
+
+def query_from_json(
+    *, settings: Settings, body: schemas.PredictCreate, where: Where = ("body",)
+) -> Query:
+    """A query from JSON rows ``[x, y, z]`` or ``[x, y, z, r, g, b]``."""
+    rows = body.points
+    widths = {len(row) for row in rows}
+    if widths - {3, 6} or len(widths) > 1:
+        k = next(
+            i for i, row in enumerate(rows) if len(row) not in (3, 6) or len(row) != len(rows[0])
+        )
+        raise InvalidInputError(
+            [
+                FieldError(
+                    (*where, "points", k),
+                    "every point is [x, y, z] or [x, y, z, r, g, b], all of one width",
+                )
+            ]
+        )
+    table = np.asarray(rows, dtype=np.float64).reshape(len(rows), len(rows[0]) if rows else 3)
+    rgb = None
+    if table.shape[1] == 6:
+        colours = table[:, 3:]
+        bad = np.flatnonzero(~((colours >= 0) & (colours <= 255)).all(axis=1))
+        if len(bad):
+            raise InvalidInputError(
+                [FieldError((*where, "points", int(bad[0])), "colours r, g, b must be 0..255")]
+            )
+        rgb = np.rint(colours).astype(np.uint8)
+    return make_query(
+        settings=settings,
+        xyz=table[:, :3],
+        rgb=rgb,
+        instruction=body.instruction,
+        frame=body.frame,
+        k=body.k,
+        viewpoint=body.viewpoint,
+        where=where,
+    )
+
+
+def _frame_public(frame: PartFrame) -> schemas.PartFramePublic:
+    return schemas.PartFramePublic(
+        origin=list(frame.origin), rotation=[list(row) for row in frame.rotation]
+    )
+
+
+def predict(loaded: LoadedModel, query: Query) -> schemas.PredictionPublic:
+    """The ``k`` best trajectories of the loaded model for one query."""
+    frame: PartFrame | None = None
+    cloud = query.cloud
+    if query.frame == "world":
+        frame = part_frame_from_points(cloud.xyz, viewpoint=query.viewpoint)
+        cloud = PointCloud.make(frame.points_to_part(cloud.xyz), cloud.rgb)
+    ranked = loaded.model.rank(cloud, query.instruction, k=query.k)
+    trajectories = []
+    for rank, candidate in enumerate(ranked, start=1):
+        trajectory = candidate.trajectory
+        if frame is not None:
+            trajectory = frame.trajectory_to_world(trajectory)
+        known = loaded.sources.get(candidate.source)
+        trajectories.append(
+            schemas.RankedTrajectory(
+                rank=rank,
+                score=candidate.score,
+                source=schemas.TrajectorySource(
+                    uuid=candidate.source,
+                    demonstration_id=None if known is None else known[0],
+                    source=None if known is None else known[1],  # type: ignore[arg-type]
+                    object=None if known is None else known[2],
+                ),
+                waypoints=waypoints_public(trajectory_rows(trajectory)),
+            )
+        )
+    return schemas.PredictionPublic(
+        model_version=loaded.version,
+        model=loaded.model_name,
+        frame=query.frame,
+        part_frame=None if frame is None else _frame_public(frame),
+        trajectories=trajectories,
+    )
