@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import os
 import sys
 from collections.abc import Callable, Sequence
 from importlib.metadata import entry_points
@@ -116,18 +117,68 @@ def _cmd_predict(args: argparse.Namespace) -> int:
     from robobarista_core.part_frame import part_frame_from_points
     from robobarista_core.trajectory_format import format_trajectory
 
-    model = load(args.model_dir)
+    if (args.model_dir is None) == (args.server is None):
+        raise RobobaristaError("give a MODEL_DIR, or --server URL (and --api-key), not both")
     points = _read_query_points(args.point_cloud)
     if not args.instruction.strip():
         raise RobobaristaError("the instruction is empty")
-    if args.world_frame:
+    if args.server is not None:
+        trajectory = _predict_remote(args, points)
+    elif args.world_frame:
+        model = load(args.model_dir)
         frame = part_frame_from_points(points.xyz)
         local = PointCloud.make(frame.points_to_part(points.xyz), points.rgb)
         trajectory = frame.trajectory_to_world(model.predict(local, args.instruction))
     else:
-        trajectory = model.predict(points, args.instruction)
+        trajectory = load(args.model_dir).predict(points, args.instruction)
     sys.stdout.write(format_trajectory(trajectory))
     return 0
+
+
+def _predict_remote(args: argparse.Namespace, points: Any) -> Any:
+    """The best trajectory from a server's ``POST /api/v1/predict`` (stdlib HTTP: the core
+    never imports the server)."""
+    import urllib.error
+    import urllib.request
+
+    import numpy as np
+
+    from robobarista_core.trajectory import GripperState, Trajectory
+
+    if not args.api_key:
+        raise RobobaristaError("--server needs --api-key KEY (or ROBOBARISTA_API_KEY)")
+    rows = points.xyz if points.rgb is None else np.hstack([points.xyz, points.rgb])
+    body = {
+        "points": rows.tolist(),
+        "instruction": args.instruction,
+        "frame": "world" if args.world_frame else "part",
+    }
+    request = urllib.request.Request(
+        args.server.rstrip("/") + "/api/v1/predict",
+        data=json.dumps(body).encode(),
+        headers={"Content-Type": "application/json", "X-API-Key": args.api_key},
+        method="POST",
+    )
+    try:
+        with urllib.request.urlopen(request, timeout=args.timeout) as response:
+            answer = json.loads(response.read())
+    except urllib.error.HTTPError as error:
+        detail = error.read().decode(errors="replace")[:500]
+        raise RobobaristaError(f"the server answered {error.code}: {detail}") from None
+    except (urllib.error.URLError, OSError) as error:
+        raise RobobaristaError(f"cannot reach {args.server}: {error}") from None
+    best = answer["trajectories"][0]
+    waypoints = best["waypoints"]
+    print(
+        f"model version {answer['model_version']} ({answer['model']}), score "
+        f"{best['score']:.4g}, from demonstration {best['source']['uuid']}",
+        file=sys.stderr,
+    )
+    return Trajectory(
+        np.array([GripperState[w["gripper"].upper()] for w in waypoints]),
+        np.array([w["translation"] for w in waypoints], dtype=np.float64),
+        np.array([w["rotation"] for w in waypoints], dtype=np.float64),
+    )
 
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
@@ -212,7 +263,12 @@ def build_parser() -> argparse.ArgumentParser:
     predict = sub.add_parser(
         "predict", help="print the trajectory for a part and an instruction (text format)"
     )
-    predict.add_argument("model_dir", type=Path, help="a folder written by `robobarista train`")
+    predict.add_argument(
+        "model_dir",
+        type=Path,
+        nargs="?",
+        help="a folder written by `robobarista train` (or ask a server: --server)",
+    )
     predict.add_argument(
         "--point-cloud",
         type=Path,
@@ -225,6 +281,17 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="the points are in the world frame (z up, sensor at the origin); the trajectory "
         "comes back in it",
+    )
+    predict.add_argument(
+        "--server", help="ask the prediction API of a server at this URL instead of a model folder"
+    )
+    predict.add_argument(
+        "--api-key",
+        default=os.environ.get("ROBOBARISTA_API_KEY"),
+        help="the robot's API key for --server (default: $ROBOBARISTA_API_KEY)",
+    )
+    predict.add_argument(
+        "--timeout", type=float, default=30.0, help="seconds to wait for the server"
     )
     predict.set_defaults(handler=_cmd_predict)
 

@@ -10,8 +10,11 @@
     admin list                  the admin accounts, one JSON object a line
     invite STUDY                print the code of a plain invite link for STUDY
     openapi [OUT]               write the OpenAPI schema as JSON (stdout by default)
-    serve [--demo]              upgrade, create the first admin, (import the demo data,)
-                                print the URL and run uvicorn
+    serve [--demo] [--worker]   upgrade, create the first admin, (import the demo data,)
+                                (start a worker beside it,) print the URL and run uvicorn
+    worker [--name N] [--once]  claim and run background jobs (retraining...)
+    api-key create NAME | list | revoke ID
+                                robots' API keys for the prediction API
 
 Settings come from ``ROBOBARISTA_*`` variables (see ``server/config.py``); the
 defaults are a SQLite file and a blob folder under ``./data``.
@@ -22,9 +25,12 @@ from __future__ import annotations
 import argparse
 import gc
 import json
+import socket
+import subprocess
 import sys
 from collections.abc import Sequence
 from contextlib import AbstractContextManager
+from dataclasses import dataclass
 from pathlib import Path
 from typing import get_args
 
@@ -159,12 +165,63 @@ def cmd_openapi(out: Path | None) -> None:
         out.write_text(text)
 
 
-def cmd_serve(settings: Settings, *, host: str, port: int, demo: bool) -> None:
+@dataclass(frozen=True)
+class LearningStart:
+    """What the start lines say of the learning loop: the serving version (id, model),
+    else the newest retrain job (id, status); a robot's API key made now."""
+
+    serving: tuple[int, str] | None
+    job: tuple[int, str] | None
+    key: str | None
+
+
+def _first_start_learning(settings: Settings) -> LearningStart:
+    """On a demo start: a first retrain job when no model serves and none was ever
+    enqueued, and a robot's API key when there is none."""
+    from sqlalchemy import func, select
+
+    from server import models
+    from server.services import api_keys, registry, retraining
+
+    engine, scope = _session(settings)
+    try:
+        with scope as db:
+            serving = registry.serving_version(db=db)
+            job = db.scalar(
+                select(models.Job)
+                .where(models.Job.kind == retraining.RETRAIN)
+                .order_by(models.Job.id.desc())
+            )
+            if serving is None and job is None:
+                job = retraining.enqueue_retrain(db=db, settings=settings, trigger="first start")
+            key = None
+            if not db.scalar(select(func.count()).select_from(models.ApiKey)):
+                key = api_keys.create_api_key(db=db, name="demo-robot", admin=None)[1]
+            return LearningStart(
+                None if serving is None else (serving.id, serving.model_name),
+                None if job is None else (job.id, job.status),
+                key,
+            )
+    finally:
+        engine.dispose()
+
+
+def _start_worker() -> subprocess.Popen[bytes]:
+    """``robobarista worker`` as a child process, with this process's environment (hence
+    settings); its output goes where this process's goes."""
+    return subprocess.Popen(
+        [sys.executable, "-m", "server.cli", "worker", "--name", f"{socket.gethostname()}:serve"],
+        cwd=Path(__file__).resolve().parents[1],
+    )
+
+
+def cmd_serve(settings: Settings, *, host: str, port: int, demo: bool, worker: bool) -> None:
     import uvicorn
 
     from server.main import create_app
     from server.security import make_invite
     from server.services.admins import ensure_first_admin
+    from server.services.retraining import recipe
 
     _alembic_upgrade(settings)
     engine, scope = _session(settings)
@@ -174,8 +231,10 @@ def cmd_serve(settings: Settings, *, host: str, port: int, demo: bool) -> None:
             admin_name = first.admin.username
     finally:
         engine.dispose()
+    learning = LearningStart(None, None, None)
     if demo:
         _import_demo_if_empty(settings)
+        learning = _first_start_learning(settings)
     invite = make_invite(settings=settings, study="demo")
     base = f"http://{host}:{port}"
     print(f"Robobarista at {base}/?invite={invite}")
@@ -189,12 +248,75 @@ def cmd_serve(settings: Settings, *, host: str, port: int, demo: bool) -> None:
         print(f"  admin {admin_name!r} created with ROBOBARISTA_FIRST_ADMIN_PASSWORD")
     if not (settings.webapp_dir / "index.html").is_file():
         print(f"  the editor is not built ({settings.webapp_dir}): run ./scripts/start")
+    child = _start_worker() if worker else None
+    name, _ = recipe(settings, {})
+    if learning.serving is not None:
+        print(f"  model: version {learning.serving[0]} ({learning.serving[1]}) serves predictions")
+    elif learning.job is not None:
+        print(
+            f"  model: retrain job {learning.job[0]} ({learning.job[1]}) trains {name!r} "
+            f"({settings.retrain_preset} configuration) on the crowd's demonstrations; "
+            "/api/v1/predict answers 503 until it serves"
+        )
+    print(
+        f"  model status: {base}/api/v1/predict/status (admins: /api/v1/admin/models, "
+        "/api/v1/admin/jobs)"
+    )
+    if child is not None:
+        print(f"  a worker runs beside the server (pid {child.pid}); its lines start 'worker'")
+    else:
+        print("  no worker runs here: start one with `robobarista worker` to train models")
+    if learning.key is not None:
+        print(f"  robot API key 'demo-robot': {learning.key}")
+        print("  (shown only this once; more with: robobarista api-key create NAME)")
     app = create_app(settings)
     # What start-up made (imports, the app, caches) lives as long as the process: out of
     # the collector's way, so that full collections stay short under load.
     gc.collect()
     gc.freeze()
-    uvicorn.run(app, host=host, port=port, log_level="info")
+    try:
+        uvicorn.run(app, host=host, port=port, log_level="info")
+    finally:
+        if child is not None:
+            child.terminate()
+            try:
+                child.wait(timeout=60)
+            except subprocess.TimeoutExpired:
+                child.kill()
+                child.wait()
+
+
+def cmd_worker(settings: Settings, *, name: str | None, once: bool) -> int:
+    import numba
+    import torch
+
+    from server.worker import Worker
+
+    torch.set_num_threads(settings.worker_threads)
+    numba.set_num_threads(min(settings.worker_threads, numba.config.NUMBA_NUM_THREADS))  # type: ignore[attr-defined]
+    return Worker(settings, name).run(once=once)
+
+
+def cmd_api_key(settings: Settings, args: argparse.Namespace) -> None:
+    from server.services import api_keys
+
+    _alembic_upgrade(settings)
+    engine, scope = _session(settings)
+    try:
+        with scope as db:
+            if args.api_key_command == "create":
+                row, key = api_keys.create_api_key(db=db, name=args.name, admin=None)
+                print(key)
+                print(f"API key {row.id} ({row.name!r}): shown only this once", file=sys.stderr)
+            elif args.api_key_command == "revoke":
+                row = api_keys.revoke_api_key(db=db, key_id=args.id, admin=None)
+                print(f"API key {row.id} ({row.name!r}) revoked")
+            else:
+                for row in api_keys.list_api_keys(db=db):
+                    print(json.dumps({"id": row.id, "name": row.name, "prefix": row.prefix,
+                                      "revoked": row.revoked_at is not None}))  # fmt: skip
+    finally:
+        engine.dispose()
 
 
 def _handle(args: argparse.Namespace) -> int:
@@ -216,7 +338,11 @@ def _handle(args: argparse.Namespace) -> int:
         elif args.command == "openapi":
             cmd_openapi(args.out)
         elif args.command == "serve":
-            cmd_serve(settings, host=args.host, port=args.port, demo=args.demo)
+            cmd_serve(settings, host=args.host, port=args.port, demo=args.demo, worker=args.worker)
+        elif args.command == "worker":
+            return cmd_worker(settings, name=args.name, once=args.once)
+        elif args.command == "api-key":
+            cmd_api_key(settings, args)
     except (RobobaristaError, ValueError) as error:
         print(f"robobarista: error: {error}", file=sys.stderr)
         return 2
@@ -264,8 +390,27 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     serve = sub.add_parser("serve", help="run the platform under uvicorn")
     serve.add_argument("--host", default="127.0.0.1")
     serve.add_argument("--port", type=int, default=8000)
-    serve.add_argument("--demo", action="store_true", help="import the synthetic set if empty")
+    serve.add_argument(
+        "--demo",
+        action="store_true",
+        help="import the synthetic set if empty; a first retrain job and a robot's API key",
+    )
+    serve.add_argument(
+        "--worker", action="store_true", help="run a background worker beside the server"
+    )
     serve.set_defaults(handler=_handle)
+    worker = sub.add_parser("worker", help="claim and run background jobs (retraining...)")
+    worker.add_argument("--name", help="this worker's name in the jobs (default: host:pid)")
+    worker.add_argument("--once", action="store_true", help="run the jobs waiting now, then exit")
+    worker.set_defaults(handler=_handle)
+    api_key = sub.add_parser("api-key", help="robots' API keys: create, list, revoke")
+    api_key.set_defaults(handler=_handle)
+    key_sub = api_key.add_subparsers(dest="api_key_command", required=True, metavar="COMMAND")
+    key_create = key_sub.add_parser("create", help="a new key (printed once)")
+    key_create.add_argument("name")
+    key_sub.add_parser("list", help="the keys (their first characters), one JSON a line")
+    key_revoke = key_sub.add_parser("revoke", help="revoke a key by its id")
+    key_revoke.add_argument("id", type=int)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -101,6 +101,8 @@ class Settings(BaseSettings):
     #: promoted model version (seconds).
     worker_poll_s: float = Field(default=2.0, gt=0)
     model_poll_s: float = Field(default=2.0, gt=0)
+    #: Threads of a worker's training (torch, numba); 1 leaves the other cores to the API.
+    worker_threads: int = Field(default=1, ge=1, le=256)
     #: Limits of a prediction request.
     predict_max_points: int = Field(default=20_000, ge=1)
     predict_max_k: int = Field(default=10, ge=1)

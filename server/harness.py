@@ -2,15 +2,17 @@
 
 The shared harness of the end-to-end tests and the benchmarks: ``LocalPlatform``
 runs ``robobarista serve`` (uvicorn, one process) on a free 127.0.0.1 port with a
-throw-away data folder, after ``robobarista db import`` of a dataset folder or with
-``--demo``; ``launch_chromium`` starts /usr/bin/chromium headless through
-Playwright (never a downloaded browser); ``pass_intro`` gets a page past the
+throw-away data folder (and SQLite, or the database at ``database_url``), after
+``robobarista db import`` of a dataset folder or with ``--demo``, and ``robobarista
+worker`` processes beside it; ``launch_chromium`` starts /usr/bin/chromium headless
+through Playwright (never a downloaded browser); ``pass_intro`` gets a page past the
 editor's intro.
 """
 
 from __future__ import annotations
 
 import os
+import signal
 import socket
 import subprocess
 import sys
@@ -48,7 +50,10 @@ class LocalPlatform:
 
     ``dataset``: a Robobarista-format folder to import first; else ``demo`` imports
     the default synthetic set. ``settings``: more ``ROBOBARISTA_*`` variables.
-    The server's log goes to ``log_path`` (default: in the data folder).
+    ``database_url``: the database (default: SQLite in the data folder). ``workers``:
+    names of ``robobarista worker`` processes to start once the server is healthy
+    (more with :meth:`start_worker`). The server's log goes to ``log_path`` (default: in
+    the data folder), each worker's to ``worker-NAME.log`` there.
     """
 
     def __init__(
@@ -59,17 +64,23 @@ class LocalPlatform:
         settings: Mapping[str, str] | None = None,
         data_dir: Path | None = None,
         log_path: Path | None = None,
+        database_url: str | None = None,
+        workers: tuple[str, ...] = (),
         startup_timeout_s: float = 180,
     ) -> None:
         self._tmp = None if data_dir else tempfile.TemporaryDirectory(prefix="robobarista-")
         self.data_dir = data_dir or Path(self._tmp.name)  # type: ignore[union-attr]
-        self.database_url = f"sqlite:///{self.data_dir / 'robobarista.sqlite3'}"
+        self.database_url = database_url or f"sqlite:///{self.data_dir / 'robobarista.sqlite3'}"
         self.env = {
             **os.environ,
             "ROBOBARISTA_DATA_DIR": str(self.data_dir),
             "ROBOBARISTA_ENVIRONMENT": "development",
+            "ROBOBARISTA_DATABASE_URL": self.database_url,
             **(settings or {}),
         }
+        self.worker_names = workers
+        self.workers: dict[str, subprocess.Popen[bytes]] = {}
+        self._worker_logs: dict[str, IO[bytes]] = {}
         self.dataset, self.demo = dataset, demo
         self.log_path = log_path or self.data_dir / "server.log"
         self.startup_timeout_s = startup_timeout_s
@@ -100,10 +111,35 @@ class LocalPlatform:
         )
         try:
             self._wait_healthy()
+            for name in self.worker_names:
+                self.start_worker(name)
         except BaseException:
             self.__exit__(None, None, None)
             raise
         return self
+
+    def start_worker(self, name: str) -> subprocess.Popen[bytes]:
+        """``robobarista worker --name NAME`` with this platform's settings."""
+        log = self._worker_logs.get(name) or (self.data_dir / f"worker-{name}.log").open("ab")
+        self._worker_logs[name] = log
+        self.workers[name] = subprocess.Popen(
+            [*COMMAND, "worker", "--name", name],
+            cwd=ROOT,
+            env=self.env,
+            stdout=log,
+            stderr=subprocess.STDOUT,
+        )
+        return self.workers[name]
+
+    def signal_worker(self, name: str, signum: int = signal.SIGKILL) -> int:
+        """Send ``signum`` to a worker and wait for it to end; its exit status."""
+        process = self.workers.pop(name)
+        process.send_signal(signum)
+        return process.wait(timeout=120)
+
+    def worker_log(self, name: str) -> str:
+        path = self.data_dir / f"worker-{name}.log"
+        return path.read_text(errors="replace") if path.exists() else ""
 
     def _wait_healthy(self) -> None:
         assert self._server is not None
@@ -132,6 +168,18 @@ class LocalPlatform:
         _value: BaseException | None,
         _traceback: TracebackType | None,
     ) -> None:
+        for process in self.workers.values():
+            process.terminate()
+        for process in self.workers.values():
+            try:
+                process.wait(timeout=60)
+            except subprocess.TimeoutExpired:
+                process.kill()
+                process.wait()
+        self.workers.clear()
+        for log in self._worker_logs.values():
+            log.close()
+        self._worker_logs.clear()
         if self._server is not None:
             self._server.terminate()
             try:

@@ -1,0 +1,379 @@
+"""The learning loop with real processes: ``robobarista serve`` and ``robobarista worker``s
+on PostgreSQL and on SQLite, driven over HTTP as an owner, crowd workers and robots do.
+
+- end to end: RETRAIN_EVERY crowd submissions enqueue one retrain job; a worker trains,
+  evaluates and promotes; /predict answers with the new version, whose top-1 trajectory
+  for a part the model never saw is what robobarista_core predicts with its artefact;
+- kill -9 of the worker mid-training: the other worker takes the job when its lease
+  expires and finishes it, while a robot predicting all along sees no error; SIGTERM
+  makes a worker give its job back to the queue and exit;
+- hot swap under load: 20 robots predicting while versions are promoted: no failed
+  request, and each robot sees the versions in the order they were promoted.
+
+Small data and short leases keep this quick: the 8-object test set, similarity + weights
+as the retrained model (ours where training must last), leases of 3 s. The guard's
+tolerances are wide here: on 8 objects one test task moves a fold's accuracy by 33
+points, so the guard's decisions are tested on their own (test_retraining.py).
+"""
+
+from __future__ import annotations
+
+import functools
+import io
+import signal
+import threading
+import time
+import uuid
+import zipfile
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import httpx2 as httpx
+import pytest
+
+from robobarista_core.dataset.format import write_dataset
+from robobarista_core.learning import load
+from robobarista_core.synth import SynthConfig, generate
+from server.harness import LocalPlatform
+from server.services.trajectories import trajectory_rows
+from tests.server.conftest import EmptyDatabases
+from tests.server.helpers import good_waypoints
+
+API = "/api/v1"
+PASSWORD = "owner-password-for-tests"
+RETRAIN_EVERY = 4
+SETTINGS = {
+    "ROBOBARISTA_FIRST_ADMIN_PASSWORD": PASSWORD,
+    "ROBOBARISTA_RETRAIN_EVERY": str(RETRAIN_EVERY),
+    "ROBOBARISTA_RETRAIN_MODEL": "similarity-weights",
+    "ROBOBARISTA_RETRAIN_PRESET": "quick",
+    "ROBOBARISTA_PROMOTION_TOLERANCE": "100",
+    "ROBOBARISTA_PROMOTION_DTW_TOLERANCE": "100",
+    "ROBOBARISTA_JOB_LEASE_S": "3",
+    "ROBOBARISTA_JOB_HEARTBEAT_S": "0.5",
+    "ROBOBARISTA_WORKER_POLL_S": "0.2",
+    "ROBOBARISTA_MODEL_POLL_S": "0.5",
+    # Robots predict as fast as they can here: no rate limits.
+    "ROBOBARISTA_RATE_LIMIT_PER_MINUTE": "0",
+    "ROBOBARISTA_API_KEY_RATE_LIMIT_PER_MINUTE": "0",
+}
+#: A retrain that lasts a few seconds, with epochs (to be killed in the middle of).
+SLOW_OURS = {
+    "kind": "retrain",
+    "model": "ours",
+    "preset": "quick",
+    "config": {
+        "min_positives_per_epoch": 1000,
+        "epochs": 10,
+        "patience": 10,
+        "pretrain": {"epochs": 0},
+    },
+}
+
+
+@pytest.fixture(scope="module")
+def dataset_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    folder = tmp_path_factory.mktemp("loop") / "dataset"
+    write_dataset(generate(SynthConfig(objects=8, seed=1)), folder)
+    return folder
+
+
+@pytest.fixture
+def database(backend: str, databases: EmptyDatabases) -> Iterator[str | None]:
+    """An empty PostgreSQL database, or None: SQLite in the platform's data folder."""
+    if backend == "sqlite":
+        yield None
+        return
+    url = databases.new()
+    yield url
+    databases.drop(url)
+
+
+@pytest.fixture
+def platform_for(
+    dataset_dir: Path, database: str | None, tmp_path: Path
+) -> Iterator[Callable[..., Owner]]:
+    """Start the platform with workers of these names; its owner, logged in."""
+    started: list[Owner] = []
+
+    def start(*workers: str) -> Owner:
+        platform = LocalPlatform(
+            dataset=dataset_dir,
+            settings=SETTINGS,
+            data_dir=tmp_path / "data",
+            database_url=database,
+            workers=workers,
+        )
+        platform.__enter__()
+        try:
+            started.append(Owner(platform))
+        except BaseException:
+            platform.__exit__(None, None, None)
+            raise
+        return started[-1]
+
+    yield start
+    for owner in started:
+        owner.close()
+        owner.platform.__exit__(None, None, None)
+
+
+class Owner:
+    """The owner's admin API."""
+
+    def __init__(self, platform: LocalPlatform) -> None:
+        self.platform = platform
+        self.http = httpx.Client(base_url=platform.base_url + API, timeout=30)
+        token = self.http.post("/admin/login", json={"username": "admin", "password": PASSWORD})
+        assert token.status_code == 200, token.text
+        self.http.headers["Authorization"] = f"Bearer {token.json()['access_token']}"
+
+    def enqueue(self, body: dict[str, Any] | None = None) -> int:
+        response = self.http.post("/admin/jobs", json=body or {"kind": "retrain"})
+        assert response.status_code == 201, response.text
+        return int(response.json()["id"])
+
+    def job(self, job_id: int) -> dict[str, Any]:
+        return dict(self.http.get(f"/admin/jobs/{job_id}").json())
+
+    def jobs(self, kind: str = "retrain") -> list[dict[str, Any]]:
+        return list(self.http.get("/admin/jobs", params={"kind": kind}).json()["data"])
+
+    def finished(self, job_id: int, timeout: float = 240) -> dict[str, Any]:
+        job = _wait(lambda: self._done(job_id), timeout, f"job {job_id} to finish")
+        assert job["status"] == "succeeded", (job, self.logs())
+        return job
+
+    def _done(self, job_id: int) -> dict[str, Any] | None:
+        job = self.job(job_id)
+        return job if job["status"] in ("succeeded", "failed", "cancelled") else None
+
+    def version(self, version_id: int) -> dict[str, Any]:
+        return dict(self.http.get(f"/admin/models/{version_id}").json())
+
+    def api_key(self) -> str:
+        response = self.http.post("/admin/api-keys", json={"name": f"arm-{uuid.uuid4().hex[:6]}"})
+        assert response.status_code == 201, response.text
+        return str(response.json()["key"])
+
+    def close(self) -> None:
+        self.http.close()
+
+    def logs(self) -> str:
+        names = list(self.platform.worker_names)
+        return "\n".join(self.platform.worker_log(n)[-3000:] for n in names)
+
+
+def _wait(probe: Callable[[], Any], timeout: float, what: str) -> Any:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        value = probe()
+        if value:
+            return value
+        time.sleep(0.05)
+    raise AssertionError(f"timed out waiting for {what}")
+
+
+class Robot(threading.Thread):
+    """Asks /predict for one part over and over; records every answer."""
+
+    def __init__(self, base_url: str, key: str, body: dict[str, Any]) -> None:
+        super().__init__(daemon=True)
+        self.http = httpx.Client(base_url=base_url + API, timeout=30, headers={"X-API-Key": key})
+        self.body = body
+        self.answers: list[tuple[int, int | None]] = []
+        self.failures: list[str] = []
+        self.done = threading.Event()
+
+    def run(self) -> None:
+        while not self.done.is_set():
+            try:
+                response = self.http.post("/predict", json=self.body)
+            except httpx.HTTPError as error:
+                self.failures.append(f"{type(error).__name__}: {error}")
+                continue
+            version = response.json().get("model_version") if response.status_code == 200 else None
+            self.answers.append((response.status_code, version))
+            if response.status_code != 200:
+                self.failures.append(f"{response.status_code}: {response.text[:200]}")
+
+    def versions(self) -> list[int | None]:
+        """The versions seen, in order, each once."""
+        out: list[int | None] = []
+        for _, version in self.answers:
+            if not out or out[-1] != version:
+                out.append(version)
+        return out
+
+    def stop(self) -> None:
+        self.done.set()
+        self.join(timeout=60)
+        self.http.close()
+
+
+def _predict(platform: LocalPlatform, key: str, body: dict[str, Any]) -> dict[str, Any]:
+    response = httpx.post(
+        platform.base_url + API + "/predict", json=body, headers={"X-API-Key": key}, timeout=30
+    )
+    assert response.status_code == 200, response.text
+    return dict(response.json())
+
+
+def _serving(platform: LocalPlatform, key: str, body: dict[str, Any], version: int) -> None:
+    """Wait until the server predicts with ``version``."""
+
+    def probe() -> bool:
+        response = httpx.post(
+            platform.base_url + API + "/predict", json=body, headers={"X-API-Key": key}
+        )
+        return response.status_code == 200 and response.json()["model_version"] == version
+
+    _wait(probe, 30, f"version {version} to serve")
+
+
+@functools.cache
+def _held_out_task() -> Any:
+    """A (part, instruction) of an object that is not in the database."""
+    return generate(SynthConfig(objects=5, seed=42)).tasks()[0]
+
+
+def _first_model(owner: Owner) -> tuple[str, dict[str, Any]]:
+    """Train and serve version 1; a robot's key and a query for a part no one trained on."""
+    job = owner.finished(owner.enqueue())
+    assert job["result"]["version"] == 1 and job["result"]["promoted"]
+    task = _held_out_task()
+    body = {"points": task.part.points.xyz.tolist(), "instruction": task.instruction, "k": 3}
+    key = owner.api_key()
+    _serving(owner.platform, key, body, 1)
+    return key, body
+
+
+def _crowd_submits(platform: LocalPlatform, owner: Owner, count: int) -> None:
+    """A crowd worker's session: the tutorial, then ``count`` tasks; the submission that
+    reaches RETRAIN_EVERY new demonstrations enqueues one retrain job, no other does."""
+    with httpx.Client(base_url=platform.base_url + API, timeout=30) as crowd:
+        _submit_session(crowd, platform, owner, count)
+
+
+def _submit_session(crowd: httpx.Client, platform: LocalPlatform, owner: Owner, count: int) -> None:
+    entry = crowd.post("/sessions", json={"marketplace": "invite", "invite": platform.invite("s")})
+    assert entry.status_code == 200, entry.text
+    crowd.headers["Authorization"] = f"Bearer {entry.json()['token']}"
+    tutorial, *tasks = entry.json()["session"]["assignments"]
+    before = len(owner.jobs())
+    for k, assignment in enumerate([tutorial, *tasks[:count]]):
+        body = {
+            "idempotency_key": uuid.uuid4().hex,
+            "waypoints": good_waypoints(),
+            "stats": {"duration_s": 30.0, "edit_count": 4},
+        }
+        response = crowd.post(f"/assignments/{assignment['id']}/demonstration", json=body)
+        assert response.status_code == 201, response.text
+        expected = before + (1 if k >= RETRAIN_EVERY else 0)  # k = 0 is the tutorial
+        assert len(owner.jobs()) == expected, (k, owner.jobs())
+
+
+@pytest.mark.parametrize("backend", ["postgresql", "sqlite"], indirect=True)
+def test_end_to_end_submissions_retrain_evaluate_promote_and_predict(
+    backend: str, platform_for: Callable[..., Owner], tmp_path: Path
+) -> None:
+    workers = ("w1", "w2") if backend == "postgresql" else ("w1",)
+    owner = platform_for(*workers)
+    platform = owner.platform
+    key, body = _first_model(owner)
+    _crowd_submits(platform, owner, RETRAIN_EVERY + 1)
+    newest = owner.jobs()[0]
+    assert newest["payload"]["trigger"] == f"{RETRAIN_EVERY} new accepted demonstrations"
+    job = owner.finished(newest["id"])
+    assert job["claimed_by"] in workers and job["result"]["version"] == 2
+    version = owner.version(2)
+    assert version["status"] == "serving" and version["decision"] == "promoted"
+    assert version["parent_id"] == 1 and version["previous_id"] == 1
+    assert version["evaluation"]["candidate"]["version"] == 2
+    assert version["evaluation"]["serving"]["version"] == 1
+    # The 83 imported and those submitted before the worker read the data.
+    assert version["training"]["crowd_demonstrations"] in (83 + RETRAIN_EVERY, 84 + RETRAIN_EVERY)
+    assert set(version["plots"]) == {"accuracy_curves.png", "fold_accuracy.png"}
+    _serving(platform, key, body, 2)
+    answer = _predict(platform, key, body)
+    # The same artefact, loaded by the core, predicts the same top-1 trajectory.
+    artefact = owner.http.get(version["artifact_url"].removeprefix(API))
+    with zipfile.ZipFile(io.BytesIO(artefact.content)) as archive:
+        archive.extractall(tmp_path / "v2")
+    task = _held_out_task()
+    expected = load(tmp_path / "v2").predict(task.part.points, task.instruction)
+    top = answer["trajectories"][0]["waypoints"]
+    states = {"open": 0, "closed": 1, "holding": 2}
+    rows = [[states[w["gripper"]], *w["translation"], *w["rotation"]] for w in top]
+    assert rows == trajectory_rows(expected)
+
+
+@pytest.mark.parametrize("backend", ["postgresql"], indirect=True)
+def test_a_killed_workers_job_is_finished_by_the_other_and_a_stopped_one_released(
+    backend: str, platform_for: Callable[..., Owner]
+) -> None:
+    owner = platform_for("w1", "w2")
+    platform = owner.platform
+    key, body = _first_model(owner)
+    robot = Robot(platform.base_url, key, body)
+    robot.start()
+    try:
+        job_id = owner.enqueue(SLOW_OURS)
+        training = _wait(
+            lambda: (job := owner.job(job_id))["progress"].get("epoch") and job,
+            120,
+            "the retrain job to be training",
+        )
+        assert training["status"] == "running" and training["progress"]["phase"] == "training"
+        killed = training["claimed_by"]
+        assert platform.signal_worker(killed, signal.SIGKILL) == -signal.SIGKILL
+        assert owner.version(2).get("detail") == "no model version 2"  # killed before storing
+        job = owner.finished(job_id)
+        other = next(name for name in ("w1", "w2") if name != killed)
+        assert job["claimed_by"] == other and job["attempts"] == 2
+        assert job["result"]["version"] == 2
+        versions = owner.http.get("/admin/models").json()["data"]
+        assert [v["job_id"] for v in versions].count(job_id) == 1
+        # SIGTERM: the worker gives the running job back to the queue and exits (another
+        # worker takes a released job: test_worker.py).
+        job_id = owner.enqueue(SLOW_OURS)
+        _wait(lambda: owner.job(job_id)["progress"].get("epoch"), 120, "the next job to train")
+        assert platform.signal_worker(other, signal.SIGTERM) == 0
+        released = owner.job(job_id)
+        assert released["status"] == "queued" and released["attempts"] == 0
+        assert f"released by {other}" in released["progress"]["message"]
+        assert "SIGTERM: releasing the current job" in platform.worker_log(other)
+    finally:
+        robot.stop()
+    assert not robot.failures, robot.failures[:5]
+    assert len(robot.answers) > 20 and robot.versions()[0] == 1
+
+
+@pytest.mark.parametrize("backend", ["sqlite"], indirect=True)
+def test_hot_swap_under_load_fails_no_request(
+    backend: str, platform_for: Callable[..., Owner]
+) -> None:
+    owner = platform_for("w1")
+    platform = owner.platform
+    _, body = _first_model(owner)
+    robots = [Robot(platform.base_url, owner.api_key(), body) for _ in range(20)]
+    for robot in robots:
+        robot.start()
+    try:
+        time.sleep(1)
+        owner.finished(owner.enqueue())  # the worker promotes version 2
+        _wait(lambda: all(2 in r.versions() for r in robots), 30, "every robot to see v2")
+        time.sleep(0.5)
+        back = owner.http.post("/admin/models/rollback")  # an owner's promotion of v1
+        assert back.status_code == 200, back.text
+        _wait(lambda: all(r.versions()[-1] == 1 for r in robots), 30, "every robot to see v1")
+        time.sleep(0.5)
+    finally:
+        for robot in robots:
+            robot.stop()
+    failures = [f for r in robots for f in r.failures]
+    assert not failures, failures[:5]
+    for robot in robots:
+        assert robot.versions() == [1, 2, 1], robot.versions()
+    assert sum(len(r.answers) for r in robots) > 200
