@@ -25,6 +25,7 @@ from __future__ import annotations
 import argparse
 import gc
 import json
+import signal
 import socket
 import subprocess
 import sys
@@ -32,7 +33,8 @@ from collections.abc import Sequence
 from contextlib import AbstractContextManager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import get_args
+from types import FrameType
+from typing import Any, get_args
 
 from sqlalchemy import Engine
 from sqlalchemy.orm import Session
@@ -215,9 +217,21 @@ def _start_worker() -> subprocess.Popen[bytes]:
     )
 
 
-def cmd_serve(settings: Settings, *, host: str, port: int, demo: bool, worker: bool) -> None:
+def _run_uvicorn(app: Any, host: str, port: int, child: subprocess.Popen[bytes] | None) -> None:
+    """uvicorn, passing its stop signal on to the worker beside it (uvicorn ends by
+    raising the signal it caught again, so no ``finally`` of the caller runs then)."""
     import uvicorn
 
+    class Server(uvicorn.Server):
+        def handle_exit(self, sig: int, frame: FrameType | None) -> None:
+            if child is not None and child.poll() is None:
+                child.send_signal(signal.SIGTERM)  # it releases its job, then exits
+            super().handle_exit(sig, frame)
+
+    Server(uvicorn.Config(app, host=host, port=port, log_level="info")).run()
+
+
+def cmd_serve(settings: Settings, *, host: str, port: int, demo: bool, worker: bool) -> None:
     from server.main import create_app
     from server.security import make_invite
     from server.services.admins import ensure_first_admin
@@ -275,7 +289,7 @@ def cmd_serve(settings: Settings, *, host: str, port: int, demo: bool, worker: b
     gc.collect()
     gc.freeze()
     try:
-        uvicorn.run(app, host=host, port=port, log_level="info")
+        _run_uvicorn(app, host, port, child)
     finally:
         if child is not None:
             child.terminate()

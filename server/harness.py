@@ -52,8 +52,9 @@ class LocalPlatform:
     the default synthetic set. ``settings``: more ``ROBOBARISTA_*`` variables.
     ``database_url``: the database (default: SQLite in the data folder). ``workers``:
     names of ``robobarista worker`` processes to start once the server is healthy
-    (more with :meth:`start_worker`). The server's log goes to ``log_path`` (default: in
-    the data folder), each worker's to ``worker-NAME.log`` there.
+    (more with :meth:`start_worker`); ``serve_args``: more options of ``serve``. The
+    server's log goes to ``log_path`` (default: in the data folder), each worker's to
+    ``worker-NAME.log`` there.
     """
 
     def __init__(
@@ -66,6 +67,7 @@ class LocalPlatform:
         log_path: Path | None = None,
         database_url: str | None = None,
         workers: tuple[str, ...] = (),
+        serve_args: tuple[str, ...] = (),
         startup_timeout_s: float = 180,
     ) -> None:
         self._tmp = None if data_dir else tempfile.TemporaryDirectory(prefix="robobarista-")
@@ -79,6 +81,7 @@ class LocalPlatform:
             **(settings or {}),
         }
         self.worker_names = workers
+        self.serve_args = serve_args
         self.workers: dict[str, subprocess.Popen[bytes]] = {}
         self._worker_logs: dict[str, IO[bytes]] = {}
         self.dataset, self.demo = dataset, demo
@@ -106,6 +109,7 @@ class LocalPlatform:
             self.run("db", "import", str(self.dataset))
         self._log = self.log_path.open("wb")
         serve = ["serve", "--port", str(self.port), *(["--demo"] if self.demo else [])]
+        serve += self.serve_args
         self._server = subprocess.Popen(
             [*COMMAND, *serve], cwd=ROOT, env=self.env, stdout=self._log, stderr=subprocess.STDOUT
         )

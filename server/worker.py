@@ -135,6 +135,8 @@ class JobProgress:
                 for key in ("fold", "epoch", "epochs", "model", "step", "steps"):
                     self._state.pop(key, None)
                 self._state["phase"] = phase
+            elif percent is not None:  # within a phase the percent only goes up
+                percent = max(percent, self._state["percent"])
             if percent is not None:
                 self._state["percent"] = round(max(0.0, min(100.0, percent)), 1)
             self._state.update({k: v for k, v in detail.items() if v is not None})

@@ -377,3 +377,34 @@ def test_hot_swap_under_load_fails_no_request(
     for robot in robots:
         assert robot.versions() == [1, 2, 1], robot.versions()
     assert sum(len(r.answers) for r in robots) > 200
+
+
+@pytest.mark.parametrize("backend", ["sqlite"], indirect=True)
+def test_serve_with_a_worker_trains_and_serves_a_first_model(
+    backend: str, dataset_dir: Path, tmp_path: Path
+) -> None:
+    """What ./scripts/start runs: ``serve --demo --worker`` trains a first model."""
+    platform = LocalPlatform(
+        dataset=dataset_dir,
+        settings=SETTINGS,
+        data_dir=tmp_path / "data",
+        serve_args=("--demo", "--worker"),
+    )
+    with platform:
+        lines = platform.log_tail(60)
+        assert "model: retrain job 1 (queued) trains 'similarity-weights'" in lines
+        assert f"model status: {platform.base_url}/api/v1/predict/status" in lines
+        key = lines.split("robot API key 'demo-robot': ")[1].split()[0]
+        pid = int(lines.split("a worker runs beside the server (pid ")[1].split(")")[0])
+
+        def serving() -> bool:
+            status = httpx.get(f"{platform.base_url}{API}/predict/status").json()
+            return bool(
+                status["status"] == "serving" and status["retrain"]["status"] == "succeeded"
+            )
+
+        _wait(serving, 240, "the first model to serve")
+        body = {"points": _held_out_task().part.points.xyz.tolist(), "instruction": "push"}
+        assert _predict(platform, key, body)["model_version"] == 1
+    # Stopping the server stops the worker beside it.
+    _wait(lambda: not Path(f"/proc/{pid}").exists(), 60, "the worker to exit")
