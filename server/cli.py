@@ -283,6 +283,12 @@ def cmd_serve(settings: Settings, *, host: str, port: int, demo: bool, worker: b
     if learning.key is not None:
         print(f"  robot API key 'demo-robot': {learning.key}")
         print("  (shown only this once; more with: robobarista api-key create NAME)")
+    import torch
+
+    # Predictions are small matrix products, one request a thread: torch's own threads
+    # only make requests wait for each other (48 ms a query instead of 0.6 ms on the
+    # 2-core machine when it is busy).
+    torch.set_num_threads(1)
     app = create_app(settings)
     # What start-up made (imports, the app, caches) lives as long as the process: out of
     # the collector's way, so that full collections stay short under load.

@@ -21,6 +21,50 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/v1/admin/api-keys": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Read Api Keys
+         * @description Robots' API keys (their first characters only), revoked ones included.
+         */
+        get: operations["read_api_keys_api_v1_admin_api_keys_get"];
+        put?: never;
+        /**
+         * Create Api Key
+         * @description A new key for a robot: the answer holds the key, shown this once (audited).
+         */
+        post: operations["create_api_key_api_v1_admin_api_keys_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/admin/api-keys/{key_id}/revoke": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Revoke Api Key
+         * @description Revoke a key at once: its next request answers 401 (audited).
+         */
+        post: operations["revoke_api_key_api_v1_admin_api_keys__key_id__revoke_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/v1/admin/audit": {
         parameters: {
             query?: never;
@@ -96,6 +140,68 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/v1/admin/jobs": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Read Jobs
+         * @description Background jobs, newest first, with their progress (phase, fold, epoch, %).
+         */
+        get: operations["read_jobs_api_v1_admin_jobs_get"];
+        put?: never;
+        /**
+         * Create Job
+         * @description Enqueue a retrain job (a recipe other than the settings' if given) or an
+         *     evaluation of a stored version; a worker runs it (audited).
+         */
+        post: operations["create_job_api_v1_admin_jobs_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/admin/jobs/{job_id}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /** Read Job */
+        get: operations["read_job_api_v1_admin_jobs__job_id__get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/admin/jobs/{job_id}/cancel": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Cancel
+         * @description Stop a job: a queued one now, a running one at its worker's next heartbeat.
+         */
+        post: operations["cancel_api_v1_admin_jobs__job_id__cancel_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/v1/admin/login": {
         parameters: {
             query?: never;
@@ -127,6 +233,123 @@ export interface paths {
         get: operations["read_me_api_v1_admin_me_get"];
         put?: never;
         post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/admin/models": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Read Versions
+         * @description The model registry, newest first: status, the guard's decision, metrics.
+         */
+        get: operations["read_versions_api_v1_admin_models_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/admin/models/rollback": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Rollback
+         * @description Serve again the version that served before the serving one (audited).
+         */
+        post: operations["rollback_api_v1_admin_models_rollback_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/admin/models/{version_id}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Read Version
+         * @description A version with what it was trained on, the guard's evaluation and the report.
+         */
+        get: operations["read_version_api_v1_admin_models__version_id__get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/admin/models/{version_id}/artifact.zip": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Read Artifact
+         * @description The model as ``robobarista_core`` saves it (unzip, then ``learning.load(folder)``).
+         */
+        get: operations["read_artifact_api_v1_admin_models__version_id__artifact_zip_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/admin/models/{version_id}/plots/{name}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /** Read Plot */
+        get: operations["read_plot_api_v1_admin_models__version_id__plots__name__get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/admin/models/{version_id}/promote": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Promote
+         * @description Serve this version now (the guard is not asked); recorded in the audit log.
+         */
+        post: operations["promote_api_v1_admin_models__version_id__promote_post"];
         delete?: never;
         options?: never;
         head?: never;
@@ -284,6 +507,90 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/v1/predict": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Predict
+         * @description The top-k trajectories for a part's point cloud and an instruction.
+         *
+         *     Points in the part frame, or in the world frame (z up) with ``frame: "world"``:
+         *     then the part frame is computed from them and the trajectories come back in the
+         *     world frame. Each trajectory has its score and the training demonstration it is.
+         */
+        post: operations["predict_api_v1_predict_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/predict/batch": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Predict Batch
+         * @description Several (part, instruction)s at once, answered by one model version.
+         */
+        post: operations["predict_batch_api_v1_predict_batch_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/predict/ply": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Predict Ply
+         * @description As ``POST /predict``, the points uploaded as a PLY file (multipart form).
+         */
+        post: operations["predict_ply_api_v1_predict_ply_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/predict/status": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Read Status
+         * @description Whether this server predicts (no key needed), and the newest retrain job.
+         */
+        get: operations["read_status_api_v1_predict_status_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/v1/sessions": {
         parameters: {
             query?: never;
@@ -400,6 +707,58 @@ export interface components {
             /** Data */
             data: components["schemas"]["AdminPublic"][];
         };
+        /** ApiKeyCreate */
+        ApiKeyCreate: {
+            /** Name */
+            name: string;
+        };
+        /** ApiKeyCreated */
+        ApiKeyCreated: {
+            /**
+             * Created At
+             * Format: date-time
+             */
+            created_at: string;
+            /** Id */
+            id: number;
+            /**
+             * Key
+             * @description the key itself: shown this once, stored hashed
+             */
+            key: string;
+            /** Name */
+            name: string;
+            /** Prefix */
+            prefix: string;
+            /** Revoked At */
+            revoked_at: string | null;
+        };
+        /**
+         * ApiKeyPublic
+         * @description A robot's API key: ``prefix`` is its first characters (the rest is never shown).
+         */
+        ApiKeyPublic: {
+            /**
+             * Created At
+             * Format: date-time
+             */
+            created_at: string;
+            /** Id */
+            id: number;
+            /** Name */
+            name: string;
+            /** Prefix */
+            prefix: string;
+            /** Revoked At */
+            revoked_at: string | null;
+        };
+        /** ApiKeysPublic */
+        ApiKeysPublic: {
+            /** Count */
+            count: number;
+            /** Data */
+            data: components["schemas"]["ApiKeyPublic"][];
+        };
         /** AssignmentPayload */
         AssignmentPayload: {
             /** Id */
@@ -481,6 +840,28 @@ export interface components {
             count: number;
             /** Data */
             data: components["schemas"]["AuditEntryPublic"][];
+        };
+        /** Body_predict_ply_api_v1_predict_ply_post */
+        Body_predict_ply_api_v1_predict_ply_post: {
+            /**
+             * Cloud
+             * Format: binary
+             * @description the part's points: a PLY, ascii or binary
+             */
+            cloud: string;
+            /**
+             * Frame
+             * @default part
+             * @enum {string}
+             */
+            frame: "part" | "world";
+            /** Instruction */
+            instruction: string;
+            /**
+             * K
+             * @default 1
+             */
+            k: number;
         };
         /** CompletionPublic */
         CompletionPublic: {
@@ -599,6 +980,19 @@ export interface components {
             /** Token */
             token?: string | null;
         };
+        /**
+         * EvaluateJobCreate
+         * @description Evaluate a stored version against the serving one (figures stored, no promotion).
+         */
+        EvaluateJobCreate: {
+            /**
+             * @description discriminator enum property added by openapi-typescript
+             * @enum {string}
+             */
+            kind: "evaluate";
+            /** Version */
+            version: number;
+        };
         /** FoldPublic */
         FoldPublic: {
             /** Id */
@@ -632,6 +1026,79 @@ export interface components {
             marketplace: "invite";
             /** Participant */
             participant?: string | null;
+        };
+        /** JobProgress */
+        JobProgress: {
+            /** Epoch */
+            epoch?: number | null;
+            /** Epochs */
+            epochs?: number | null;
+            /** Fold */
+            fold?: number | null;
+            /** Message */
+            message?: string | null;
+            /** Model */
+            model?: string | null;
+            /** Percent */
+            percent?: number | null;
+            /** Phase */
+            phase?: string | null;
+            /** Step */
+            step?: number | null;
+            /** Steps */
+            steps?: number | null;
+        };
+        /** JobPublic */
+        JobPublic: {
+            /** Attempts */
+            attempts: number;
+            /** Cancel Requested */
+            cancel_requested: boolean;
+            /** Claimed At */
+            claimed_at: string | null;
+            /** Claimed By */
+            claimed_by: string | null;
+            /**
+             * Created At
+             * Format: date-time
+             */
+            created_at: string;
+            /** Error */
+            error: string | null;
+            /** Finished At */
+            finished_at: string | null;
+            /** Id */
+            id: number;
+            /** Kind */
+            kind: string;
+            /** Lease Until */
+            lease_until: string | null;
+            /** Max Attempts */
+            max_attempts: number;
+            /** Payload */
+            payload: {
+                [key: string]: unknown;
+            };
+            progress: components["schemas"]["JobProgress"];
+            /** Result */
+            result: {
+                [key: string]: unknown;
+            } | null;
+            /**
+             * Status
+             * @enum {string}
+             */
+            status: "queued" | "running" | "succeeded" | "failed" | "cancelled";
+        };
+        /** JobsPublic */
+        JobsPublic: {
+            /**
+             * Count
+             * @description matching jobs in all (not only this page)
+             */
+            count: number;
+            /** Data */
+            data: components["schemas"]["JobPublic"][];
         };
         /** LimitsPublic */
         LimitsPublic: {
@@ -691,6 +1158,143 @@ export interface components {
         Message: {
             /** Message */
             message: string;
+        };
+        /**
+         * ModelVersionDetail
+         * @description With the configuration, the demonstration ids, the evaluation (both models'
+         *     figures, fold by fold), the report table and the plots' URLs.
+         */
+        ModelVersionDetail: {
+            /**
+             * Artifact Url
+             * @description the core's saved model folder as a zip
+             */
+            artifact_url: string | null;
+            /** Config */
+            config: {
+                [key: string]: unknown;
+            };
+            /**
+             * Created At
+             * Format: date-time
+             */
+            created_at: string;
+            /**
+             * Decision
+             * @enum {string}
+             */
+            decision: "pending" | "promoted" | "refused";
+            /** Decision Reason */
+            decision_reason: string | null;
+            /** Evaluation */
+            evaluation: {
+                [key: string]: unknown;
+            } | null;
+            /** Id */
+            id: number;
+            /** Job Id */
+            job_id: number | null;
+            /** Metrics */
+            metrics: {
+                [key: string]: unknown;
+            };
+            /** Model Name */
+            model_name: string;
+            /**
+             * Parent Id
+             * @description the version serving when this one was trained
+             */
+            parent_id: number | null;
+            /**
+             * Plots
+             * @description plot name → URL of the PNG
+             */
+            plots: {
+                [key: string]: string;
+            };
+            /**
+             * Previous Id
+             * @description the version that served before this one
+             */
+            previous_id: number | null;
+            /** Promoted At */
+            promoted_at: string | null;
+            /** Report Markdown */
+            report_markdown: string | null;
+            /** Retired At */
+            retired_at: string | null;
+            /**
+             * Status
+             * @enum {string}
+             */
+            status: "candidate" | "serving" | "retired";
+            /** Training */
+            training: {
+                [key: string]: unknown;
+            };
+        };
+        /**
+         * ModelVersionPublic
+         * @description A model version; ``training`` says what it was trained on (counts, the SHA-256 of
+         *     the demonstration ids, model, configs, library version, time), ``metrics`` its own
+         *     figures on the promotion guard's folds, ``decision`` the guard's.
+         */
+        ModelVersionPublic: {
+            /**
+             * Created At
+             * Format: date-time
+             */
+            created_at: string;
+            /**
+             * Decision
+             * @enum {string}
+             */
+            decision: "pending" | "promoted" | "refused";
+            /** Decision Reason */
+            decision_reason: string | null;
+            /** Id */
+            id: number;
+            /** Job Id */
+            job_id: number | null;
+            /** Metrics */
+            metrics: {
+                [key: string]: unknown;
+            };
+            /** Model Name */
+            model_name: string;
+            /**
+             * Parent Id
+             * @description the version serving when this one was trained
+             */
+            parent_id: number | null;
+            /**
+             * Previous Id
+             * @description the version that served before this one
+             */
+            previous_id: number | null;
+            /** Promoted At */
+            promoted_at: string | null;
+            /** Retired At */
+            retired_at: string | null;
+            /**
+             * Status
+             * @enum {string}
+             */
+            status: "candidate" | "serving" | "retired";
+            /** Training */
+            training: {
+                [key: string]: unknown;
+            };
+        };
+        /** ModelVersionsPublic */
+        ModelVersionsPublic: {
+            /**
+             * Count
+             * @description matching versions in all (not only this page)
+             */
+            count: number;
+            /** Data */
+            data: components["schemas"]["ModelVersionPublic"][];
         };
         /** ObjectDetail */
         ObjectDetail: {
@@ -783,6 +1387,74 @@ export interface components {
             /** Name */
             name: string;
         };
+        /** PredictBatchCreate */
+        PredictBatchCreate: {
+            /** Queries */
+            queries: components["schemas"]["PredictCreate"][];
+        };
+        /**
+         * PredictCreate
+         * @description One (part, instruction): the part's points and what to do with it.
+         */
+        PredictCreate: {
+            /**
+             * Frame
+             * @default part
+             * @enum {string}
+             */
+            frame: "part" | "world";
+            /**
+             * Instruction
+             * @description e.g. "Pull the lever down"
+             */
+            instruction: string;
+            /**
+             * K
+             * @description how many trajectories, best first
+             * @default 1
+             */
+            k: number;
+            /**
+             * Points
+             * @description (N, 3) x, y, z metres, or (N, 6) with r, g, b 0..255, one row a point
+             */
+            points: number[][];
+            /**
+             * Viewpoint
+             * @description world frame only: the sensor's position (default: the origin); the part frame's x axis points towards it
+             */
+            viewpoint?: number[] | null;
+        };
+        /** PredictionPublic */
+        PredictionPublic: {
+            /**
+             * Frame
+             * @enum {string}
+             */
+            frame: "part" | "world";
+            /** Model */
+            model: string;
+            /** Model Version */
+            model_version: number;
+            /** @description world frame: the part frame computed from the points */
+            part_frame: components["schemas"]["PartFramePublic"] | null;
+            /** Trajectories */
+            trajectories: components["schemas"]["RankedTrajectory"][];
+        };
+        /**
+         * PredictionsPublic
+         * @description A batch's answers, in the order of its queries, all from one model version.
+         */
+        PredictionsPublic: {
+            /** Count */
+            count: number;
+            /** Data */
+            data: components["schemas"]["PredictionPublic"][];
+            /** Model */
+            model: string;
+            /** Model Version */
+            model_version: number;
+        };
         /** ProgressPublic */
         ProgressPublic: {
             /** Count */
@@ -806,6 +1478,55 @@ export interface components {
              * @enum {string}
              */
             marketplace: "prolific";
+        };
+        /** RankedTrajectory */
+        RankedTrajectory: {
+            /** Rank */
+            rank: number;
+            /**
+             * Score
+             * @description the model's score; higher is better
+             */
+            score: number;
+            source: components["schemas"]["TrajectorySource"];
+            /** Waypoints */
+            waypoints: components["schemas"]["WaypointPublic"][];
+        };
+        /**
+         * RetrainJobCreate
+         * @description Retrain now: the recipe defaults to the settings' (``RETRAIN_MODEL`` ...).
+         */
+        RetrainJobCreate: {
+            /**
+             * Config
+             * @description options over the preset
+             */
+            config?: {
+                [key: string]: unknown;
+            } | null;
+            /**
+             * @description discriminator enum property added by openapi-typescript
+             * @enum {string}
+             */
+            kind: "retrain";
+            /**
+             * Model
+             * @description a registry name
+             */
+            model?: string | null;
+            /** Preset */
+            preset?: ("default" | "quick") | null;
+        };
+        /** RetrainStatus */
+        RetrainStatus: {
+            /** Job Id */
+            job_id: number;
+            /** Percent */
+            percent: number | null;
+            /** Phase */
+            phase: string | null;
+            /** Status */
+            status: string;
         };
         /**
          * SceneDetail
@@ -856,6 +1577,24 @@ export interface components {
             source: ("crowd" | "expert") | null;
             /** Waypoints */
             waypoints: components["schemas"]["WaypointPublic"][];
+        };
+        /**
+         * ServingStatus
+         * @description Whether this server process can predict, and the newest retraining.
+         */
+        ServingStatus: {
+            /** Message */
+            message: string;
+            /** Model */
+            model: string | null;
+            retrain: components["schemas"]["RetrainStatus"] | null;
+            /**
+             * Status
+             * @enum {string}
+             */
+            status: "serving" | "loading" | "no_model";
+            /** Version */
+            version: number | null;
         };
         /** SessionPublic */
         SessionPublic: {
@@ -919,6 +1658,20 @@ export interface components {
              */
             token_type: "bearer";
         };
+        /**
+         * TrajectorySource
+         * @description The training demonstration a trajectory is (None where it is unknown).
+         */
+        TrajectorySource: {
+            /** Demonstration Id */
+            demonstration_id: number | null;
+            /** Object */
+            object: string | null;
+            /** Source */
+            source: ("crowd" | "expert") | null;
+            /** Uuid */
+            uuid: string;
+        };
         /** ValidationError */
         ValidationError: {
             /** Context */
@@ -981,6 +1734,90 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["AdminsPublic"];
+                };
+            };
+        };
+    };
+    read_api_keys_api_v1_admin_api_keys_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ApiKeysPublic"];
+                };
+            };
+        };
+    };
+    create_api_key_api_v1_admin_api_keys_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["ApiKeyCreate"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            201: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ApiKeyCreated"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    revoke_api_key_api_v1_admin_api_keys__key_id__revoke_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                key_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ApiKeyPublic"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
                 };
             };
         };
@@ -1095,6 +1932,135 @@ export interface operations {
             };
         };
     };
+    read_jobs_api_v1_admin_jobs_get: {
+        parameters: {
+            query?: {
+                status?: ("queued" | "running" | "succeeded" | "failed" | "cancelled") | null;
+                kind?: string | null;
+                skip?: number;
+                limit?: number;
+            };
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["JobsPublic"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    create_job_api_v1_admin_jobs_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["RetrainJobCreate"] | components["schemas"]["EvaluateJobCreate"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            201: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["JobPublic"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    read_job_api_v1_admin_jobs__job_id__get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                job_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["JobPublic"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    cancel_api_v1_admin_jobs__job_id__cancel_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                job_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["JobPublic"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
     login_api_v1_admin_login_post: {
         parameters: {
             query?: never;
@@ -1144,6 +2110,184 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["AdminPublic"];
+                };
+            };
+        };
+    };
+    read_versions_api_v1_admin_models_get: {
+        parameters: {
+            query?: {
+                status?: ("candidate" | "serving" | "retired") | null;
+                skip?: number;
+                limit?: number;
+            };
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ModelVersionsPublic"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    rollback_api_v1_admin_models_rollback_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ModelVersionPublic"];
+                };
+            };
+        };
+    };
+    read_version_api_v1_admin_models__version_id__get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                version_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ModelVersionDetail"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    read_artifact_api_v1_admin_models__version_id__artifact_zip_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                version_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description the saved model */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/zip": unknown;
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    read_plot_api_v1_admin_models__version_id__plots__name__get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                version_id: number;
+                name: "accuracy_curves.png" | "fold_accuracy.png";
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description a plot of the evaluation */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "image/png": unknown;
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    promote_api_v1_admin_models__version_id__promote_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                version_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ModelVersionPublic"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
                 };
             };
         };
@@ -1400,6 +2544,206 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    predict_api_v1_predict_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["PredictCreate"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["PredictionPublic"];
+                };
+            };
+            /** @description no API key, or an invalid or revoked one */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Message"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+            /** @description the key's rate limit; see Retry-After */
+            429: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Message"];
+                };
+            };
+            /** @description no model serves yet; see Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Message"];
+                };
+            };
+        };
+    };
+    predict_batch_api_v1_predict_batch_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["PredictBatchCreate"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["PredictionsPublic"];
+                };
+            };
+            /** @description no API key, or an invalid or revoked one */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Message"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+            /** @description the key's rate limit; see Retry-After */
+            429: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Message"];
+                };
+            };
+            /** @description no model serves yet; see Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Message"];
+                };
+            };
+        };
+    };
+    predict_ply_api_v1_predict_ply_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "multipart/form-data": components["schemas"]["Body_predict_ply_api_v1_predict_ply_post"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["PredictionPublic"];
+                };
+            };
+            /** @description no API key, or an invalid or revoked one */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Message"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+            /** @description the key's rate limit; see Retry-After */
+            429: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Message"];
+                };
+            };
+            /** @description no model serves yet; see Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Message"];
+                };
+            };
+        };
+    };
+    read_status_api_v1_predict_status_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ServingStatus"];
                 };
             };
         };
