@@ -1,8 +1,10 @@
-# Multi-user deployment: PostgreSQL, the API, and the retraining worker.
+# Multi-user deployment: PostgreSQL, the API, and the background worker (retraining).
 # No Docker engine runs on the development machines, so this file is not tested
 # here; its commands are the ones the test suite runs (`robobarista db upgrade`,
-# `robobarista serve`, see server/cli.py and tests/e2e).
-# The retraining worker is a PLACEHOLDER until its issue lands.
+# `robobarista serve`, `robobarista worker`, see server/cli.py, tests/e2e and
+# tests/server/test_learning_loop_processes.py).
+# More workers: `docker compose up --scale worker=3` (they claim jobs with
+# FOR UPDATE SKIP LOCKED; each job is leased, so a killed worker's job is taken again).
 x-robobarista-env: &robobarista-env
   ROBOBARISTA_ENVIRONMENT: production
   ROBOBARISTA_DATABASE_URL: postgresql+psycopg://robobarista:${POSTGRES_PASSWORD:?set POSTGRES_PASSWORD}@postgres:5432/robobarista
@@ -37,12 +39,17 @@ services:
       retries: 5
 
   worker:
-    # PLACEHOLDER: the retraining worker (claims jobs with FOR UPDATE SKIP LOCKED).
+    # Claims background jobs (retrain, evaluate) and promotes models the guard accepts;
+    # the api processes load a newly promoted model within ROBOBARISTA_MODEL_POLL_S.
     build: .
-    command: sh -c "echo 'retraining worker not built yet' && sleep infinity"
+    command: robobarista worker
     environment: *robobarista-env
+    volumes: [blobs:/data]  # the same blob store as the api (model artefacts, clouds)
     depends_on:
-      api: {condition: service_healthy}
+      api: {condition: service_healthy}  # the api migrates the database first
+    restart: unless-stopped
+    # SIGTERM: the worker gives its job back to the queue at its next progress report.
+    stop_grace_period: 2m
 
 volumes:
   pgdata:

@@ -178,7 +178,7 @@ def _inprocess_ms(
 async def _robot(
     client: httpx.AsyncClient,
     key: str,
-    body: dict[str, Any],
+    body: bytes,
     recorder: Recorder,
     stop_at: float,
     think_s: float,
@@ -188,7 +188,11 @@ async def _robot(
     while time.perf_counter() < stop_at:
         start = time.perf_counter()
         try:
-            response = await client.post(f"{API}/predict", json=body, headers={"X-API-Key": key})
+            response = await client.post(
+                f"{API}/predict",
+                content=body,
+                headers={"X-API-Key": key, "Content-Type": "application/json"},
+            )
         except httpx.HTTPError as error:
             recorder.errors.append(f"{type(error).__name__}: {error}")
             continue
@@ -215,6 +219,8 @@ async def run_load(
     platform: LocalPlatform, keys: list[str], bodies: list[dict[str, Any]], args: argparse.Namespace
 ) -> tuple[Recorder, float, float | None]:
     recorder = Recorder()
+    # Encoded once: a robot's own work is not the server's (and shares these 2 cores).
+    encoded = [json.dumps(body).encode() for body in bodies]
     limits = httpx.Limits(max_connections=len(keys) + 10, max_keepalive_connections=None)
     async with httpx.AsyncClient(base_url=platform.base_url, timeout=60.0, limits=limits) as client:
         start = time.perf_counter()
@@ -222,7 +228,7 @@ async def run_load(
         rng = random.Random(args.seed)
         tasks = [
             asyncio.create_task(_robot(client, key, body, recorder, stop_at, args.think_s, rng))
-            for key, body in zip(keys, bodies, strict=True)
+            for key, body in zip(keys, encoded, strict=True)
         ]
         tasks.append(asyncio.create_task(_probe(client, recorder, stop_at)))
         swapped_at = None

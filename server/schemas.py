@@ -9,7 +9,7 @@ from __future__ import annotations
 import datetime as dt
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field, WithJsonSchema, field_validator
 
 #: A marketplace id: letters, digits, '_', '-', '.', ':' (no slashes, no spaces).
 ExternalId = Annotated[str, Field(min_length=1, max_length=100, pattern=r"^[A-Za-z0-9_.:\-]+$")]
@@ -352,10 +352,24 @@ class DemonstrationsPublic(BaseModel):
 Frame = Literal["part", "world"]
 
 
+#: A point cloud as JSON rows. Checked by numpy, not row by row here (thousands of
+#: numbers a request: pydantic's per-number validation cost more than the prediction);
+#: the schema is what the rows must be.
+PointRows = Annotated[
+    list[Any],
+    WithJsonSchema(
+        {
+            "type": "array",
+            "items": {"type": "array", "items": {"type": "number"}, "minItems": 3, "maxItems": 6},
+        }
+    ),
+]
+
+
 class PredictCreate(Strict):
     """One (part, instruction): the part's points and what to do with it."""
 
-    points: list[list[float]] = Field(
+    points: PointRows = Field(
         description="(N, 3) x, y, z metres, or (N, 6) with r, g, b 0..255, one row a point"
     )
     instruction: str = Field(description='e.g. "Pull the lever down"')

@@ -19,6 +19,7 @@ import time
 from collections import OrderedDict
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from itertools import chain
 from typing import Any
 
 import numpy as np
@@ -197,25 +198,32 @@ def make_query(
     return Query(PointCloud.make(xyz, rgb), text, frame, k, point)  # type: ignore[arg-type]
 
 
+def _bad_row(rows: list[Any]) -> tuple[int, str]:
+    """The first row that is not 3 or 6 numbers, and why (after numpy refused the rows)."""
+    width = len(rows[0]) if isinstance(rows[0], list) else 0
+    for k, row in enumerate(rows):
+        if not isinstance(row, list) or len(row) not in (3, 6) or len(row) != width:
+            return k, "every point is [x, y, z] or [x, y, z, r, g, b], all of one width"
+        if not all(isinstance(v, int | float) and not isinstance(v, bool) for v in row):
+            return k, "a point's values must be numbers"
+    return 0, "points must be rows of numbers"
+
+
 def query_from_json(
     *, settings: Settings, body: schemas.PredictCreate, where: Where = ("body",)
 ) -> Query:
-    """A query from JSON rows ``[x, y, z]`` or ``[x, y, z, r, g, b]``."""
+    """A query from JSON rows ``[x, y, z]`` or ``[x, y, z, r, g, b]`` (numbers)."""
     rows = body.points
-    widths = {len(row) for row in rows}
-    if widths - {3, 6} or len(widths) > 1:
-        k = next(
-            i for i, row in enumerate(rows) if len(row) not in (3, 6) or len(row) != len(rows[0])
-        )
-        raise InvalidInputError(
-            [
-                FieldError(
-                    (*where, "points", k),
-                    "every point is [x, y, z] or [x, y, z, r, g, b], all of one width",
-                )
-            ]
-        )
-    table = np.asarray(rows, dtype=np.float64).reshape(len(rows), len(rows[0]) if rows else 3)
+    table = np.zeros((0, 3))
+    if rows:
+        try:  # JSON numbers only (numpy alone would take "1", true and null)
+            numbers = set(map(type, chain.from_iterable(rows))) <= {float, int}
+            table = np.asarray(rows, dtype=np.float64) if numbers else table
+        except (TypeError, ValueError):
+            numbers = False
+        if not numbers or table.ndim != 2 or table.shape[1] not in (3, 6):
+            k, why = _bad_row(rows)
+            raise InvalidInputError([FieldError((*where, "points", k), why)])
     rgb = None
     if table.shape[1] == 6:
         colours = table[:, 3:]

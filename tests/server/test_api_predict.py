@@ -284,7 +284,11 @@ BAD_JSON: list[tuple[str, Any, str, list[Any]]] = [
         "0..255",
         ["body", "points", 0],
     ),
-    ("not numbers", {"points": [["a", 0.0, 0.0]]}, "valid number", ["body", "points", 0, 0]),
+    ("not numbers", {"points": [["a", 0.0, 0.0]]}, "must be numbers", ["body", "points", 0]),
+    ("strings of numbers", {"points": [["1", 0.0, 0.0]]}, "must be numbers", ["body", "points", 0]),
+    ("booleans", {"points": [[0.0, True, 0.0]]}, "must be numbers", ["body", "points", 0]),
+    ("nulls", {"points": [[0.0, 0.0, None]]}, "must be numbers", ["body", "points", 0]),
+    ("not rows", {"points": [0.0, 0.0, 0.0]}, "all of one width", ["body", "points", 0]),
     ("unknown field", {"colour": "red"}, "Extra inputs are not permitted", ["body", "colour"]),
     ("viewpoint of 2", {"viewpoint": [0.0, 1.0]}, "at least 3", ["body", "viewpoint"]),
 ]
