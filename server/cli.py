@@ -25,6 +25,7 @@ from __future__ import annotations
 import argparse
 import gc
 import json
+import logging
 import signal
 import socket
 import subprocess
@@ -289,6 +290,11 @@ def cmd_serve(settings: Settings, *, host: str, port: int, demo: bool, worker: b
     # only make requests wait for each other (48 ms a query instead of 0.6 ms on the
     # 2-core machine when it is busy).
     torch.set_num_threads(1)
+    log = logging.getLogger("robobarista")  # e.g. "model version 3 (ours) loaded in 0.1 s"
+    handler = logging.StreamHandler()
+    handler.setFormatter(logging.Formatter("%(levelname)s:     %(message)s"))
+    log.addHandler(handler)
+    log.setLevel(logging.INFO)
     app = create_app(settings)
     # What start-up made (imports, the app, caches) lives as long as the process: out of
     # the collector's way, so that full collections stay short under load.

@@ -91,15 +91,18 @@ class ServingModel:
     def refresh(self) -> None:
         """Look at the registry once; load and swap in the serving version if it changed."""
         with self.sessions() as db:
-            version = registry.serving_version(db=db)
-            self.registered = None if version is None else version.id
-            if version is None:
+            serving = db.scalar(
+                select(models.ModelVersion.id).where(models.ModelVersion.status == "serving")
+            )
+            self.registered = serving
+            if serving is None:
                 self.current = None
                 return
-            if self.current is not None and self.current.version == version.id:
+            if self.current is not None and self.current.version == serving:
                 return
-            loaded = self._cache.get(version.id)
+            loaded = self._cache.get(serving)
             if loaded is None:
+                version = registry.get_version(db=db, version_id=serving)
                 started = time.perf_counter()
                 model = registry.load_version(blobs=self.blobs, version=version)
                 loaded = LoadedModel(

@@ -2,14 +2,19 @@
 
 from __future__ import annotations
 
+import uuid
 from typing import Any
 
+import numpy as np
 import sqlalchemy as sa
 from fastapi.testclient import TestClient
+from sqlalchemy.orm import Session
 
 from server import models
 from server.config import Settings
 from server.security import make_invite
+from server.services.trajectories import trajectory_rows
+from tests.core.examples import random_trajectory
 
 COUNTED = (
     models.Worker,
@@ -94,3 +99,27 @@ def login(client: TestClient, username: str, password: str) -> dict[str, str]:
     response = client.post("/api/v1/admin/login", json={"username": username, "password": password})
     assert response.status_code == 200, response.text
     return {"Authorization": f"Bearer {response.json()['access_token']}"}
+
+
+def replace_crowd_with_random_trajectories(db: Session) -> int:
+    """Every accepted crowd demonstration rejected, and replaced by an accepted random
+    trajectory of the same task (as if the crowd had submitted nonsense); how many."""
+    rng = np.random.default_rng(11)
+    originals = db.scalars(
+        sa.select(models.CrowdDemonstration).where(models.CrowdDemonstration.review == "accepted")
+    ).all()
+    for demo in originals:
+        demo.review = "rejected"
+        db.add(
+            models.CrowdDemonstration(
+                uuid=uuid.uuid4().hex,
+                object_id=demo.object_id,
+                part_id=demo.part_id,
+                step_id=demo.step_id,
+                names_step=demo.names_step,
+                position=demo.position,
+                waypoints=trajectory_rows(random_trajectory(rng)),
+            )
+        )
+    db.commit()
+    return len(originals)

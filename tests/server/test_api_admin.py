@@ -152,6 +152,17 @@ def test_admin_routes_are_listed() -> None:
         "/api/v1/admin/audit",
     } <= owners_only
     assert "/api/v1/admin/objects" not in owners_only
+    # The learning loop: writes, and the API keys, are the owner's; its reads any admin's.
+    assert {
+        "/api/v1/admin/jobs/{job_id}/cancel",
+        "/api/v1/admin/models/{version_id}/promote",
+        "/api/v1/admin/models/rollback",
+        "/api/v1/admin/api-keys",
+        "/api/v1/admin/api-keys/{key_id}/revoke",
+    } <= owners_only
+    assert ("POST", "/api/v1/admin/jobs", True) in ADMIN_ROUTES
+    assert ("GET", "/api/v1/admin/jobs", False) in ADMIN_ROUTES
+    assert "/api/v1/admin/models/{version_id}" not in owners_only
 
 
 @pytest.mark.parametrize(("method", "path", "owners_only"), ADMIN_ROUTES)

@@ -8,12 +8,14 @@ on PostgreSQL and on SQLite, driven over HTTP as an owner, crowd workers and rob
   expires and finishes it, while a robot predicting all along sees no error; SIGTERM
   makes a worker give its job back to the queue and exit;
 - hot swap under load: 20 robots predicting while versions are promoted: no failed
-  request, and each robot sees the versions in the order they were promoted.
+  request, and each robot sees the versions in the order they were promoted;
+- the guard (its default tolerances) refuses a model trained on random trajectories;
+- ``serve --demo --worker`` (the start command) trains and serves a first model.
 
 Small data and short leases keep this quick: the 8-object test set, similarity + weights
 as the retrained model (ours where training must last), leases of 3 s. The guard's
-tolerances are wide here: on 8 objects one test task moves a fold's accuracy by 33
-points, so the guard's decisions are tested on their own (test_retraining.py).
+tolerances are wide here, except in its own test: on 8 objects one test task moves a
+fold's accuracy by 33 points (its decisions: test_retraining.py).
 """
 
 from __future__ import annotations
@@ -31,6 +33,8 @@ from typing import Any
 
 import httpx2 as httpx
 import pytest
+import sqlalchemy as sa
+from sqlalchemy.orm import Session
 
 from robobarista_core.dataset.format import write_dataset
 from robobarista_core.learning import load
@@ -38,7 +42,7 @@ from robobarista_core.synth import SynthConfig, generate
 from server.harness import LocalPlatform
 from server.services.trajectories import trajectory_rows
 from tests.server.conftest import EmptyDatabases
-from tests.server.helpers import good_waypoints
+from tests.server.helpers import good_waypoints, replace_crowd_with_random_trajectories
 
 API = "/api/v1"
 PASSWORD = "owner-password-for-tests"
@@ -94,13 +98,13 @@ def database(backend: str, databases: EmptyDatabases) -> Iterator[str | None]:
 def platform_for(
     dataset_dir: Path, database: str | None, tmp_path: Path
 ) -> Iterator[Callable[..., Owner]]:
-    """Start the platform with workers of these names; its owner, logged in."""
+    """Start the platform with workers of these names (and more settings); its owner."""
     started: list[Owner] = []
 
-    def start(*workers: str) -> Owner:
+    def start(*workers: str, **settings: str) -> Owner:
         platform = LocalPlatform(
             dataset=dataset_dir,
-            settings=SETTINGS,
+            settings={**SETTINGS, **settings},
             data_dir=tmp_path / "data",
             database_url=database,
             workers=workers,
@@ -408,3 +412,32 @@ def test_serve_with_a_worker_trains_and_serves_a_first_model(
         assert _predict(platform, key, body)["model_version"] == 1
     # Stopping the server stops the worker beside it.
     _wait(lambda: not Path(f"/proc/{pid}").exists(), 60, "the worker to exit")
+
+
+@pytest.mark.parametrize("backend", ["sqlite"], indirect=True)
+def test_the_guard_refuses_a_model_trained_on_random_trajectories(
+    backend: str, platform_for: Callable[..., Owner]
+) -> None:
+    """With the guard's default tolerances: the crowd's demonstrations replaced by random
+    trajectories, the retrained candidate is refused, and the serving model serves."""
+    owner = platform_for(
+        "w1", ROBOBARISTA_PROMOTION_TOLERANCE="1", ROBOBARISTA_PROMOTION_DTW_TOLERANCE="0.5"
+    )
+    key, body = _first_model(owner)
+    engine = sa.create_engine(owner.platform.database_url)
+    try:
+        with Session(engine) as db:
+            assert replace_crowd_with_random_trajectories(db) == 83
+    finally:
+        engine.dispose()
+    job = owner.finished(owner.enqueue())
+    assert job["result"]["version"] == 2 and not job["result"]["promoted"]
+    candidate = owner.version(2)
+    assert candidate["status"] == "candidate" and candidate["decision"] == "refused"
+    reason = candidate["decision_reason"]
+    assert reason.startswith("not promoted: accuracy") and "(tolerance 1)" in reason
+    ours, theirs = candidate["evaluation"]["candidate"], candidate["evaluation"]["serving"]
+    assert ours["accuracy"]["mean"] < theirs["accuracy"]["mean"] - 1
+    assert candidate["training"]["crowd_demonstrations"] == 83  # the random ones
+    time.sleep(1.0)  # two of the server's looks at the registry
+    assert _predict(owner.platform, key, body)["model_version"] == 1

@@ -28,11 +28,9 @@ from server.services.demonstrations import submit_demonstration
 from server.services.jobs import get_job
 from server.services.sessions import Entry, start_session
 from server.services.training_data import current_training_set, ids_digest
-from server.services.trajectories import trajectory_rows
 from server.worker import Worker
-from tests.core.examples import random_trajectory
 from tests.server.conftest import make_settings
-from tests.server.helpers import good_waypoints
+from tests.server.helpers import good_waypoints, replace_crowd_with_random_trajectories
 
 #: Similarity + weights: trains in about a second on the 8-object test set and learns
 #: something there (a quick ``ours`` needs more objects than 8 to beat chance).
@@ -209,34 +207,10 @@ def test_first_retrain_trains_records_evaluates_and_serves(
     assert len(ranked) == 3 and ranked[0].score >= ranked[1].score
 
 
-def _replace_with_random_trajectories(db: Session) -> int:
-    """Every accepted crowd demonstration rejected, and replaced by an accepted random
-    trajectory of the same task (as if the crowd had submitted nonsense)."""
-    rng = np.random.default_rng(11)
-    originals = db.scalars(
-        sa.select(models.CrowdDemonstration).where(models.CrowdDemonstration.review == "accepted")
-    ).all()
-    for demo in originals:
-        demo.review = "rejected"
-        db.add(
-            models.CrowdDemonstration(
-                uuid=uuid.uuid4().hex,
-                object_id=demo.object_id,
-                part_id=demo.part_id,
-                step_id=demo.step_id,
-                names_step=demo.names_step,
-                position=demo.position,
-                waypoints=trajectory_rows(random_trajectory(rng)),
-            )
-        )
-    db.commit()
-    return len(originals)
-
-
 def test_guard_refuses_a_model_trained_on_random_trajectories(
     db: Session, engine: sa.Engine, loop_settings: Settings, serving: models.ModelVersion
 ) -> None:
-    _replace_with_random_trajectories(db)
+    replace_crowd_with_random_trajectories(db)
     job = _retrain(db, loop_settings, engine)
     assert job.status == "succeeded", job.error
     assert job.result is not None and not job.result["promoted"]
