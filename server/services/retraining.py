@@ -2,9 +2,10 @@
 
 A ``retrain`` job is enqueued in the same transaction as the submission that brings
 the accepted crowd demonstrations that no retrain job has seen yet (those after the
-newest retrain job's ``through_crowd_id``) to ``retrain_every``; a unique
-``dedupe_key`` ("retrain-after-<that id>") keeps concurrent submissions from enqueuing
-two. An admin enqueues one by hand (``POST /admin/jobs``).
+newest retrain job's ``through_crowd_id``) to ``retrain_every``: the submissions' counts
+are ordered (an advisory lock on PostgreSQL, the one writer on SQLite), so exactly one
+reaches it, and a unique ``dedupe_key`` ("retrain-after-<that id>") keeps a second job
+out whatever happens. An admin enqueues one by hand (``POST /admin/jobs``).
 
 The ``retrain`` job: read today's training data; train the recipe (payload ``model``,
 ``preset``, ``config``, else the settings'); store the candidate (artefact, what it was
@@ -23,7 +24,7 @@ import time
 from dataclasses import asdict
 from typing import Any
 
-from sqlalchemy import func, select
+from sqlalchemy import func, select, text
 from sqlalchemy.orm import Session
 
 from robobarista_core import DTWConfig, __version__
@@ -41,6 +42,8 @@ from server.worker import JobContext, job_handler
 
 RETRAIN = "retrain"
 EVALUATE = "evaluate"
+#: The PostgreSQL advisory lock that orders the submissions' counts of new demonstrations.
+RETRAIN_COUNT_LOCK = 0x52455452  # "RETR"
 
 
 def _merged(base: dict[str, Any], options: dict[str, Any]) -> dict[str, Any]:
@@ -122,8 +125,15 @@ def new_demonstrations(*, db: Session) -> tuple[int, int]:
 
 def enqueue_retrain_if_due(*, db: Session, settings: Settings) -> models.Job | None:
     """In the caller's transaction (a submission, flushed): a retrain job when the new
-    accepted demonstrations reach ``retrain_every``; else, or when a concurrent
-    submission enqueued it, None."""
+    accepted demonstrations reach ``retrain_every``; else None.
+
+    The count must see every submission committed before it, or concurrent submissions
+    could each count fewer than ``retrain_every`` and none enqueue: on PostgreSQL the
+    count waits for a transaction-scoped advisory lock (held until this submission
+    commits); SQLite has one writer at a time, and this one has written already.
+    """
+    if db.get_bind().dialect.name == "postgresql":
+        db.execute(text("SELECT pg_advisory_xact_lock(:key)"), {"key": RETRAIN_COUNT_LOCK})
     count, through = new_demonstrations(db=db)
     if count < settings.retrain_every:
         return None
@@ -162,6 +172,36 @@ def _training_record(training: dict[str, Any], name: str, config: ModelConfig) -
         "feature_config": asdict(FeatureConfig()),
         "dtw_config": DTWConfig().as_dict(),
     }
+
+
+def _evaluate(
+    ctx: JobContext,
+    version: models.ModelVersion,
+    serving: models.ModelVersion | None,
+    span: tuple[float, float],
+    verdict: promotion.Verdict | None,
+    *,
+    decide: bool = True,
+) -> tuple[promotion.Evaluation, promotion.Verdict]:
+    """Evaluate ``version`` against ``serving`` (the job's percent over ``span``), judge
+    it (unless a ``verdict`` is given) and store figures, report and, with ``decide``,
+    the decision on the version."""
+    with ctx.progress.listen(*span):
+        evaluation = promotion.evaluate(
+            sessions=ctx.sessions, blobs=ctx.blobs, candidate=version, serving=serving
+        )
+    verdict = verdict or promotion.judge(evaluation, ctx.settings)
+    ctx.progress.update(phase="storing the evaluation", percent=span[1])
+    with ctx.sessions() as db:
+        promotion.store(
+            db=db,
+            blobs=ctx.blobs,
+            version_id=version.id,
+            evaluation=evaluation,
+            verdict=verdict,
+            decide=decide,
+        )
+    return evaluation, verdict
 
 
 @job_handler(RETRAIN)
@@ -209,29 +249,13 @@ def run_retrain(ctx: JobContext) -> dict[str, Any]:
     else:
         first = serving.id == version.id
     progress.update(phase="evaluating", percent=42)
-    with progress.listen(42, 96):
-        evaluation = promotion.evaluate(
-            sessions=ctx.sessions,
-            blobs=ctx.blobs,
-            candidate=version,
-            serving=None if first else serving,
-        )
-    verdict = (
-        promotion.Verdict(True, "promoted at once: no model was serving")
-        if first
-        else promotion.judge(evaluation, ctx.settings)
+    first_verdict = promotion.Verdict(True, "promoted at once: no model was serving")
+    evaluation, verdict = _evaluate(
+        ctx, version, None if first else serving, (42, 96), first_verdict if first else None
     )
-    progress.update(phase="deciding", percent=97)
-    with ctx.sessions() as db:
-        promotion.store(
-            db=db,
-            blobs=ctx.blobs,
-            version_id=version.id,
-            evaluation=evaluation,
-            verdict=verdict,
-            decide=True,
-        )
-        if verdict.promote and not first:
+    if verdict.promote and not first:
+        progress.update(phase="promoting", percent=98)
+        with ctx.sessions() as db:
             registry.promote(
                 db=db, version_id=version.id, claim=ctx.claim, expected_serving=serving.id
             )
@@ -255,18 +279,5 @@ def run_evaluate(ctx: JobContext) -> dict[str, Any]:
         serving = registry.serving_version(db=db)
     against = None if serving is None or serving.id == version.id else serving
     ctx.progress.update(phase="evaluating", percent=2)
-    with ctx.progress.listen(2, 97):
-        evaluation = promotion.evaluate(
-            sessions=ctx.sessions, blobs=ctx.blobs, candidate=version, serving=against
-        )
-    verdict = promotion.judge(evaluation, ctx.settings)
-    with ctx.sessions() as db:
-        promotion.store(
-            db=db,
-            blobs=ctx.blobs,
-            version_id=version.id,
-            evaluation=evaluation,
-            verdict=verdict,
-            decide=False,
-        )
+    _, verdict = _evaluate(ctx, version, against, (2, 97), None, decide=False)
     return {"version": version.id, "would_promote": verdict.promote, "reason": verdict.reason}

@@ -13,6 +13,7 @@ from sqlalchemy.orm import Session
 from server import models
 from server.config import Settings
 from server.security import make_invite
+from server.services.payloads import GRIPPER_NAMES
 from server.services.trajectories import trajectory_rows
 from tests.core.examples import random_trajectory
 
@@ -123,3 +124,10 @@ def replace_crowd_with_random_trajectories(db: Session) -> int:
         )
     db.commit()
     return len(originals)
+
+
+def waypoint_rows(waypoints: list[dict[str, Any]]) -> list[list[Any]]:
+    """Wire waypoints (``WaypointPublic``) as stored rows ``[g, tx, ty, tz, qx, qy, qz, qw]``."""
+    return [
+        [GRIPPER_NAMES.index(w["gripper"]), *w["translation"], *w["rotation"]] for w in waypoints
+    ]

@@ -27,7 +27,7 @@ from server.services import registry
 from server.services.api_keys import create_api_key, revoke_api_key
 from server.services.trajectories import trajectory_rows
 from tests.server.conftest import make_settings
-from tests.server.helpers import enter, invite_entry
+from tests.server.helpers import enter, invite_entry, waypoint_rows
 
 PREDICT = "/api/v1/predict"
 #: Small limits, so that the bad-input cases stay small.
@@ -79,11 +79,6 @@ def _body(points: PointCloud, instruction: str, **extra: Any) -> dict[str, Any]:
         points.xyz.tolist() if points.rgb is None else np.hstack([points.xyz, points.rgb]).tolist()
     )
     return {"points": rows, "instruction": instruction, **extra}
-
-
-def _rows(waypoints: list[dict[str, Any]]) -> list[list[float]]:
-    states = {"open": 0, "closed": 1, "holding": 2}
-    return [[states[w["gripper"]], *w["translation"], *w["rotation"]] for w in waypoints]
 
 
 def _ply_form(points: PointCloud, instruction: str, **fields: Any) -> dict[str, Any]:
@@ -161,7 +156,7 @@ def test_part_frame_prediction_is_the_serving_models_ranking(
     expected = model.rank(points, task.instruction, k=3)
     assert [t["rank"] for t in data["trajectories"]] == [1, 2, 3]
     for got, want in zip(data["trajectories"], expected, strict=True):
-        assert _rows(got["waypoints"]) == trajectory_rows(want.trajectory)
+        assert waypoint_rows(got["waypoints"]) == trajectory_rows(want.trajectory)
         assert got["score"] == pytest.approx(want.score)
         assert got["source"]["uuid"] == want.source
         assert got["source"]["source"] == "crowd" and got["source"]["demonstration_id"] >= 1
@@ -192,7 +187,7 @@ def test_world_frame_prediction_comes_back_in_the_world(
     expected = model.rank(local, task.instruction, k=2)
     for got, want in zip(data["trajectories"], expected, strict=True):
         in_world = frame.trajectory_to_world(want.trajectory)
-        assert np.allclose(_rows(got["waypoints"]), trajectory_rows(in_world))
+        assert np.allclose(waypoint_rows(got["waypoints"]), trajectory_rows(in_world))
     # Its first waypoint lies where the part frame puts the part-frame one.
     first = expected[0].trajectory
     assert np.allclose(

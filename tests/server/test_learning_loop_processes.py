@@ -42,7 +42,11 @@ from robobarista_core.synth import SynthConfig, generate
 from server.harness import LocalPlatform
 from server.services.trajectories import trajectory_rows
 from tests.server.conftest import EmptyDatabases
-from tests.server.helpers import good_waypoints, replace_crowd_with_random_trajectories
+from tests.server.helpers import (
+    good_waypoints,
+    replace_crowd_with_random_trajectories,
+    waypoint_rows,
+)
 
 API = "/api/v1"
 PASSWORD = "owner-password-for-tests"
@@ -307,10 +311,7 @@ def test_end_to_end_submissions_retrain_evaluate_promote_and_predict(
         archive.extractall(tmp_path / "v2")
     task = _held_out_task()
     expected = load(tmp_path / "v2").predict(task.part.points, task.instruction)
-    top = answer["trajectories"][0]["waypoints"]
-    states = {"open": 0, "closed": 1, "holding": 2}
-    rows = [[states[w["gripper"]], *w["translation"], *w["rotation"]] for w in top]
-    assert rows == trajectory_rows(expected)
+    assert waypoint_rows(answer["trajectories"][0]["waypoints"]) == trajectory_rows(expected)
 
 
 @pytest.mark.parametrize("backend", ["postgresql"], indirect=True)

@@ -124,7 +124,9 @@ def test_the_submission_that_reaches_retrain_every_enqueues_one_job(
 def test_concurrent_submissions_enqueue_one_retrain(
     db: Session, engine: sa.Engine, tmp_path: Path, db_url: str, blob_dir: Path
 ) -> None:
-    settings = make_settings(tmp_path, db_url, blob_dir, retrain_every=5)
+    """Six submissions at once reach RETRAIN_EVERY = 6 together: exactly one of them sees
+    all six (none would if their counts were not ordered) and enqueues the job."""
+    settings = make_settings(tmp_path, db_url, blob_dir, retrain_every=6)
     retraining.enqueue_retrain(db=db, settings=settings, trigger="first model")
     sessions = [_task_assignments(db, settings, f"w:{k}") for k in range(6)]
 

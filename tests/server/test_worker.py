@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import threading
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -60,6 +62,20 @@ def _worker(settings: Settings, engine: sa.Engine, name: str = "w1") -> Worker:
     return worker
 
 
+@contextmanager
+def _running(worker: Worker, *, once: bool = True) -> Iterator[threading.Thread]:
+    """The worker's loop in a thread; on leaving, ``release`` is set and it is joined."""
+    release.clear()
+    thread = threading.Thread(target=worker.run, kwargs={"once": once})
+    thread.start()
+    try:
+        yield thread
+    finally:
+        release.set()
+        thread.join(timeout=30)
+    assert not thread.is_alive()
+
+
 def _wait_for(condition: Any, timeout: float = 20.0) -> None:
     deadline = time.monotonic() + timeout
     while not condition():
@@ -89,21 +105,14 @@ def test_worker_runs_jobs_by_kind_and_records_results(
 def test_progress_is_written_while_the_job_runs_and_cancel_stops_it(
     db: Session, engine: sa.Engine, worker_settings: Settings
 ) -> None:
-    release.clear()
     job = enqueue_job(db=db, kind="test.wait")
-    worker = _worker(worker_settings, engine)
-    thread = threading.Thread(target=worker.run, kwargs={"once": True})
-    thread.start()
-    try:
+    with _running(_worker(worker_settings, engine)) as thread:
         _wait_for(lambda: get_job(db=db, job_id=job.id).progress.get("epoch") is not None)
         progress = get_job(db=db, job_id=job.id).progress
         assert 10 <= progress["percent"] <= 90 and progress["epochs"] == 10
         cancel_job(db=db, job_id=job.id, admin=None)
         thread.join(timeout=20)
-        assert not thread.is_alive()
-    finally:
-        release.set()
-        thread.join()
+        assert not thread.is_alive()  # stopped by the cancel, not by the release
     cancelled = get_job(db=db, job_id=job.id)
     assert cancelled.status == "cancelled" and cancelled.finished_at is not None
 
@@ -111,26 +120,18 @@ def test_progress_is_written_while_the_job_runs_and_cancel_stops_it(
 def test_stop_releases_the_running_job_to_the_queue(
     db: Session, engine: sa.Engine, worker_settings: Settings
 ) -> None:
-    release.clear()
     job = enqueue_job(db=db, kind="test.wait")
     worker = _worker(worker_settings, engine)
-    thread = threading.Thread(target=worker.run)
-    thread.start()
-    try:
+    with _running(worker, once=False) as thread:
         _wait_for(lambda: get_job(db=db, job_id=job.id).status == "running")
         worker.stop()
         thread.join(timeout=20)
-        assert not thread.is_alive()
-    finally:
-        release.set()
-        thread.join()
+        assert not thread.is_alive()  # stopped by stop(), not by the release
     released = get_job(db=db, job_id=job.id)
     assert released.status == "queued" and released.attempts == 0
     assert "released by w1" in released.progress["message"]
-    release.clear()
-    other = _worker(worker_settings, engine, "w2")
     release.set()
-    other.run(once=True)
+    _worker(worker_settings, engine, "w2").run(once=True)
     finished = get_job(db=db, job_id=job.id)
     assert finished.status == "succeeded" and finished.claimed_by == "w2"
 
@@ -138,12 +139,9 @@ def test_stop_releases_the_running_job_to_the_queue(
 def test_a_worker_that_lost_its_claim_drops_its_result(
     db: Session, engine: sa.Engine, worker_settings: Settings
 ) -> None:
-    release.clear()
     job = enqueue_job(db=db, kind="test.wait")
     worker = _worker(worker_settings, engine)
-    thread = threading.Thread(target=worker.run, kwargs={"once": True})
-    thread.start()
-    try:
+    with _running(worker) as thread:
         _wait_for(lambda: get_job(db=db, job_id=job.id).status == "running")
         # Another worker took the job over (as after an expired lease).
         db.execute(
@@ -153,10 +151,7 @@ def test_a_worker_that_lost_its_claim_drops_its_result(
         )
         db.commit()
         thread.join(timeout=20)
-        assert not thread.is_alive()
-    finally:
-        release.set()
-        thread.join()
+        assert not thread.is_alive()  # stopped as the claim was lost
     taken = get_job(db=db, job_id=job.id)
     assert taken.status == "running" and taken.claimed_by == "other" and taken.result is None
     assert any("lost its lease" in line for line in worker.lines)  # type: ignore[attr-defined]
