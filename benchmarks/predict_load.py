@@ -18,8 +18,11 @@ queries in this process, on one torch thread as the server does: ``model.predict
 alone, and the whole service function (part frame from the world points, ranking, the
 answer's waypoints).
 
-The table goes to stdout; the LAST line is one JSON object (``clients``, ``p50_ms``,
-``p99_ms``, ``errors``, ``inprocess_predict_ms_p50``, ...). Targets: p99 < 100 ms, no error.
+The server's CPU time per answered request is measured too (from /proc): unlike the
+latencies, it does not depend on what else the machine runs. The table goes to stdout;
+the LAST line is one JSON object (``clients``, ``p50_ms``, ``p99_ms``, ``errors``,
+``inprocess_predict_ms_p50``, ``server_cpu_ms_per_request``, ...). Targets: p99 < 100 ms,
+no error.
 
     python benchmarks/predict_load.py [--clients 50] [--duration-s 30] [--think-s 1]
 """
@@ -29,10 +32,12 @@ from __future__ import annotations
 import argparse
 import asyncio
 import json
+import os
 import random
 import sys
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import httpx2 as httpx
@@ -241,6 +246,12 @@ async def run_load(
     return recorder, wall, swapped_at
 
 
+def cpu_seconds(pid: int) -> float:
+    """CPU time (user + system) a process has used, from /proc (Linux)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def _row(name: str, count: int, p50: float | None, p99: float) -> None:
     median = "" if p50 is None else f"{p50:.2f}"
     print(f"{name:26} {count:8d} {median:>8} {p99:8.2f}")
@@ -274,9 +285,11 @@ def main(argv: list[str] | None = None) -> int:
             if time.monotonic() > deadline:
                 raise RuntimeError(f"the model never served:\n{platform.log_tail()}")
             time.sleep(0.2)
+        cpu_before = cpu_seconds(platform.server_pid)
         recorder, wall, swapped_at = asyncio.run(
             run_load(platform, keys, [body for _, _, body in queries], args)
         )
+        server_cpu = cpu_seconds(platform.server_pid) - cpu_before
     inprocess = _inprocess_ms(loaded, queries, Settings(), args.calls)
     ms = np.array([seconds for _, seconds in recorder.latencies]) * 1000
     trivial = np.array(recorder.trivial) * 1000
@@ -293,6 +306,8 @@ def main(argv: list[str] | None = None) -> int:
         "max_ms": round(float(ms.max()), 2),
         "errors": len(recorder.errors),
         "health_p99_ms": round(float(np.percentile(trivial, 99)), 2),
+        # What the machine's load cannot change: the server's CPU per answered request.
+        "server_cpu_ms_per_request": round(1000 * server_cpu / max(len(ms), 1), 2),
         **{k: round(v, 3) for k, v in inprocess.items()},
         "versions_seen": sorted(recorder.versions),
     }
@@ -301,6 +316,10 @@ def main(argv: list[str] | None = None) -> int:
         summary["swap_requests"] = len(near)
         summary["swap_p99_ms"] = round(float(np.percentile(near, 99)), 2) if len(near) else None
     print(f"{args.clients} robots, {POINTS} points a cloud, think {args.think_s} s, {wall:.1f} s")
+    print(
+        f"the server used {server_cpu:.1f} s of CPU: "
+        f"{summary['server_cpu_ms_per_request']:.1f} ms a request"
+    )
     print(f"{'':26} {'requests':>8} {'p50 ms':>8} {'p99 ms':>8}")
     _row("POST /predict", len(ms), summary["p50_ms"], summary["p99_ms"])
     if swapped_at is not None and summary["swap_p99_ms"] is not None:
