@@ -85,11 +85,16 @@ class ServingModel:
         self.registered: int | None = None
         self.error: str | None = None
         self._cache: OrderedDict[int, LoadedModel] = OrderedDict()
+        self._refreshing = threading.Lock()  # the poller, and a caller (a test) at once
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
 
     def refresh(self) -> None:
         """Look at the registry once; load and swap in the serving version if it changed."""
+        with self._refreshing:
+            self._refresh()
+
+    def _refresh(self) -> None:
         with self.sessions() as db:
             serving = db.scalar(
                 select(models.ModelVersion.id).where(models.ModelVersion.status == "serving")
