@@ -149,9 +149,8 @@ class JobProgress:
             details = ", ".join(
                 f"{k} {state[k]}" for k in ("fold", "model", "epoch", "message") if k in state
             )
-            self._log(
-                f"{state.get('phase')} {state['percent']:.0f} %" + (f" ({details})" * bool(details))
-            )
+            suffix = f" ({details})" if details else ""
+            self._log(f"{state.get('phase')} {state['percent']:.0f} %{suffix}")
         self.check()
 
     def listen(self, start: float, end: float) -> Any:
