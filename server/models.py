@@ -24,10 +24,10 @@ from sqlalchemy import (
     String,
     Text,
     UniqueConstraint,
-    false,
     func,
     text,
 )
+from sqlalchemy import false as sa_false
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
 
 NAMING = {
@@ -64,13 +64,35 @@ class Fold(Base):
 
 
 class Scene(Timestamped, Base):
-    """A world-frame point cloud: ``points_hash`` (N, 3) float64, ``colours_hash`` or None."""
+    """A world-frame point cloud: ``points_hash`` (N, 3) float64, ``colours_hash`` or None.
+
+    An uploaded scan keeps its points as read (``sensor_points_hash``, the file's frame)
+    and ``world_from_sensor`` (4, 4), the rigid transform of its support ``plane`` that
+    makes the world frame z up; ``points_hash`` is the scan in the world frame. Imported
+    scenes are in the world frame already (no sensor points, no plane). Supervoxels:
+    ``supervoxels_hash`` (N,) int64 the supervoxel of each point, ``supervoxel_edges_hash``
+    (E, 2) int64 the adjacent pairs, written by the segmentation job.
+    """
 
     __tablename__ = "scenes"
     id: Mapped[int] = mapped_column(primary_key=True)
     points_hash: Mapped[str] = mapped_column(Hash)
     colours_hash: Mapped[str | None] = mapped_column(Hash)
     n_points: Mapped[int]
+    source_name: Mapped[str | None] = mapped_column(String(300))
+    source_format: Mapped[str | None] = mapped_column(String(40))
+    #: Invalid points (NaN, infinite) of the file, dropped when it was read.
+    dropped_points: Mapped[int] = mapped_column(default=0, server_default="0")
+    #: (width, height) of an organized frame, else None.
+    organized_shape: Mapped[list[Any] | None] = mapped_column(JSON)
+    sensor_points_hash: Mapped[str | None] = mapped_column(Hash)
+    world_from_sensor: Mapped[list[Any] | None] = mapped_column(JSON)
+    #: {coefficients: (a, b, c, d) in the sensor frame, normal up; inliers; orientation}.
+    plane: Mapped[dict[str, Any] | None] = mapped_column(JSON)
+    supervoxels_hash: Mapped[str | None] = mapped_column(Hash)
+    supervoxel_edges_hash: Mapped[str | None] = mapped_column(Hash)
+    n_supervoxels: Mapped[int | None]
+    segmentation_job_id: Mapped[int | None] = mapped_column(ForeignKey("jobs.id"))
 
 
 class Object(Timestamped, Base):
@@ -116,17 +138,26 @@ class Part(Base):
     frame_rotation: Mapped[list[Any]]
     #: Joint of the part's CAD proxy in the part frame: {type, axis, origin, range|travel}.
     joint: Mapped[dict[str, Any] | None] = mapped_column(JSON)
+    #: The scene's supervoxels the part was picked from (labelled on the platform), else None.
+    supervoxels: Mapped[list[Any] | None] = mapped_column(JSON)
 
     object: Mapped[Object] = relationship(back_populates="parts")
 
 
 class Manual(Base):
+    """An object's manual. Editing one that demonstrations or assignments use makes a new
+    version (a new manual, ``replaces_id`` the old one) and retires the old one: it stays,
+    with its steps and their demonstrations, but is no longer served to workers."""
+
     __tablename__ = "manuals"
     __table_args__ = (UniqueConstraint("object_id", "name"),)
     id: Mapped[int] = mapped_column(primary_key=True)
     object_id: Mapped[int] = mapped_column(ForeignKey("objects.id", ondelete="CASCADE"))
     name: Mapped[str] = mapped_column(String(100))
     position: Mapped[int] = mapped_column(default=0)
+    version: Mapped[int] = mapped_column(default=1, server_default="1")
+    replaces_id: Mapped[int | None] = mapped_column(ForeignKey("manuals.id"))
+    retired: Mapped[bool] = mapped_column(Boolean, default=False, server_default=sa_false())
 
     object: Mapped[Object] = relationship(back_populates="manuals")
     steps: Mapped[list[ManualStep]] = relationship(
@@ -150,17 +181,26 @@ class ManualStep(Base):
 
 
 class Worker(Timestamped, Base):
-    """A marketplace identity: (``marketplace``, ``external_id``) is unique.
+    """A marketplace identity as held by one browser: (``marketplace``, ``external_id``,
+    ``browser``) is unique.
 
-    ``public_name`` is the pseudonym written to exports (``worker:`` in entries).
+    ``browser`` is the SHA-256 of the random id in the browser's worker cookie: a
+    marketplace id claimed from another browser is another worker, so that nobody
+    borrows a worker's session, token or tasks by typing their ids into a URL. It is
+    "" where what the worker holds is the code itself (a personal invite) and for
+    imported workers. ``public_name`` is the pseudonym written to exports.
     """
 
     __tablename__ = "workers"
-    __table_args__ = (UniqueConstraint("marketplace", "external_id"),)
+    __table_args__ = (UniqueConstraint("marketplace", "external_id", "browser"),)
     id: Mapped[int] = mapped_column(primary_key=True)
     marketplace: Mapped[str] = mapped_column(String(20))
     external_id: Mapped[str] = mapped_column(String(200))
+    browser: Mapped[str] = mapped_column(String(64), default="", server_default="")
     public_name: Mapped[str] = mapped_column(String(100), unique=True)
+    #: Marked by an owner in the quality view (e.g. for a closer look), with the reason.
+    flagged: Mapped[bool] = mapped_column(Boolean, default=False, server_default=sa_false())
+    flag_reason: Mapped[str | None] = mapped_column(Text)
 
 
 class Admin(Timestamped, Base):
@@ -237,7 +277,9 @@ class Assignment(Timestamped, Base):
     position: Mapped[int]
     kind: Mapped[str] = mapped_column(String(20))  # "tutorial" | "task"
     status: Mapped[str] = mapped_column(String(20), default="open")  # open | submitted
-    expires_at: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True))
+    #: An open assignment reserves its task until then (a lease renewed by the
+    #: editor's activity); a lapsed one no longer holds a place, but may be submitted.
+    reserved_until: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True))
     seed_case: Mapped[str] = mapped_column(String(40))
     seed_source: Mapped[str | None] = mapped_column(String(20))
     seed_demonstration_id: Mapped[int | None]
@@ -270,6 +312,9 @@ class CrowdDemonstration(Timestamped, Base):
     worker_id: Mapped[int | None] = mapped_column(ForeignKey("workers.id"), index=True)
     assignment_id: Mapped[int | None] = mapped_column(ForeignKey("assignments.id"), unique=True)
     idempotency_key: Mapped[str | None] = mapped_column(String(100), unique=True)
+    #: SHA-256 of the submitted body (waypoints and stats): a retry with the same key
+    #: must carry the same body.
+    request_hash: Mapped[str | None] = mapped_column(Hash)
     waypoints: Mapped[list[Any]]
     duration_s: Mapped[float | None] = mapped_column(Float)
     edit_count: Mapped[int | None]
@@ -286,6 +331,7 @@ class CrowdDemonstration(Timestamped, Base):
     part: Mapped[Part] = relationship()
     step: Mapped[ManualStep | None] = relationship()
     worker: Mapped[Worker | None] = relationship()
+    assignment: Mapped[Assignment | None] = relationship()
 
 
 class ExpertDemonstration(Timestamped, Base):
@@ -376,7 +422,9 @@ class Job(Timestamped, Base):
     claim_token: Mapped[str | None] = mapped_column(String(32))
     attempts: Mapped[int] = mapped_column(default=0, server_default="0")
     max_attempts: Mapped[int] = mapped_column(default=3, server_default="3")
-    cancel_requested: Mapped[bool] = mapped_column(Boolean, default=False, server_default=false())
+    cancel_requested: Mapped[bool] = mapped_column(
+        Boolean, default=False, server_default=sa_false()
+    )
     progress: Mapped[dict[str, Any]] = mapped_column(default=dict, server_default="{}")
     dedupe_key: Mapped[str | None] = mapped_column(String(100), unique=True)
 
@@ -395,3 +443,13 @@ class ApiKey(Base):
     )
     created_by: Mapped[int | None] = mapped_column(ForeignKey("admins.id"))
     revoked_at: Mapped[dt.datetime | None] = mapped_column(DateTime(timezone=True))
+
+
+class RateLimitCounter(Base):
+    """A rate limit's counter in its fixed window (``server.ratelimit.DatabaseStorage``):
+    shared by every process of a deployment. ``expires_at`` in seconds since the epoch."""
+
+    __tablename__ = "rate_limits"
+    key: Mapped[str] = mapped_column(String(255), primary_key=True)
+    count: Mapped[int]
+    expires_at: Mapped[float] = mapped_column(Float, index=True)

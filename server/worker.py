@@ -2,8 +2,8 @@
 
 Job kinds are pluggable: a handler is a function of a :class:`JobContext`, registered
 for its kind with :func:`job_handler` in one of :data:`HANDLER_MODULES` (``retrain`` and
-``evaluate`` live in :mod:`server.services.retraining`; the admin dashboard's
-``segment`` job adds its module there). A handler reports through
+``evaluate`` live in :mod:`server.services.retraining`, the admin dashboard's
+``scene.segment`` in :mod:`server.services.scenes`). A handler reports through
 ``context.progress`` (:class:`Progress`: phase, percent, fold, epoch, message) and
 returns the job's result (JSON).
 
@@ -42,7 +42,7 @@ from server.services import jobs
 from server.services.jobs import Claim
 
 #: Modules that register job handlers; the worker imports them all.
-HANDLER_MODULES: tuple[str, ...] = ("server.services.retraining",)
+HANDLER_MODULES: tuple[str, ...] = ("server.services.retraining", "server.services.scenes")
 
 StopReason = Literal["cancelled", "stopping", "lost"]
 

@@ -147,8 +147,8 @@ def lever_side_down(rng: np.random.Generator, m: F, label: str = "lever") -> Par
     return _spec(
         label, ["lever", "handle", "flush lever"] if label == "lever" else ["handle", "lever"],
         prims, joint="revolute", axis=side * Y, origin=pivot, target=_deg(rng, 25, 45),
-        contact=tip - side * 0.01 * X + np.array([0, 0, r]), approach=-Z, finger=Y,
-        grasp=grasp, describe="move", reversible=False,
+        contact=tip - side * 0.01 * X + np.array([0, 0, r]), approach=-Z,
+        finger=Y if grasp == "hold" else X, grasp=grasp, describe="move", reversible=False,
     )  # fmt: skip
 
 
@@ -256,6 +256,8 @@ def knob_pull(rng: np.random.Generator, m: F) -> PartSpec:
 
 # -- buttons, pumps, switches -------------------------------------------------------------------
 def button_front(rng: np.random.Generator, m: F) -> PartSpec:
+    # A button travels at most 80 % of how far it stands out (a finger on a deeper press
+    # would hit the face around it).
     depth = _u(rng, 0.005, 0.015)
     if rng.uniform() < 0.6:
         r = _u(rng, 0.009, 0.022)
@@ -264,7 +266,8 @@ def button_front(rng: np.random.Generator, m: F) -> PartSpec:
         prims = [_box(m - Y * depth / 2, (_u(rng, 0.01, 0.025), depth / 2, _u(rng, 0.008, 0.02)))]
     return _spec(
         "button", ["button", "push button", "key"], prims, joint="press", axis=Y,
-        origin=m - Y * depth, target=_u(rng, 0.005, 0.015), contact=m - Y * depth, approach=Y,
+        origin=m - Y * depth, target=min(_u(rng, 0.005, 0.015), 0.8 * depth),
+        contact=m - Y * depth, approach=Y,
         finger=X, grasp="push", describe="press", reversible=False,
     )  # fmt: skip
 
@@ -273,7 +276,7 @@ def button_top(rng: np.random.Generator, m: F) -> PartSpec:
     h, r = _u(rng, 0.005, 0.012), _u(rng, 0.01, 0.025)
     return _spec(
         "button", ["button", "push button"], [Cylinder(m + Z * h / 2, Z, r, h)], joint="press",
-        axis=-Z, origin=m + Z * h, target=_u(rng, 0.006, 0.015), contact=m + Z * h,
+        axis=-Z, origin=m + Z * h, target=min(_u(rng, 0.006, 0.015), 0.8 * h), contact=m + Z * h,
         approach=-Z, finger=X, grasp="push", describe="press", reversible=False,
     )  # fmt: skip
 
@@ -301,7 +304,10 @@ def switch_toggle(rng: np.random.Generator, m: F) -> PartSpec:
     prims: list[Primitive] = [_box(m - Y * 0.003, (0.012, 0.003, 0.018)), _cyl(m, tip, r)]
     # Flip up from down (rotation about −x) or down from up (about +x).
     target = -np.radians(50) if rest_down else np.radians(50)
-    approach = Z if rest_down else -Z
+    # From below (or above) and in front: a gripper under a toggle on a front face would
+    # run into the face, or into the counter below it.
+    approach = (Z if rest_down else -Z) + 2 * Y
+    approach /= np.linalg.norm(approach)
     return _spec(
         "switch", ["switch", "toggle switch", "toggle"], prims, joint="revolute", axis=X,
         origin=m, target=float(target), contact=tip - approach * r, approach=approach,
@@ -317,7 +323,8 @@ def switch_slide(rng: np.random.Generator, m: F) -> PartSpec:
         "switch", ["switch", "slide switch", "slider"],
         [_box(centre, half), _box(m - Y * 0.001, (half[0] * 3, 0.001, half[2] * 1.5))],
         joint="prismatic", axis=s * X, origin=centre, target=_u(rng, 0.012, 0.025),
-        contact=centre - s * half[0] * X, approach=s * X, finger=Z, grasp="push",
+        contact=centre - s * half[0] * X, approach=(s * X + Y) / np.sqrt(2), finger=Z,
+        grasp="push",
         describe="move", reversible=True,
     )  # fmt: skip
 

@@ -6,9 +6,11 @@ from server.api.routes import (
     assignments,
     export,
     jobs,
+    labelling,
     models,
     objects,
     predict,
+    quality,
     scenes,
     sessions,
     utils,
@@ -21,6 +23,8 @@ api_router.include_router(assignments.router)
 api_router.include_router(admin.router)
 api_router.include_router(objects.router)
 api_router.include_router(scenes.router)
+api_router.include_router(labelling.router)
+api_router.include_router(quality.router)
 api_router.include_router(export.router)
 api_router.include_router(predict.router)
 api_router.include_router(models.router)

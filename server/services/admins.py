@@ -11,15 +11,14 @@ from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
 from server import models, schemas
-from server.config import Settings
+from server.config import MIN_PASSWORD_LENGTH, Settings
 from server.errors import ConflictError, FieldError, InvalidInputError, NotFoundError
 from server.security import hash_password, verify_password
 from server.services import audit
+from server.services.rows import get_row
 from server.services.sessions import utcnow
 
 ROLES: tuple[str, ...] = get_args(schemas.AdminRole)
-#: The shortest password an account may have (in every environment).
-MIN_PASSWORD_LENGTH = 12
 USERNAME = re.compile(r"^[A-Za-z0-9_.@\-]{1,100}$")
 
 
@@ -87,6 +86,64 @@ def set_password(
     return admin
 
 
+def invite_admin(
+    *,
+    db: Session,
+    username: str,
+    role: str,
+    password: str | None,
+    actor: models.Admin | None,
+) -> tuple[models.Admin, str | None]:
+    """A new account from an owner's page (commits): with ``password``, or a random one
+    returned (to be handed over once: it is never shown again)."""
+    made = None if password is not None else secrets.token_urlsafe(15)
+    admin = create_admin(
+        db=db, username=username, password=password or made or "", role=role, actor=actor
+    )
+    return admin, made
+
+
+def update_admin(
+    *,
+    db: Session,
+    admin_id: int,
+    role: str | None,
+    active: bool | None,
+    actor: models.Admin,
+) -> models.Admin:
+    """Re-role or disable/enable an account (commits). An owner cannot demote or disable
+    themselves, and the last active owner stays an active owner."""
+    admin = get_row(db, models.Admin, admin_id, "admin")
+    if role is not None and role not in ROLES:
+        raise InvalidInputError(
+            [FieldError(("body", "role"), f"must be one of {', '.join(ROLES)}")]
+        )
+    new_role = admin.role if role is None else role
+    new_active = admin.active if active is None else active
+    if admin.id == actor.id and (new_role != admin.role or not new_active):
+        raise ConflictError("you cannot demote or disable your own account; ask another owner")
+    if admin.role == "owner" and admin.active and (new_role != "owner" or not new_active):
+        owners = db.scalar(
+            select(func.count())
+            .select_from(models.Admin)
+            .where(models.Admin.role == "owner", models.Admin.active.is_(True))
+        )
+        if (owners or 0) <= 1:
+            raise ConflictError(f"{admin.username} is the last active owner; make another first")
+    before = {"role": admin.role, "active": admin.active}
+    admin.role, admin.active = new_role, new_active
+    audit.record(
+        db=db,
+        admin=actor,
+        action="admin.update",
+        target=f"admin:{admin.id}",
+        before=before,
+        after={"role": new_role, "active": new_active},
+    )
+    db.commit()
+    return admin
+
+
 def list_admins(*, db: Session) -> list[models.Admin]:
     return list(db.scalars(select(models.Admin).order_by(models.Admin.id)))
 
@@ -119,8 +176,11 @@ def ensure_first_admin(*, db: Session, settings: Settings) -> FirstAdmin:
 
 
 def authenticate(*, db: Session, username: str, password: str) -> models.Admin | None:
+    """The active admin with these credentials, else None. The password is verified
+    (Argon2) whether or not the account exists, so both answers take the same time."""
     admin = db.scalar(select(models.Admin).where(models.Admin.username == username))
-    if admin is None or not admin.active or not verify_password(password, admin.password_hash):
+    matches = verify_password(password, admin.password_hash if admin is not None else None)
+    if admin is None or not admin.active or not matches:
         return None
     return admin
 
@@ -137,7 +197,7 @@ def progress(*, db: Session) -> list[schemas.TaskProgress]:
     pending = dict(
         db.execute(
             select(models.Assignment.step_id, func.count())
-            .where(models.Assignment.status == "open", models.Assignment.expires_at > utcnow())
+            .where(models.Assignment.status == "open", models.Assignment.reserved_until > utcnow())
             .group_by(models.Assignment.step_id)
         ).all()
     )

@@ -3,8 +3,13 @@
 ``export_dataset(import_dataset(d))`` equals ``d``: part-frame points and colours are
 stored as exact ``.npy`` blobs, trajectories as exact JSON floats, ``info.yaml`` keys
 and entry extras verbatim, and every order (objects, folds.json, parts, manuals,
-steps, demonstrations) is kept. The scene of an object is all its parts' points
-mapped to the world by ``info["part_poses"]`` (identity where a pose is absent).
+steps, demonstrations) is kept.
+
+The scene of an object is its scan where the dataset has one (the format's scene
+extension: the whole appliance in the world frame), each part's indices pointing at
+its points in it, and ``info["scene"]`` recording that it is one. Without a scan, the
+scene is all the parts' points mapped to the world by ``info["part_poses"]``
+(identity where a pose is absent), each part a run of consecutive indices.
 """
 
 from __future__ import annotations
@@ -12,12 +17,14 @@ from __future__ import annotations
 import json
 from collections.abc import Collection
 from dataclasses import dataclass
-from typing import Any, TypeVarTuple
+from typing import Any
 
 import numpy as np
-from sqlalchemy import Select, func, select
+from numpy.typing import NDArray
+from sqlalchemy import func, select, true
 from sqlalchemy.orm import Session
 
+from robobarista_core.dataset.format import check_scene, scene_entry
 from robobarista_core.dataset.model import (
     Dataset,
     Demonstration,
@@ -26,6 +33,7 @@ from robobarista_core.dataset.model import (
     ObjectRecord,
     Part,
     PointCloud,
+    Scene,
 )
 from robobarista_core.errors import RobobaristaError
 from robobarista_core.part_frame import PartFrame
@@ -33,9 +41,12 @@ from server import models
 from server.blobstore import BlobStore
 from server.errors import ImportRejectedError
 from server.pointcloud import decode_array, encode_array
+from server.services.folds import not_practice
 from server.services.trajectories import trajectory_from_rows, trajectory_rows
 
 DATASET_MARKETPLACE = "dataset"
+#: The key of an object's ``info`` that says its scene is a scan (``info.yaml``'s own).
+SCENE_KEY = "scene"
 #: Position of demonstrations submitted on the platform: after every imported one.
 SUBMITTED_POSITION = 1_000_000_000
 
@@ -120,14 +131,18 @@ def import_dataset(*, db: Session, blobs: BlobStore, dataset: Dataset) -> Import
     counts = [0, 0, 0, 0]
     for k, (oid, obj) in enumerate(dataset.objects.items()):
         info = _verbatim_json(obj.info, f"{oid}: info.yaml")
+        if SCENE_KEY in info:
+            raise ImportRejectedError(f"{oid}: info may not hold {SCENE_KEY!r}; set the scene")
         frames = {pid: _part_frame(obj, pid) for pid in obj.parts}
-        world = [frames[pid].points_to_world(p.points.xyz) for pid, p in obj.parts.items()]
-        xyz = np.concatenate(world, axis=0)
-        coloured = all(p.points.rgb is not None for p in obj.parts.values())
-        rgb = (
-            np.concatenate([p.points.rgb for p in obj.parts.values()], axis=0) if coloured else None
-        )
-        scene = models.Scene(
+        if obj.scene is not None:
+            try:
+                check_scene(obj, obj.scene)
+            except RobobaristaError as error:
+                raise ImportRejectedError(str(error)) from None
+            info = {**info, SCENE_KEY: scene_entry(oid)}
+        scene = _scene_of(obj, frames)
+        xyz, rgb = scene.points.xyz, scene.points.rgb
+        scene_row = models.Scene(
             points_hash=blobs.put(encode_array(xyz)),
             colours_hash=None if rgb is None else blobs.put(encode_array(rgb)),
             n_points=len(xyz),
@@ -138,13 +153,12 @@ def import_dataset(*, db: Session, blobs: BlobStore, dataset: Dataset) -> Import
             position=base + 1 + k,
             fold_id=dataset.folds.get(oid),
             fold_position=fold_order.get(oid),
-            scene=scene,
+            scene=scene_row,
             kind=kind if isinstance(kind, str) else None,
             info=info,
         )
         db.add(row)
         parts: dict[str, models.Part] = {}
-        offset = 0
         for j, (pid, part) in enumerate(obj.parts.items()):
             n = len(part.points)
             frame = frames[pid]
@@ -153,7 +167,7 @@ def import_dataset(*, db: Session, blobs: BlobStore, dataset: Dataset) -> Import
                 name=pid,
                 position=j,
                 label=part.label,
-                indices_hash=blobs.put(encode_array(np.arange(offset, offset + n))),
+                indices_hash=blobs.put(encode_array(scene.part_indices[pid])),
                 points_hash=blobs.put(encode_array(part.points.xyz)),
                 colours_hash=None
                 if part.points.rgb is None
@@ -163,7 +177,6 @@ def import_dataset(*, db: Session, blobs: BlobStore, dataset: Dataset) -> Import
                 frame_rotation=[list(r) for r in frame.rotation],
                 joint=_joint(obj, pid),
             )
-            offset += n
             db.add(parts[pid])
         steps: dict[tuple[str, int], models.ManualStep] = {}
         for j, manual in enumerate(obj.manuals):
@@ -207,20 +220,28 @@ def import_dataset(*, db: Session, blobs: BlobStore, dataset: Dataset) -> Import
     return ImportSummary(len(dataset.objects), counts[0], counts[1], counts[2], counts[3])
 
 
+def _scene_of(obj: ObjectRecord, frames: dict[str, PartFrame]) -> Scene:
+    """The object's scan, or else the union of its parts in the world."""
+    if obj.scene is not None:
+        return obj.scene
+    world = [frames[pid].points_to_world(p.points.xyz) for pid, p in obj.parts.items()]
+    coloured = all(p.points.rgb is not None for p in obj.parts.values())
+    rgb = np.concatenate([p.points.rgb for p in obj.parts.values()]) if coloured else None
+    indices: dict[str, NDArray[np.int64]] = {}
+    offset = 0
+    for pid, part in obj.parts.items():
+        indices[pid] = np.arange(offset, offset + len(part.points))
+        offset += len(part.points)
+    try:
+        return Scene.make(PointCloud.make(np.concatenate(world, axis=0), rgb), indices)
+    except RobobaristaError as error:
+        raise ImportRejectedError(f"{obj.id}: {error}") from None
+
+
 def _cloud(blobs: BlobStore, points_hash: str, colours_hash: str | None) -> PointCloud:
     xyz = decode_array(blobs.get(points_hash))
     rgb = None if colours_hash is None else decode_array(blobs.get(colours_hash))
     return PointCloud.make(xyz, rgb)
-
-
-Columns = TypeVarTuple("Columns")
-
-
-def without_practice(query: Select[*Columns]) -> Select[*Columns]:
-    """``query`` over crowd demonstrations without the tutorial's practice submissions."""
-    return query.outerjoin(
-        models.Assignment, models.CrowdDemonstration.assignment_id == models.Assignment.id
-    ).where((models.Assignment.kind.is_(None)) | (models.Assignment.kind != "tutorial"))
 
 
 @dataclass(frozen=True)
@@ -237,11 +258,13 @@ def export_selection(
     db: Session,
     blobs: BlobStore,
     include_rejected: bool = False,
+    fold: int | None = None,
     crowd_ids: Collection[int] | None = None,
     experts: bool | Collection[int] = True,
 ) -> Exported:
-    """The database as a core :class:`Dataset`: every object, part and manual, with a
-    selection of demonstrations (tutorial submissions are always left out).
+    """The database as a core :class:`Dataset`: every object with parts (a scene still
+    being labelled has none yet), or only ``fold``'s, with their parts and manuals, and
+    a selection of demonstrations (tutorial submissions are always left out).
 
     Crowd demonstrations: the accepted ones (and the rejected ones with
     ``include_rejected``), or exactly those of ``crowd_ids`` whatever their review.
@@ -249,11 +272,15 @@ def export_selection(
     """
     objects: dict[str, ObjectRecord] = {}
     fold_order: list[tuple[int, str, int]] = []
-    rows = db.scalars(select(models.Object).order_by(models.Object.position, models.Object.id))
+    query = select(models.Object).order_by(models.Object.position, models.Object.id)
+    if fold is not None:
+        query = query.where(models.Object.fold_id == fold)
     steps_by_id: dict[int, tuple[str, int]] = {}
     parts_by_id: dict[int, str] = {}
     by_object_id: dict[int, ObjectRecord] = {}
-    for row in rows.all():
+    for row in db.scalars(query).all():
+        if not row.parts:
+            continue
         parts: dict[str, Part] = {}
         for part in row.parts:
             parts[part.name] = Part(
@@ -267,21 +294,31 @@ def export_selection(
             )
             for s in manual.steps:
                 steps_by_id[s.id] = (manual.name, s.position)
-        record = ObjectRecord(id=row.name, parts=parts, manuals=manuals, info=dict(row.info))
+        info = dict(row.info)
+        scene = None
+        if info.pop(SCENE_KEY, None) is not None:
+            indices = {p.name: decode_array(blobs.get(p.indices_hash)) for p in row.parts}
+            cloud = _cloud(blobs, row.scene.points_hash, row.scene.colours_hash)
+            scene = Scene.make(cloud, indices)
+        record = ObjectRecord(id=row.name, parts=parts, manuals=manuals, info=info, scene=scene)
         objects[row.name] = record
         by_object_id[row.id] = record
         if row.fold_id is not None:
             position = row.fold_position if row.fold_position is not None else 1 << 30
             fold_order.append((position, row.name, row.fold_id))
-    crowd_query = without_practice(
-        select(models.CrowdDemonstration, models.Worker.public_name).outerjoin(
-            models.Worker, models.CrowdDemonstration.worker_id == models.Worker.id
-        )
-    )
-    if crowd_ids is None and not include_rejected:
-        crowd_query = crowd_query.where(models.CrowdDemonstration.review == "accepted")
     crowd = db.execute(
-        crowd_query.order_by(models.CrowdDemonstration.position, models.CrowdDemonstration.id)
+        select(models.CrowdDemonstration, models.Worker.public_name)
+        .outerjoin(models.Worker, models.CrowdDemonstration.worker_id == models.Worker.id)
+        .outerjoin(
+            models.Assignment, models.CrowdDemonstration.assignment_id == models.Assignment.id
+        )
+        .where(not_practice(), models.CrowdDemonstration.object_id.in_(by_object_id))
+        .where(
+            true()
+            if crowd_ids is not None or include_rejected
+            else models.CrowdDemonstration.review == "accepted"
+        )
+        .order_by(models.CrowdDemonstration.position, models.CrowdDemonstration.id)
     ).all()
     wanted = None if crowd_ids is None else set(crowd_ids)
     chosen_crowd: list[int] = []
@@ -296,9 +333,9 @@ def export_selection(
     if experts is not False:
         wanted = None if experts is True else set(experts)
         rows_experts = db.scalars(
-            select(models.ExpertDemonstration).order_by(
-                models.ExpertDemonstration.position, models.ExpertDemonstration.id
-            )
+            select(models.ExpertDemonstration)
+            .where(models.ExpertDemonstration.object_id.in_(by_object_id))
+            .order_by(models.ExpertDemonstration.position, models.ExpertDemonstration.id)
         ).all()
         for expert in rows_experts:
             if wanted is not None and expert.id not in wanted:
@@ -313,10 +350,15 @@ def export_selection(
     return Exported(Dataset(objects=objects, folds=folds), chosen_crowd, chosen_experts)
 
 
-def export_dataset(*, db: Session, blobs: BlobStore, include_rejected: bool = False) -> Dataset:
-    """The whole database as a core :class:`Dataset`: accepted crowd demonstrations (and
-    rejected ones with ``include_rejected``), every expert one, no tutorial submission."""
-    return export_selection(db=db, blobs=blobs, include_rejected=include_rejected).dataset
+def export_dataset(
+    *, db: Session, blobs: BlobStore, include_rejected: bool = False, fold: int | None = None
+) -> Dataset:
+    """The database as a core :class:`Dataset`: tutorial submissions left out, rejected
+    crowd demonstrations too unless ``include_rejected``; only ``fold``'s objects when
+    given; objects without parts yet (a scene still being labelled) are not in it."""
+    return export_selection(
+        db=db, blobs=blobs, include_rejected=include_rejected, fold=fold
+    ).dataset
 
 
 def _demonstration(

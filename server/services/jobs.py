@@ -30,7 +30,6 @@ from server.errors import ConflictError, NotFoundError
 from server.services import audit
 from server.services.sessions import utcnow
 
-JobStatus = Literal["queued", "running", "succeeded", "failed", "cancelled"]
 FINISHED = ("succeeded", "failed", "cancelled")
 
 

@@ -35,7 +35,7 @@ from server import models
 from server.config import Settings
 from server.errors import ConflictError, FieldError, InvalidInputError
 from server.services import jobs, promotion, registry
-from server.services.datasets import without_practice
+from server.services.folds import not_practice
 from server.services.sessions import utcnow
 from server.services.training_data import current_training_set
 from server.worker import JobContext, job_handler
@@ -113,11 +113,14 @@ def new_demonstrations(*, db: Session) -> tuple[int, int]:
     )
     through = int(newest.payload.get("through_crowd_id", 0)) if newest is not None else 0
     count = db.scalar(
-        without_practice(
-            select(func.count(models.CrowdDemonstration.id)).where(
-                models.CrowdDemonstration.id > through,
-                models.CrowdDemonstration.review == "accepted",
-            )
+        select(func.count(models.CrowdDemonstration.id))
+        .outerjoin(
+            models.Assignment, models.CrowdDemonstration.assignment_id == models.Assignment.id
+        )
+        .where(
+            not_practice(),
+            models.CrowdDemonstration.id > through,
+            models.CrowdDemonstration.review == "accepted",
         )
     )
     return int(count or 0), through

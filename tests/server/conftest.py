@@ -255,7 +255,7 @@ def serving(served: tuple[models.ModelVersion, TransferModel]) -> models.ModelVe
 
 @pytest.fixture
 def admin_headers(client: TestClient, db: Session, settings: Settings) -> dict[str, str]:
-    """The first admin (an owner), logged in."""
+    """The first admin's (an owner's) bearer headers."""
     ensure_first_admin(db=db, settings=settings)
     assert settings.first_admin_password is not None
     return login(client, "admin", settings.first_admin_password.get_secret_value())

@@ -36,7 +36,7 @@ LIMITS = {
     "predict_max_k": 5,
     "predict_max_batch": 3,
     "predict_max_instruction_chars": 120,
-    "api_key_rate_limit_per_minute": 30,
+    "predict_limits_per_key": "30/minute",
 }
 
 
@@ -411,7 +411,7 @@ def test_each_key_has_its_own_rate_limit(
     assert statuses[:30] == [200] * 30 and statuses[30] == 429
     limited = robot_client.post(PREDICT, json=body, headers=key)
     assert limited.status_code == 429 and int(limited.headers["Retry-After"]) >= 1
-    assert "at most 30 a minute per API key" in limited.text
+    assert "(predictions per API key): at most 30/minute" in limited.text
     _, other = create_api_key(db=db, name="arm-2", admin=None)
     assert robot_client.post(PREDICT, json=body, headers={"X-API-Key": other}).status_code == 200
 

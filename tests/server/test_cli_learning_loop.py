@@ -28,6 +28,7 @@ from server.main import create_app
 from server.services.api_keys import create_api_key
 from server.services.jobs import get_job
 from server.services.retraining import enqueue_retrain
+from tests.server.conftest import SECRET
 
 
 @pytest.fixture
@@ -35,7 +36,7 @@ def env(settings: Settings, monkeypatch: pytest.MonkeyPatch) -> Settings:
     """The test database's settings as the environment the commands read."""
     for name, value in {
         "ROBOBARISTA_ENVIRONMENT": "test",
-        "ROBOBARISTA_SECRET_KEY": settings.secret_key.get_secret_value(),
+        "ROBOBARISTA_SECRET_KEY": SECRET,
         "ROBOBARISTA_DATA_DIR": str(settings.data_dir),
         "ROBOBARISTA_DATABASE_URL": settings.sqlalchemy_url,
         "ROBOBARISTA_BLOB_DIR": str(settings.blob_path),
