@@ -32,12 +32,10 @@ from __future__ import annotations
 import argparse
 import asyncio
 import json
-import os
 import random
 import sys
 import time
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import httpx2 as httpx
@@ -246,12 +244,6 @@ async def run_load(
     return recorder, wall, swapped_at
 
 
-def cpu_seconds(pid: int) -> float:
-    """CPU time (user + system) a process has used, from /proc (Linux)."""
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
-
-
 def _row(name: str, count: int, p50: float | None, p99: float) -> None:
     median = "" if p50 is None else f"{p50:.2f}"
     print(f"{name:26} {count:8d} {median:>8} {p99:8.2f}")
@@ -273,7 +265,7 @@ def main(argv: list[str] | None = None) -> int:
     settings = {
         "ROBOBARISTA_WEBAPP_DIR": "/nonexistent",  # the API only
         # the per-address limit of the whole API would count every robot on 127.0.0.1 as
-        # one caller; each robot's own key is limited by API_KEY_RATE_LIMIT_PER_MINUTE
+        # one caller; each robot's own key is limited by PREDICT_LIMITS_PER_KEY
         "ROBOBARISTA_RATE_LIMIT_PER_MINUTE": "0",
         "ROBOBARISTA_MODEL_POLL_S": "2",
     }
@@ -285,11 +277,11 @@ def main(argv: list[str] | None = None) -> int:
             if time.monotonic() > deadline:
                 raise RuntimeError(f"the model never served:\n{platform.log_tail()}")
             time.sleep(0.2)
-        cpu_before = cpu_seconds(platform.server_pid)
+        cpu_before = platform.cpu_seconds()
         recorder, wall, swapped_at = asyncio.run(
             run_load(platform, keys, [body for _, _, body in queries], args)
         )
-        server_cpu = cpu_seconds(platform.server_pid) - cpu_before
+        server_cpu = platform.cpu_seconds() - cpu_before
     inprocess = _inprocess_ms(loaded, queries, Settings(), args.calls)
     ms = np.array([seconds for _, seconds in recorder.latencies]) * 1000
     trivial = np.array(recorder.trivial) * 1000

@@ -214,11 +214,6 @@ class LocalPlatform:
             time.sleep(0.2)
         raise RuntimeError(f"not healthy within {self.startup_timeout_s:.0f} s:\n{self.log_tail()}")
 
-    @property
-    def server_pid(self) -> int:
-        assert self._server is not None, "the server is not running"
-        return self._server.pid
-
     def log_tail(self, lines: int = 30) -> str:
         if not self.log_path.exists():
             return ""

@@ -400,6 +400,9 @@ class SegmentationPublic(BaseModel):
     job_id: int | None
     supervoxels: int | None
     error: str | None = None
+    percent: float | None = Field(
+        default=None, description="the job's progress (0..100) as its worker last wrote it"
+    )
 
 
 class SceneDetail(BaseModel):
@@ -841,6 +844,11 @@ class ModelVersionDetail(ModelVersionPublic):
 
 
 class JobProgress(BaseModel):
+    """What the job's handler last reported; the fields below are the common ones, and a
+    handler's other details come as they are."""
+
+    model_config = ConfigDict(extra="allow")
+
     phase: str | None = None
     percent: float | None = None
     fold: int | None = None

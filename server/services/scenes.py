@@ -407,6 +407,7 @@ def segmentation_of(*, db: Session, scene: models.Scene) -> schemas.Segmentation
         job_id=job.id,
         supervoxels=scene.n_supervoxels,
         error=job.error,
+        percent=job.progress.get("percent"),
     )
 
 

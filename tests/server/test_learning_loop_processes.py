@@ -10,7 +10,9 @@ on PostgreSQL and on SQLite, driven over HTTP as an owner, crowd workers and rob
 - hot swap under load: 20 robots predicting while versions are promoted: no failed
   request, and each robot sees the versions in the order they were promoted;
 - the guard (its default tolerances) refuses a model trained on random trajectories;
-- ``serve --demo --worker`` (the start command) trains and serves a first model.
+- ``serve --demo --worker`` (the start command) trains and serves a first model;
+- the admin dashboard's ``scene.segment`` job: a scan uploaded through the admin API is
+  segmented by the worker, its progress rising on the job row, its supervoxels readable.
 
 Small data and short leases keep this quick: the 8-object test set, similarity + weights
 as the retrained model (ours where training must last), leases of 3 s. The guard's
@@ -22,6 +24,7 @@ from __future__ import annotations
 
 import functools
 import io
+import itertools
 import signal
 import threading
 import time
@@ -38,6 +41,7 @@ from sqlalchemy.orm import Session
 
 from robobarista_core.dataset.format import write_dataset
 from robobarista_core.learning import load
+from robobarista_core.pointcloud_io import CloudFormat
 from robobarista_core.synth import SynthConfig, generate
 from server.harness import LocalPlatform
 from server.services.trajectories import trajectory_rows
@@ -47,6 +51,7 @@ from tests.server.helpers import (
     replace_crowd_with_random_trajectories,
     waypoint_rows,
 )
+from tests.server.scans import full_frame, scan_bytes, valid
 
 API = "/api/v1"
 PASSWORD = "owner-password-for-tests"
@@ -64,7 +69,7 @@ SETTINGS = {
     "ROBOBARISTA_MODEL_POLL_S": "0.5",
     # Robots predict as fast as they can here: no rate limits.
     "ROBOBARISTA_RATE_LIMIT_PER_MINUTE": "0",
-    "ROBOBARISTA_API_KEY_RATE_LIMIT_PER_MINUTE": "0",
+    "ROBOBARISTA_PREDICT_LIMITS_PER_KEY": "",
 }
 #: A retrain that lasts a few seconds, with epochs (to be killed in the middle of).
 SLOW_OURS = {
@@ -442,3 +447,54 @@ def test_the_guard_refuses_a_model_trained_on_random_trajectories(
     assert candidate["training"]["crowd_demonstrations"] == 83  # the random ones
     time.sleep(1.0)  # two of the server's looks at the registry
     assert _predict(owner.platform, key, body)["model_version"] == 1
+
+
+@pytest.mark.parametrize("backend", ["postgresql", "sqlite"], indirect=True)
+def test_the_worker_segments_an_uploaded_scene_with_progress(
+    backend: str, platform_for: Callable[..., Owner]
+) -> None:
+    """A whole 640×480 frame uploaded through the admin API: the worker runs its
+    ``scene.segment`` job; the job row's progress rises to 100 while it runs, readable at
+    /admin/jobs/{id}; the scene's supervoxels are then readable for the labelling view."""
+    owner = platform_for("w1")
+    frame = full_frame()
+    upload = owner.http.post(
+        "/admin/scenes",
+        files={"file": ("frame.ply", scan_bytes(CloudFormat.PLY_BINARY_LITTLE_ENDIAN, frame))},
+        data={"object": "obj900", "up": "camera"},
+    )
+    assert upload.status_code == 201, upload.text
+    scene = upload.json()["scene"]
+    assert scene["n_points"] == int(valid(frame).sum())
+    job_id = scene["segmentation"]["job_id"]
+    seen: list[tuple[str, float | None, str | None]] = []
+
+    def finished() -> dict[str, Any] | None:
+        job = owner.job(job_id)
+        seen.append((job["status"], job["progress"].get("percent"), job["progress"].get("phase")))
+        return job if job["status"] in ("succeeded", "failed", "cancelled") else None
+
+    job = _wait(finished, 120, "the segmentation job to finish")
+    assert job["status"] == "succeeded" and job["kind"] == "scene.segment", (job, owner.logs())
+    assert job["claimed_by"] == "w1"
+    assert (job["progress"]["phase"], job["progress"]["percent"]) == ("done", 100.0)
+    running = [percent for status, percent, _ in seen if status == "running"]
+    started = list(itertools.dropwhile(lambda p: p is None, running))  # before its 1st report
+    reported = [p for p in started if p is not None]
+    assert reported == started and reported == sorted(reported), seen  # it only rises
+    assert any(0 < p < 100 for p in reported), seen  # and was seen on its way
+    assert {phase for status, _, phase in seen if status == "running"} <= {None, "segmenting"}
+    result = job["result"]
+    assert result["points"] == scene["n_points"] and result["supervoxels"] > 1000
+    detail = owner.http.get(f"/admin/scenes/{scene['id']}").json()
+    assert detail["segmentation"] == {
+        "status": "succeeded",
+        "job_id": job_id,
+        "supervoxels": result["supervoxels"],
+        "error": None,
+        "percent": 100.0,
+    }
+    labels = owner.http.get(f"/admin/scenes/{scene['id']}/labels", params={"lod": 0}).json()
+    assert labels["n_supervoxels"] == result["supervoxels"]
+    assert len(labels["supervoxels"]) == labels["n_points"] > 0
+    assert set(labels["supervoxels"]) <= set(range(result["supervoxels"]))

@@ -1676,7 +1676,11 @@ export interface components {
             /** Study */
             study: string;
         };
-        /** JobProgress */
+        /**
+         * JobProgress
+         * @description What the job's handler last reported; the fields below are the common ones, and a
+         *     handler's other details come as they are.
+         */
         JobProgress: {
             /** Epoch */
             epoch?: number | null;
@@ -1696,6 +1700,8 @@ export interface components {
             step?: number | null;
             /** Steps */
             steps?: number | null;
+        } & {
+            [key: string]: unknown;
         };
         /** JobPublic */
         JobPublic: {
@@ -2545,6 +2551,11 @@ export interface components {
             error?: string | null;
             /** Job Id */
             job_id: number | null;
+            /**
+             * Percent
+             * @description the job's progress (0..100) as its worker last wrote it
+             */
+            percent?: number | null;
             /**
              * Status
              * @enum {string}
