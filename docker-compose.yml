@@ -1,4 +1,5 @@
-# Multi-user deployment: PostgreSQL, the API, and the background worker (retraining).
+# Multi-user deployment: PostgreSQL, the API, and the background worker (retraining,
+# scene segmentation).
 # No Docker engine runs on the development machines, so this file is not tested
 # here; its commands are the ones the test suite runs (`robobarista db upgrade`,
 # `robobarista serve`, `robobarista worker`, see server/cli.py, tests/e2e and
@@ -39,8 +40,9 @@ services:
       retries: 5
 
   worker:
-    # Claims background jobs (retrain, evaluate) and promotes models the guard accepts;
-    # the api processes load a newly promoted model within ROBOBARISTA_MODEL_POLL_S.
+    # Claims background jobs (retrain, evaluate, scene.segment) and promotes models the
+    # guard accepts; the api processes load a newly promoted model within
+    # ROBOBARISTA_MODEL_POLL_S.
     build: .
     command: robobarista worker
     environment: *robobarista-env
