@@ -14,8 +14,9 @@ from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from server import models
-from server.errors import ConflictError, NotFoundError
+from server.errors import ConflictError
 from server.services import audit
+from server.services.rows import get_row
 from server.services.sessions import utcnow
 
 KEY_PREFIX = "rbk_"
@@ -57,9 +58,7 @@ def list_api_keys(*, db: Session) -> list[models.ApiKey]:
 
 def revoke_api_key(*, db: Session, key_id: int, admin: models.Admin | None) -> models.ApiKey:
     """Revoke a key at once (commits, audited); a revoked key stays listed."""
-    row = db.get(models.ApiKey, key_id)
-    if row is None:
-        raise NotFoundError(f"no API key {key_id}")
+    row = get_row(db, models.ApiKey, key_id, "API key")
     if row.revoked_at is not None:
         raise ConflictError(f"API key {key_id} is already revoked")
     row.revoked_at = utcnow()

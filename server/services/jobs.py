@@ -26,8 +26,9 @@ from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from server import models
-from server.errors import ConflictError, NotFoundError
+from server.errors import ConflictError
 from server.services import audit
+from server.services.rows import get_row
 from server.services.sessions import utcnow
 
 FINISHED = ("succeeded", "failed", "cancelled")
@@ -257,9 +258,7 @@ def release_job(*, db: Session, claim: Claim, reason: str) -> bool:
 
 
 def get_job(*, db: Session, job_id: int) -> models.Job:
-    job = db.get(models.Job, job_id, populate_existing=True)
-    if job is None:
-        raise NotFoundError(f"no job {job_id}")
+    job = get_row(db, models.Job, job_id, "job", populate_existing=True)
     return job
 
 

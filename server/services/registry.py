@@ -22,9 +22,10 @@ from sqlalchemy.orm import Session
 from robobarista_core.learning import TransferModel, load
 from server import models
 from server.blobstore import BlobStore
-from server.errors import ConflictError, NotFoundError
+from server.errors import ConflictError
 from server.services import audit, jobs
 from server.services.jobs import Claim
+from server.services.rows import get_row
 from server.services.sessions import utcnow
 
 #: Files of a saved model folder (the core's format); nothing else is unpacked.
@@ -64,9 +65,7 @@ def unpack_model(data: bytes) -> TransferModel:
 
 
 def get_version(*, db: Session, version_id: int) -> models.ModelVersion:
-    version = db.get(models.ModelVersion, version_id, populate_existing=True)
-    if version is None:
-        raise NotFoundError(f"no model version {version_id}")
+    version = get_row(db, models.ModelVersion, version_id, "model version", populate_existing=True)
     return version
 
 
@@ -144,9 +143,7 @@ def promote(
     ``claim``: refuse unless the job still holds it. An admin's promotion is recorded in
     the audit log. ``keep_previous`` (a rollback) keeps the version's own predecessor.
     """
-    version = db.get(models.ModelVersion, version_id, with_for_update=True)
-    if version is None:
-        raise NotFoundError(f"no model version {version_id}")
+    version = get_row(db, models.ModelVersion, version_id, "model version", with_for_update=True)
     if version.status == "serving":
         raise ConflictError(f"model version {version_id} is serving already")
     if version.artifact_hash is None:

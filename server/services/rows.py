@@ -13,9 +13,10 @@ from server.errors import NotFoundError
 Row = TypeVar("Row", bound=models.Base)
 
 
-def get_row(db: Session, model: type[Row], row_id: int, what: str) -> Row:
-    """The ``model`` row ``row_id``, or :class:`NotFoundError` "no {what} {row_id}"."""
-    row = db.get(model, row_id)
+def get_row(db: Session, model: type[Row], row_id: int, what: str, **options: Any) -> Row:
+    """The ``model`` row ``row_id``, or :class:`NotFoundError` "no {what} {row_id}".
+    ``options`` go to ``Session.get`` (``populate_existing``, ``with_for_update``)."""
+    row = db.get(model, row_id, **options)
     if row is None:
         raise NotFoundError(f"no {what} {row_id}")
     return row
