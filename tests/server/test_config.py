@@ -21,6 +21,8 @@ def test_settings_default_database_is_sqlite_in_data_dir(tmp_path: Path) -> None
         ("trusted_proxies", ["10.0.0.0/8", "proxy.local"], "not an IP address or network"),
         ("rate_limit_storage", "disk", "rate_limit_storage is"),
         ("login_limits_per_account", "five a minute", "is not a rate limit"),
+        ("login_limits_per_account", "", "is not a rate limit"),
+        ("predict_limits_per_key", "600 a minute", "is not a rate limit"),
     ],
 )
 def test_settings_refuse_malformed_values(name: str, value: object, message: str) -> None:
@@ -35,3 +37,9 @@ def test_settings_read_from_environment(monkeypatch: pytest.MonkeyPatch, tmp_pat
     assert settings.assignments_per_session == 4
     assert settings.blob_path == tmp_path / "blobs"
     assert str(tmp_path) in settings.sqlalchemy_url
+
+
+def test_settings_predictions_per_key_may_be_unlimited(monkeypatch: pytest.MonkeyPatch) -> None:
+    assert Settings().predict_limits_per_key == "600/minute"
+    monkeypatch.setenv("ROBOBARISTA_PREDICT_LIMITS_PER_KEY", "")
+    assert Settings().predict_limits_per_key == ""  # no limit

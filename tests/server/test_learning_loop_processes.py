@@ -270,7 +270,11 @@ def _crowd_submits(platform: LocalPlatform, owner: Owner, count: int) -> None:
 
 
 def _submit_session(crowd: httpx.Client, platform: LocalPlatform, owner: Owner, count: int) -> None:
-    entry = crowd.post("/sessions", json={"marketplace": "invite", "invite": platform.invite("s")})
+    entry = crowd.post(  # a client without cookies: the bearer token, as the API's scripts
+        "/sessions",
+        params={"bearer": "true"},
+        json={"marketplace": "invite", "invite": platform.invite("s")},
+    )
     assert entry.status_code == 200, entry.text
     crowd.headers["Authorization"] = f"Bearer {entry.json()['token']}"
     tutorial, *tasks = entry.json()["session"]["assignments"]
