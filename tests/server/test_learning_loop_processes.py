@@ -327,7 +327,9 @@ def test_end_to_end_submissions_retrain_evaluate_promote_and_predict(
 def test_a_killed_workers_job_is_finished_by_the_other_and_a_stopped_one_released(
     backend: str, platform_for: Callable[..., Owner]
 ) -> None:
-    owner = platform_for("w1", "w2")
+    # A longer lease than the others': the attempts are counted exactly, and on the busy
+    # shared machine (load 16 on 2 cores) the survivor's heartbeat once came 3 s late.
+    owner = platform_for("w1", "w2", ROBOBARISTA_JOB_LEASE_S="8")
     platform = owner.platform
     key, body = _first_model(owner)
     robot = Robot(platform.base_url, key, body)
