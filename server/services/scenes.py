@@ -47,6 +47,7 @@ from server.pointcloud import decode_array, downsample_indices, encode_array
 from server.services import audit, jobs
 from server.services.datasets import SCENE_KEY
 from server.services.rows import get_row, next_position
+from server.worker import JobContext, job_handler
 
 #: Where up roughly is in an uploaded file (see :func:`add_scene`).
 UpHint = Literal["auto", "camera", "z"]
@@ -347,6 +348,19 @@ def segment_scene_job(
     return segment_scene(db=db, blobs=blobs, scene_id=scene_id, progress=progress)
 
 
+@job_handler(SEGMENT_JOB)
+def _run_segment_job(ctx: JobContext) -> dict[str, Any]:
+    """The worker's side: the core's stages as the job's progress ("segmenting", the
+    percent done, the stage as its message); a cancel stops it at the next stage, before
+    anything is stored."""
+
+    def progress(stage: str, fraction: float) -> None:
+        ctx.progress.update(phase="segmenting", percent=100 * fraction, message=stage)
+
+    with ctx.sessions() as db:
+        return segment_scene_job(db=db, blobs=ctx.blobs, payload=ctx.payload, progress=progress)
+
+
 # -- reading --------------------------------------------------------------------------------------
 def get_scene(*, db: Session, scene_id: int) -> models.Scene:
     return get_row(db, models.Scene, scene_id, "scene")
@@ -393,6 +407,7 @@ def segmentation_of(*, db: Session, scene: models.Scene) -> schemas.Segmentation
         job_id=job.id,
         supervoxels=scene.n_supervoxels,
         error=job.error,
+        percent=job.progress.get("percent"),
     )
 
 

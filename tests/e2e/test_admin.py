@@ -1,12 +1,12 @@
 """The admin dashboard in real headless Chromium against the real app under uvicorn.
 
 An owner signs in; every page renders (a screenshot of each under test-artifacts/e2e/);
-a labeller invited from the accounts page sees no owner page. A scan (a 640×480 Kinect frame of
-an espresso machine on a counter, made with the synthetic generator's sensor model) is
-dropped in with a progress bar, segmented
-by its job, two parts are picked from supervoxels in 3D, a two-step manual is written,
-the object is put in a fold — each write in the audit log. In the quality view a
-demonstration is rejected and the export leaves it out unless asked.
+a labeller invited from the accounts page sees no owner page. A scan (a 640×480 Kinect
+frame of an espresso machine on a counter, made with the synthetic generator's sensor
+model) is dropped in with a progress bar, segmented by its job (run by a real
+``robobarista worker`` beside the server), two parts are picked from supervoxels in 3D, a
+two-step manual is written, the object is put in a fold — each write in the audit log.
+In the quality view a demonstration is rejected and the export leaves it out unless asked.
 """
 
 from __future__ import annotations
@@ -30,7 +30,6 @@ from server.blobstore import BlobStore
 from server.db import make_engine
 from server.harness import LocalPlatform, wait_until
 from server.pointcloud import decode_array
-from server.services import jobs, scenes
 from tests.e2e.conftest import shot
 from tests.server.scans import full_frame, scan_bytes, valid
 
@@ -46,7 +45,9 @@ def admin_platform(
 ) -> Iterator[LocalPlatform]:
     settings = {"ROBOBARISTA_FIRST_ADMIN_PASSWORD": PASSWORD}
     data = tmp_path_factory.mktemp("data-admin")
-    with LocalPlatform(dataset=dataset, data_dir=data, settings=settings) as running:
+    with LocalPlatform(
+        dataset=dataset, data_dir=data, settings=settings, workers=("segmenter",)
+    ) as running:
         yield running
 
 
@@ -78,18 +79,20 @@ def database(platform: LocalPlatform) -> tuple[sa.Engine, BlobStore]:
     return make_engine(platform.database_url), BlobStore(platform.data_dir / "blobs")
 
 
-def run_segmentation_job(platform: LocalPlatform) -> dict[str, Any]:
-    """What the background worker does with a queued ``scene.segment`` job."""
-    engine, blobs = database(platform)
-    try:
-        with Session(engine) as db:
-            job = jobs.claim_next_job(db=db, worker_name="e2e", kinds={scenes.SEGMENT_JOB})
-            assert job is not None, "the upload queued no segmentation job"
-            result = scenes.segment_scene_job(db=db, blobs=blobs, payload=job.payload)
-            jobs.finish_job(db=db, job_id=job.id, result=result)
-            return result
-    finally:
-        engine.dispose()
+def segmentation_job(platform: LocalPlatform, object_name: str) -> tuple[str, Any, Any]:
+    """The status, result and progress of an object's ``scene.segment`` job (the
+    worker's), read from the database."""
+    status, result, progress = platform.query(
+        "SELECT jobs.status, jobs.result, jobs.progress FROM jobs"
+        " JOIN scenes ON scenes.segmentation_job_id = jobs.id"
+        " JOIN objects ON objects.scene_id = scenes.id WHERE objects.name = :name",
+        name=object_name,
+    )[0]
+    return status, _json(result), _json(progress)
+
+
+def _json(value: Any) -> Any:
+    return json.loads(value) if isinstance(value, str) else value  # SQLite answers text
 
 
 # -- every page -----------------------------------------------------------------------------------
@@ -216,11 +219,16 @@ def test_a_scan_is_uploaded_segmented_and_labelled(
     shot(page, "admin-11-upload")
     page.get_by_test_id("upload-open").click()
     wait_page(page, "object")
-    assert page.get_by_test_id("segmentation-status").inner_text() == "queued"
-    result = run_segmentation_job(admin_platform)
+    assert page.get_by_test_id("segmentation-status").inner_text() in (
+        "queued",
+        "running",
+        "succeeded",
+    )
     page.get_by_test_id("segmentation-status").filter(has_text="succeeded").wait_for(
         timeout=TIMEOUT_MS
     )
+    status, result, progress = segmentation_job(admin_platform, "obj950")
+    assert status == "succeeded" and progress["percent"] == 100.0, (status, progress)
     wait_until(page, "window.__admin.supervoxels().length > 1000", timeout_ms=TIMEOUT_MS)
     shown = {sv["id"] for sv in page.evaluate("window.__admin.supervoxels()")}
     assert len(shown) <= result["supervoxels"]
