@@ -2,11 +2,15 @@ from fastapi import APIRouter
 
 from server.api.routes import (
     admin,
+    api_keys,
     assignments,
     experts,
     export,
+    jobs,
     labelling,
+    models,
     objects,
+    predict,
     quality,
     scenes,
     sessions,
@@ -26,3 +30,7 @@ api_router.include_router(quality.router)
 api_router.include_router(export.router)
 api_router.include_router(studies.router)
 api_router.include_router(experts.router)
+api_router.include_router(predict.router)
+api_router.include_router(models.router)
+api_router.include_router(jobs.router)
+api_router.include_router(api_keys.router)

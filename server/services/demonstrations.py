@@ -8,7 +8,9 @@ demonstration; the same key with another body is a 409 naming the key. Only the
 assigned worker may submit (another worker's assignment is "not found", as a missing
 one), only while the assignment is open, the tutorial first. An assignment whose
 lease lapsed (the worker went away, then came back) can still be submitted: the
-target counts stored demonstrations, so a task may end with a few more.
+target counts stored demonstrations, so a task may end with a few more. The
+submission that brings the new accepted demonstrations to ``retrain_every`` enqueues
+a retrain job in its own transaction (:mod:`server.services.retraining`).
 
 Each stored submission keeps the checks the editor makes before submitting, made
 again here so that reviewers can trust them (``CrowdDemonstration.checks``): the
@@ -46,6 +48,7 @@ from server.errors import (
 from server.schemas import DemonstrationStats, SubmitWarning, WaypointIn
 from server.services.datasets import SUBMITTED_POSITION
 from server.services.payloads import part_points_array
+from server.services.retraining import enqueue_retrain_if_due
 from server.services.trajectories import trajectory_rows
 
 GRIPPER = {"open": "open", "closed": "close", "holding": "hold"}
@@ -263,6 +266,9 @@ def submit_demonstration(
     db.add(demo)
     assignment.status = "submitted"
     try:
+        db.flush()
+        if assignment.kind == "task":  # in this transaction: enqueued exactly with it
+            enqueue_retrain_if_due(db=db, settings=settings)
         db.commit()
     except IntegrityError:
         db.rollback()  # a concurrent retry stored it first

@@ -4,7 +4,8 @@ An owner signs in; every page renders (a screenshot of each under test-artifacts
 a labeller invited from the accounts page sees no owner page. Then issue 11's scenario,
 end to end: the owner drops in a raw scan (a 640×480 Kinect frame of an espresso machine
 on its counter, made with the synthetic generator's sensor model, as a binary PLY); the
-segmentation job runs in a separate worker process, with progress; the owner picks
+segmentation job runs in a real ``robobarista worker`` beside the server, with
+progress; the owner picks
 supervoxels into two parts, labels them, writes a two-step manual, puts the object in a
 fold, creates a study of its two tasks with an invite link; two workers open the link
 and demonstrate the new tasks in the editor; pausing the study refuses a third (a page
@@ -22,8 +23,6 @@ from __future__ import annotations
 import io
 import json
 import re
-import subprocess
-import sys
 import zipfile
 from collections import Counter
 from collections.abc import Iterator
@@ -37,7 +36,7 @@ from sqlalchemy.orm import Session
 
 from robobarista_core.dataset.format import read_dataset
 from server import models
-from server.harness import ROOT, LocalPlatform, pass_intro, wait_until
+from server.harness import LocalPlatform, pass_intro, wait_until
 from server.pointcloud import decode_array
 from tests.e2e.admin_driver import (
     BUTTON,
@@ -69,8 +68,26 @@ def admin_platform(
 ) -> Iterator[LocalPlatform]:
     settings = {"ROBOBARISTA_FIRST_ADMIN_PASSWORD": PASSWORD}
     data = tmp_path_factory.mktemp("data-admin")
-    with LocalPlatform(dataset=dataset, data_dir=data, settings=settings) as running:
+    with LocalPlatform(
+        dataset=dataset, data_dir=data, settings=settings, workers=("segmenter",)
+    ) as running:
         yield running
+
+
+def segmentation_job(platform: LocalPlatform, object_name: str) -> tuple[str, Any, Any]:
+    """The status, result and progress of an object's ``scene.segment`` job (the
+    worker's), read from the database."""
+    status, result, progress = platform.query(
+        "SELECT jobs.status, jobs.result, jobs.progress FROM jobs"
+        " JOIN scenes ON scenes.segmentation_job_id = jobs.id"
+        " JOIN objects ON objects.scene_id = scenes.id WHERE objects.name = :name",
+        name=object_name,
+    )[0]
+    return status, _json(result), _json(progress)
+
+
+def _json(value: Any) -> Any:
+    return json.loads(value) if isinstance(value, str) else value  # SQLite answers text
 
 
 # -- every page -----------------------------------------------------------------------------------
@@ -159,18 +176,6 @@ def record_writes(page: Any) -> list[str]:
     return writes
 
 
-def segment_in_a_worker_process(platform: LocalPlatform) -> str:
-    """Run the queued ``scene.segment`` job in a separate process with the job handler,
-    as the background worker does; its output (claim, progress reports, result)."""
-    done = subprocess.run(
-        [sys.executable, "-m", "tests.e2e.segmentation_worker", platform.database_url,
-         str(platform.data_dir / "blobs")],
-        cwd=ROOT, env=platform.env, capture_output=True, text=True, timeout=300, check=False,
-    )  # fmt: skip
-    assert done.returncode == 0, done.stdout + done.stderr
-    return done.stdout
-
-
 def new_worker_page(browser: Any) -> Any:
     return browser.new_context(viewport=VIEWPORT).new_page()
 
@@ -225,16 +230,19 @@ def test_a_new_appliance_from_scan_to_export(
     shot(page, "admin-12-upload")
     page.get_by_test_id("upload-open").click()
     wait_page(page, "object")
-    assert page.get_by_test_id("segmentation-status").inner_text() == "queued"
-    # -- the segmentation job, in a worker process, with progress ------------------------------
-    output = segment_in_a_worker_process(platform)
-    fractions = [float(m) for m in re.findall(r"^progress \S+ ([\d.]+)$", output, re.M)]
-    assert len(fractions) >= 3 and fractions[-1] == pytest.approx(1.0), output
+    assert page.get_by_test_id("segmentation-status").inner_text() in (
+        "queued",
+        "running",
+        "succeeded",
+    )
     page.get_by_test_id("segmentation-status").filter(has_text="succeeded").wait_for(
         timeout=TIMEOUT_MS
     )
+    status, result, progress = segmentation_job(platform, OBJECT)
+    assert status == "succeeded" and progress["percent"] == 100.0, (status, progress)
     wait_until(page, "window.__admin.supervoxels().length > 1000", timeout_ms=TIMEOUT_MS)
     labels = scene_labels(platform, OBJECT)
+    assert len(np.unique(labels)) == result["supervoxels"]
     shown = {sv["id"] for sv in page.evaluate("window.__admin.supervoxels()")}
     assert np.isin(labels, list(shown)).mean() > 0.95  # all but specks are drawn
     # -- two parts from supervoxels, a two-step manual, a fold ----------------------------------
