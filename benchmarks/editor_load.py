@@ -5,32 +5,39 @@ uvicorn on 127.0.0.1) and Debian's Chromium (SwiftShader WebGL, no GPU). Each ru
 opens a worker's entry link in a fresh browser context (cold cache, first visit)
 and reads ``performance.mark("robobarista:first-render")``, which the editor sets
 right after the first frame that shows the assignment's scene: the time from
-navigation start to that frame. The bytes are the encoded (on-the-wire) sizes of
-every response until then, and of the scene alone.
+navigation start to that frame; then ``robobarista:scene-complete``, once the finer level
+of detail is drawn too. The bytes are the encoded (on-the-wire) sizes of every response
+until then, and of the scene's levels alone (both of them).
 
 Baseline, same browser, same server: the same built page opened without an entry
 link, which loads the same scripts and stops at its first paint with a message;
 ``first_render_ms`` is also given as a ratio to it.
 
-Second part, smoothness with a big scene: a second platform imports a benchmark-only
-dataset (the synthetic set, each scene completed to a whole Kinect frame: the table and
-wall around the object as a 640x480 depth image sees them, an extra part that no step
-operates; about 312k points, where a synthetic scene has about 5k) and serves
-``ROBOBARISTA_SCENE_LOD_POINTS=[4000, 16000, 64000, 300000]``; the editor is opened
-with ``detail=full``, so it loads the finest level. The tutorial (behind its intro) is
-then orbited by a scripted mouse drag and played back, once with the adaptive point
-budget (thinned while moving, whole at rest) and once drawing every point every frame.
-Frame times are the deltas between the viewer's own rendered frames (their
-requestAnimationFrame timestamps, from ``window.__robobarista.frameLog()``). The
-baseline is the same measurement of the default small scene (the demo platform of the
-first part) in the same browser; ``*_ratio_small`` = big-scene fps / small-scene fps.
+The default scene is a whole appliance in its surroundings (the synthetic generator's
+appliance body, its parts and its support, scanned from one to three viewpoints and
+stitched: 30k-300k points). It travels in levels of detail, as gzip-compressed binary PLY:
+the editor fetches the coarsest (4k points) and draws it at once, then the finest that
+keeps the two under 1 MB together (60k points by default) and draws that instead; the
+target part's own points come whole with the assignment (up to ``part_max_points``), so
+the part stays at full density however far the appliance is thinned. The default set's
+scene sizes are read from the platform's database.
+
+Second part, smoothness: the tutorial of the default platform (the scene as a worker gets
+it), then a second platform serving a small synthetic set with a level that holds the
+whole scan (``ROBOBARISTA_SCENE_LOD_POINTS=[4000, 16000, 60000, 300000]``, the editor
+opened with ``detail=full``: every point of the appliance). Each is orbited by a scripted
+mouse drag and played back, once with the adaptive point budget (thinned while moving,
+whole at rest) and once drawing every point every frame. Frame times are the deltas
+between the viewer's own rendered frames (their requestAnimationFrame timestamps, from
+``window.__robobarista.frameLog()``); ``*_ratio_default`` = full-scene fps / default fps.
 
 Software WebGL (SwiftShader on the machine's CPU cores) is a worst case: a laptop GPU
 draws 300k points far faster; the budget then grows to the whole cloud.
 
 The table goes to stdout; the LAST line is one JSON object (``first_render_ms``,
-``scene_bytes``, ``points_300k``, ``orbit_fps_300k``, ...). Targets: first render under
-2 s, scene under 1 MB, the big scene loaded whole (>= 300k points).
+``scene_complete_ms``, ``scene_bytes``, ``scene_points``, ``orbit_fps``, ``orbit_fps_full``,
+...). Targets: first render under 2 s, the scene's levels under 1 MB on the wire, whole
+appliances (>= 30k points in the default set's scenes), the full level drawn whole at rest.
 
     python benchmarks/editor_load.py [--runs 5] [--motion-s 4]
 """
@@ -38,7 +45,6 @@ The table goes to stdout; the LAST line is one JSON object (``first_render_ms``,
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import itertools
 import json
 import math
@@ -52,14 +58,13 @@ from typing import Any
 import numpy as np
 
 from robobarista_core.dataset.format import write_dataset
-from robobarista_core.dataset.model import Dataset, ObjectRecord, Part, PointCloud
-from robobarista_core.part_frame import PartFrame
 from robobarista_core.synth import SynthConfig, generate
 from server.harness import LocalPlatform, launch_chromium, pass_intro, wait_until
 
 FIRST_RENDER = "robobarista:first-render"
-BIG_SCENE_POINTS = 300_000
-BIG_LEVELS = json.dumps([4_000, 16_000, 64_000, BIG_SCENE_POINTS])
+SCENE_COMPLETE = "robobarista:scene-complete"
+FULL_LEVELS = json.dumps([4_000, 16_000, 60_000, 300_000])
+WHOLE_APPLIANCE_POINTS = 30_000
 VIEWPORT = {"width": 1366, "height": 768}
 READY = "window.__robobarista && window.__robobarista.ready"
 
@@ -84,9 +89,24 @@ def first_render(browser: Any, url: str, timeout_ms: float) -> dict[str, float]:
             timeout_ms=timeout_ms,
         )
         ms = float(page.evaluate(f"performance.getEntriesByName({FIRST_RENDER!r})[0].startTime"))
+        first = sum(v for k, v in _encoded_sizes(page).items() if "scene.ply" in k)
+        wait_until(
+            page,
+            f"performance.getEntriesByName({SCENE_COMPLETE!r}).length > 0",
+            timeout_ms=timeout_ms,
+        )
+        complete = float(
+            page.evaluate(f"performance.getEntriesByName({SCENE_COMPLETE!r})[0].startTime")
+        )
         sizes = _encoded_sizes(page)
         scene = sum(v for k, v in sizes.items() if "scene.ply" in k)
-        return {"ms": ms, "scene_bytes": scene, "total_bytes": sum(sizes.values())}
+        return {
+            "ms": ms,
+            "complete_ms": complete,
+            "first_scene_bytes": first,
+            "scene_bytes": scene,
+            "total_bytes": sum(sizes.values()),
+        }
     finally:
         context.close()
 
@@ -109,64 +129,7 @@ def baseline(browser: Any, url: str) -> float:
         context.close()
 
 
-# -- smoothness with a big scene -------------------------------------------------------------
-KINECT_PIXELS = (640, 480)
-KINECT_FOV_RAD = (math.radians(57.0), math.radians(43.0))
-BACKGROUND_PART = "part_background"
-
-
-def kinect_background(centre: np.ndarray, floor_z: float, rng: np.random.Generator) -> PointCloud:
-    """What a Kinect at the origin aimed at ``centre`` sees around the object: a table top at
-    ``floor_z`` and a wall 0.4 m behind, one point per pixel of a 640x480 depth image
-    (depth noise growing with distance as the sensor's), in world coordinates."""
-    forward = centre / np.linalg.norm(centre)
-    right = np.cross(forward, [0.0, 0.0, 1.0])
-    right /= np.linalg.norm(right)
-    up = np.cross(right, forward)
-    w, h = KINECT_PIXELS
-    u = np.tan(KINECT_FOV_RAD[0] / 2) * np.linspace(-1, 1, w)
-    v = np.tan(KINECT_FOV_RAD[1] / 2) * np.linspace(-1, 1, h)
-    uu, vv = np.meshgrid(u, v)
-    rays = forward + uu.reshape(-1, 1) * right + vv.reshape(-1, 1) * up
-    wall = (float(centre @ forward) + 0.4) / (rays @ forward)
-    down = rays[:, 2] < -1e-9
-    table = np.where(down, floor_z / np.where(down, rays[:, 2], -1.0), np.inf)
-    on_table = down & (table < wall)
-    depth = np.where(on_table, table, wall)
-    depth = depth * (1 + rng.normal(0.0, 0.0015, size=depth.shape) * depth)
-    xyz = rays * depth[:, None]
-    base = np.where(on_table[:, None], [150, 110, 70], [205, 205, 198])
-    rgb = np.clip(base + rng.normal(0.0, 6.0, size=base.shape), 0, 255).astype(np.uint8)
-    return PointCloud.make(np.round(xyz, 5), rgb)
-
-
-def kinect_dataset(root: Path) -> Path:
-    """Benchmark-only: the synthetic set, each scene a whole Kinect frame (> 300k points).
-
-    A synthetic scene is its parts' points (about 5k); here each object also gets a part
-    no manual step operates, ``part_background``: the table and wall around it as a
-    640x480 depth image sees them, so the scene holds about 312k points spread over the
-    view as a real Kinect frame's are.
-    """
-    synthetic = generate(SynthConfig(objects=2, folds=1, seed=1))
-    rng = np.random.default_rng(0)
-    objects: dict[str, ObjectRecord] = {}
-    for oid, obj in synthetic.objects.items():
-        poses = obj.info["part_poses"]
-        world = np.concatenate(
-            [
-                PartFrame.make(poses[pid]["origin"], poses[pid]["rotation"]).points_to_world(
-                    part.points.xyz
-                )
-                for pid, part in obj.parts.items()
-            ]
-        )
-        background = kinect_background(world.mean(axis=0), float(world[:, 2].min()), rng)
-        parts = {**obj.parts, BACKGROUND_PART: Part(BACKGROUND_PART, background, "background")}
-        objects[oid] = dataclasses.replace(obj, parts=parts)
-    return write_dataset(Dataset(objects=objects, folds=synthetic.folds), root / "kinect")
-
-
+# -- smoothness --------------------------------------------------------------------------
 def _frames(page: Any, since: float, until: float) -> list[dict[str, Any]]:
     log = page.evaluate("window.__robobarista.frameLog()")
     return [f for f in log if since <= f["at"] <= until]
@@ -242,6 +205,7 @@ def motion(browser: Any, url: str, seconds: float, timeout_ms: float) -> dict[st
         page.goto(url)
         pass_intro(page, timeout_ms)
         wait_until(page, READY, timeout_ms=timeout_ms)
+        wait_until(page, "window.__robobarista.sceneComplete", timeout_ms=timeout_ms)
         out: dict[str, Any] = {
             "points": int(page.evaluate("window.__robobarista.scenePoints()")),
             "first_render_ms": float(
@@ -275,37 +239,39 @@ def _motion_table(name: str, m: dict[str, Any]) -> None:
     )
 
 
-def big_scene(browser: Any, seconds: float, timeout_ms: float) -> dict[str, Any]:
-    """The motion measurement of a >= 300k-point scene, loaded whole (``detail=full``)."""
-    with tempfile.TemporaryDirectory(prefix="robobarista-kinect-") as tmp:
-        dataset = kinect_dataset(Path(tmp))
-        settings = {"ROBOBARISTA_SCENE_LOD_POINTS": BIG_LEVELS}
+def full_scene(browser: Any, seconds: float, timeout_ms: float) -> dict[str, Any]:
+    """The motion measurement of a whole appliance scan loaded whole (``detail=full``)."""
+    with tempfile.TemporaryDirectory(prefix="robobarista-full-") as tmp:
+        dataset = write_dataset(generate(SynthConfig(objects=2, folds=1, seed=1)), Path(tmp) / "s")
+        settings = {"ROBOBARISTA_SCENE_LOD_POINTS": FULL_LEVELS}
         with LocalPlatform(dataset=dataset, settings=settings) as platform:
-            link = f"{platform.base_url}/?invite={platform.invite('editor-big')}"
+            link = f"{platform.base_url}/?invite={platform.invite('editor-full')}"
             return motion(browser, f"{link}&detail=full", seconds, timeout_ms)
 
 
-def _summary(small: dict[str, Any], big: dict[str, Any]) -> dict[str, Any]:
-    """The motion keys of the JSON line: the big scene's numbers, ratios to the small one."""
+def _summary(default: dict[str, Any], full: dict[str, Any]) -> dict[str, Any]:
+    """The motion keys of the JSON line: the default scene's, the full scene's, their ratio."""
     out: dict[str, Any] = {
-        "points_300k": big["points"],
-        "points_small": small["points"],
-        "first_render_ms_300k": round(big["first_render_ms"], 1),
+        "scene_points": default["points"],
+        "points_full": full["points"],
+        "first_render_ms_full": round(full["first_render_ms"], 1),
     }
     for key, name in (("orbit_adaptive", "orbit"), ("play_adaptive", "play")):
-        out[f"{name}_fps_300k"] = round(big[key]["fps"], 1)
-        out[f"{name}_frame_ms_p50_300k"] = round(big[key]["p50_ms"], 1)
-        out[f"{name}_frame_ms_p95_300k"] = round(big[key]["p95_ms"], 1)
-        out[f"{name}_points_drawn_300k"] = int(big[key].get("points", 0))
-        out[f"{name}_fps_small"] = round(small[key]["fps"], 1)
-        fps = small[key]["fps"]
-        out[f"{name}_fps_ratio_small"] = round(big[key]["fps"] / fps, 2) if fps else None
+        for m, suffix in ((default, ""), (full, "_full")):
+            out[f"{name}_fps{suffix}"] = round(m[key]["fps"], 1)
+            out[f"{name}_frame_ms_p50{suffix}"] = round(m[key]["p50_ms"], 1)
+            out[f"{name}_frame_ms_p95{suffix}"] = round(m[key]["p95_ms"], 1)
+            out[f"{name}_points_drawn{suffix}"] = int(m[key].get("points", 0))
+        fps = default[key]["fps"]
+        out[f"{name}_fps_ratio_default"] = round(full[key]["fps"] / fps, 2) if fps else None
     for key, name in (("orbit_all", "orbit"), ("play_all", "play")):
-        out[f"{name}_all_points_fps_300k"] = round(big[key]["fps"], 1)
-        out[f"{name}_all_points_frame_ms_p50_300k"] = round(big[key]["p50_ms"], 1)
-        out[f"{name}_all_points_frame_ms_p95_300k"] = round(big[key]["p95_ms"], 1)
-    out["whole_at_rest_300k"] = bool(
-        big["rest_adaptive"]["whole"] and big["rest_after_play_adaptive"]["whole"]
+        out[f"{name}_all_points_fps"] = round(default[key]["fps"], 1)
+        out[f"{name}_all_points_fps_full"] = round(full[key]["fps"], 1)
+    out["whole_at_rest"] = bool(
+        default["rest_adaptive"]["whole"] and default["rest_after_play_adaptive"]["whole"]
+    )
+    out["whole_at_rest_full"] = bool(
+        full["rest_adaptive"]["whole"] and full["rest_after_play_adaptive"]["whole"]
     )
     return out
 
@@ -331,8 +297,11 @@ def main(argv: list[str] | None = None) -> int:
                 base = statistics.median(
                     baseline(browser, f"{platform.base_url}/") for _ in range(args.runs)
                 )
-                small = motion(browser, link, args.motion_s, timeout_ms)
-            big = big_scene(browser, args.motion_s, timeout_ms)
+                default = motion(browser, link, args.motion_s, timeout_ms)
+                ((smallest, largest, mean),) = platform.query(
+                    "SELECT min(n_points), max(n_points), avg(n_points) FROM scenes"
+                )
+            full = full_scene(browser, args.motion_s, timeout_ms)
         finally:
             browser.close()
 
@@ -340,15 +309,33 @@ def main(argv: list[str] | None = None) -> int:
     median = statistics.median(ms)
     scene = int(statistics.median(r["scene_bytes"] for r in runs))
     total = int(statistics.median(r["total_bytes"] for r in runs))
-    print(f"{'run':>4} {'first render ms':>16} {'scene bytes':>12} {'all bytes':>10}")
-    for i, r in enumerate(runs):
-        print(f"{i:4d} {r['ms']:16.0f} {int(r['scene_bytes']):12d} {int(r['total_bytes']):10d}")
-    print(f"baseline (page alone, first paint): {base:.0f} ms; first render {median / base:.1f}×")
-    _motion_table("small scene (default)", small)
-    _motion_table("big scene (detail=full)", big)
-    ok = median < 2000 and scene < 1_000_000 and big["points"] >= BIG_SCENE_POINTS
+    complete = statistics.median(r["complete_ms"] for r in runs)
+    first_scene = int(statistics.median(r["first_scene_bytes"] for r in runs))
     print(
-        "targets: first render < 2000 ms, scene < 1 MB, big scene >= 300k points:",
+        f"{'run':>4} {'first render ms':>16} {'fine level ms':>14} {'coarse bytes':>13}"
+        f" {'scene bytes':>12} {'all bytes':>10}"
+    )
+    for i, r in enumerate(runs):
+        print(
+            f"{i:4d} {r['ms']:16.0f} {r['complete_ms']:14.0f} {int(r['first_scene_bytes']):13d}"
+            f" {int(r['scene_bytes']):12d} {int(r['total_bytes']):10d}"
+        )
+    print(f"baseline (page alone, first paint): {base:.0f} ms; first render {median / base:.1f}×")
+    print(
+        f"default set: scenes of {smallest}-{largest} points (mean {float(mean):.0f}); "
+        f"the editor loads {default['points']} of its tutorial's"
+    )
+    _motion_table("default scene (levels of detail)", default)
+    _motion_table("whole scan (detail=full)", full)
+    ok = (
+        median < 2000
+        and scene < 1_000_000
+        and smallest >= WHOLE_APPLIANCE_POINTS
+        and full["rest_adaptive"]["whole"]
+    )
+    print(
+        "targets: first render < 2000 ms, scene < 1 MB on the wire, whole appliances"
+        f" (>= {WHOLE_APPLIANCE_POINTS} points), the full level drawn whole at rest:",
         "met" if ok else "NOT met",
     )
     print(
@@ -356,12 +343,16 @@ def main(argv: list[str] | None = None) -> int:
             {
                 "first_render_ms": round(median, 1),
                 "first_render_ms_max": round(max(ms), 1),
+                "scene_complete_ms": round(complete, 1),
+                "first_scene_bytes": first_scene,
                 "scene_bytes": scene,
                 "total_bytes": total,
                 "baseline_first_paint_ms": round(base, 1),
                 "ratio_to_baseline": round(median / base, 2),
                 "runs": args.runs,
-                **_summary(small, big),
+                "scene_points_min": int(smallest),
+                "scene_points_max": int(largest),
+                **_summary(default, full),
             }
         )
     )

@@ -246,6 +246,8 @@ SAMPLES: dict[tuple[str, str], Sample] = {
         "/api/v1/admin/invites",
         json={"study": "pilot", "participant": "p-01", "expires_in_days": 7},
     ),
+    # owners and labellers read the workers' skips and problem reports
+    ("GET", "/api/v1/admin/reports"): Sample("/api/v1/admin/reports?kind=problem&limit=10"),
     # The learning loop (rows from ``learning_rows``): v1 retired, v2 serving, job 1, key 1.
     ("GET", f"{API_PREFIX}/admin/models/{{version_id}}"): Sample(f"{API_PREFIX}/admin/models/1"),
     ("GET", f"{API_PREFIX}/admin/models/{{version_id}}/artifact.zip"): Sample(

@@ -78,6 +78,7 @@ def _task_assignments(db: Session, settings: Settings, name: str) -> tuple[int, 
 def _submit(db: Session, settings: Settings, worker_id: int, assignment_id: int) -> None:
     submit_demonstration(
         db=db,
+        blobs=BlobStore(settings.blob_path),
         settings=settings,
         worker_id=worker_id,
         assignment_id=assignment_id,
