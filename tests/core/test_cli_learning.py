@@ -135,7 +135,7 @@ def test_evaluate_writes_results_table_and_plots(dataset_dir, tmp_path, capsys):
     [
         (["train", "{data}", "--model", "espresso", "--out", "{tmp}/m"], "unknown model"),
         (
-            ["predict", "{tmp}/none", "--point-cloud", "{tmp}/p", "--instruction", "x"],
+            ["predict", "{tmp}/none", "--point-cloud", "{good}", "--instruction", "x"],
             "not a saved model",
         ),
         (
