@@ -221,7 +221,11 @@ def play(page: Any) -> None:
     assert page.get_by_test_id("play").get_attribute("aria-pressed") == "true"
     wait_until(page, "window.__robobarista.model().playhead > 0.2", timeout_ms=TIMEOUT_MS)
     assert int(page.evaluate("window.__robobarista.framesRendered")) > frames
-    page.get_by_test_id("play").click()  # pause
+    # pause, unless the playback already reached the end by itself (a click would restart it)
+    if page.get_by_test_id("play").get_attribute("aria-pressed") == "true":
+        page.get_by_test_id("play").click()
+        if page.get_by_test_id("play").get_attribute("aria-pressed") == "true":
+            page.get_by_test_id("play").click()  # it ended just before the click and restarted
     assert page.get_by_test_id("play").get_attribute("aria-pressed") == "false"
 
 
