@@ -2,6 +2,7 @@
 
     Limiter                      hit / check / clear one limit for (scope, key)
     make_storage(settings, e)    where counters live: memory, the database, Redis
+    LocalStorage                 a ``limits`` storage in this process's memory
     DatabaseStorage              a ``limits`` storage on the ``rate_limits`` table
     enforce(request, ...)        for routes: one request of a scope by a key, else 429
     per_address(scope, limit)    the same as a dependency, keyed on the client address
@@ -22,6 +23,7 @@ from __future__ import annotations
 
 import hashlib
 import random
+import threading
 import time
 from collections.abc import Callable, Sequence
 from functools import lru_cache
@@ -31,7 +33,7 @@ import anyio.to_thread
 from fastapi import Request
 from fastapi.responses import JSONResponse
 from limits import RateLimitItem, parse_many
-from limits.storage import MemoryStorage, Storage, storage_from_string
+from limits.storage import Storage, storage_from_string
 from limits.strategies import FixedWindowRateLimiter
 from sqlalchemy import Engine, Table, case, delete, select
 from sqlalchemy.dialects import postgresql, sqlite
@@ -44,6 +46,76 @@ from server.models import RateLimitCounter
 from server.proxy import TrustedProxy
 
 _table = cast(Table, RateLimitCounter.__table__)
+
+
+class LocalStorage(Storage):
+    """Fixed-window counters in this process's memory, behind one lock.
+
+    In place of ``limits``' MemoryStorage, which starts a timer thread (to forget
+    expired windows) on every hit that comes more than 10 ms after the last timer
+    ended — on the event loop, for the per-request limit: a thread start per request,
+    and the loop waits until the new thread runs (measured in
+    ``benchmarks/request_cost.py``). Here a window is forgotten when it is read after
+    its end, and all ended windows at most every ``sweep_s`` seconds, in the call that
+    finds the sweep due. The same semantics as the database's counters (a hit in an
+    ended window starts a new one), for one process only.
+    """
+
+    STORAGE_SCHEME = None
+
+    def __init__(self, sweep_s: float = 60.0) -> None:
+        super().__init__()
+        self.sweep_s = sweep_s
+        self._windows: dict[str, tuple[int, float]] = {}  # key -> (count, expires at)
+        self._lock = threading.Lock()
+        self._next_sweep = time.time() + sweep_s
+
+    @property
+    def base_exceptions(self) -> type[Exception]:
+        return ValueError
+
+    def _sweep(self, now: float) -> None:
+        if now >= self._next_sweep:
+            self._next_sweep = now + self.sweep_s
+            ended = [key for key, (_, end) in self._windows.items() if end <= now]
+            for key in ended:
+                del self._windows[key]
+
+    def incr(self, key: str, expiry: int, amount: int = 1) -> int:
+        now = time.time()
+        with self._lock:
+            self._sweep(now)
+            count, end = self._windows.get(key, (0, now))
+            if end <= now:  # no window, or an ended one: a new window
+                count, end = 0, now + expiry
+            count += amount
+            self._windows[key] = (count, end)
+        return count
+
+    def _window(self, key: str) -> tuple[int, float] | None:
+        window = self._windows.get(key)
+        return window if window is not None and window[1] > time.time() else None
+
+    def get(self, key: str) -> int:
+        window = self._window(key)
+        return 0 if window is None else window[0]
+
+    def get_expiry(self, key: str) -> float:
+        window = self._window(key)
+        return time.time() if window is None else window[1]
+
+    def check(self) -> bool:
+        return True
+
+    def reset(self) -> int | None:
+        with self._lock:
+            count = len(self._windows)
+            self._windows.clear()
+        return count
+
+    def clear(self, key: str) -> None:
+        with self._lock:
+            self._windows.pop(key, None)
 
 
 class DatabaseStorage(Storage):
@@ -120,7 +192,7 @@ def make_storage(settings: Settings, engine: Engine) -> Storage:
     if choice == "auto":
         choice = "memory" if engine.dialect.name == "sqlite" else "database"
     if choice == "memory":
-        return MemoryStorage()
+        return LocalStorage()
     if choice == "database":
         return DatabaseStorage(engine)
     storage = storage_from_string(choice)
@@ -147,7 +219,7 @@ class Limiter:
         self.storage = storage
         self.strategy = FixedWindowRateLimiter(storage)
         #: Whether a call may wait on I/O (then keep it off the event loop).
-        self.blocking = not isinstance(storage, MemoryStorage)
+        self.blocking = not isinstance(storage, LocalStorage)
 
     def _retry_after(self, item: RateLimitItem, scope: str, key: str) -> int:
         reset = self.strategy.get_window_stats(item, scope, key).reset_time
