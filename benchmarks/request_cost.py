@@ -264,7 +264,7 @@ def profiled(app: Any, requests: Sequence[tuple[str, dict[str, str], bytes]], to
     async def inline(func: Callable[..., Any], *args: Any, **_: Any) -> Any:
         return func(*args)
 
-    profile = cProfile.Profile()  # wall clock: one thread, no waits
+    profile = cProfile.Profile(time.thread_time)  # CPU: inflates call-heavy code
     anyio.to_thread.run_sync = inline  # type: ignore[assignment]
     try:
         profile.enable()
@@ -284,16 +284,17 @@ def measure(args: argparse.Namespace) -> dict[str, float]:
     """This tree's CPU ms per submit and per prediction (after a warm-up of each)."""
     with tempfile.TemporaryDirectory(prefix="request-cost-") as folder:
         platform = Platform(Path(folder), args)
-        warm = 20
-        submits = platform.submissions(args.requests + warm)
-        predicts = platform.predictions(args.requests + warm)
+        warm, n = 20, args.requests
+        # each submission once (a second time it would be a retry: answered from storage)
+        submits = platform.submissions(warm + n * (2 if args.profile else 1))
+        predicts = platform.predictions(warm + n)
         run_requests(platform.app, submits[:warm])
         run_requests(platform.app, predicts[:warm])
         if args.profile:
-            for name, requests in (("submit", submits[warm:]), ("predict", predicts[warm:])):
+            for name, requests in (("submit", submits[-n:]), ("predict", predicts[warm:])):
                 print(f"==== {name}: {len(requests)} requests ====")
                 print(profiled(platform.app, requests, args.top))
-        submit = run_requests(platform.app, submits[warm:])
+        submit = run_requests(platform.app, submits[warm : warm + n])
         predict = run_requests(platform.app, predicts[warm:])
         platform.app.state.engine.dispose()
     return {"submit_cpu_ms": 1000 * submit, "predict_cpu_ms": 1000 * predict}

@@ -28,7 +28,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
+from scipy.spatial import cKDTree
 from sqlalchemy import select
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
@@ -47,7 +47,7 @@ from server.errors import (
 )
 from server.schemas import DemonstrationStats, SubmitWarning, WaypointIn
 from server.services.datasets import SUBMITTED_POSITION
-from server.services.payloads import part_points_array
+from server.services.payloads import part_points_tree
 from server.services.retraining import enqueue_retrain_if_due
 from server.services.trajectories import trajectory_rows
 
@@ -111,19 +111,15 @@ def validate_waypoints(*, settings: Settings, waypoints: Sequence[WaypointIn]) -
 SAME_ROWS_TOLERANCE = 1e-9
 
 
-def closest_approach(trajectory: Trajectory, points: NDArray[np.float64]) -> float:
+def closest_approach(trajectory: Trajectory, points: cKDTree) -> float:
     """The smallest distance (metres) from the smooth trajectory's waypoints (the point
-    between the fingertips, at most 1 cm apart) to ``points`` (K, 3), both in the part
-    frame; infinity without points."""
-    if len(points) == 0:
+    between the fingertips, at most 1 cm apart) to the part's points (a k-d tree of
+    (K, 3), :func:`~server.services.payloads.part_points_tree`: exact nearest points),
+    both in the part frame; infinity without points."""
+    if points.n == 0:
         return math.inf
-    path = smooth(trajectory).translations
-    best = math.inf
-    for start in range(0, len(path), 256):  # 256 × K distances at a time
-        chunk = path[start : start + 256]
-        d2 = ((chunk[:, None, :] - points[None, :, :]) ** 2).sum(axis=-1)
-        best = min(best, float(d2.min()))
-    return math.sqrt(best)
+    distances, _ = points.query(smooth(trajectory).translations, k=1)
+    return float(np.min(distances))
 
 
 def same_rows(a: Sequence[Sequence[float]], b: Sequence[Sequence[float]]) -> bool:
@@ -139,7 +135,7 @@ def submission_checks(
     rows: list[list[float]],
     seed_rows: list[list[float]],
     trajectory: Trajectory,
-    part_points: NDArray[np.float64],
+    part_points: cKDTree,
     overridden: Sequence[SubmitWarning],
 ) -> dict[str, object]:
     """The checks stored with a submission: the server's ``warnings``, the worker's
@@ -243,7 +239,7 @@ def submit_demonstration(
         rows=rows,
         seed_rows=assignment.seed_trajectory,
         trajectory=trajectory,
-        part_points=part_points_array(blobs, step.part.points_hash, settings.part_max_points),
+        part_points=part_points_tree(blobs, step.part.points_hash, settings.part_max_points),
         overridden=overridden_warnings,
     )
     demo = models.CrowdDemonstration(

@@ -6,6 +6,7 @@ from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.spatial import cKDTree
 from sqlalchemy.orm import Session
 
 from server import models, schemas
@@ -116,10 +117,18 @@ def _part_points(blobs: BlobStore, points_hash: str, budget: int) -> NDArray[np.
     return kept
 
 
-def part_points_array(blobs: BlobStore, points_hash: str, budget: int) -> NDArray[np.float64]:
-    """(K, 3) at most ``budget`` of a part's points (part frame, metres), rounded to
-    0.1 mm: what the editor receives (read-only, cached)."""
-    return _part_points(blobs, points_hash, budget)
+# A tree of each part's points for the nearest-point queries of the submission checks
+# (about 130 kB a part of 4000 points): built once per part, not once per submission.
+@lru_cache(maxsize=256)
+def _part_tree(blobs: BlobStore, points_hash: str, budget: int) -> cKDTree:
+    return cKDTree(_part_points(blobs, points_hash, budget))
+
+
+def part_points_tree(blobs: BlobStore, points_hash: str, budget: int) -> cKDTree:
+    """A k-d tree of the (K, 3) points the editor receives of a part (at most ``budget``,
+    part frame, metres, rounded to 0.1 mm), cached by the blob's hash: a part whose
+    points change (a new blob) gets a new tree."""
+    return _part_tree(blobs, points_hash, budget)
 
 
 def part_points(blobs: BlobStore, points_hash: str, budget: int) -> list[list[float]]:
