@@ -253,7 +253,9 @@ def run_requests(app: Any, requests: Sequence[tuple[str, dict[str, str], bytes]]
     return asyncio.run(go())
 
 
-def profiled(app: Any, requests: Sequence[tuple[str, dict[str, str], bytes]], top: int) -> str:
+def profiled(
+    app: Any, requests: Sequence[tuple[str, dict[str, str], bytes]], top: int, dump: Path | None
+) -> str:
     """cProfile's top functions over ``requests``, by the CPU clock. cProfile sees one
     thread: the app's worker-thread calls (sync routes and dependencies) run inline,
     on the event loop's thread, meanwhile."""
@@ -272,6 +274,8 @@ def profiled(app: Any, requests: Sequence[tuple[str, dict[str, str], bytes]], to
         profile.disable()
     finally:
         anyio.to_thread.run_sync = threaded
+    if dump is not None:
+        profile.dump_stats(dump)
     out = io.StringIO()
     stats = pstats.Stats(profile, stream=out).strip_dirs().sort_stats("cumulative")
     stats.print_stats(top)
@@ -293,7 +297,8 @@ def measure(args: argparse.Namespace) -> dict[str, float]:
         if args.profile:
             for name, requests in (("submit", submits[-n:]), ("predict", predicts[warm:])):
                 print(f"==== {name}: {len(requests)} requests ====")
-                print(profiled(platform.app, requests, args.top))
+                dump = None if args.profile_dump is None else Path(f"{args.profile_dump}{name}.prof")
+                print(profiled(platform.app, requests, args.top, dump))
         submit = run_requests(platform.app, submits[warm : warm + n])
         predict = run_requests(platform.app, predicts[warm:])
         platform.app.state.engine.dispose()
@@ -373,6 +378,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--rounds", type=int, default=3, help="with --base: runs of each tree")
     parser.add_argument("--profile", action="store_true", help="print cProfile's top functions")
     parser.add_argument("--top", type=int, default=40, help="functions --profile prints")
+    parser.add_argument(
+        "--profile-dump", help="with --profile: save the stats to PREFIX{submit,predict}.prof"
+    )
     parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.base and args.database_url:

@@ -41,6 +41,7 @@ from server.services.trajectories import trajectory_rows
 log = logging.getLogger("robobarista.predictions")
 
 Where = tuple[str | int, ...]
+FLOAT_MAX = float(np.finfo(np.float64).max)
 
 
 @dataclass(frozen=True)
@@ -224,14 +225,26 @@ def query_from_json(
     rows = body.points
     table = np.zeros((0, 3))
     if rows:
-        try:  # JSON numbers only (numpy alone would take "1", true and null)
-            numbers = set(map(type, chain.from_iterable(rows))) <= {float, int}
-            table = np.asarray(rows, dtype=np.float64) if numbers else table
-        except (TypeError, ValueError):
-            numbers = False
-        if not numbers or table.ndim != 2 or table.shape[1] not in (3, 6):
+        width = len(rows[0]) if type(rows[0]) is list else 0
+        # rows of one width, 3 or 6, of JSON numbers only (numpy alone would take "1",
+        # true and null); then numpy reads them in one pass
+        valid = (
+            width in (3, 6)
+            and set(map(type, rows)) == {list}
+            and set(map(len, rows)) == {width}
+            and set(map(type, chain.from_iterable(rows))) <= {float, int}
+        )
+        if not valid:
             k, why = _bad_row(rows)
             raise InvalidInputError([FieldError((*where, "points", k), why)])
+        try:
+            table = np.fromiter(chain.from_iterable(rows), np.float64, count=width * len(rows))
+        except OverflowError:  # an integer beyond a float's range
+            k = next(i for i, row in enumerate(rows) if any(abs(v) > FLOAT_MAX for v in row))
+            raise InvalidInputError(
+                [FieldError((*where, "points", k), "coordinates must be finite numbers")]
+            ) from None
+        table = table.reshape(-1, width)
     rgb = None
     if table.shape[1] == 6:
         colours = table[:, 3:]

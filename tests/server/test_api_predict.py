@@ -283,6 +283,12 @@ BAD_JSON: list[tuple[str, Any, str, list[Any]]] = [
     ("strings of numbers", {"points": [["1", 0.0, 0.0]]}, "must be numbers", ["body", "points", 0]),
     ("booleans", {"points": [[0.0, True, 0.0]]}, "must be numbers", ["body", "points", 0]),
     ("nulls", {"points": [[0.0, 0.0, None]]}, "must be numbers", ["body", "points", 0]),
+    (
+        "integer beyond a float",
+        {"points": [[0.0, 0.0, 0.0], [0, 10**400, 0]]},
+        "finite",
+        ["body", "points", 1],
+    ),
     ("not rows", {"points": [0.0, 0.0, 0.0]}, "all of one width", ["body", "points", 0]),
     ("unknown field", {"colour": "red"}, "Extra inputs are not permitted", ["body", "colour"]),
     ("viewpoint of 2", {"viewpoint": [0.0, 1.0]}, "at least 3", ["body", "viewpoint"]),
@@ -320,6 +326,18 @@ def test_nan_and_infinite_coordinates_are_refused(
         assert response.status_code == 422, response.text
         (error,) = response.json()["detail"]
         assert error["loc"] == ["body", "points", 1] and "finite" in error["msg"]
+
+
+def test_a_body_that_is_not_json_gets_a_422_naming_where(
+    robot_client: TestClient, key: dict[str, str], serving: models.ModelVersion
+) -> None:
+    text = '{"points": [[0, 0, 0], [1, 0, 0]], "instruction": "push"'  # no closing brace
+    response = robot_client.post(
+        PREDICT, content=text, headers={**key, "Content-Type": "application/json"}
+    )
+    assert response.status_code == 422, response.text
+    (error,) = response.json()["detail"]
+    assert error["loc"] == ["body", len(text)] and error["msg"] == "JSON decode error"
 
 
 def test_bad_batches_are_refused_with_the_query_named(

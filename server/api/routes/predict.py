@@ -5,13 +5,14 @@ from sqlalchemy import select
 
 from server import models, schemas
 from server.api.deps import SessionDep, SettingsDep
+from server.api.json_body import FastJSONRoute
 from server.api.robots import RobotKey
 from server.errors import FieldError, InvalidInputError
 from server.pointcloud import PlyError, read_ply
 from server.services import predictions
 from server.services.predictions import LoadedModel, ServingModel
 
-router = APIRouter(prefix="/predict", tags=["predict"])
+router = APIRouter(prefix="/predict", tags=["predict"], route_class=FastJSONRoute)
 
 #: How long a robot should wait before asking again when no model is serving yet.
 RETRY_NO_MODEL_S = 30
