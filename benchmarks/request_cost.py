@@ -147,8 +147,8 @@ class Platform:
             import_dataset(db=db, blobs=blobs, dataset=self.dataset)
             db.commit()
             training = current_training_set(db=db, blobs=blobs, model_name=args.model)
-            config = model_class(args.model).config_class.quick()
-            model = create(args.model, config).fit(training.dataset)
+            quick = model_class(args.model).config_class.quick()
+            model = create(args.model, quick).fit(training.dataset)
             version = registry.add_candidate(
                 db=db,
                 blobs=blobs,
@@ -297,7 +297,9 @@ def measure(args: argparse.Namespace) -> dict[str, float]:
         if args.profile:
             for name, requests in (("submit", submits[-n:]), ("predict", predicts[warm:])):
                 print(f"==== {name}: {len(requests)} requests ====")
-                dump = None if args.profile_dump is None else Path(f"{args.profile_dump}{name}.prof")
+                dump = (
+                    None if args.profile_dump is None else Path(f"{args.profile_dump}{name}.prof")
+                )
                 print(profiled(platform.app, requests, args.top, dump))
         submit = run_requests(platform.app, submits[warm : warm + n])
         predict = run_requests(platform.app, predicts[warm:])

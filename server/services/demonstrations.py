@@ -31,7 +31,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 from sqlalchemy import select
 from sqlalchemy.exc import IntegrityError
-from sqlalchemy.orm import Session
+from sqlalchemy.orm import Session, joinedload
 
 from robobarista_core.errors import TrajectoryError
 from robobarista_core.interpolation import smooth
@@ -209,7 +209,15 @@ def submit_demonstration(
     again = _by_key(db, idempotency_key, worker_id, assignment_id, body_hash)
     if again is not None:
         return again
-    assignment = db.get(models.Assignment, assignment_id)
+    eager = joinedload(models.Assignment.step)  # one query for what the checks read
+    assignment = db.get(
+        models.Assignment,
+        assignment_id,
+        options=[
+            eager.joinedload(models.ManualStep.part),
+            eager.joinedload(models.ManualStep.manual),
+        ],
+    )
     if assignment is None or assignment.worker_id != worker_id:
         raise NotFoundError(f"no assignment {assignment_id}")
     if assignment.status != "open":

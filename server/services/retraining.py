@@ -24,7 +24,7 @@ import time
 from dataclasses import asdict
 from typing import Any
 
-from sqlalchemy import func, select, text
+from sqlalchemy import bindparam, func, select, text
 from sqlalchemy.orm import Session
 
 from robobarista_core import DTWConfig, __version__
@@ -108,22 +108,29 @@ def enqueue_retrain(
 def new_demonstrations(*, db: Session) -> tuple[int, int]:
     """(accepted crowd demonstrations after the newest retrain job's, that job's
     ``through_crowd_id``)."""
-    newest = db.scalar(
-        select(models.Job).where(models.Job.kind == RETRAIN).order_by(models.Job.id.desc()).limit(1)
-    )
-    through = int(newest.payload.get("through_crowd_id", 0)) if newest is not None else 0
-    count = db.scalar(
-        select(func.count(models.CrowdDemonstration.id))
-        .outerjoin(
-            models.Assignment, models.CrowdDemonstration.assignment_id == models.Assignment.id
-        )
-        .where(
-            not_practice(),
-            models.CrowdDemonstration.id > through,
-            models.CrowdDemonstration.review == "accepted",
-        )
-    )
+    payload = db.scalar(_NEWEST_RETRAIN_PAYLOAD)
+    through = int(payload.get("through_crowd_id", 0)) if payload is not None else 0
+    count = db.scalar(_ACCEPTED_AFTER, {"through": through})
     return int(count or 0), through
+
+
+# Built once (each submission runs both): the newest retrain job's payload; the accepted
+# crowd demonstrations after an id (a range of the primary key), practice left out.
+_NEWEST_RETRAIN_PAYLOAD = (
+    select(models.Job.payload)
+    .where(models.Job.kind == RETRAIN)
+    .order_by(models.Job.id.desc())
+    .limit(1)
+)
+_ACCEPTED_AFTER = (
+    select(func.count(models.CrowdDemonstration.id))
+    .outerjoin(models.Assignment, models.CrowdDemonstration.assignment_id == models.Assignment.id)
+    .where(
+        not_practice(),
+        models.CrowdDemonstration.id > bindparam("through"),
+        models.CrowdDemonstration.review == "accepted",
+    )
+)
 
 
 def enqueue_retrain_if_due(*, db: Session, settings: Settings) -> models.Job | None:

@@ -15,7 +15,7 @@ from server.api.json_body import FastJSONRequest
 BODIES = [
     b'{"points": [[0.1, -2, 3e-3], [1, 2, 3]], "instruction": "push", "k": 2}',
     b'{"a": 1, "a": 2}',  # duplicate keys: the last one
-    b'[NaN, Infinity, -Infinity]',  # msgspec refuses these; the standard library reads them
+    b"[NaN, Infinity, -Infinity]",  # msgspec refuses these; the standard library reads them
     b"[1e400, -1e400]",  # out of a float's range: infinities
     b"[" + b"9" * 400 + b"]",  # an integer beyond 64 bits
     b'"\\ud800"',  # a lone surrogate

@@ -77,7 +77,7 @@ def test_local_storage_forgets_ended_windows(clock: Clock) -> None:
     assert storage.get(next(iter(storage._windows))) == 1
 
 
-def test_local_storage_starts_no_thread_per_hit() -> None:
+def test_local_storage_starts_no_thread_per_hit(monkeypatch: pytest.MonkeyPatch) -> None:
     limiter = Limiter(LocalStorage())
     before = threading.active_count()
     started = threading.Thread.start
@@ -87,12 +87,9 @@ def test_local_storage_starts_no_thread_per_hit() -> None:
         starts.append(thread)
         started(thread)
 
-    threading.Thread.start = spy  # type: ignore[method-assign]
-    try:
-        for _ in range(50):
-            limiter.hit("requests", "127.0.0.1", [parse("1000/minute")])
-    finally:
-        threading.Thread.start = started  # type: ignore[method-assign]
+    monkeypatch.setattr(threading.Thread, "start", spy)
+    for _ in range(50):
+        limiter.hit("requests", "127.0.0.1", [parse("1000/minute")])
     assert starts == [] and threading.active_count() == before
 
 
