@@ -48,7 +48,25 @@ from server.proxy import TrustedProxy
 _table = cast(Table, RateLimitCounter.__table__)
 
 
-class LocalStorage(Storage):
+class _FixedWindows(Storage):
+    """A storage's reads, from ``_window(key)``: the (count, end) of the key's current
+    window, None if it has none (or it ended)."""
+
+    STORAGE_SCHEME = None
+
+    def _window(self, key: str) -> tuple[int, float] | None:
+        raise NotImplementedError
+
+    def get(self, key: str) -> int:
+        window = self._window(key)
+        return 0 if window is None else window[0]
+
+    def get_expiry(self, key: str) -> float:
+        window = self._window(key)
+        return time.time() if window is None else window[1]
+
+
+class LocalStorage(_FixedWindows):
     """Fixed-window counters in this process's memory, behind one lock.
 
     In place of ``limits``' MemoryStorage, which starts a timer thread (to forget
@@ -60,8 +78,6 @@ class LocalStorage(Storage):
     finds the sweep due. The same semantics as the database's counters (a hit in an
     ended window starts a new one), for one process only.
     """
-
-    STORAGE_SCHEME = None
 
     def __init__(self, sweep_s: float = 60.0) -> None:
         super().__init__()
@@ -96,14 +112,6 @@ class LocalStorage(Storage):
         window = self._windows.get(key)
         return window if window is not None and window[1] > time.time() else None
 
-    def get(self, key: str) -> int:
-        window = self._window(key)
-        return 0 if window is None else window[0]
-
-    def get_expiry(self, key: str) -> float:
-        window = self._window(key)
-        return time.time() if window is None else window[1]
-
     def check(self) -> bool:
         return True
 
@@ -118,12 +126,10 @@ class LocalStorage(Storage):
             self._windows.pop(key, None)
 
 
-class DatabaseStorage(Storage):
+class DatabaseStorage(_FixedWindows):
     """Fixed-window counters in the ``rate_limits`` table: one atomic upsert a hit
     (``INSERT ... ON CONFLICT DO UPDATE ... RETURNING``, SQLite and PostgreSQL), so
     processes and hosts that share the database share the limits."""
-
-    STORAGE_SCHEME = None
 
     def __init__(self, engine: Engine) -> None:
         super().__init__()
@@ -152,7 +158,7 @@ class DatabaseStorage(Storage):
                 connection.execute(delete(_table).where(table.expires_at < now - 3600))
         return count
 
-    def _row(self, key: str) -> tuple[int, float] | None:
+    def _window(self, key: str) -> tuple[int, float] | None:
         with self.engine.connect() as connection:
             row = connection.execute(
                 select(_table.c.count, _table.c.expires_at).where(
@@ -160,14 +166,6 @@ class DatabaseStorage(Storage):
                 )
             ).first()
         return None if row is None else (int(row[0]), float(row[1]))
-
-    def get(self, key: str) -> int:
-        row = self._row(key)
-        return 0 if row is None else row[0]
-
-    def get_expiry(self, key: str) -> float:
-        row = self._row(key)
-        return time.time() if row is None else row[1]
 
     def check(self) -> bool:
         try:
