@@ -47,6 +47,26 @@ def good_waypoints() -> list[dict[str, Any]]:
     ]
 
 
+def reaching(point: list[float]) -> list[dict[str, Any]]:
+    """Waypoints from 30 cm above the part down to ``point`` (part frame)."""
+    return [
+        {"gripper": "open", "translation": [0.0, 0.0, 0.30], "rotation": [0, 0, 0, 1.0]},
+        {"gripper": "open", "translation": point, "rotation": [0, 0, 0, 1.0]},
+    ]
+
+
+def checks_of(engine: sa.Engine, assignment_id: int) -> dict[str, Any]:
+    """The checks stored with the demonstration of an assignment."""
+    with engine.connect() as connection:
+        checks = connection.execute(
+            sa.select(models.CrowdDemonstration.checks).where(
+                models.CrowdDemonstration.assignment_id == assignment_id
+            )
+        ).scalar_one()
+    assert isinstance(checks, dict)
+    return checks
+
+
 def demonstration_body(key: str, **changes: Any) -> dict[str, Any]:
     body: dict[str, Any] = {
         "idempotency_key": key,

@@ -12,7 +12,14 @@ from fastapi.testclient import TestClient
 from server import models
 from server.config import Settings
 from server.services.payloads import object_ref
-from tests.server.helpers import demonstration_body, enter, invite_entry, prolific_entry
+from tests.server.helpers import (
+    checks_of,
+    demonstration_body,
+    enter,
+    invite_entry,
+    prolific_entry,
+    reaching,
+)
 from tests.server.security.conftest import app_client
 
 REASON = {"reason": "instruction_unclear", "comment": "Which knob? There are two."}
@@ -239,17 +246,6 @@ def test_the_payload_names_the_appliance_and_the_check_distance(
     assert object_ref(models.Object(name="x", kind="fridge_door")).display_name == "Fridge door"
 
 
-def _checks_of(engine: sa.Engine, assignment_id: int) -> dict[str, Any]:
-    with engine.connect() as connection:
-        checks = connection.execute(
-            sa.select(models.CrowdDemonstration.checks).where(
-                models.CrowdDemonstration.assignment_id == assignment_id
-            )
-        ).scalar_one()
-    assert isinstance(checks, dict)
-    return checks
-
-
 def test_submissions_keep_the_servers_checks_and_the_overridden_warnings(
     client: TestClient, settings: Settings, engine: sa.Engine
 ) -> None:
@@ -268,7 +264,7 @@ def test_submissions_keep_the_servers_checks_and_the_overridden_warnings(
     )
     assert response.status_code == 201, response.text
     assert "unchanged_seed" in response.json()["warnings"]
-    checks = _checks_of(engine, task["id"])
+    checks = checks_of(engine, task["id"])
     assert "unchanged_seed" in checks["warnings"] and checks["overridden"] == ["unchanged_seed"]
     # 2. a trajectory that stays 40 cm above the part, then one that reaches it
     far = [
@@ -282,23 +278,19 @@ def test_submissions_keep_the_servers_checks_and_the_overridden_warnings(
         headers=headers,
     )
     assert response.json()["warnings"] == ["far_from_part"]
-    checks = _checks_of(engine, task["id"])
+    checks = checks_of(engine, task["id"])
     assert checks["overridden"] == [] and checks["min_distance_to_part_m"] > settings.near_part_m
     task = session["assignments"][3]
     points = client.get(f"/api/v1/assignments/{task['id']}", headers=headers).json()["part"][
         "points"
     ]
-    near = [
-        {"gripper": "open", "translation": [0.0, 0.0, 0.30], "rotation": [0, 0, 0, 1.0]},
-        {"gripper": "open", "translation": points[0], "rotation": [0, 0, 0, 1.0]},
-    ]
     response = client.post(
         f"/api/v1/assignments/{task['id']}/demonstration",
-        json=demonstration_body("near-the-part-key", waypoints=near),
+        json=demonstration_body("near-the-part-key", waypoints=reaching(points[0])),
         headers=headers,
     )
     assert response.json()["warnings"] == []
-    assert _checks_of(engine, task["id"])["min_distance_to_part_m"] < 1e-3
+    assert checks_of(engine, task["id"])["min_distance_to_part_m"] < 1e-3
 
 
 @pytest.mark.parametrize(

@@ -18,7 +18,7 @@ from server.pointcloud import decode_array, encode_array
 from server.services.demonstrations import closest_approach
 from server.services.payloads import part_points_tree
 from tests.core.examples import random_trajectory
-from tests.server.helpers import demonstration_body, enter, prolific_entry
+from tests.server.helpers import checks_of, demonstration_body, enter, prolific_entry, reaching
 
 
 def test_closest_approach_is_the_brute_force_nearest_distance() -> None:
@@ -75,21 +75,11 @@ def test_a_submission_checks_the_parts_current_points(
             .where(models.Part.id == part_id)
             .values(points_hash=blobs.put(encode_array(shifted)))
         )
-    near_the_old_points = [
-        {"gripper": "open", "translation": [0.0, 0.0, 0.30], "rotation": [0, 0, 0, 1.0]},
-        {"gripper": "open", "translation": points[0], "rotation": [0, 0, 0, 1.0]},
-    ]
     response = client.post(
         f"/api/v1/assignments/{task['id']}/demonstration",
-        json=demonstration_body("tree-task-key", waypoints=near_the_old_points),
+        json=demonstration_body("tree-task-key", waypoints=reaching(points[0])),
         headers=headers,
     )
     assert response.status_code == 201, response.text
     assert response.json()["warnings"] == ["far_from_part"]
-    with engine.connect() as connection:
-        checks = connection.execute(
-            sa.select(models.CrowdDemonstration.checks).where(
-                models.CrowdDemonstration.assignment_id == task["id"]
-            )
-        ).scalar_one()
-    assert checks["min_distance_to_part_m"] > settings.near_part_m
+    assert checks_of(engine, task["id"])["min_distance_to_part_m"] > settings.near_part_m
