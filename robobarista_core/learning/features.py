@@ -3,7 +3,10 @@
 - point cloud → two 10×10×10 occupancy grids centred on the part-frame origin,
   with cells of 1 cm and of 2.5 cm (10 cm and 25 cm cubes);
 - language → bag of words, stop words removed, vocabulary from training only;
-  unknown words are ignored (an instruction of only unknown words is all zeros);
+  unknown words are ignored (an instruction of only unknown words is all zeros).
+  A word is a run of Unicode letters and digits, case-folded after NFKC
+  normalisation: "2nd", "3-way" (→ "3", "way"), "220V" (→ "220v"), "café",
+  "Knopf drücken";
 - trajectory → normalised to a fixed number of waypoints, each
   (gripper one-hot (3), translation (3) m, quaternion (4) with w >= 0).
 """
@@ -11,6 +14,7 @@
 from __future__ import annotations
 
 import re
+import unicodedata
 from collections import Counter
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
@@ -39,12 +43,18 @@ STOP_WORDS = frozenset(
     """.split()  # noqa: SIM905
 )
 
-_WORD = re.compile(r"[a-z]+")
+#: A run of Unicode letters and digits: ``\w`` without the underscore.
+_WORD = re.compile(r"[^\W_]+")
 
 
 def tokenize(text: str) -> list[str]:
-    """Lower-case words, stop words removed."""
-    return [w for w in _WORD.findall(text.lower()) if w not in STOP_WORDS]
+    """Words (Unicode letters and digits) of ``text``, case-folded, stop words removed.
+
+    NFKC normalisation first, so that a decomposed "é" (e + combining accent) is one
+    letter and a ligature ("ﬁ") its letters; case folding maps "ß" to "ss".
+    """
+    folded = unicodedata.normalize("NFKC", text).casefold()
+    return [w for w in _WORD.findall(folded) if w not in STOP_WORDS]
 
 
 @dataclass(frozen=True)

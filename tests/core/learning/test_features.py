@@ -18,6 +18,23 @@ def test_tokenize_lowercases_and_drops_stop_words_but_keeps_directions():
     assert tokenize("Please PULL the lever down, to the left!") == ["pull", "lever", "down", "left"]
 
 
+@pytest.mark.parametrize(
+    ("text", "words"),
+    [
+        ("Turn the knob to the 2nd mark", ["turn", "knob", "2nd", "mark"]),
+        ("Set the 3-way valve", ["set", "3", "way", "valve"]),
+        ("Flip the 220V switch", ["flip", "220v", "switch"]),
+        ("Open the café door", ["open", "café", "door"]),
+        ("Knopf DRÜCKEN", ["knopf", "drücken"]),
+        ("Cafe\u0301 au lait", ["café", "au", "lait"]),  # decomposed é: one word
+        ("Die STRASSE, die Straße", ["die", "strasse", "die", "strasse"]),
+        ("push_button", ["push", "button"]),  # the underscore is no letter
+    ],
+)
+def test_tokenize_keeps_digits_and_every_letter_case_folded(text, words):
+    assert tokenize(text) == words
+
+
 def test_vocabulary_encodes_counts_and_ignores_unknown_words():
     vocab = Vocabulary.fit(["Push the button", "Push the lever down"])
     assert vocab.words == ("button", "down", "lever", "push")
