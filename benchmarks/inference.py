@@ -20,7 +20,8 @@ import numpy as np
 import torch
 from numpy.typing import NDArray
 
-from robobarista_core.learning.base import PoolModel, create
+from robobarista_core.learning import create
+from robobarista_core.learning.base import PoolModel
 from robobarista_core.synth import SynthConfig, generate
 
 

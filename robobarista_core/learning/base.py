@@ -1,15 +1,17 @@
-"""The one interface of every transfer model, its registry, and save/load.
+"""The one interface of every transfer model, and saving it.
 
 A transfer model learns f : P × L → T. Following scikit-learn, ``__init__`` only
 stores the configuration; :meth:`TransferModel.fit` learns from a training
-:class:`~robobarista_core.dataset.Dataset` and returns ``self``;
-:meth:`TransferModel.rank` scores candidate trajectories for a part-frame point
-cloud and an instruction; :meth:`TransferModel.predict` returns the best one.
+:class:`~robobarista_core.dataset.Dataset` (each model's :meth:`TransferModel._fit`)
+and returns ``self``, fitted; :meth:`TransferModel.rank` scores candidate
+trajectories for a part-frame point cloud and an instruction;
+:meth:`TransferModel.predict` returns the best one.
 
 A model folder written by :meth:`TransferModel.save` holds ``model.json``
 (registry name, library version, configuration, vocabulary, JSON state),
 ``arrays.npz`` (numeric state, including the candidate trajectories) and, for
-torch models, ``weights.pt``.
+torch models, ``weights.pt``; :func:`robobarista_core.learning.registry.load` reads it.
+The registry of models by name is :mod:`robobarista_core.learning.registry`.
 """
 
 from __future__ import annotations
@@ -17,18 +19,24 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import json
+import math
 import shutil
 import tempfile
+import zlib
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, ClassVar, TypeVar
+from typing import Any, ClassVar, Self
 
 import numpy as np
 from numpy.typing import NDArray
 
+from robobarista_core.config import DTWConfig
 from robobarista_core.dataset.model import Dataset, PointCloud
 from robobarista_core.errors import ConfigError, RobobaristaError
+from robobarista_core.learning.features import FeatureConfig
+from robobarista_core.learning.training_data import PoolSource, TrainingData, prepare
 from robobarista_core.trajectory import Trajectory
 
 FORMAT_VERSION = 1
@@ -53,9 +61,21 @@ class Candidate:
 
 @dataclass(frozen=True)
 class ModelConfig:
-    """Base of every model's configuration: a dataclass validated in ``__post_init__``."""
+    """Base of every model's configuration: a dataclass validated in ``__post_init__``.
+
+    Every model holds the feature sizes it computes its inputs with and the DTW-MT
+    parameters of its training targets (consensus, noise labels, validation); both are
+    saved with the model and used again when it is loaded.
+    """
 
     seed: int = 0
+    features: FeatureConfig = field(default_factory=FeatureConfig)
+    dtw: DTWConfig = field(default_factory=DTWConfig)
+
+    def __post_init__(self) -> None:
+        check_int("seed", self.seed, 0)
+        require(isinstance(self.features, FeatureConfig), "features must be a FeatureConfig")
+        require(isinstance(self.dtw, DTWConfig), "dtw must be a DTWConfig")
 
     @classmethod
     def quick(cls) -> ModelConfig:
@@ -73,6 +93,43 @@ class ModelConfig:
         if unknown:
             raise ConfigError(f"{cls.__name__} has no option(s) {sorted(unknown)}")
         return cls(**_revive(cls, data))
+
+
+def require(condition: bool, message: str) -> None:
+    """Raise :class:`ConfigError` with ``message`` unless ``condition``."""
+    if not condition:
+        raise ConfigError(message)
+
+
+def check_int(name: str, value: int, minimum: int = 1) -> None:
+    """``value`` is a whole number (not a bool) >= ``minimum``."""
+    require(
+        isinstance(value, int) and not isinstance(value, bool) and value >= minimum,
+        f"{name} must be an integer >= {minimum}, got {value!r}",
+    )
+
+
+def check_range(name: str, value: float, low: float, high: float) -> None:
+    """``value`` is a finite number in [low, high]."""
+    require(
+        isinstance(value, int | float) and math.isfinite(value) and low <= value <= high,
+        f"{name} must lie in [{low}, {high}], got {value!r}",
+    )
+
+
+def check_grid(
+    name: str, values: Sequence[float], *, allow_zero: bool = False
+) -> tuple[float, ...]:
+    """A non-empty grid of finite positive numbers (or >= 0), as a tuple of floats."""
+    require(
+        bool(values)
+        and all(
+            isinstance(v, int | float) and math.isfinite(v) and (v > 0 or (allow_zero and v == 0))
+            for v in values
+        ),
+        f"{name} must be a non-empty list of numbers {'>=' if allow_zero else '>'} 0",
+    )
+    return tuple(float(v) for v in values)
 
 
 def _revive(kind: Any, data: dict[str, Any]) -> dict[str, Any]:
@@ -109,9 +166,16 @@ class TransferModel(ABC):
         self.fitted_ = False
 
     # -- the interface ---------------------------------------------------------------
+    def fit(self, train: Dataset) -> Self:
+        """Learn from ``train``; returns ``self``, fitted (a failed fit leaves it unfitted)."""
+        self.fitted_ = False
+        self._fit(train)
+        self.fitted_ = True
+        return self
+
     @abstractmethod
-    def fit(self, train: Dataset) -> TransferModel:
-        """Learn from ``train``; returns ``self``."""
+    def _fit(self, train: Dataset) -> None:
+        """Learn the fitted attributes (names ending in ``_``) from ``train``."""
 
     @abstractmethod
     def rank(self, points: PointCloud, instruction: str, k: int = 10) -> list[Candidate]:
@@ -167,72 +231,29 @@ class TransferModel(ABC):
             raise
         return directory
 
-
-ModelT = TypeVar("ModelT", bound=type[TransferModel])
-_REGISTRY: dict[str, type[TransferModel]] = {}
-
-
-def register(cls: ModelT) -> ModelT:
-    """Class decorator: make a model findable by its ``name``."""
-    if cls.name in _REGISTRY and _REGISTRY[cls.name] is not cls:
-        raise RobobaristaError(f"two models registered as {cls.name!r}")
-    _REGISTRY[cls.name] = cls
-    return cls
-
-
-def _ensure_models_imported() -> None:
-    import robobarista_core.learning.models  # noqa: F401  (registers every model)
-
-
-def model_names() -> list[str]:
-    """Registered model names, in the order of the paper's table."""
-    _ensure_models_imported()
-    return list(_REGISTRY)
-
-
-def model_class(name: str) -> type[TransferModel]:
-    _ensure_models_imported()
-    try:
-        return _REGISTRY[name]
-    except KeyError:
-        raise RobobaristaError(
-            f"unknown model {name!r}; known models: {', '.join(_REGISTRY)}"
-        ) from None
-
-
-def create(name: str, config: ModelConfig | None = None) -> TransferModel:
-    return model_class(name)(config)
-
-
-def load(directory: str | Path) -> TransferModel:
-    """Read a model folder written by :meth:`TransferModel.save`."""
-    directory = Path(directory)
-    meta_path = directory / "model.json"
-    if not meta_path.is_file():
-        raise ModelFileError(f"{directory} is not a saved model (no model.json)")
-    try:
-        meta = json.loads(meta_path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as error:
-        raise ModelFileError(f"{meta_path}: invalid JSON: {error.msg}") from None
-    if meta.get("format_version") != FORMAT_VERSION:
-        raise ModelFileError(
-            f"{meta_path}: format version {meta.get('format_version')!r}, this library reads "
-            f"{FORMAT_VERSION}; retrain the model"
-        )
-    cls = model_class(str(meta.get("model")))
-    model = cls(cls.config_class.from_json(meta["config"]))
-    try:
-        with np.load(directory / "arrays.npz", allow_pickle=False) as npz:
-            arrays = {key: npz[key] for key in npz.files}
-    except (OSError, ValueError) as error:
-        raise ModelFileError(f"{directory / 'arrays.npz'}: {error}") from None
-    model.set_state(meta.get("state", {}), arrays)
-    model.load_weights(directory)
-    model.fitted_ = True
-    return model
+    @classmethod
+    def restore(cls, directory: Path, meta: dict[str, Any]) -> Self:
+        """The fitted model saved in ``directory``, whose ``model.json`` held ``meta``."""
+        model = cls(cls.config_class.from_json(meta["config"]))
+        try:
+            with np.load(directory / "arrays.npz", allow_pickle=False) as npz:
+                arrays = {key: npz[key] for key in npz.files}
+        except (OSError, ValueError) as error:
+            raise ModelFileError(f"{directory / 'arrays.npz'}: {error}") from None
+        model.set_state(meta.get("state", {}), arrays)
+        model.load_weights(directory)
+        model.fitted_ = True
+        return model
 
 
 # -- helpers for models whose candidates are training trajectories ---------------------
+def query_digest(points: PointCloud, bag: NDArray[np.float64]) -> int:
+    """A number that identifies a query by its points and its bag of known words
+    (``Vocabulary.encode``), so that a seeded random choice is the same whatever the
+    call order, and unknown words, which every model ignores, change nothing."""
+    return zlib.crc32(points.xyz.tobytes() + np.ascontiguousarray(bag).tobytes())
+
+
 def pack_trajectories(trajectories: list[Trajectory]) -> dict[str, NDArray[Any]]:
     """Trajectories as three arrays and offsets, for ``arrays.npz``."""
     lengths = np.array([len(t) for t in trajectories], dtype=np.int64)
@@ -259,14 +280,28 @@ def unpack_trajectories(arrays: dict[str, NDArray[Any]]) -> list[Trajectory]:
 class PoolModel(TransferModel):
     """A model whose candidates are the trajectories seen in training (the pool).
 
-    Subclasses implement :meth:`fit_pool` (learn, given the prepared training data)
-    and :meth:`score_pool` (one score per pool trajectory, higher is better).
+    Subclasses implement :meth:`_fit` (learning from :meth:`training_data`, ending with
+    :meth:`set_pool`) and :meth:`score_pool` (one score per pool trajectory, higher is
+    better).
     """
+
+    #: Which demonstrations the model learns from and draws its candidates from.
+    source: ClassVar[PoolSource] = "crowd"
 
     def __init__(self, config: ModelConfig | None = None) -> None:
         super().__init__(config)
         self.pool_: list[Trajectory] = []
         self.pool_sources_: list[str] = []
+
+    def training_data(self, train: Dataset) -> TrainingData:
+        """The prepared training data of ``train`` under this model's feature and DTW
+        settings (cached, so the models of one fold share it)."""
+        return prepare(
+            train,
+            source=self.source,
+            feature_config=self.config.features,
+            dtw_config=self.config.dtw,
+        )
 
     def set_pool(self, trajectories: list[Trajectory], sources: list[str]) -> None:
         self.pool_ = list(trajectories)

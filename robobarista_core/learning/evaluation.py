@@ -28,7 +28,8 @@ from robobarista_core.config import DTWConfig
 from robobarista_core.dataset.model import Dataset, Task
 from robobarista_core.dtw import consensus_index, dtw_mt_matrix, dtw_mt_paired, pack
 from robobarista_core.errors import RobobaristaError
-from robobarista_core.learning.base import ModelConfig, create, model_class
+from robobarista_core.learning.base import ModelConfig
+from robobarista_core.learning.registry import create, model_class
 from robobarista_core.learning.training_data import InsufficientDataError
 from robobarista_core.trajectory import Trajectory
 

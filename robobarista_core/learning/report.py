@@ -10,8 +10,8 @@ import json
 from pathlib import Path
 from typing import Any
 
-from robobarista_core.learning.base import model_class
 from robobarista_core.learning.evaluation import CURVE_THRESHOLDS, EvaluationResult
+from robobarista_core.learning.registry import model_class
 
 GROUND_TRUTH_WORDS = {
     "expert": "the expert demonstration of each test instruction",

@@ -50,8 +50,8 @@ class NoiseConfig:
     cross-validation on training folds and reported with every result.
     """
 
-    positive_below: float = 6.0
-    negative_above: float = 12.0
+    positive_below: float = 8.0
+    negative_above: float = 16.0
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.positive_below) and self.positive_below > 0):
@@ -104,6 +104,10 @@ class TrainingData:
         out[self.consensus_to_pool < noise.positive_below] = 1
         out[self.consensus_to_pool > noise.negative_above] = 0
         return out
+
+    def pool_of(self, tasks: NDArray[np.int64]) -> NDArray[np.int64]:
+        """Pool indices of the demonstrations of ``tasks``, in pool order."""
+        return np.array(sorted(i for t in tasks.tolist() for i in self.pool_of_task[t]), np.int64)
 
     def own_labels(self) -> NDArray[np.int8]:
         """(T, P): every trajectory demonstrated for a task is a positive of it (no noise

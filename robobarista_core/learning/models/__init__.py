@@ -1,14 +1,13 @@
-"""Every transfer model, registered by name in the order of the paper's table.
+"""The transfer models, one folder per family, each of one shape (as lerobot's policies):
 
-Import order is registry order, so the imports are not sorted.
+- ``__init__.py``: what the model is, in its docstring (nothing is imported);
+- ``configuration.py``: its configuration dataclass, validated in ``__post_init__``;
+- ``modeling.py``: the model class(es): fit, scoring, saved state;
+- ``training.py``: the learning algorithm, where the family has one of its own;
+- and, where a family needs them, ``networks.py`` (torch modules) or modules named
+  for what they hold (``lssvm/kinematics.py``, ``lssvm/latent.py``).
+
+``common/`` holds what several families share (point-cloud descriptors, the torch
+toolkit, task transfer). The registry (:mod:`robobarista_core.learning.registry`)
+names each model's class and imports a family only when it is asked for.
 """
-
-# isort: off
-from robobarista_core.learning.models import chance  # noqa: F401
-from robobarista_core.learning.models import part_classifier  # noqa: F401
-from robobarista_core.learning.models import ssvm  # noqa: F401
-from robobarista_core.learning.models import lssvm  # noqa: F401
-from robobarista_core.learning.models import similarity  # noqa: F401
-from robobarista_core.learning.models import deep  # noqa: F401
-from robobarista_core.learning.models import dme  # noqa: F401
-# isort: on

@@ -1,4 +1,5 @@
-"""The paper's baselines: part classifier, SSVM, LSSVM + kinematics, similarity models."""
+"""What is particular to the paper's baselines: part classifier, SSVM, LSSVM +
+kinematics, similarity models (the contract every model keeps is test_contract.py)."""
 
 from __future__ import annotations
 
@@ -11,85 +12,28 @@ import pytest
 from robobarista_core import rotations
 from robobarista_core.dataset import Dataset
 from robobarista_core.dtw import consensus_index, dtw_mt_matrix
-from robobarista_core.learning import create, load, model_class
-from robobarista_core.learning.base import PoolModel, TransferModel
-from robobarista_core.learning.models.lssvm import (
-    LSSVMKinematicModel,
-    fit_joint,
+from robobarista_core.learning import create, model_class
+from robobarista_core.learning.base import TransferModel
+from robobarista_core.learning.models.common.shape_features import (
+    DESCRIPTOR_DIM,
+    shape_descriptor,
 )
-from robobarista_core.learning.models.part_classifier import PartClassifierModel
-from robobarista_core.learning.models.shape_features import DESCRIPTOR_DIM, shape_descriptor
-from robobarista_core.learning.training_data import InsufficientDataError
-from robobarista_core.synth import SynthConfig, generate
+from robobarista_core.learning.models.lssvm.kinematics import fit_joint
+from robobarista_core.learning.models.lssvm.modeling import LSSVMKinematicModel
+from robobarista_core.learning.models.part_classifier.modeling import PartClassifierModel
 from robobarista_core.trajectory import Trajectory
 
-BASELINES = [
-    "part-classifier",
-    "ssvm",
-    "lssvm-kinematic",
-    "similarity-random",
-    "similarity-weights",
-]
+FITTED = ["lssvm-kinematic", "similarity-random", "similarity-weights"]
 
 
-def _quick(name: str, seed: int = 0) -> TransferModel:
-    config = model_class(name).config_class.quick()
-    return create(name, type(config).from_json({**config.to_json(), "seed": seed}))
+def _quick(name: str) -> TransferModel:
+    return create(name, model_class(name).config_class.quick())
 
 
 @pytest.fixture(scope="module")
 def fitted(small_split: tuple[Dataset, Dataset]) -> dict[str, TransferModel]:
     train, _ = small_split
-    return {name: _quick(name).fit(train) for name in BASELINES}
-
-
-def _ranking(model: TransferModel, test: Dataset, k: int = 5) -> list[list[tuple[str, float]]]:
-    return [
-        [(c.source, c.score) for c in model.rank(t.part.points, t.instruction, k=k)]
-        for t in test.tasks()[:4]
-    ]
-
-
-@pytest.mark.parametrize("name", BASELINES)
-def test_predict_returns_a_pool_trajectory(name, fitted, small_split):
-    model = fitted[name]
-    assert isinstance(model, PoolModel)
-    _, test = small_split
-    task = test.tasks()[0]
-    best = model.rank(task.part.points, task.instruction, k=3)
-    index = model.pool_sources_.index(best[0].source)
-    assert best[0].trajectory == model.pool_[index]
-    assert model.predict(task.part.points, task.instruction) == best[0].trajectory
-    assert best[0].score >= best[1].score >= best[2].score
-
-
-@pytest.mark.parametrize("name", BASELINES)
-def test_save_load_gives_identical_rankings(name, fitted, small_split, tmp_path):
-    _, test = small_split
-    model = fitted[name]
-    loaded = load(model.save(tmp_path / name))
-    assert _ranking(loaded, test) == _ranking(model, test)
-
-
-@pytest.mark.parametrize("name", BASELINES)
-def test_fit_is_deterministic_for_a_seed(name, fitted, small_split):
-    train, test = small_split
-    again = _quick(name).fit(train)
-    assert _ranking(again, test) == _ranking(fitted[name], test)
-
-
-@pytest.mark.parametrize("name", BASELINES)
-def test_unknown_words_at_predict_time(name, fitted, small_split):
-    _, test = small_split
-    points = test.tasks()[0].part.points
-    for text in ("Frobnicate the zorblax quux", "", "turn the flibbertigibbet"):
-        assert isinstance(fitted[name].predict(points, text), Trajectory)
-
-
-def test_part_classifier_refuses_data_without_labels():
-    train, _ = generate(SynthConfig(objects=20, seed=1, with_labels=False)).split(1)
-    with pytest.raises(InsufficientDataError, match="part labels"):
-        create("part-classifier").fit(train)
+    return {name: _quick(name).fit(train) for name in FITTED}
 
 
 def test_part_classifier_beats_the_majority_class_on_held_out_objects(small_dataset):

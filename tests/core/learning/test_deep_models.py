@@ -1,4 +1,5 @@
-"""The deep models: ``ours`` and its ablations, and ``dme`` (tiny budgets, small data)."""
+"""What is particular to the deep models, ``ours`` and its ablations and ``dme`` (tiny
+budgets, small data; the contract every model keeps is test_contract.py)."""
 
 from __future__ import annotations
 
@@ -8,17 +9,14 @@ import numpy as np
 import pytest
 import torch
 
-from robobarista_core.dataset import Dataset
 from robobarista_core.errors import ConfigError
-from robobarista_core.learning import load
-from robobarista_core.learning.base import PoolModel, TransferModel, model_class
-from robobarista_core.learning.models.deep import AutoencoderConfig, DeepConfig
-from robobarista_core.learning.models.dme import DMEConfig
+from robobarista_core.learning import load, model_class
+from robobarista_core.learning.base import PoolModel, TransferModel
+from robobarista_core.learning.models.common.configuration import AutoencoderConfig
+from robobarista_core.learning.models.deep.configuration import DeepConfig
+from robobarista_core.learning.models.dme.configuration import DMEConfig
 from robobarista_core.learning.training_data import InsufficientDataError, NoiseConfig, prepare
 from robobarista_core.synth import SynthConfig, generate
-from robobarista_core.trajectory import Trajectory
-
-DEEP = ["ours", "ours-no-multimodal", "ours-no-noise", "ours-experts", "dme"]
 
 
 def _tiny(name: str, **changes: object) -> TransferModel:
@@ -35,58 +33,11 @@ def _tiny(name: str, **changes: object) -> TransferModel:
     return model_class(name)(DeepConfig(**options))  # type: ignore[arg-type]
 
 
-@pytest.fixture(scope="module")
-def fitted(small_split: tuple[Dataset, Dataset]) -> dict[str, TransferModel]:
-    train, _ = small_split
-    return {name: _tiny(name).fit(train) for name in DEEP}
-
-
-@pytest.mark.parametrize("name", DEEP)
-def test_predict_returns_a_pool_trajectory(name, fitted, small_split):
-    model = fitted[name]
+def test_experts_pool_is_the_expert_demonstrations(small_split):
+    model = _tiny("ours-experts").fit(small_split[0])
     assert isinstance(model, PoolModel)
-    pool = {hash(t) for t in model.pool_}
-    for task in small_split[1].tasks()[:3]:
-        trajectory = model.predict(task.part.points, task.instruction)
-        assert isinstance(trajectory, Trajectory)
-        assert hash(trajectory) in pool
-        scores = model.score_pool(task.part.points, task.instruction)
-        assert scores.shape == (len(model.pool_),)
-        assert np.all(np.isfinite(scores))
-
-
-def test_experts_pool_is_the_expert_demonstrations(fitted, small_split):
     experts = {hash(d.trajectory) for d in small_split[0].demonstrations("expert")}
-    assert {hash(t) for t in fitted["ours-experts"].pool_} == experts
-
-
-@pytest.mark.parametrize("name", DEEP)
-def test_save_load_gives_identical_rankings(name, fitted, small_split, tmp_path):
-    model = fitted[name]
-    folder = model.save(tmp_path / name)
-    assert (folder / "weights.pt").is_file()
-    json.loads((folder / "model.json").read_text())  # JSON-serialisable state and config
-    loaded = load(folder)
-    assert type(loaded) is type(model)
-    assert loaded.config == model.config
-    for task in small_split[1].tasks()[:3]:
-        before = model.rank(task.part.points, task.instruction, k=10)
-        after = loaded.rank(task.part.points, task.instruction, k=10)
-        assert [c.trajectory for c in after] == [c.trajectory for c in before]
-        np.testing.assert_allclose([c.score for c in after], [c.score for c in before])
-
-
-@pytest.mark.parametrize("name", ["ours", "ours-no-multimodal", "dme"])
-def test_seeded_fits_are_deterministic(name, fitted, small_split):
-    again = _tiny(name).fit(small_split[0])
-    assert isinstance(again, PoolModel)
-    first = fitted[name]
-    assert isinstance(first, PoolModel)
-    for task in small_split[1].tasks()[:3]:
-        np.testing.assert_array_equal(
-            first.score_pool(task.part.points, task.instruction),
-            again.score_pool(task.part.points, task.instruction),
-        )
+    assert {hash(t) for t in model.pool_} == experts
 
 
 def test_fit_leaves_the_global_torch_generator_alone(small_split):
@@ -101,13 +52,6 @@ def test_ours_experts_needs_experts():
     data = generate(SynthConfig(objects=8, seed=2, with_experts=False))
     with pytest.raises(InsufficientDataError, match="expert"):
         _tiny("ours-experts").fit(data.split(1)[0])
-
-
-@pytest.mark.parametrize("name", DEEP)
-def test_unknown_words_at_predict_time(name, fitted, small_split):
-    task = small_split[1].tasks()[0]
-    for text in ("Frobnicate the zyzzyva quux", ""):
-        assert isinstance(fitted[name].predict(task.part.points, text), Trajectory)
 
 
 def test_configs_are_validated_and_round_trip_json():
@@ -176,7 +120,7 @@ def test_ensemble_averages_members_and_round_trips(small_split, tmp_path):
     assert len(model.history_["epochs"]) == 2  # type: ignore[attr-defined]
     net = model.net_  # type: ignore[attr-defined]
     task = test.tasks()[0]
-    xp, xl = model.query_features(task.part.points, task.instruction)  # type: ignore[attr-defined]
+    xp, xl = model.query_inputs(task.part.points, task.instruction)  # type: ignore[attr-defined]
     xt = torch.from_numpy(model.pool_features_)  # type: ignore[attr-defined]
     with torch.no_grad():
         members = [m.score_queries(xp, xl, m.pool_cache(xt))[0] for m in net.members]

@@ -1,85 +1,34 @@
-"""``similarity-random`` and ``similarity-weights``: copy the most similar training task.
-
-Task similarity combines the point clouds and the instructions:
-
-    s(q, t) = w_lang · cos(bag of words) − d_ICP(q, t) / d₀
-
-with d_ICP the symmetric mean nearest-neighbour distance of the two (downsampled)
-part clouds after a point-to-point ICP alignment (open3d ``registration_icp``, from
-the identity: both are in their part frames), d₀ the median d_ICP of the training
-pairs compared. ICP runs only against a short list per query: the ``shortlist``
-nearest tasks by the cheap shape descriptor and the ``shortlist`` nearest by
-language (the others rank below, by the cheap score). w_lang is chosen by
-leave-object-out cross-validation inside the training data (mean DTW-MT between
-each training task's consensus and that of its most similar task of *another*
-object).
-
-``similarity-random`` returns a random demonstration of the most similar task
-(deterministic per query and seed); ``similarity-weights`` returns that task's
-consensus, the demonstration most agreed by its crowd (lowest mean DTW-MT to the
-others). Lower-ranked candidates follow task by task.
-"""
+"""``similarity-random`` and ``similarity-weights``: the models (see the package docstring)."""
 
 from __future__ import annotations
 
 import math
-import zlib
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import open3d as o3d
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
+from sklearn.preprocessing import StandardScaler
 
 from robobarista_core.dataset.model import Dataset, PointCloud
-from robobarista_core.errors import ConfigError
-from robobarista_core.learning.base import ModelConfig, PoolModel, register
+from robobarista_core.learning.base import ModelConfig, PoolModel, query_digest
 from robobarista_core.learning.features import Vocabulary
-from robobarista_core.learning.models.part_classifier import members_best_first, task_rank_scores
-from robobarista_core.learning.models.shape_features import (
+from robobarista_core.learning.models.common.shape_features import (
     descriptor_matrix,
     downsample,
     l2_rows,
     pack_clouds,
     shape_descriptor,
-    standardizer,
     unpack_clouds,
 )
-from robobarista_core.learning.training_data import prepare
+from robobarista_core.learning.models.common.task_transfer import (
+    members_best_first,
+    task_rank_scores,
+)
+from robobarista_core.learning.models.similarity.configuration import SimilarityConfig
 
 FloatArray = NDArray[np.float64]
-
-
-@dataclass(frozen=True)
-class SimilarityConfig(ModelConfig):
-    """``language_weights``: the w_lang grid; ``voxel_m``/``max_points``: ICP clouds."""
-
-    language_weights: tuple[float, ...] = (0.0, 0.5, 1.0, 2.0, 4.0, 8.0)
-    shortlist: int = 8
-    voxel_m: float = 0.005
-    max_points: int = 400
-    icp_max_distance_m: float = 0.02
-    icp_iterations: int = 30
-
-    def __post_init__(self) -> None:
-        weights = self.language_weights
-        if not weights or not all(math.isfinite(v) and v >= 0 for v in weights):
-            raise ConfigError("language_weights must be a non-empty list of numbers >= 0")
-        object.__setattr__(self, "language_weights", tuple(float(v) for v in weights))
-        if self.shortlist < 1:
-            raise ConfigError(f"shortlist must be >= 1, got {self.shortlist}")
-        for name in ("voxel_m", "icp_max_distance_m"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ConfigError(f"{name} must be > 0, got {value}")
-        for name in ("max_points", "icp_iterations"):
-            if getattr(self, name) < 1:
-                raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
-
-    @classmethod
-    def quick(cls) -> SimilarityConfig:
-        return cls(language_weights=(0.0, 1.0, 4.0), shortlist=4)
 
 
 def _cloud(xyz: FloatArray) -> Any:
@@ -179,13 +128,14 @@ class _SimilarityBase(PoolModel):
         return out
 
     # -- training -------------------------------------------------------------------------
-    def fit(self, train: Dataset) -> _SimilarityBase:
+    def _fit(self, train: Dataset) -> None:
         config = self.config
         assert isinstance(config, SimilarityConfig)
-        data = prepare(train)
+        data = self.training_data(train)
         raw = descriptor_matrix([t.part.points for t in data.tasks])
-        self.mean_, self.std_ = standardizer(raw)
-        self.descriptors_ = (raw - self.mean_) / self.std_
+        scaler = StandardScaler().fit(raw)
+        self.mean_, self.std_ = scaler.mean_, scaler.scale_
+        self.descriptors_ = scaler.transform(raw)
         self.vocabulary_ = data.vocabulary
         self.bags_ = l2_rows(data.language_features)
         self.clouds_ = [self._downsample(t.part.points.xyz) for t in data.tasks]
@@ -220,8 +170,6 @@ class _SimilarityBase(PoolModel):
             "inner_cv_dtw": errors,
         }
         self.set_pool(data.pool_trajectories, [e.uuid for e in data.pool])
-        self.fitted_ = True
-        return self
 
     # -- persistence ------------------------------------------------------------------------
     def get_state(self) -> tuple[dict[str, Any], dict[str, NDArray[Any]]]:
@@ -259,21 +207,19 @@ class _SimilarityBase(PoolModel):
         self.trees_ = [cKDTree(c) for c in self.clouds_]
 
 
-@register
 class SimilarityRandomModel(_SimilarityBase):
     name = "similarity-random"
     title = "Similarity + random"
 
     def score_pool(self, points: PointCloud, instruction: str) -> FloatArray:
         similarity = self.task_similarity(points, instruction)
-        digest = zlib.crc32(instruction.encode() + points.xyz.tobytes())
+        digest = query_digest(points, self.vocabulary_.encode(instruction))
         rng = np.random.default_rng([self.config.seed, digest])
         members = [[m[k] for k in rng.permutation(len(m))] for m in self.members_]
         order = np.argsort(-similarity, kind="stable").astype(np.int64)
         return task_rank_scores(order, members, len(self.pool_))
 
 
-@register
 class SimilarityWeightsModel(_SimilarityBase):
     name = "similarity-weights"
     title = "Similarity + weights"

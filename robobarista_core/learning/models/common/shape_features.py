@@ -13,7 +13,6 @@ depends little on sensor density and costs a few milliseconds.
 
 from __future__ import annotations
 
-import hashlib
 from collections.abc import Sequence
 
 import numpy as np
@@ -154,13 +153,6 @@ def l2_rows(matrix: FloatArray) -> FloatArray:
     """Rows scaled to unit length (zero rows stay zero)."""
     norms = np.linalg.norm(matrix, axis=-1, keepdims=True)
     return np.asarray(matrix / np.where(norms > 0, norms, 1.0))
-
-
-def object_folds(object_ids: Sequence[str], n_folds: int) -> NDArray[np.int64]:
-    """Inner fold (0..n_folds−1) of each item, by object (hash order, round robin)."""
-    unique = sorted(set(object_ids), key=lambda oid: hashlib.sha256(oid.encode()).hexdigest())
-    fold_of = {oid: k % n_folds for k, oid in enumerate(unique)}
-    return np.array([fold_of[oid] for oid in object_ids], dtype=np.int64)
 
 
 def pack_clouds(clouds: Sequence[FloatArray]) -> tuple[FloatArray, NDArray[np.int64]]:

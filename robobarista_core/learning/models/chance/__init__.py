@@ -1,0 +1,1 @@
+"""``chance``: a random training trajectory (the paper's first row)."""

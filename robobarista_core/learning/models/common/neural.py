@@ -1,0 +1,277 @@
+"""The small torch toolkit of the neural models (``ours*`` and ``dme``).
+
+Hand-written on purpose: the seed paper's networks are layer-wise pre-trained
+sparse de-noising auto-encoders with max-norm constraints, blocks that no library
+ships in this form. Here: reproducible seeding, the trajectory standardiser, the
+input encodings, :class:`Joint` (one hidden layer over several inputs, so that a
+query-independent input's share can be cached), layer-wise auto-encoder
+pre-training, early stopping, and :class:`TorchPoolModel` (what the neural pool
+models save alike).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from numpy.typing import NDArray
+from torch import nn
+
+from robobarista_core.dataset.model import PointCloud
+from robobarista_core.learning.base import ModelConfig, ModelFileError, PoolModel
+from robobarista_core.learning.features import FeatureConfig, Vocabulary, point_cloud_features
+from robobarista_core.learning.models.common.configuration import AutoencoderConfig
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+Tensor = torch.Tensor
+
+
+def trusted_pool(labels: NDArray[np.int8], tasks: IntArray, pool: IntArray) -> IntArray:
+    """The trajectories of ``pool`` that are a positive (within t_g of the consensus) of
+    at least one of ``tasks``: the noise model of training applied to the candidates."""
+    keep = (labels[np.ix_(tasks, pool)] == 1).any(axis=0)
+    return pool[keep] if keep.any() else pool
+
+
+@contextlib.contextmanager
+def seeded(seed: int) -> Iterator[None]:
+    """Seed torch's global generator (dropout, initialisation) for a reproducible fit,
+    restoring the caller's generator state afterwards."""
+    state = torch.random.get_rng_state()
+    torch.manual_seed(seed)
+    try:
+        yield
+    finally:
+        torch.random.set_rng_state(state)
+
+
+@dataclass(frozen=True)
+class Standardizer:
+    """Per-column mean and scale of the trajectory features (part of the saved state)."""
+
+    mean: NDArray[np.float32]
+    scale: NDArray[np.float32]
+
+    @classmethod
+    def fit(cls, x: FloatArray) -> Standardizer:
+        scale = x.std(axis=0)
+        scale = np.where(scale > 1e-6, scale, 1.0)
+        return cls(x.mean(axis=0).astype(np.float32), scale.astype(np.float32))
+
+    def __call__(self, x: FloatArray) -> NDArray[np.float32]:
+        return ((x - self.mean) / self.scale).astype(np.float32)
+
+
+def language_input(counts: FloatArray) -> NDArray[np.float32]:
+    """Bag of words as presence (0/1), the input of the language branch."""
+    return np.minimum(counts, 1.0).astype(np.float32)
+
+
+def point_input(points: PointCloud, config: FeatureConfig) -> NDArray[np.float32]:
+    """The two occupancy grids of a part-frame point cloud, the point-cloud input."""
+    return point_cloud_features(points, config).astype(np.float32)
+
+
+class Joint(nn.Module):
+    """One hidden layer over several inputs: relu(Σ_k W_k x_k + b).
+
+    Kept as separate blocks so that the contribution of a query-independent input
+    (the trajectory) can be computed once per pool.
+    """
+
+    def __init__(self, sizes: Sequence[int], out: int) -> None:
+        super().__init__()
+        self.sizes = list(sizes)
+        self.out = out
+        self.parts = nn.ModuleList(
+            [nn.Linear(n, out, bias=(k == 0)) for k, n in enumerate(self.sizes)]
+        )
+
+    def pre(self, xs: Sequence[Tensor]) -> Tensor:
+        total = self.parts[0](xs[0])
+        for part, x in zip(self.parts[1:], xs[1:], strict=True):
+            total = total + part(x)
+        return total
+
+    def forward(self, xs: Sequence[Tensor]) -> Tensor:
+        return torch.relu(self.pre(xs))
+
+    @torch.no_grad()
+    def max_norm_(self, limit: float) -> None:
+        """Scale each unit's incoming weights (over every input) to norm ≤ ``limit``."""
+        if limit <= 0:
+            return
+        linears = [part for part in self.parts if isinstance(part, nn.Linear)]
+        squared = torch.stack([(p.weight**2).sum(dim=1) for p in linears]).sum(dim=0)
+        factor = torch.clamp(limit / (torch.sqrt(squared) + 1e-12), max=1.0)
+        for p in linears:
+            p.weight.mul_(factor[:, None])
+
+
+def pretrain_layer(
+    layer: Joint,
+    inputs: Sequence[Tensor],
+    binary: Sequence[bool],
+    config: AutoencoderConfig,
+    max_norm: float,
+    rng: np.random.Generator,
+) -> None:
+    """Train ``layer`` as the encoder of a sparse de-noising auto-encoder of ``inputs``.
+
+    Binomial corruption zeroes each input value with probability ``corruption``;
+    the loss is reconstruction (cross-entropy for binary inputs, squared error else)
+    plus L1 on the hidden activations; encoder weights are max-norm constrained.
+    """
+    if config.epochs == 0:
+        return
+    n = int(inputs[0].shape[0])
+    if n > config.max_samples:
+        keep = torch.from_numpy(np.sort(rng.choice(n, config.max_samples, replace=False)))
+        inputs = [x[keep] for x in inputs]
+        n = config.max_samples
+    decoders = nn.ModuleList([nn.Linear(layer.out, size) for size in layer.sizes])
+    params = list(layer.parameters()) + list(decoders.parameters())
+    optimiser = torch.optim.Adam(params, lr=config.learning_rate)
+    keep_p = 1.0 - config.corruption
+    for _ in range(config.epochs):
+        order = torch.from_numpy(rng.permutation(n))
+        for start in range(0, n, config.batch_size):
+            idx = order[start : start + config.batch_size]
+            clean = [x[idx] for x in inputs]
+            noisy = [x * torch.bernoulli(torch.full_like(x, keep_p)) for x in clean]
+            hidden = layer(noisy)
+            loss = config.l1 * hidden.abs().sum(dim=1).mean()
+            for decoder, target, is_binary in zip(decoders, clean, binary, strict=True):
+                out = decoder(hidden)
+                if is_binary:
+                    rec = nn.functional.binary_cross_entropy_with_logits(out, target)
+                else:
+                    rec = nn.functional.mse_loss(out, target)
+                loss = loss + rec
+            optimiser.zero_grad()
+            loss.backward()
+            optimiser.step()
+            layer.max_norm_(max_norm)
+
+
+class EarlyStopping:
+    """Keeps the weights of the epoch with the least validation error, and says when
+    ``patience`` epochs have passed without improvement. Without validation the net
+    trains for all ``epochs`` and keeps its last weights."""
+
+    def __init__(self, net: nn.Module, patience: int, epochs: int) -> None:
+        self.net = net
+        self.patience = patience
+        self.curve: list[float] = []
+        self.best_error = math.inf
+        self.best_epoch = epochs
+        self.since_best = 0
+        self.best_state: dict[str, Tensor] | None = None
+
+    def _keep(self, error: float, epochs_done: int) -> None:
+        self.best_error, self.best_epoch, self.since_best = error, epochs_done, 0
+        self.best_state = {k: v.clone() for k, v in self.net.state_dict().items()}
+
+    def start(self, error: float) -> None:
+        """The validation error before the first epoch."""
+        self.curve.append(error)
+        self._keep(error, 0)
+
+    def update(self, epoch: int, error: float) -> bool:
+        """Record the error after ``epoch`` (0-based); True when training should stop."""
+        self.curve.append(error)
+        if error < self.best_error - 1e-9:
+            self._keep(error, epoch + 1)
+            return False
+        self.since_best += 1
+        return self.since_best >= self.patience
+
+    def finish(self) -> tuple[int, list[float]]:
+        """Restore the best weights; (epochs to train for on all data, validation curve)."""
+        if self.best_state is not None:
+            self.net.load_state_dict(self.best_state)
+        self.net.eval()
+        return max(self.best_epoch, 1), self.curve
+
+
+class TorchPoolModel(PoolModel):
+    """A pool model with a torch network over standardised trajectory features.
+
+    Holds what ``ours*`` and ``dme`` save alike: vocabulary, input sizes, training
+    history, the trajectory standardiser, the pool's features and the weights.
+    Subclasses build the network (:meth:`make_net`) and whatever they precompute
+    over the pool for fast scoring (:meth:`_build_cache`).
+    """
+
+    def __init__(self, config: ModelConfig | None = None) -> None:
+        super().__init__(config)
+        self.net_: nn.Module | None = None
+        self.vocabulary_ = Vocabulary(())
+        self.standardizer_: Standardizer | None = None
+        self.pool_features_ = np.zeros((0, 0), dtype=np.float32)
+        self.dims_: tuple[int, int, int] = (0, 0, 0)
+        self.history_: dict[str, Any] = {}
+
+    def make_net(self) -> nn.Module:
+        """A fresh, untrained network for ``self.dims_`` and the configuration."""
+        raise NotImplementedError
+
+    def _build_cache(self) -> None:
+        """Precompute the pool's share of the scores after fitting or loading."""
+        raise NotImplementedError
+
+    def query_inputs(self, points: PointCloud, instruction: str) -> tuple[Tensor, Tensor]:
+        """The (1, ·) point-cloud and language inputs of a query."""
+        xp = point_input(points, self.config.features)
+        xl = language_input(self.vocabulary_.encode(instruction))
+        return torch.from_numpy(xp)[None, :], torch.from_numpy(xl)[None, :]
+
+    # -- persistence -------------------------------------------------------------------
+    def get_state(self) -> tuple[dict[str, Any], dict[str, NDArray[Any]]]:
+        state, arrays = super().get_state()
+        assert self.standardizer_ is not None
+        state["vocabulary"] = list(self.vocabulary_.words)
+        state["dims"] = list(self.dims_)
+        state["history"] = self.history_
+        arrays["trajectory_mean"] = self.standardizer_.mean
+        arrays["trajectory_scale"] = self.standardizer_.scale
+        arrays["pool_features"] = self.pool_features_
+        return state, arrays
+
+    def set_state(self, state: dict[str, Any], arrays: dict[str, NDArray[Any]]) -> None:
+        super().set_state(state, arrays)
+        try:
+            self.vocabulary_ = Vocabulary(tuple(str(w) for w in state["vocabulary"]))
+            dims = [int(d) for d in state["dims"]]
+            self.dims_ = (dims[0], dims[1], dims[2])
+            self.history_ = dict(state.get("history", {}))
+            self.standardizer_ = Standardizer(
+                arrays["trajectory_mean"].astype(np.float32),
+                arrays["trajectory_scale"].astype(np.float32),
+            )
+            self.pool_features_ = arrays["pool_features"].astype(np.float32)
+        except (KeyError, IndexError, TypeError) as error:
+            raise ModelFileError(f"{self.name}: saved state is incomplete ({error})") from None
+
+    def save_weights(self, directory: Path) -> None:
+        assert self.net_ is not None
+        torch.save(self.net_.state_dict(), directory / "weights.pt")
+
+    def load_weights(self, directory: Path) -> None:
+        path = directory / "weights.pt"
+        if not path.is_file():
+            raise ModelFileError(f"{directory} has no weights.pt")
+        try:
+            net = self.make_net()
+            net.load_state_dict(torch.load(path, weights_only=True))
+        except (RuntimeError, OSError, KeyError) as error:
+            raise ModelFileError(f"{path}: cannot load weights ({error})") from None
+        self.net_ = net
+        self._build_cache()

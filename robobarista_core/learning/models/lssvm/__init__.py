@@ -1,0 +1,23 @@
+"""``lssvm-kinematic``: a latent structured SVM whose latent variable is the part's joint.
+
+How a part is operated depends on its kinematic structure. The latent variable
+h = (type, centre, axis) with type ∈ {revolute, prismatic, fixed} is never
+labelled; it is inferred from the point cloud p and the trajectory τ:
+
+- the trajectory's *operating segment* (the waypoints where it holds the part, else
+  the contiguous run nearest the part) is fitted as a rotation about an axis
+  (the relative rotation of the gripper, or else a circle through the positions;
+  centre by least squares on t_k − c = R_k (t_s − c)), and as a line (principal
+  direction of the positions): :func:`fit_motion`;
+- candidate axes are the fitted one and the point cloud's principal directions and
+  part-frame axes; :func:`fit_joint` is the geometric best guess (no learning), used
+  to initialise the latent variables of the ground truth.
+
+Joint features: those of the ``ssvm`` baseline (x(p, l) ⊗ ψ(τ)) plus, for the latent
+type only, a type prior from x(p, l), the goodness of fit of τ's motion to that joint
+(sweep, residual, alignment of the candidate axis with the fitted one, distance of the
+centre from the part's points, verticality of the axis) and a bias per axis source.
+Score of a pool trajectory: w·φ maximised over h. Training: CCCP alternation (impute
+h for each ground truth by argmax, then solve the SSVM with loss-augmented inference
+over pool × latent; Yu & Joachims 2009), DTW-MT as the loss, λ by inner CV by object.
+"""
