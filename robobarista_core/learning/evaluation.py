@@ -11,7 +11,7 @@ mean ± std over folds.
 
 from __future__ import annotations
 
-import hashlib
+import dataclasses
 import multiprocessing
 import os
 import queue
@@ -27,10 +27,11 @@ from tqdm import tqdm
 from robobarista_core.config import DTWConfig
 from robobarista_core.dataset.model import Dataset, Task
 from robobarista_core.dtw import consensus_index, dtw_mt_matrix, dtw_mt_paired, pack
-from robobarista_core.errors import RobobaristaError
+from robobarista_core.errors import ConfigError, RobobaristaError
 from robobarista_core.learning.base import ModelConfig
 from robobarista_core.learning.registry import create, model_class
 from robobarista_core.learning.training_data import InsufficientDataError
+from robobarista_core.learning.validation import group_folds
 from robobarista_core.trajectory import Trajectory
 
 GroundTruthKind = Literal["expert", "consensus"]
@@ -104,12 +105,20 @@ class EvaluationResult:
 
 
 def assign_folds(dataset: Dataset, n_folds: int = 5) -> dict[str, int]:
-    """Folds by object: those of ``folds.json`` where present, else a deterministic
-    round-robin over objects ordered by a hash of their id."""
+    """Folds by object: those of ``folds.json`` where present, else ``n_folds`` folds (as
+    many as there are objects, at most) of balanced numbers of tasks (``GroupKFold``)."""
     if dataset.folds and all(oid in dataset.folds for oid in dataset.objects):
         return dict(dataset.folds)
-    order = sorted(dataset.objects, key=lambda oid: hashlib.sha256(oid.encode()).hexdigest())
-    return {oid: 1 + k % n_folds for k, oid in enumerate(order)}
+    # One item per task (at least one per object), grouped by object.
+    items = [
+        oid
+        for oid, obj in dataset.objects.items()
+        for _ in range(max(1, sum(len(m.steps) for m in obj.manuals)))
+    ]
+    folds: dict[str, int] = {}
+    for k, (_, test) in enumerate(group_folds(items, min(n_folds, len(dataset.objects)))):
+        folds.update({items[i]: k + 1 for i in test})
+    return {oid: folds[oid] for oid in dataset.objects}
 
 
 def ground_truth(task: Task, config: DTWConfig) -> tuple[Trajectory, GroundTruthKind] | None:
@@ -132,7 +141,10 @@ def evaluate_fold(
 ) -> tuple[list[FoldResult], dict[str, str]]:
     """Train every model on the other folds and score it on ``fold``.
 
-    ``on_model_done(name)`` is called after each model, for progress reports.
+    Each model is built with its ``model_configs`` entry (else its default
+    configuration) with ``config`` as its DTW-MT settings: the models train with the
+    DTW-MT they are scored with. ``on_model_done(name)`` is called after each model,
+    for progress reports.
     """
     import time
 
@@ -148,7 +160,8 @@ def evaluate_fold(
     results: list[FoldResult] = []
     skipped: dict[str, str] = {}
     for name in model_names:
-        model = create(name, (model_configs or {}).get(name))
+        model_config = (model_configs or {}).get(name) or model_class(name).config_class()
+        model = create(name, dataclasses.replace(model_config, dtw=config))
         start = time.perf_counter()
         try:
             model.fit(train)
@@ -233,12 +246,23 @@ def cross_validate(
     """Cross-validate ``model_names`` by object; folds run in ``jobs`` processes.
 
     Each model is built with its ``model_configs`` entry, else its default configuration.
+    One DTW-MT configuration trains and scores every model: ``dtw_config`` where given
+    (it replaces each model's), else the one the model configurations share.
     """
-    config = dtw_config or DTWConfig()
     configs = {
         name: (model_configs or {}).get(name) or model_class(name).config_class()
         for name in model_names  # unknown names fail here, before any work
     }
+    if dtw_config is None:
+        used = {c.dtw for c in configs.values()}
+        if len(used) > 1:
+            raise ConfigError(
+                "the model configurations train with different DTW-MT settings; pass "
+                "dtw_config to train and score every model with one"
+            )
+        dtw_config = used.pop() if used else DTWConfig()
+    config = dtw_config
+    configs = {name: dataclasses.replace(c, dtw=config) for name, c in configs.items()}
     folded = Dataset(objects=dataset.objects, folds=assign_folds(dataset, n_folds))
     fold_ids = folded.fold_ids
     if len(fold_ids) < 2:

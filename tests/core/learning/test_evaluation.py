@@ -1,11 +1,13 @@
 import json
 import os
+from collections import Counter
 from pathlib import Path
 
 import pytest
 
+from robobarista_core.config import DTWConfig
 from robobarista_core.dataset import Dataset
-from robobarista_core.errors import RobobaristaError
+from robobarista_core.errors import ConfigError, RobobaristaError
 from robobarista_core.learning.evaluation import (
     EvaluationResult,
     ModelSummary,
@@ -13,6 +15,7 @@ from robobarista_core.learning.evaluation import (
     cross_validate,
     ground_truth,
 )
+from robobarista_core.learning.models.chance.configuration import ChanceConfig
 from robobarista_core.learning.report import markdown_table, write_report
 from robobarista_core.synth import SynthConfig, generate
 
@@ -82,7 +85,7 @@ def test_ground_truth_is_consensus_without_experts():
     result = cross_validate(dataset, ["chance"], jobs=1)
     assert result.ground_truth == "consensus"
     task = next(t for t in dataset.tasks() if t.crowd)
-    truth = ground_truth(task, __import__("robobarista_core").DTWConfig())
+    truth = ground_truth(task, DTWConfig())
     assert truth is not None and truth[1] == "consensus"
     assert truth[0] in [d.trajectory for d in task.crowd]
 
@@ -131,3 +134,37 @@ def test_models_that_need_missing_labels_are_skipped_not_faked():
     assert set(result.models) == {"chance"}
     assert "label" in result.skipped["part-classifier"]
     assert "Skipped `part-classifier`" in markdown_table(result)
+
+
+def test_one_dtw_config_trains_and_scores_every_model(small_dataset):
+    """``dtw_config`` scores the predictions and is every model's training DTW-MT."""
+    dtw = DTWConfig(alpha_t_m=0.01)
+    result = cross_validate(small_dataset, ["chance"], dtw_config=dtw, jobs=1, n_folds=2)
+    assert result.params["dtw"]["alpha_t_m"] == 0.01
+    assert result.params["models"]["chance"]["dtw"]["alpha_t_m"] == 0.01
+    # Without dtw_config, the models' own (shared) setting is used for both.
+    configs = {"chance": ChanceConfig(dtw=dtw)}
+    shared = cross_validate(small_dataset, ["chance"], model_configs=configs, jobs=1)
+    assert shared.params["dtw"]["alpha_t_m"] == 0.01
+    assert (
+        _without_timings(shared.to_json())["models"]
+        == _without_timings(
+            cross_validate(small_dataset, ["chance"], dtw_config=dtw, jobs=1).to_json()
+        )["models"]
+    )
+
+
+def test_models_with_different_dtw_settings_need_one_dtw_config(small_dataset):
+    configs = {"chance": ChanceConfig(dtw=DTWConfig(alpha_t_m=0.01))}
+    with pytest.raises(ConfigError, match="different DTW-MT settings; pass dtw_config"):
+        cross_validate(small_dataset, ["chance", "ssvm"], model_configs=configs)
+
+
+def test_assign_folds_without_folds_json_balances_tasks_by_object(small_dataset):
+    unfolded = Dataset(objects=small_dataset.objects, folds={})
+    folds = assign_folds(unfolded, n_folds=4)
+    tasks = Counter(folds[t.key.object_id] for t in unfolded.tasks())
+    assert sorted(tasks) == [1, 2, 3, 4]
+    assert max(tasks.values()) - min(tasks.values()) <= 4  # at most one object's tasks
+    three = Dataset(objects=dict(list(small_dataset.objects.items())[:3]))
+    assert sorted(assign_folds(three, n_folds=5).values()) == [1, 2, 3]  # one object each
