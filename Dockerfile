@@ -18,6 +18,6 @@ COPY server server
 COPY migrations migrations
 # Editable, as on the development machines: the server finds alembic.ini, migrations/
 # and webapp/dist next to its package. The CPU build of torch (PyPI's is CUDA, GBs).
-RUN pip install --no-cache-dir --extra-index-url https://download.pytorch.org/whl/cpu -e .
+RUN pip install --no-cache-dir --extra-index-url https://download.pytorch.org/whl/cpu -e '.[server]'
 COPY --from=editor /webapp/dist webapp/dist
 EXPOSE 8000

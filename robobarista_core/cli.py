@@ -14,7 +14,7 @@ import sys
 from collections.abc import Callable, Sequence
 from importlib.metadata import entry_points
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 from robobarista_core.config import DTWConfig
 from robobarista_core.errors import RobobaristaError
@@ -25,6 +25,8 @@ Handler = Callable[[argparse.Namespace], int]
 #: ``db``, ``invite``, ``openapi``): each entry is ``register(subparsers)``, adding
 #: parsers whose ``handler`` default runs them. The core never imports them.
 COMMANDS_GROUP = "robobarista.commands"
+#: What to install for the platform's commands when only the library is installed.
+PLATFORM_EXTRA = "robobarista[server]"
 
 #: The options of ``compare-trajectories``: flag, DTWConfig field, meaning.
 DTW_OPTIONS = (
@@ -171,8 +173,19 @@ def _add_synth_options(parser: argparse.ArgumentParser) -> None:
             parser.add_argument(flag, dest=f.name, type=type(value), default=None, help=help_text)
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors repeat the epilog (which says what commands a
+    missing extra would add), so that ``robobarista serve`` without the platform says
+    what to install."""
+
+    def error(self, message: str) -> NoReturn:
+        if self.epilog and "invalid choice" in message:
+            message = f"{message}\n{self.epilog}"
+        super().error(message)
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="robobarista",
         description="Robobarista: crowd-sourced manipulation demonstrations and trajectory "
         "transfer.",
@@ -248,8 +261,19 @@ def build_parser() -> argparse.ArgumentParser:
         "--folds", type=int, default=5, help="folds by object when the dataset has no folds.json"
     )
     evaluate.set_defaults(handler=_cmd_evaluate)
+    missing = []
     for plugin in entry_points(group=COMMANDS_GROUP):
-        plugin.load()(sub)
+        try:
+            register = plugin.load()
+        except ModuleNotFoundError as error:  # installed without its extra
+            missing.append(f"{plugin.name} (needs {error.name})")
+            continue
+        register(sub)
+    if missing:
+        parser.epilog = (
+            f"Commands not available: {', '.join(missing)}. The platform's commands (serve, "
+            f"db, admin, invite, openapi) come with: pip install '{PLATFORM_EXTRA}'"
+        )
     return parser
 
 

@@ -29,6 +29,7 @@ install_debian_packages() {
     fi
 }
 
+# The project with the extras given, e.g. "server,dev" (the platform and the test tools).
 install_python_env() {
     local extras="$1"
     if [ ! -x "$VENV/bin/python" ]; then
