@@ -48,6 +48,58 @@ class Operation:
         return self.contact + self.axis * q, base, self.approach
 
 
+@dataclass(frozen=True)
+class CrowdModel:
+    """How simulated crowd workers behave: one place for every knob of the crowd model.
+
+    Calibrated to the real crowd data's aggregate figures
+    (:mod:`robobarista_core.synth.calibration`, DESIGN.md): agreement within a task
+    (median DTW-MT of same-task pairs 7.2, 68 % below 10), diversity over the whole data
+    (random pairs: mean 29.7, 10 % below 10) and gripper use (0.77 changes per
+    demonstration). A worker of skill s ∈ [0, 1] (Beta(``skill_a``, ``skill_b``))
+    misbehaves in a demonstration with probability
+    clip(``bad_base`` + ``bad_slope``·(1 − s), ``bad_min``, ``bad_max``) in one of
+    :data:`BAD_MODES` (weights ``bad_mode_weights`` times a Dirichlet habit of the
+    worker's); never more than half of a task's crowd misbehaves.
+    """
+
+    skill_a: float = 3.0
+    skill_b: float = 1.8
+    bad_base: float = 0.2
+    bad_slope: float = 0.9
+    bad_min: float = 0.05
+    bad_max: float = 0.85
+    bad_mode_weights: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0, 1.0, 1.0)
+    #: Of the reasonable attempts, the share that edits the seed (keeps its start roughly).
+    seed_edit: float = 0.25
+    # Placement error of a reasonable attempt: a per-worker offset (m), jitter per
+    # keyframe (m) and tilt (deg), each a base plus a part that grows as skill falls.
+    bias_m: tuple[float, float] = (0.01, 0.02)
+    jitter_m: tuple[float, float] = (0.003, 0.01)
+    rotation_deg: tuple[float, float] = (4.0, 10.0)
+    approach_tilt_deg: float = 15.0
+    #: Standard deviation of the fraction of the joint's travel a worker operates.
+    travel_sd: float = 0.12
+    #: Habits, each the largest per-worker probability (uniform below it).
+    early_close: float = 0.4
+    skip_retreat: float = 0.3
+    coarse: float = 0.6
+    #: Workers who do not bother with the gripper: keep the approach state throughout
+    #: (no grasp), or never open it again at the end (no release).
+    no_grasp: float = 0.0
+    no_release: float = 0.0
+    #: Workers who push a button or a lever with the gripper left open.
+    push_open: float = 0.0
+    #: Where a reasonable attempt starts (metres before the contact) and how far it
+    #: retreats after the release (uniform in each range).
+    approach_m: tuple[float, float] = (0.06, 0.18)
+    retreat_m: tuple[float, float] = (0.04, 0.14)
+
+
+#: The crowd model the generator uses (the calibrated default).
+CROWD_MODEL = CrowdModel()
+
+
 @dataclass
 class Worker:
     """A simulated crowd worker with a persistent skill and habits."""
@@ -63,30 +115,63 @@ class Worker:
     skip_retreat: float
     coarse: float
     activity: float
+    no_grasp: float = 0.0
+    no_release: float = 0.0
+    push_open: float = 0.0
     extra: dict[str, float] = field(default_factory=dict)
 
 
-def make_workers(rng: np.random.Generator, count: int) -> list[Worker]:
+def make_workers(
+    rng: np.random.Generator, count: int, model: CrowdModel | None = None
+) -> list[Worker]:
+    model = model or CROWD_MODEL
     workers = []
     for k in range(count):
-        skill = float(rng.beta(3.0, 1.8))
+        skill = float(rng.beta(model.skill_a, model.skill_b))
         weights = rng.dirichlet(np.full(len(BAD_MODES), 0.8)) + 0.02
+        weights = weights * np.asarray(model.bad_mode_weights)
+        p_bad = model.bad_base + model.bad_slope * (1 - skill) ** 1.1
         workers.append(
             Worker(
                 id=f"W{k + 1:04d}",
                 skill=skill,
-                p_bad=float(np.clip(0.2 + 0.9 * (1 - skill) ** 1.1, 0.05, 0.85)),
+                p_bad=float(np.clip(p_bad, model.bad_min, model.bad_max)),
                 bad_weights=weights / weights.sum(),
-                bias=rng.normal(scale=0.01 + 0.02 * (1 - skill), size=3),
-                jitter=0.003 + 0.01 * (1 - skill),
-                rot_sigma=float(np.radians(4.0 + 10.0 * (1 - skill))),
-                early_close=float(rng.uniform(0, 0.4)),
-                skip_retreat=float(rng.uniform(0, 0.3)),
-                coarse=float(rng.uniform(0, 0.6)),
+                bias=rng.normal(scale=model.bias_m[0] + model.bias_m[1] * (1 - skill), size=3),
+                jitter=model.jitter_m[0] + model.jitter_m[1] * (1 - skill),
+                rot_sigma=float(
+                    np.radians(model.rotation_deg[0] + model.rotation_deg[1] * (1 - skill))
+                ),
+                early_close=float(rng.uniform(0, model.early_close)),
+                skip_retreat=float(rng.uniform(0, model.skip_retreat)),
+                coarse=float(rng.uniform(0, model.coarse)),
                 activity=float(rng.lognormal(0.0, 0.9)),
+                no_grasp=float(rng.uniform(0, model.no_grasp)),
+                no_release=float(rng.uniform(0, model.no_release)),
+                push_open=float(rng.uniform(0, model.push_open)),
             )
         )
     return workers
+
+
+def choose_modes(
+    workers: list[Worker], rng: np.random.Generator, model: CrowdModel | None = None
+) -> list[str]:
+    """How each of a task's workers behaves; at most half of them misbehave."""
+    model = model or CROWD_MODEL
+    modes = []
+    for worker in workers:
+        if rng.uniform() < worker.p_bad:
+            pick = int(rng.choice(len(BAD_MODES), p=worker.bad_weights))
+            modes.append(str(BAD_MODES[pick]))
+        else:
+            modes.append("seed_edit" if rng.uniform() < model.seed_edit else "good")
+    bad = [i for i, m in enumerate(modes) if m in BAD_MODES]
+    limit = len(modes) // 2
+    if len(bad) > limit:
+        for i in rng.choice(bad, size=len(bad) - limit, replace=False).tolist():
+            modes[i] = "good"
+    return modes
 
 
 def keyframes(
@@ -100,8 +185,10 @@ def keyframes(
     grasp: Grasp | str,
     approach_tilt: F | None = None,
     close_early: float = 0.0,
+    release: bool = True,
 ) -> list[Keyframe]:
-    """Approach, take or touch, operate along the joint, release, retreat."""
+    """Approach, take or touch, operate along the joint, release (unless not
+    ``release``: the gripper stays as it operated), retreat."""
     p0, R0, a0 = op.pose(q_from)
     p1, R1, a1 = op.pose(q_to)
     a_pre = a0 if approach_tilt is None else approach_tilt @ a0
@@ -113,6 +200,8 @@ def keyframes(
         approach_state = operate_state = release_state = OPEN
     else:  # "grab": grasp a part that should be pushed
         approach_state, operate_state, release_state = OPEN, HOLDING, OPEN
+    if not release:
+        release_state = operate_state
     out: list[Keyframe] = [(approach_state, p0 - a_pre * pre, R0)]
     if close_early > 0 and operate_state != approach_state:
         early = p0 - a0 * close_early
@@ -189,8 +278,10 @@ def crowd(
     *,
     seed: list[Keyframe] | None,
     other: Operation | None,
+    model: CrowdModel | None = None,
 ) -> list[Keyframe]:
     """One crowd demonstration of ``op`` by ``worker`` behaving as ``mode``."""
+    model = model or CROWD_MODEL
     if mode == "seed_lazy" and seed is None:
         mode = "sloppy"
     if mode == "wrong_part" and other is None:
@@ -207,7 +298,7 @@ def crowd(
     sloppy = mode == "sloppy"
     target_op = other if (mode == "wrong_part" and other is not None) else op
     delta = target_op.q_to - target_op.q_from
-    scale = float(np.clip(rng.normal(1.0, 0.12), 0.7, 1.3))
+    scale = float(np.clip(rng.normal(1.0, model.travel_sd), 0.7, 1.3))
     if sloppy:
         scale = float(rng.uniform(0.25, 1.7))
     if mode == "wrong_direction":
@@ -222,7 +313,11 @@ def crowd(
             grasp = str(rng.choice(["push", "open"]))
         else:
             grasp = str(rng.choice(["grab", "open"]))
-    tilt = random_rotation(rng, np.radians(15 if not sloppy else 40))
+    if grasp == "hold" and rng.uniform() < worker.no_grasp:
+        grasp = "open"  # operated with the gripper left open
+    elif grasp == "push" and rng.uniform() < worker.push_open:
+        grasp = "open"  # pushed with the gripper left open
+    tilt = random_rotation(rng, np.radians(model.approach_tilt_deg if not sloppy else 40))
     if mode == "wrong_direction" and target_op.joint == "press":
         # Pressing from the wrong side: the approach is off by a right angle or more.
         tilt = random_rotation(rng, np.radians(20)) @ _turn_away(target_op, rng)
@@ -230,12 +325,15 @@ def crowd(
         target_op,
         q_from=target_op.q_from,
         q_to=q_to,
-        pre=float(rng.uniform(0.06, 0.18)),
-        retreat=None if rng.uniform() < worker.skip_retreat else float(rng.uniform(0.04, 0.14)),
+        pre=float(rng.uniform(*model.approach_m)),
+        retreat=None
+        if rng.uniform() < worker.skip_retreat
+        else float(rng.uniform(*model.retreat_m)),
         steps=steps,
         grasp=grasp,
         approach_tilt=tilt,
         close_early=float(rng.uniform(0.01, 0.03)) if rng.uniform() < worker.early_close else 0.0,
+        release=rng.uniform() >= worker.no_release,
     )
     if mode == "seed_edit" and seed is not None:
         # The worker dragged the seed's waypoints onto the part but kept its first pose

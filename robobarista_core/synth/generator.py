@@ -23,7 +23,7 @@ from robobarista_core.part_frame import PartFrame, part_frame_from_points
 from robobarista_core.synth import demos
 from robobarista_core.synth.catalog import COLOURS, GLOSSY, KINDS, Kind, PartSpec, Slot
 from robobarista_core.synth.config import SynthConfig
-from robobarista_core.synth.demos import BAD_MODES, Keyframe, Operation, Worker
+from robobarista_core.synth.demos import Keyframe, Operation, Worker
 from robobarista_core.synth.geometry import PIXEL_RAD, F, drop_patches, observe, sample_part, shade
 from robobarista_core.synth.language import OPPOSITE, direction_tag, instruction
 from robobarista_core.trajectory import Trajectory
@@ -477,18 +477,7 @@ def _crowd(
     )
     for k, task in enumerate(tasks):
         ws = [workers[w] for w in assignment[k]]
-        modes = []
-        for worker in ws:
-            if rng.uniform() < worker.p_bad:
-                pick = int(rng.choice(len(BAD_MODES), p=worker.bad_weights))
-                modes.append(str(BAD_MODES[pick]))
-            else:
-                modes.append("seed_edit" if rng.uniform() < 0.25 else "good")
-        bad = [i for i, m in enumerate(modes) if m in BAD_MODES]
-        limit = len(modes) // 2
-        if len(bad) > limit:
-            for i in rng.choice(bad, size=len(bad) - limit, replace=False).tolist():
-                modes[i] = "good"
+        modes = demos.choose_modes(ws, rng)
         obj = objects[task.object_id]
         others = [t for t in tasks if t.object_id == task.object_id and t.part_id != task.part_id]
         for worker, mode in zip(ws, modes, strict=True):
