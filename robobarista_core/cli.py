@@ -16,7 +16,7 @@ from importlib.metadata import entry_points
 from pathlib import Path
 from typing import Any, NoReturn
 
-from robobarista_core.config import DTWConfig
+from robobarista_core.config import GROUND_TRUTH_CHOICES, DTWConfig
 from robobarista_core.errors import RobobaristaError
 
 Handler = Callable[[argparse.Namespace], int]
@@ -141,7 +141,12 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     dataset = read_dataset(args.dataset)
     names = [n.strip() for n in args.models.split(",") if n.strip()] if args.models else None
     result = cross_validate(
-        dataset, names or model_names(), jobs=args.jobs, progress=True, n_folds=args.folds
+        dataset,
+        names or model_names(),
+        jobs=args.jobs,
+        progress=True,
+        n_folds=args.folds,
+        truth=args.ground_truth,
     )
     written = write_report(result, args.out)
     sys.stdout.write(markdown_table(result))
@@ -259,6 +264,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     evaluate.add_argument(
         "--folds", type=int, default=5, help="folds by object when the dataset has no folds.json"
+    )
+    evaluate.add_argument(
+        "--ground-truth",
+        choices=GROUND_TRUTH_CHOICES,
+        default="auto",
+        help="the expert demonstration where one exists (auto), or always the test task's "
+        "crowd consensus, as on real crowd data without experts (default: %(default)s)",
     )
     evaluate.set_defaults(handler=_cmd_evaluate)
     missing = []

@@ -8,9 +8,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 from robobarista_core.errors import ConfigError
+
+#: Which ground truth an evaluation scores against: ``auto`` the expert demonstration
+#: where one exists, else the crowd consensus τ*; ``consensus`` always τ* (as on real
+#: crowd data without experts); ``expert`` only tasks with an expert demonstration.
+GroundTruthChoice = Literal["auto", "expert", "consensus"]
+GROUND_TRUTH_CHOICES: tuple[GroundTruthChoice, ...] = ("auto", "expert", "consensus")
 
 
 def _require_positive(name: str, value: float) -> None:

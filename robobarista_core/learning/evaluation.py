@@ -24,7 +24,7 @@ from typing import Any, Literal
 import numpy as np
 from tqdm import tqdm
 
-from robobarista_core.config import DTWConfig
+from robobarista_core.config import DTWConfig, GroundTruthChoice
 from robobarista_core.dataset.model import Dataset, Task
 from robobarista_core.dtw import consensus_index, dtw_mt_matrix, dtw_mt_paired, pack
 from robobarista_core.errors import ConfigError, RobobaristaError
@@ -121,10 +121,16 @@ def assign_folds(dataset: Dataset, n_folds: int = 5) -> dict[str, int]:
     return {oid: folds[oid] for oid in dataset.objects}
 
 
-def ground_truth(task: Task, config: DTWConfig) -> tuple[Trajectory, GroundTruthKind] | None:
-    """The expert demonstration, else the consensus of the task's crowd set, else None."""
-    if task.expert:
+def ground_truth(
+    task: Task, config: DTWConfig, prefer: GroundTruthChoice = "auto"
+) -> tuple[Trajectory, GroundTruthKind] | None:
+    """The expert demonstration, else the consensus of the task's crowd set, else None
+    (``prefer="consensus"``: the consensus even where an expert demonstration exists, as
+    on real crowd data without experts; ``"expert"``: experts only)."""
+    if task.expert and prefer != "consensus":
         return task.expert[0].trajectory, "expert"
+    if prefer == "expert":
+        return None
     if task.crowd:
         trajectories = [d.trajectory for d in task.crowd]
         return trajectories[consensus_index(dtw_mt_matrix(trajectories, config))], "consensus"
@@ -138,6 +144,7 @@ def evaluate_fold(
     config: DTWConfig,
     model_configs: Mapping[str, ModelConfig] | None = None,
     on_model_done: Callable[[str], None] | None = None,
+    truth: GroundTruthChoice = "auto",
 ) -> tuple[list[FoldResult], dict[str, str]]:
     """Train every model on the other folds and score it on ``fold``.
 
@@ -151,9 +158,9 @@ def evaluate_fold(
     train, test = dataset.split(fold)
     targets = []
     for task in test.tasks():
-        truth = ground_truth(task, config)
-        if truth is not None:
-            targets.append((task, truth[0], truth[1]))
+        found = ground_truth(task, config, truth)
+        if found is not None:
+            targets.append((task, found[0], found[1]))
     if not targets:
         raise RobobaristaError(f"fold {fold} has no task with a demonstration to test against")
     packed_truth = pack([t[1] for t in targets], config)
@@ -194,7 +201,7 @@ def evaluate_fold(
 
 
 def _fold_worker(
-    args: tuple[Dataset, list[str], int, DTWConfig, dict[str, ModelConfig], Any],
+    args: tuple[Dataset, list[str], int, DTWConfig, dict[str, ModelConfig], Any, GroundTruthChoice],
 ) -> tuple[list[FoldResult], dict[str, str]]:
     """One fold in a worker process, on one thread so that folds run side by side."""
     import numba
@@ -202,8 +209,8 @@ def _fold_worker(
 
     torch.set_num_threads(1)
     numba.set_num_threads(1)
-    dataset, names, fold, config, configs, done = args
-    return evaluate_fold(dataset, names, fold, config, configs, on_model_done=done.put)
+    dataset, names, fold, config, configs, done, truth = args
+    return evaluate_fold(dataset, names, fold, config, configs, done.put, truth)
 
 
 def _summarise(name: str, folds: list[FoldResult], threshold: float) -> ModelSummary:
@@ -242,12 +249,14 @@ def cross_validate(
     progress: bool = False,
     params: dict[str, Any] | None = None,
     model_configs: Mapping[str, ModelConfig] | None = None,
+    truth: GroundTruthChoice = "auto",
 ) -> EvaluationResult:
     """Cross-validate ``model_names`` by object; folds run in ``jobs`` processes.
 
     Each model is built with its ``model_configs`` entry, else its default configuration.
     One DTW-MT configuration trains and scores every model: ``dtw_config`` where given
-    (it replaces each model's), else the one the model configurations share.
+    (it replaces each model's), else the one the model configurations share. ``truth``
+    chooses the ground truth (see :func:`ground_truth`).
     """
     configs = {
         name: (model_configs or {}).get(name) or model_class(name).config_class()
@@ -285,7 +294,7 @@ def cross_validate(
 
     if jobs <= 1:
         for fold in fold_ids:
-            outcomes.append(evaluate_fold(folded, names, fold, config, configs, tick))
+            outcomes.append(evaluate_fold(folded, names, fold, config, configs, tick, truth))
     else:
         context = multiprocessing.get_context("spawn")
         with (
@@ -294,7 +303,7 @@ def cross_validate(
         ):
             done = manager.Queue()
             futures = [
-                pool.submit(_fold_worker, (folded, names, fold, config, configs, done))
+                pool.submit(_fold_worker, (folded, names, fold, config, configs, done, truth))
                 for fold in fold_ids
             ]
             reported = 0
@@ -314,9 +323,9 @@ def cross_validate(
             by_model.setdefault(r.model, []).append(r)
         skipped.update(skips)
     kinds = {t.ground_truth for rs in by_model.values() for r in rs for t in r.tasks}
-    truth = "expert" if kinds == {"expert"} else "consensus" if kinds == {"consensus"} else "mixed"
+    kind = "expert" if kinds == {"expert"} else "consensus" if kinds == {"consensus"} else "mixed"
     result = EvaluationResult(
-        ground_truth=truth,
+        ground_truth=kind,
         params={
             "dtw": config.as_dict(),
             "folds": {str(f): len(folded.objects_in_fold(f)) for f in fold_ids},

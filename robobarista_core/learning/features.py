@@ -169,3 +169,9 @@ def trajectory_feature_matrix(
     if not trajectories:
         return np.zeros((0, config.trajectory_dim))
     return np.stack([trajectory_features(t, config) for t in trajectories])
+
+
+def l2_rows(matrix: FloatArray) -> FloatArray:
+    """Rows scaled to unit length (zero rows stay zero)."""
+    norms = np.linalg.norm(matrix, axis=-1, keepdims=True)
+    return np.asarray(matrix / np.where(norms > 0, norms, 1.0))

@@ -34,6 +34,7 @@ MODELS: dict[str, str] = {
     "ours-experts": f"{_MODELS}.deep.modeling:OursExperts",
     "ours": f"{_MODELS}.deep.modeling:Ours",
     "dme": f"{_MODELS}.dme.modeling:DMEModel",
+    "nearest-neighbour": f"{_MODELS}.nearest_neighbour.modeling:NearestNeighbourModel",
 }
 
 

@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from robobarista_core.learning.evaluation import CURVE_THRESHOLDS, EvaluationResult
+from robobarista_core.learning.reference import REAL_CROWD_ACCURACY, ranking_agreement
 from robobarista_core.learning.registry import model_class
 
 GROUND_TRUTH_WORDS = {
@@ -71,13 +72,24 @@ def markdown_table(result: EvaluationResult | dict[str, Any]) -> str:
             + "; ".join(thresholds)
             + "."
         )
+    rho, names = ranking_agreement(_accuracies(data))
+    if len(names) >= 3:
+        notes.append(
+            f"Ranking agreement with the real crowd data (Spearman over {len(names)} models "
+            f"evaluated there): ρ = {rho:.2f}."
+        )
     for name, reason in data.get("skipped", {}).items():
         notes.append(f"Skipped `{name}`: {reason}")
     return "\n".join(lines + notes) + "\n"
 
 
+def _accuracies(data: dict[str, Any]) -> dict[str, float]:
+    return {name: float(m["accuracy"]["mean"]) for name, m in data["models"].items()}
+
+
 def write_report(result: EvaluationResult, out_dir: str | Path) -> list[Path]:
-    """Write results.json, results.md, accuracy_curves.png and fold_accuracy.png."""
+    """Write results.json, results.md, accuracy_curves.png, fold_accuracy.png and, where
+    three or more of the models were evaluated on real crowd data, ranking_agreement.png."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -136,4 +148,24 @@ def write_report(result: EvaluationResult, out_dir: str | Path) -> list[Path]:
     written.append(out / "fold_accuracy.png")
     fig.savefig(written[-1])
     plt.close(fig)
+
+    accuracy = _accuracies(result.to_json())
+    rho, shared = ranking_agreement(accuracy)
+    if len(shared) >= 3:
+        fig, ax = plt.subplots(figsize=(6, 5), dpi=120)
+        for name in shared:
+            x, y = REAL_CROWD_ACCURACY[name], accuracy[name]
+            ax.scatter([x], [y], color=colour[name], s=40, zorder=3)
+            ax.annotate(name, (x, y), textcoords="offset points", xytext=(5, 3), fontsize=8)
+        ax.plot([0, 100], [0, 100], color="grey", linestyle=":", linewidth=1)
+        ax.set_xlim(0, 100)
+        ax.set_ylim(0, 100)
+        ax.set_xlabel("accuracy on real crowd data (%, issue 13)")
+        ax.set_ylabel("accuracy on this dataset (%)")
+        ax.set_title(f"Ranking agreement: Spearman ρ = {rho:.2f} over {len(shared)} models")
+        ax.grid(alpha=0.3)
+        fig.tight_layout()
+        written.append(out / "ranking_agreement.png")
+        fig.savefig(written[-1])
+        plt.close(fig)
     return written

@@ -19,7 +19,13 @@ from numpy.typing import NDArray
 from robobarista_core.config import DTWConfig
 from robobarista_core.dataset.model import Dataset, Task
 from robobarista_core.dtw import consensus_index, dtw_mt_cross, dtw_mt_matrix, dtw_mt_paired, pack
-from robobarista_core.learning.features import tokenize
+from robobarista_core.learning.features import (
+    FeatureConfig,
+    Vocabulary,
+    l2_rows,
+    occupancy_grid,
+    tokenize,
+)
 from robobarista_core.trajectory import Trajectory
 
 FloatArray = NDArray[np.float64]
@@ -37,6 +43,19 @@ class CrowdStatistics:
     demonstrations_per_task: float
     gripper_changes_per_demonstration: float
     other_fold_consensus_within: float  # fraction of tasks with a near consensus elsewhere
+
+
+@dataclass(frozen=True)
+class TransferStatistics:
+    """Accuracy (DTW-MT < 10 to the test task's crowd consensus; mean over the folds by
+    object) of copying the consensus of the most similar training task, by cosine of the
+    bag of words, of the 2.5 cm occupancy grid, or their sum; and of the best training
+    task (an upper bound of any transfer of a training consensus)."""
+
+    nearest_neighbour: float
+    language_alone: float
+    grid_alone: float
+    best_possible: float
 
 
 @dataclass(frozen=True)
@@ -58,6 +77,12 @@ REAL_CROWD = CrowdStatistics(
     demonstrations_per_task=5.0,
     gripper_changes_per_demonstration=0.77,
     other_fold_consensus_within=0.95,
+)
+REAL_TRANSFER = TransferStatistics(
+    nearest_neighbour=0.60,
+    language_alone=0.50,
+    grid_alone=0.23,
+    best_possible=0.93,
 )
 REAL_LANGUAGE = LanguageStatistics(
     content_words=220,
@@ -144,12 +169,56 @@ def language_statistics(dataset: Dataset) -> LanguageStatistics:
     )
 
 
+def transfer_statistics(
+    dataset: Dataset, config: DTWConfig | None = None, features: FeatureConfig | None = None
+) -> TransferStatistics:
+    """The plain nearest-neighbour transfers of ``dataset``, cross-validated by object."""
+    config = config or DTWConfig()
+    features = features or FeatureConfig()
+    tasks = [t for t in dataset.tasks() if t.crowd]
+    consensus = [
+        task_consensus(t, config) if len(t.crowd) > 1 else t.crowd[0].trajectory for t in tasks
+    ]
+    folds = np.array([dataset.folds.get(t.key.object_id, 0) for t in tasks])
+    grids = l2_rows(
+        np.stack(
+            [
+                occupancy_grid(t.part.points.xyz, features.grid_cells, features.coarse_cell_m)
+                for t in tasks
+            ]
+        )
+    )
+    packed = pack(consensus, config)
+    between = dtw_mt_cross(packed, packed, config) < config.accuracy_threshold  # (T, T)
+    scores: dict[str, list[float]] = {"nn": [], "language": [], "grid": [], "best": []}
+    for fold in np.unique(folds).tolist():
+        test, train = np.flatnonzero(folds == fold), np.flatnonzero(folds != fold)
+        if not len(test) or not len(train):
+            continue
+        vocabulary = Vocabulary.fit(tasks[i].instruction for i in train)
+        bags = l2_rows(np.stack([vocabulary.encode(t.instruction) for t in tasks]))
+        language = bags[test] @ bags[train].T
+        grid = grids[test] @ grids[train].T
+        hits = between[np.ix_(test, train)]
+        for key, similarity in (("nn", language + grid), ("language", language), ("grid", grid)):
+            chosen = np.argmax(similarity, axis=1)  # ties: the first training task
+            scores[key].append(float(hits[np.arange(len(test)), chosen].mean()))
+        scores["best"].append(float(hits.any(axis=1).mean()))
+    return TransferStatistics(
+        nearest_neighbour=float(np.mean(scores["nn"])),
+        language_alone=float(np.mean(scores["language"])),
+        grid_alone=float(np.mean(scores["grid"])),
+        best_possible=float(np.mean(scores["best"])),
+    )
+
+
 def statistics(dataset: Dataset, config: DTWConfig | None = None) -> dict[str, dict[str, float]]:
     """Every figure of ``dataset`` beside the real one, as JSON-able dicts."""
-    crowd, language = crowd_statistics(dataset, config), language_statistics(dataset)
     return {
-        "crowd": asdict(crowd),
+        "crowd": asdict(crowd_statistics(dataset, config)),
         "real_crowd": asdict(REAL_CROWD),
-        "language": asdict(language),
+        "transfer": asdict(transfer_statistics(dataset, config)),
+        "real_transfer": asdict(REAL_TRANSFER),
+        "language": asdict(language_statistics(dataset)),
         "real_language": asdict(REAL_LANGUAGE),
     }

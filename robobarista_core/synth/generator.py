@@ -295,7 +295,8 @@ def generate(config: SynthConfig | None = None, *, progress: bool = False) -> Da
                 text = instruction(
                     rng, tag=tag, grasp=spec.grasp, noun=noun,
                     colour=plan.colour, position=positions[k], object_name=name,
-                    purpose=purpose, step=s, steps=len(chunk),
+                    purpose=purpose, step=s, steps=len(chunk), usual_noun=spec.nouns[0],
+                    usual_object_name=kind.names[0],
                 )  # fmt: skip
                 steps.append(ManualStep(plan.part_id, text))
                 op = _operation(spec, R, t, reverse)

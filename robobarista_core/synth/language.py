@@ -8,9 +8,35 @@ as people do; then the part, the object and the purpose have to carry it.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from robobarista_core.synth.geometry import F
+
+
+@dataclass(frozen=True)
+class ManualStyle:
+    """How manual writers phrase a step: one place for the language model's knobs.
+
+    Calibrated to the real manuals' aggregate figures
+    (:mod:`robobarista_core.synth.calibration`): ~220 distinct content words, 8.3
+    content words per instruction, and 20 % of instructions with exactly the bag of
+    words of an instruction of another fold, since manuals reuse stock phrasings
+    across appliances ("Push the button to turn the machine on.").
+    """
+
+    #: Share of steps written in the stock phrasing of their (motion, part, purpose):
+    #: the first verb of the motion, the part with its position, the purpose.
+    stock: float = 0.55
+    #: Share of free-form steps that name the object ("... of the espresso machine").
+    object_mention: float = 0.9
+    #: Share of free-form steps that leave the direction out.
+    drop_direction: float = 0.1
+
+
+#: The style the generator writes manuals in (the calibrated default).
+MANUAL_STYLE = ManualStyle()
 
 #: Direction tags: how the operated part moves, seen by a person facing the object.
 TAGS = (
@@ -83,8 +109,9 @@ _VERBS: dict[tuple[str, str], list[tuple[str, str]]] = {
 }  # fmt: skip
 
 _PREFIX = ["", "", "", "Please ", "Now ", "Carefully ", "Gently ", "Just "]
-_ADVERB = ["", "", "", " gently", " firmly", " slowly", " all the way", " until it stops",
-           " a little", " with one hand"]  # fmt: skip
+_ADVERB = ["", "", " gently", " firmly", " slowly", " all the way", " until it stops",
+           " a little", " with one hand", " until it clicks", " as far as it goes",
+           " with your fingers"]  # fmt: skip
 _SEQUENCE_FIRST = ["First, ", "To begin, ", ""]
 _SEQUENCE_NEXT = ["Then ", "Next, ", "After that, ", ""]
 _SEQUENCE_LAST = ["Finally, ", "Lastly, ", "Then ", ""]
@@ -99,11 +126,38 @@ def part_description(
 ) -> str:
     """``noun`` with an optional colour and a position ("the red button on the left")."""
     words = f"{colour} {noun}" if colour is not None and rng.uniform() < 0.5 else noun
+    return with_position(words, position)
+
+
+def with_position(words: str, position: str | None) -> str:
+    """A part's words with the position that tells it from others of its class."""
     if position in ("leftmost", "rightmost"):
         return f"{position} {words}"
     if position is not None:
         return f"{words} {position}"
     return words
+
+
+def stock_instruction(
+    *, tag: str, grasp: str, noun: str, position: str | None, object_name: str, purpose: str
+) -> str:
+    """The stock phrasing of a step, the same wherever the motion, the part's usual noun,
+    its position, the appliance's usual name and the purpose are: "Push the button on
+    the left of the coffee dispenser to start brewing a new pot." """
+    verb, particle = verbs_for(tag, grasp)[0]
+    desc = f"{with_position(noun, position)} of the {object_name}"
+    core = f"{verb} the {desc} {particle}" if particle else f"{verb} the {desc}"
+    text = f"{core} {_STOCK_EXTENT[tag]} to {purpose}."
+    return text[0].upper() + text[1:]
+
+
+#: How far a stock phrasing says to go, by direction tag.
+_STOCK_EXTENT = {
+    "down": "all the way", "up": "all the way", "left": "as far as it goes",
+    "right": "as far as it goes", "toward": "all the way", "away": "all the way",
+    "clockwise": "as far as it goes", "counterclockwise": "as far as it goes",
+    "press_in": "until it clicks", "press_down": "until it clicks",
+}  # fmt: skip
 
 
 def instruction(
@@ -118,14 +172,30 @@ def instruction(
     purpose: str,
     step: int,
     steps: int,
+    usual_noun: str | None = None,
+    usual_object_name: str | None = None,
+    style: ManualStyle | None = None,
 ) -> str:
-    """One manual step in free-form English."""
+    """One manual step in free-form English, or (``style.stock`` of the time, where the
+    step has a purpose) in its stock phrasing, which names the part and the appliance by
+    their usual words (``usual_noun``, ``usual_object_name``; else ``noun``,
+    ``object_name``)."""
+    style = style or MANUAL_STYLE
+    if purpose and rng.uniform() < style.stock:
+        return stock_instruction(
+            tag=tag,
+            grasp=grasp,
+            noun=usual_noun or noun,
+            position=position,
+            object_name=usual_object_name or object_name,
+            purpose=purpose,
+        )
     verb, particle = verbs_for(tag, grasp)[int(rng.integers(len(verbs_for(tag, grasp))))]
-    if particle and rng.uniform() < 0.15 and tag not in ("press_in", "press_down"):
+    if particle and rng.uniform() < style.drop_direction and tag not in ("press_in", "press_down"):
         particle = ""  # people often leave the direction out
     desc = part_description(rng, noun, colour, position)
     article = "the"
-    if rng.uniform() < 0.35:
+    if rng.uniform() < style.object_mention:
         desc = (
             f"{desc} of the {object_name}"
             if rng.uniform() < 0.5

@@ -14,11 +14,7 @@ from robobarista_core.dtw import consensus_index, dtw_mt_cross, dtw_mt_matrix
 from robobarista_core.errors import ConfigError
 from robobarista_core.interpolation import smooth
 from robobarista_core.synth import SynthConfig, generate
-
-
-@pytest.fixture(scope="module")
-def default_dataset() -> Dataset:
-    return generate(SynthConfig())
+from robobarista_core.synth.language import stock_instruction
 
 
 @pytest.fixture(scope="module")
@@ -267,11 +263,30 @@ def test_direction_words_agree_with_kinematics(default_dataset: Dataset) -> None
 
 
 def test_instructions_varied(default_dataset: Dataset) -> None:
+    """Varied, though (as real manuals do: test_synth_calibration.py) a share of steps
+    reuses the stock phrasing of the same motion, part and purpose on another appliance."""
     texts = [t.instruction for t in default_dataset.tasks()]
-    assert len(set(texts)) >= 0.95 * len(texts)
+    assert len(set(texts)) >= 0.7 * len(texts)
     first_words = {t.split()[0].strip(",").lower() for t in texts}
     assert len(first_words) >= 15
     assert any(re.search(r"\bto (?!the\b)\w+", t) for t in texts)
+
+
+def test_stock_phrasing_is_the_same_wherever_motion_part_and_purpose_are() -> None:
+    words = {
+        "tag": "press_in",
+        "grasp": "push",
+        "noun": "button",
+        "position": "on the left",
+        "object_name": "coffee dispenser",
+        "purpose": "start brewing a new pot",
+    }
+    text = stock_instruction(**words)
+    assert text == (
+        "Press the button on the left of the coffee dispenser until it clicks to start "
+        "brewing a new pot."
+    )
+    assert stock_instruction(**{**words, "purpose": "dispense hot coffee"}) != text
 
 
 def test_part_class_operated_in_two_ways(default_dataset: Dataset) -> None:

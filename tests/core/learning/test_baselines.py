@@ -12,6 +12,7 @@ import pytest
 from robobarista_core import rotations
 from robobarista_core.dataset import Dataset
 from robobarista_core.dtw import consensus_index, dtw_mt_matrix
+from robobarista_core.errors import ConfigError
 from robobarista_core.learning import create, model_class
 from robobarista_core.learning.base import TransferModel
 from robobarista_core.learning.models.common.shape_features import (
@@ -20,10 +21,13 @@ from robobarista_core.learning.models.common.shape_features import (
 )
 from robobarista_core.learning.models.lssvm.kinematics import fit_joint
 from robobarista_core.learning.models.lssvm.modeling import LSSVMKinematicModel
+from robobarista_core.learning.models.nearest_neighbour.configuration import (
+    NearestNeighbourConfig,
+)
 from robobarista_core.learning.models.part_classifier.modeling import PartClassifierModel
 from robobarista_core.trajectory import Trajectory
 
-FITTED = ["lssvm-kinematic", "similarity-random", "similarity-weights"]
+FITTED = ["lssvm-kinematic", "similarity-random", "similarity-weights", "nearest-neighbour"]
 
 
 def _quick(name: str) -> TransferModel:
@@ -61,6 +65,38 @@ def test_similarity_weights_returns_the_consensus_of_an_identical_task(fitted, s
     # similarity-random picks one of that task's demonstrations.
     pick = fitted["similarity-random"].predict(task.part.points, task.instruction)
     assert any(pick == t for t in crowd)
+
+
+def test_nearest_neighbour_transfers_the_consensus_of_the_most_similar_task(fitted, small_split):
+    """Language and grid cosine: a training task's own query is its nearest neighbour."""
+    train, _ = small_split
+    tasks = [t for t in train.tasks() if t.crowd]
+    counts = Counter(t.instruction for t in tasks)
+    model = fitted["nearest-neighbour"]
+    for task in [t for t in tasks if counts[t.instruction] == 1][:5]:
+        crowd = [d.trajectory for d in task.crowd]
+        consensus = crowd[consensus_index(dtw_mt_matrix(crowd))]
+        ranked = model.rank(task.part.points, task.instruction, k=len(crowd))
+        assert ranked[0].trajectory == consensus
+        assert {hash(c.trajectory) for c in ranked} == {hash(t) for t in crowd}
+
+
+def test_nearest_neighbour_weights_choose_the_modality(small_split):
+    """Language alone ranks every task with the query's words first, whatever the cloud;
+    the grid alone ignores the words."""
+    train, test = small_split
+    language = create("nearest-neighbour", NearestNeighbourConfig(grid_weight=0.0)).fit(train)
+    grid = create("nearest-neighbour", NearestNeighbourConfig(language_weight=0.0)).fit(train)
+    task = test.tasks()[0]
+    other = test.tasks()[1].part.points
+    assert language.predict(other, task.instruction) == language.predict(
+        task.part.points, task.instruction
+    )
+    assert grid.predict(task.part.points, "push the button") == grid.predict(
+        task.part.points, "pull the lever"
+    )
+    with pytest.raises(ConfigError, match="cannot both be 0"):
+        NearestNeighbourConfig(language_weight=0.0, grid_weight=0.0)
 
 
 def test_shape_descriptor_is_finite_and_fixed_size(small_dataset):

@@ -88,10 +88,11 @@ def test_looking_up_a_model_imports_only_what_it_needs():
         "model_names(); model_class('chance'); model_class('ssvm')"
     )
     assert "torch" not in modules
-    modules = _imports_after(
-        "from robobarista_core.learning import model_class; model_class('chance')"
-    )
-    assert not {"torch", "open3d", "sklearn"} & modules
+    for light in ("chance", "nearest-neighbour"):
+        modules = _imports_after(
+            f"from robobarista_core.learning import model_class; model_class({light!r})"
+        )
+        assert not {"torch", "open3d", "sklearn"} & modules, light
     assert "torch" in _imports_after(
         "from robobarista_core.learning import model_class; model_class('ours')"
     )

@@ -3,12 +3,14 @@ import os
 from collections import Counter
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from robobarista_core.config import DTWConfig
 from robobarista_core.dataset import Dataset
 from robobarista_core.errors import ConfigError, RobobaristaError
 from robobarista_core.learning.evaluation import (
+    CURVE_THRESHOLDS,
     EvaluationResult,
     ModelSummary,
     assign_folds,
@@ -16,6 +18,7 @@ from robobarista_core.learning.evaluation import (
     ground_truth,
 )
 from robobarista_core.learning.models.chance.configuration import ChanceConfig
+from robobarista_core.learning.reference import REAL_CROWD_ACCURACY, ranking_agreement
 from robobarista_core.learning.report import markdown_table, write_report
 from robobarista_core.synth import SynthConfig, generate
 
@@ -88,6 +91,15 @@ def test_ground_truth_is_consensus_without_experts():
     truth = ground_truth(task, DTWConfig())
     assert truth is not None and truth[1] == "consensus"
     assert truth[0] in [d.trajectory for d in task.crowd]
+
+
+def test_consensus_ground_truth_even_where_experts_exist(small_dataset):
+    task = next(t for t in small_dataset.tasks() if t.expert and len(t.crowd) >= 2)
+    found = ground_truth(task, DTWConfig(), "consensus")
+    assert found is not None and found[1] == "consensus"
+    assert found[0] in [d.trajectory for d in task.crowd]
+    result = cross_validate(small_dataset, ["chance"], jobs=1, truth="consensus", n_folds=2)
+    assert result.ground_truth == "consensus"
 
 
 def test_assign_folds_keeps_folds_json_and_otherwise_is_deterministic(small_dataset):
@@ -168,3 +180,27 @@ def test_assign_folds_without_folds_json_balances_tasks_by_object(small_dataset)
     assert max(tasks.values()) - min(tasks.values()) <= 4  # at most one object's tasks
     three = Dataset(objects=dict(list(small_dataset.objects.items())[:3]))
     assert sorted(assign_folds(three, n_folds=5).values()) == [1, 2, 3]  # one object each
+
+
+def test_ranking_agreement_is_spearman_over_the_models_in_both():
+    real = REAL_CROWD_ACCURACY
+    same_order = {name: value / 2 for name, value in real.items()}
+    assert ranking_agreement(same_order)[0] == pytest.approx(1.0)
+    reversed_order = {name: -value for name, value in real.items()}
+    assert ranking_agreement(reversed_order)[0] == pytest.approx(-1.0)
+    rho, names = ranking_agreement({"chance": 1.0, "ours": 2.0, "unknown": 3.0})
+    assert names == ["chance", "ours"] and np.isnan(rho)  # fewer than three shared
+
+
+def test_report_states_the_ranking_agreement_and_plots_it(tmp_path):
+    models = {name: _summary(value, 10.0) for name, value in REAL_CROWD_ACCURACY.items()}
+    for summary in models.values():
+        summary.accuracy_curve = [summary.accuracy["mean"]] * len(CURVE_THRESHOLDS)
+    result = EvaluationResult(
+        ground_truth="consensus",
+        params={"accuracy_threshold": 10.0, "folds": {"1": 3, "2": 3}},
+        models=models,
+    )
+    assert "(Spearman over 9 models evaluated there): ρ = 1.00." in markdown_table(result)
+    files = {p.name for p in write_report(result, tmp_path)}
+    assert "ranking_agreement.png" in files

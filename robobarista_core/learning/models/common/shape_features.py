@@ -149,12 +149,6 @@ def standardizer(features: FloatArray) -> tuple[FloatArray, FloatArray]:
     return mean, np.where(std > 1e-9, std, 1.0)
 
 
-def l2_rows(matrix: FloatArray) -> FloatArray:
-    """Rows scaled to unit length (zero rows stay zero)."""
-    norms = np.linalg.norm(matrix, axis=-1, keepdims=True)
-    return np.asarray(matrix / np.where(norms > 0, norms, 1.0))
-
-
 def pack_clouds(clouds: Sequence[FloatArray]) -> tuple[FloatArray, NDArray[np.int64]]:
     """Clouds end to end with offsets, for ``arrays.npz``."""
     lengths = np.array([len(c) for c in clouds], dtype=np.int64)

@@ -13,11 +13,10 @@ from sklearn.preprocessing import StandardScaler
 
 from robobarista_core.dataset.model import Dataset, PointCloud
 from robobarista_core.learning.base import ModelConfig, PoolModel, query_digest
-from robobarista_core.learning.features import Vocabulary
+from robobarista_core.learning.features import Vocabulary, l2_rows
 from robobarista_core.learning.models.common.shape_features import (
     descriptor_matrix,
     downsample,
-    l2_rows,
     pack_clouds,
     shape_descriptor,
     unpack_clouds,

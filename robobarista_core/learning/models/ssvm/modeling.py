@@ -13,10 +13,9 @@ from sklearn.preprocessing import StandardScaler
 
 from robobarista_core.dataset.model import Dataset, PointCloud
 from robobarista_core.learning.base import ModelConfig, ModelFileError, PoolModel
-from robobarista_core.learning.features import Vocabulary
+from robobarista_core.learning.features import Vocabulary, l2_rows
 from robobarista_core.learning.models.common.shape_features import (
     descriptor_matrix,
-    l2_rows,
     shape_descriptor,
 )
 from robobarista_core.learning.models.ssvm.configuration import SSVMConfig
