@@ -93,28 +93,39 @@ class TrainingData:
     dtw_config: DTWConfig
     source: PoolSource
     pool_of_task: list[list[int]] = field(default_factory=list)
+    _demonstrations_to_pool: FloatArray | None = field(default=None, repr=False)
 
     @property
     def pool_trajectories(self) -> list[Trajectory]:
         return [entry.trajectory for entry in self.pool]
 
     def labels(self, noise: NoiseConfig) -> NDArray[np.int8]:
-        """(T, P): 1 positive, 0 negative, −1 neither (ignored in training)."""
-        out = np.full(self.consensus_to_pool.shape, -1, dtype=np.int8)
-        out[self.consensus_to_pool < noise.positive_below] = 1
-        out[self.consensus_to_pool > noise.negative_above] = 0
-        return out
+        """(T, P) noise-handled labels, by DTW-MT to each task's consensus: 1 positive,
+        0 negative, −1 neither (ignored in training)."""
+        return self.threshold_labels(self.consensus_to_pool, noise)
 
     def pool_of(self, tasks: NDArray[np.int64]) -> NDArray[np.int64]:
         """Pool indices of the demonstrations of ``tasks``, in pool order."""
         return np.array(sorted(i for t in tasks.tolist() for i in self.pool_of_task[t]), np.int64)
 
-    def own_labels(self) -> NDArray[np.int8]:
-        """(T, P): every trajectory demonstrated for a task is a positive of it (no noise
-        handling), every other trajectory a negative."""
-        out = np.zeros(self.consensus_to_pool.shape, dtype=np.int8)
-        for t, members in enumerate(self.pool_of_task):
-            out[t, members] = 1
+    def demonstrations_to_pool(self) -> FloatArray:
+        """(T, P): DTW-MT from each pool trajectory to the *nearest* of the task's own
+        demonstrations: the reference of training without noise handling, where every
+        demonstration, good or bad, stands for its task (computed once, then kept)."""
+        if self._demonstrations_to_pool is None:
+            between = dtw_mt_matrix(self.pool_trajectories, self.dtw_config)  # (P, P)
+            self._demonstrations_to_pool = np.stack(
+                [between[members].min(axis=0) for members in self.pool_of_task]
+            )
+        return self._demonstrations_to_pool
+
+    @staticmethod
+    def threshold_labels(distances: FloatArray, noise: NoiseConfig) -> NDArray[np.int8]:
+        """(T, P) labels of distances to a reference: 1 below ``positive_below``, 0 above
+        ``negative_above``, −1 between (ignored in training)."""
+        out = np.full(distances.shape, -1, dtype=np.int8)
+        out[distances < noise.positive_below] = 1
+        out[distances > noise.negative_above] = 0
         return out
 
 

@@ -65,35 +65,37 @@ class CrowdModel:
 
     skill_a: float = 3.0
     skill_b: float = 1.8
-    bad_base: float = 0.2
-    bad_slope: float = 0.9
+    bad_base: float = 0.05
+    bad_slope: float = 0.2
     bad_min: float = 0.05
     bad_max: float = 0.85
-    bad_mode_weights: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0, 1.0, 1.0)
+    #: Sloppy, wrong direction and wrong gripper are common; random clicks, unedited
+    #: seeds and the wrong part are rare (they are what makes crowd data look noisy).
+    bad_mode_weights: tuple[float, ...] = (1.0, 0.6, 0.5, 0.05, 0.1, 0.1)
     #: Of the reasonable attempts, the share that edits the seed (keeps its start roughly).
     seed_edit: float = 0.25
     # Placement error of a reasonable attempt: a per-worker offset (m), jitter per
     # keyframe (m) and tilt (deg), each a base plus a part that grows as skill falls.
-    bias_m: tuple[float, float] = (0.01, 0.02)
+    bias_m: tuple[float, float] = (0.015, 0.03)
     jitter_m: tuple[float, float] = (0.003, 0.01)
-    rotation_deg: tuple[float, float] = (4.0, 10.0)
-    approach_tilt_deg: float = 15.0
+    rotation_deg: tuple[float, float] = (8.0, 14.0)
+    approach_tilt_deg: float = 20.0
     #: Standard deviation of the fraction of the joint's travel a worker operates.
-    travel_sd: float = 0.12
+    travel_sd: float = 0.2
     #: Habits, each the largest per-worker probability (uniform below it).
     early_close: float = 0.4
     skip_retreat: float = 0.3
     coarse: float = 0.6
     #: Workers who do not bother with the gripper: keep the approach state throughout
     #: (no grasp), or never open it again at the end (no release).
-    no_grasp: float = 0.0
-    no_release: float = 0.0
+    no_grasp: float = 0.3
+    no_release: float = 0.4
     #: Workers who push a button or a lever with the gripper left open.
     push_open: float = 0.0
     #: Where a reasonable attempt starts (metres before the contact) and how far it
     #: retreats after the release (uniform in each range).
-    approach_m: tuple[float, float] = (0.06, 0.18)
-    retreat_m: tuple[float, float] = (0.04, 0.14)
+    approach_m: tuple[float, float] = (0.12, 0.35)
+    retreat_m: tuple[float, float] = (0.08, 0.3)
 
 
 #: The crowd model the generator uses (the calibrated default).

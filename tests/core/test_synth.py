@@ -185,14 +185,17 @@ def test_trajectories_near_the_part_and_short(default_dataset: Dataset) -> None:
     assert max(np.linalg.norm(d.trajectory.translations, axis=1).max() for d in experts) < 0.35
     crowd = default_dataset.demonstrations("crowd")
     reach = [np.linalg.norm(d.trajectory.translations, axis=1).max() for d in crowd]
-    assert np.median(reach) < 0.25
+    assert np.median(reach) < 0.3  # workers start a little farther out than experts
     assert np.mean([len(smooth(d.trajectory)) for d in crowd]) <= 50
 
 
 # -- noise ----------------------------------------------------------------------
 def test_crowd_bad_fraction_substantial_but_below_half(crowd_distances) -> None:
+    """About one demonstration in ten is far (DTW-MT > 10) from the expert: the share that,
+    with the spread of reasonable attempts, gives the real crowd's agreement (68 % of
+    same-task pairs below 10; test_synth_calibration.py)."""
     bad = np.concatenate([d > 10 for _, d, _ in crowd_distances])
-    assert 0.15 <= bad.mean() < 0.45
+    assert 0.07 <= bad.mean() < 0.45
     per_task = np.array([np.mean(d > 10) for _, d, _ in crowd_distances])
     assert np.mean(per_task <= 0.5) >= 0.95
 

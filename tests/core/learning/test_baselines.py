@@ -19,6 +19,7 @@ from robobarista_core.learning.models.common.shape_features import (
     DESCRIPTOR_DIM,
     shape_descriptor,
 )
+from robobarista_core.learning.models.lssvm.configuration import LSSVMConfig
 from robobarista_core.learning.models.lssvm.kinematics import fit_joint
 from robobarista_core.learning.models.lssvm.modeling import LSSVMKinematicModel
 from robobarista_core.learning.models.nearest_neighbour.configuration import (
@@ -27,7 +28,7 @@ from robobarista_core.learning.models.nearest_neighbour.configuration import (
 from robobarista_core.learning.models.part_classifier.modeling import PartClassifierModel
 from robobarista_core.trajectory import Trajectory
 
-FITTED = ["lssvm-kinematic", "similarity-random", "similarity-weights", "nearest-neighbour"]
+FITTED = ["similarity-random", "similarity-weights", "nearest-neighbour"]
 
 
 def _quick(name: str) -> TransferModel:
@@ -37,7 +38,10 @@ def _quick(name: str) -> TransferModel:
 @pytest.fixture(scope="module")
 def fitted(small_split: tuple[Dataset, Dataset]) -> dict[str, TransferModel]:
     train, _ = small_split
-    return {name: _quick(name).fit(train) for name in FITTED}
+    out = {name: _quick(name).fit(train) for name in FITTED}
+    # The latent joints need the default budget of steps to be learnt (one λ: no search).
+    out["lssvm-kinematic"] = create("lssvm-kinematic", LSSVMConfig(lambdas=(0.1,))).fit(train)
+    return out
 
 
 def test_part_classifier_beats_the_majority_class_on_held_out_objects(small_dataset):

@@ -56,8 +56,17 @@ def test_labels_follow_thresholds(small_split):
     assert np.all(distances[labels == 1] < 5.0)
     assert np.all(distances[labels == 0] > 15.0)
     assert np.all((distances[labels == -1] >= 5.0) & (distances[labels == -1] <= 15.0))
-    own = data.own_labels()
-    assert own.sum() == len(data.pool)
+    own = data.demonstrations_to_pool()
+    for t, members in enumerate(data.pool_of_task[:5]):
+        assert np.all(own[t, members] == 0.0)  # each demonstration is its own nearest
+        others = [j for j in range(len(data.pool)) if j not in members][:3]
+        for j in others:
+            expected = min(
+                dtw_mt(data.pool[m].trajectory, data.pool[j].trajectory) for m in members
+            )
+            assert own[t, j] == pytest.approx(expected, rel=1e-9)
+    unhandled = data.threshold_labels(own, NoiseConfig(5.0, 15.0))
+    assert np.all(unhandled[own < 5.0] == 1) and np.all(unhandled[own > 15.0] == 0)
 
 
 def test_noise_config_rejects_inverted_thresholds():

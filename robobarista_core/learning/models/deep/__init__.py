@@ -33,12 +33,18 @@ per pool (at fit and at load); a query costs a few small matrix products.
 ``score_pool`` returns the logit (monotone in P(good), and free of ties where the
 sigmoid saturates).
 
-Ablations (same code, architecture and budget): ``ours-no-multimodal`` (inputs
-concatenated, three hidden layers), ``ours-no-noise`` (each crowd trajectory a positive
-of its own task only, every other a negative; its negatives are drawn uniformly, with no
-hard negatives: those are defined by DTW-MT to the consensus, which is noise handling,
-and mined ones are, under these labels, mostly false negatives, the demonstrations of
-other tasks of the same motion, which drove the net to memorise task identity and
-stopped early at a barely trained net) and ``ours-experts`` (trained on expert
-demonstrations, whose trajectories are then the pool).
+Ablations (same code, architecture, sampling and budget): ``ours-no-multimodal`` (inputs
+concatenated, three hidden layers), ``ours-no-noise`` (no noise handling: no consensus;
+every crowd demonstration stands for its task, bad ones too, so a pool trajectory is a
+positive of a task within ``positive_below`` of *any* of the task's own demonstrations and
+a negative beyond ``negative_above`` of all of them; the labels of ``ours`` otherwise,
+hard negatives included) and ``ours-experts`` (trained on expert demonstrations, whose
+trajectories are then the pool).
+
+The first version of ``ours-no-noise`` made each demonstration a positive of its own task
+only and every other trajectory a negative. That is not what the paper's ablation
+removes: it also turns the demonstrations of *other* tasks of the same motion into
+negatives, labels that contradict each other (a trajectory is a positive of its task and
+a negative of the task next to it), and the net learnt task identity instead of motion.
+It lost 26 to 40 points against ``ours`` where the paper's ablation loses about 10.
 """

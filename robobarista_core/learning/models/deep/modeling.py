@@ -62,8 +62,14 @@ class DeepModelBase(TorchPoolModel):
         return self.config
 
     # -- training ----------------------------------------------------------------------
+    def reference_distances(self, data: TrainingData) -> FloatArray:
+        """(T, P) what the labels and hard negatives are measured against: DTW-MT to each
+        task's consensus (noise handling), else to the nearest of its own demonstrations
+        (every demonstration trusted, bad ones too: the ablation)."""
+        return data.consensus_to_pool if self.noise_handling else data.demonstrations_to_pool()
+
     def training_labels(self, data: TrainingData) -> NDArray[np.int8]:
-        return data.labels(self.cfg.noise) if self.noise_handling else data.own_labels()
+        return data.threshold_labels(self.reference_distances(data), self.cfg.noise)
 
     def candidate_set(self) -> str:
         """The candidate pool at inference: ``"trusted"`` applies the noise model (so only
@@ -85,10 +91,10 @@ class DeepModelBase(TorchPoolModel):
         cfg = self.cfg
         return PairSampler(
             labels,
-            data.consensus_to_pool,
+            self.reference_distances(data),
             tasks,
             pool,
-            cfg.hard_negative_fraction if self.noise_handling else 0.0,
+            cfg.hard_negative_fraction,
             cfg.hard_negatives_per_task,
             cfg.min_positives_per_epoch,
         )
@@ -166,7 +172,7 @@ class DeepModelBase(TorchPoolModel):
             validation,
             seed,
             self.cfg,
-            mine=self.cfg.mine_negatives and self.noise_handling,
+            mine=self.cfg.mine_negatives,
             description=self.name,
         )
 

@@ -1,31 +1,25 @@
-"""The configuration of ``lssvm-kinematic``."""
+"""The configuration of ``lssvm-kinematic``: the SSVM's, and the rounds of CCCP."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from robobarista_core.learning.base import ModelConfig, check_grid, check_int, check_range
+from robobarista_core.learning.base import check_int
+from robobarista_core.learning.models.ssvm.configuration import SSVMConfig
 
 
 @dataclass(frozen=True)
-class LSSVMConfig(ModelConfig):
-    """``lambdas``: the regularisation grid searched by ``inner_folds``-fold CV by object;
-    ``rounds`` of CCCP, each ``iterations`` subgradient steps."""
+class LSSVMConfig(SSVMConfig):
+    """The SSVM's options (the λ grid searched by inner CV by object, subgradient steps,
+    trajectory components, loss scale) and ``rounds`` of CCCP, each ``iterations`` steps."""
 
     lambdas: tuple[float, ...] = (1e-2, 1e-1)
     iterations: int = 100
     rounds: int = 3
-    trajectory_components: int = 32
-    loss_scale: float = 10.0
-    inner_folds: int = 3
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        object.__setattr__(self, "lambdas", check_grid("lambdas", self.lambdas))
-        for name in ("iterations", "rounds", "trajectory_components"):
-            check_int(name, getattr(self, name))
-        check_range("loss_scale", self.loss_scale, 1e-9, 1e9)
-        check_int("inner_folds", self.inner_folds, 2)
+        check_int("rounds", self.rounds)
 
     @classmethod
     def quick(cls) -> LSSVMConfig:

@@ -8,7 +8,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from robobarista_core.dataset.model import Dataset, PointCloud
-from robobarista_core.learning.base import ModelConfig, ModelFileError, PoolModel
+from robobarista_core.learning.base import ModelConfig, ModelFileError
 from robobarista_core.learning.models.lssvm.configuration import LSSVMConfig
 from robobarista_core.learning.models.lssvm.kinematics import (
     FIXED,
@@ -24,26 +24,29 @@ from robobarista_core.learning.models.lssvm.latent import (
     Theta,
 )
 from robobarista_core.learning.models.lssvm.training import train_latent_ssvm
-from robobarista_core.learning.models.ssvm.modeling import QueryEncoder, trajectory_vectors
+from robobarista_core.learning.models.ssvm.modeling import (
+    QueryEncoder,
+    SSVMModel,
+    trajectory_vectors,
+)
 from robobarista_core.learning.validation import select_by_inner_cv
 from robobarista_core.trajectory import Trajectory
 
 FloatArray = NDArray[np.float64]
 
 
-class LSSVMKinematicModel(PoolModel):
+class LSSVMKinematicModel(SSVMModel):
+    """The SSVM (its query encoder, trajectory vectors and W, saved alike) with latent
+    joint weights θ and the motion table of the pool."""
+
     name = "lssvm-kinematic"
     title = "LSSVM + kinematic structure"
     config_class = LSSVMConfig
 
     def __init__(self, config: ModelConfig | None = None) -> None:
         super().__init__(config)
-        self.encoder_: QueryEncoder | None = None
-        self.psi_ = np.zeros((0, 0))
-        self.W_ = np.zeros((0, 0))
         self.theta_: Theta = (np.zeros(0), np.zeros(0), np.zeros(0))
         self.table_: MotionTable | None = None
-        self.chosen_: dict[str, Any] = {}
 
     def _fit(self, train: Dataset) -> None:
         config = self.config
@@ -119,13 +122,8 @@ class LSSVMKinematicModel(PoolModel):
 
     def get_state(self) -> tuple[dict[str, Any], dict[str, NDArray[Any]]]:
         state, arrays = super().get_state()
-        assert self.encoder_ is not None and self.table_ is not None
-        encoder_state, encoder_arrays = self.encoder_.state()
-        state.update(encoder_state, chosen=self.chosen_)
+        assert self.table_ is not None
         arrays.update(
-            encoder_arrays,
-            psi=self.psi_,
-            W=self.W_,
             theta_revolute=self.theta_[0],
             theta_prismatic=self.theta_[1],
             theta_fixed=self.theta_[2],
@@ -140,9 +138,6 @@ class LSSVMKinematicModel(PoolModel):
     def set_state(self, state: dict[str, Any], arrays: dict[str, NDArray[Any]]) -> None:
         super().set_state(state, arrays)
         try:
-            self.encoder_ = QueryEncoder.from_state(state, arrays)
-            self.psi_ = arrays["psi"]
-            self.W_ = arrays["W"]
             self.theta_ = (
                 arrays["theta_revolute"],
                 arrays["theta_prismatic"],
@@ -155,6 +150,5 @@ class LSSVMKinematicModel(PoolModel):
                 arrays["motion_directions"],
                 arrays["motion_geometric"],
             )
-            self.chosen_ = dict(state["chosen"])
-        except (KeyError, TypeError) as error:
+        except KeyError as error:
             raise ModelFileError(f"{self.name}: saved state is incomplete ({error})") from None
