@@ -86,8 +86,15 @@ def part_frame_from_points(
 ) -> PartFrame:
     """The part frame of a part's world-frame points (N, 3), N >= 1.
 
-    With fewer than two distinct horizontal positions the principal axis is
-    undefined and x points at the viewpoint (or along world x).
+    x lies along the principal axis of the points projected on the horizontal plane;
+    of its two directions, the one that puts the viewpoint at a bearing in (−135°, 45°]
+    of the part frame's xy-plane: a part seen end-on (its axis within 45° of the line
+    of sight) has x towards the viewer, and a part seen broadside (a button, a dial, a
+    handle facing the sensor) has the viewer on its −y side. Either way the sign is
+    stable under the small changes of pose between two scans of the same kind of part;
+    "x towards the viewer" alone flips a broadside part's frame by a half turn with a
+    few degrees of yaw. With fewer than two distinct horizontal positions the principal
+    axis is undefined and x points at the viewpoint (or along world x).
     """
     xyz = np.asarray(points, dtype=np.float64)
     if xyz.ndim != 2 or xyz.shape[1] != 3 or len(xyz) == 0:
@@ -104,8 +111,11 @@ def part_frame_from_points(
     else:
         axis = eigenvectors[:, -1]
     axis = axis / np.linalg.norm(axis)
-    facing = float(axis @ towards_view)
-    if facing < -1e-9 or (abs(facing) <= 1e-9 and (axis[0] < 0 or (axis[0] == 0 and axis[1] < 0))):
+    # (x − y)·v with y = z × x: positive when the viewer's bearing lies in (−135°, 45°].
+    bearing = float((axis[0] + axis[1]) * towards_view[0] + (axis[1] - axis[0]) * towards_view[1])
+    if bearing < -1e-9 or (
+        abs(bearing) <= 1e-9 and (axis[0] < 0 or (axis[0] == 0 and axis[1] < 0))
+    ):
         axis = -axis
     x = np.array([axis[0], axis[1], 0.0])
     z = np.array([0.0, 0.0, 1.0])

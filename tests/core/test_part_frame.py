@@ -27,14 +27,30 @@ def test_part_frame_origin_is_centroid_and_z_is_up():
 
 
 def test_part_frame_x_follows_horizontal_principal_axis_towards_viewpoint():
-    yaw = 0.3
+    """Seen end-on (axis within 45° of the line of sight), x points at the sensor."""
     centre = np.array([0.5, 1.0, 0.8])
-    frame = part_frame_from_points(_bar(0.2, yaw, centre))
-    x = frame.matrix[:, 0]
-    axis = np.array([np.cos(yaw), np.sin(yaw), 0.0])
-    assert abs(abs(x @ axis) - 1.0) < 1e-3
-    assert x @ (np.zeros(3) - centre) >= 0  # signed towards the sensor at the origin
-    assert np.isclose(np.linalg.det(frame.matrix), 1.0)
+    sight = np.arctan2(-centre[1], -centre[0])  # heading from the part to the sensor
+    for offset in (0.0, 0.3, -0.6, np.pi + 0.2):
+        yaw = sight + offset
+        frame = part_frame_from_points(_bar(0.2, yaw, centre))
+        x = frame.matrix[:, 0]
+        axis = np.array([np.cos(yaw), np.sin(yaw), 0.0])
+        assert abs(abs(x @ axis) - 1.0) < 1e-3
+        assert x @ (np.zeros(3) - centre) >= 0  # signed towards the sensor at the origin
+        assert np.isclose(np.linalg.det(frame.matrix), 1.0)
+
+
+def test_part_frame_of_a_part_seen_broadside_keeps_its_sign_under_small_yaws():
+    """A part facing the sensor (axis across the line of sight) has the sensor on its −y
+    side whatever the few degrees of yaw: its frame never flips by a half turn."""
+    centre = np.array([0.3, 1.1, 0.7])
+    sight = np.arctan2(-centre[1], -centre[0])
+    towards = np.array([np.cos(sight), np.sin(sight), 0.0])
+    for offset in np.radians([-40.0, -20.0, -3.0, 0.0, 3.0, 20.0, 40.0]):
+        frame = part_frame_from_points(_bar(0.08, sight + np.pi / 2 + offset, centre))
+        assert frame.matrix[:, 1] @ towards < -0.7, np.degrees(offset)
+        flipped = part_frame_from_points(_bar(0.08, sight - np.pi / 2 + offset, centre))
+        np.testing.assert_allclose(flipped.matrix, frame.matrix, atol=1e-3)  # same axis
 
 
 def test_part_frame_is_invariant_to_point_order_and_vertical_spread():
@@ -92,7 +108,9 @@ def test_trajectory_world_part_roundtrip(frame, traj):
 
 
 def test_trajectory_in_part_frame_moves_with_the_part():
-    points = _bar(0.2, 0.4, np.array([0.3, 0.8, 0.6]))
+    # A part seen end-on, well away from the 45° between end-on and broadside where the
+    # sign of x changes (a move across it would turn the frame by a half turn).
+    points = _bar(0.2, 1.2, np.array([0.3, 0.8, 0.6]))
     frame = part_frame_from_points(points)
     # Move the part (and its trajectory) rigidly: the part-frame trajectory is unchanged.
     yaw = rotations.from_axis_angle([0, 0, 1], 0.7)
