@@ -55,7 +55,7 @@ from robobarista_core.dataset.format import write_dataset
 from robobarista_core.dataset.model import Dataset, ObjectRecord, Part, PointCloud
 from robobarista_core.part_frame import PartFrame
 from robobarista_core.synth import SynthConfig, generate
-from server.harness import LocalPlatform, launch_chromium, pass_intro
+from server.harness import LocalPlatform, launch_chromium, pass_intro, wait_until
 
 FIRST_RENDER = "robobarista:first-render"
 BIG_SCENE_POINTS = 300_000
@@ -78,8 +78,10 @@ def first_render(browser: Any, url: str, timeout_ms: float) -> dict[str, float]:
     try:
         page = context.new_page()
         page.goto(url)
-        page.wait_for_function(
-            f"performance.getEntriesByName({FIRST_RENDER!r}).length > 0", timeout=timeout_ms
+        wait_until(
+            page,
+            f"performance.getEntriesByName({FIRST_RENDER!r}).length > 0",
+            timeout_ms=timeout_ms,
         )
         ms = float(page.evaluate(f"performance.getEntriesByName({FIRST_RENDER!r})[0].startTime"))
         sizes = _encoded_sizes(page)
@@ -95,8 +97,10 @@ def baseline(browser: Any, url: str) -> float:
     try:
         page = context.new_page()
         page.goto(url, wait_until="load")
-        page.wait_for_function(
-            "performance.getEntriesByName('first-contentful-paint').length > 0", timeout=30_000
+        wait_until(
+            page,
+            "performance.getEntriesByName('first-contentful-paint').length > 0",
+            timeout_ms=30_000,
         )
         return float(
             page.evaluate("performance.getEntriesByName('first-contentful-paint')[0].startTime")
@@ -237,7 +241,7 @@ def motion(browser: Any, url: str, seconds: float, timeout_ms: float) -> dict[st
         page = context.new_page()
         page.goto(url)
         pass_intro(page, timeout_ms)
-        page.wait_for_function(READY, timeout=timeout_ms)
+        wait_until(page, READY, timeout_ms=timeout_ms)
         out: dict[str, Any] = {
             "points": int(page.evaluate("window.__robobarista.scenePoints()")),
             "first_render_ms": float(
@@ -278,7 +282,7 @@ def big_scene(browser: Any, seconds: float, timeout_ms: float) -> dict[str, Any]
         settings = {"ROBOBARISTA_SCENE_LOD_POINTS": BIG_LEVELS}
         with LocalPlatform(dataset=dataset, settings=settings) as platform:
             link = f"{platform.base_url}/?invite={platform.invite('editor-big')}"
-            return motion(browser, f"{link}&participant=big&detail=full", seconds, timeout_ms)
+            return motion(browser, f"{link}&detail=full", seconds, timeout_ms)
 
 
 def _summary(small: dict[str, Any], big: dict[str, Any]) -> dict[str, Any]:
@@ -320,21 +324,14 @@ def main(argv: list[str] | None = None) -> int:
         browser = launch_chromium(playwright)
         try:
             with LocalPlatform(demo=True) as platform:
-                invite = platform.invite("editor-load")
+                # a plain invite: each cold context (no cookie) is a new worker
+                link = f"{platform.base_url}/?invite={platform.invite('editor-load')}"
                 baseline(browser, f"{platform.base_url}/")  # warm-up: the browser's own start
-                runs = [
-                    first_render(
-                        browser,
-                        f"{platform.base_url}/?invite={invite}&participant=load-{i}",
-                        timeout_ms,
-                    )
-                    for i in range(args.runs)
-                ]
+                runs = [first_render(browser, link, timeout_ms) for _ in range(args.runs)]
                 base = statistics.median(
                     baseline(browser, f"{platform.base_url}/") for _ in range(args.runs)
                 )
-                small_link = f"{platform.base_url}/?invite={invite}&participant=small"
-                small = motion(browser, small_link, args.motion_s, timeout_ms)
+                small = motion(browser, link, args.motion_s, timeout_ms)
             big = big_scene(browser, args.motion_s, timeout_ms)
         finally:
             browser.close()

@@ -18,7 +18,7 @@ import tempfile
 import time
 import urllib.error
 import urllib.request
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from types import TracebackType
 from typing import IO, Any
@@ -77,6 +77,7 @@ class LocalPlatform:
         self.base_url = f"http://127.0.0.1:{self.port}"
         self._server: subprocess.Popen[bytes] | None = None
         self._log: IO[bytes] | None = None
+        self._cpu_of_killed = 0.0
 
     def run(self, *args: str) -> str:
         """Run one ``robobarista`` command with this platform's settings; its stdout."""
@@ -87,23 +88,75 @@ class LocalPlatform:
             raise RuntimeError(f"robobarista {' '.join(args)} failed: {done.stderr.strip()}")
         return done.stdout.strip()
 
-    def invite(self, study: str) -> str:
-        return self.run("invite", study)
+    def personal_invites(self, study: str, participants: Sequence[str]) -> list[str]:
+        """Personal invite codes for ``participants``, signed here with the platform's key
+        (the one kept in its data folder, or the one its settings set): as fast as
+        ``robobarista invite`` is slow for hundreds."""
+        from pydantic import SecretStr
+
+        from server.config import Settings
+        from server.security import make_invite
+
+        key = self.env.get("ROBOBARISTA_SECRET_KEY")
+        settings = Settings(
+            environment="development",
+            data_dir=self.data_dir,
+            secret_key=None if key is None else SecretStr(key),
+        )
+        return [make_invite(settings=settings, study=study, participant=p) for p in participants]
+
+    def query(self, sql: str, **params: Any) -> list[Any]:
+        """The rows of one SQL query on the platform's database, read directly (checks of
+        what was stored)."""
+        import sqlalchemy as sa
+
+        engine = sa.create_engine(self.database_url)
+        try:
+            with engine.connect() as connection:
+                return list(connection.execute(sa.text(sql), params).all())
+        finally:
+            engine.dispose()
+
+    def invite(self, study: str, participant: str | None = None) -> str:
+        """The code of an invite link for ``study``: personal with ``participant``."""
+        return self.run("invite", study, *(["--participant", participant] if participant else []))
 
     def __enter__(self) -> LocalPlatform:
         if self.dataset is not None:
             self.run("db", "import", str(self.dataset))
         self._log = self.log_path.open("wb")
-        serve = ["serve", "--port", str(self.port), *(["--demo"] if self.demo else [])]
-        self._server = subprocess.Popen(
-            [*COMMAND, *serve], cwd=ROOT, env=self.env, stdout=self._log, stderr=subprocess.STDOUT
-        )
         try:
-            self._wait_healthy()
+            self._start()
         except BaseException:
             self.__exit__(None, None, None)
             raise
         return self
+
+    def _start(self) -> None:
+        assert self._log is not None
+        serve = ["serve", "--port", str(self.port), *(["--demo"] if self.demo else [])]
+        self._server = subprocess.Popen(
+            [*COMMAND, *serve], cwd=ROOT, env=self.env, stdout=self._log, stderr=subprocess.STDOUT
+        )
+        self._wait_healthy()
+
+    def kill(self) -> None:
+        """``kill -9`` the server (no clean-up of any kind), and wait for it to be gone."""
+        assert self._server is not None
+        self._cpu_of_killed += _cpu_seconds(self._server.pid)
+        self._server.kill()
+        self._server.wait()
+
+    def cpu_seconds(self) -> float:
+        """CPU time (user + system) the server has used, killed processes included: a cost
+        per request that other load on the machine hardly changes (Linux ``/proc``)."""
+        assert self._server is not None
+        return self._cpu_of_killed + _cpu_seconds(self._server.pid)
+
+    def restart(self) -> None:
+        """Serve again on the same data folder and port (after :meth:`kill`); healthy."""
+        assert self._server is not None and self._server.poll() is not None
+        self._start()
 
     def _wait_healthy(self) -> None:
         assert self._server is not None
@@ -147,6 +200,23 @@ class LocalPlatform:
             self._tmp.cleanup()
 
 
+#: The header in which the benchmarks' clients name their address (their "proxy" is the
+#: loopback peer, which the platform trusts: ``ROBOBARISTA_FORWARDED_HEADER``).
+FORWARDED_HEADER = "X-Forwarded-For"
+
+
+def simulated_address(index: int, network: int = 0) -> str:
+    """A distinct client address for simulated client ``index``, in the benchmarking
+    range 198.18.0.0/15 (RFC 2544): it only ever travels in ``FORWARDED_HEADER``, no
+    packet goes there. ``network`` 0..1 keeps two populations apart."""
+    return f"198.{18 + network}.{index // 250}.{index % 250 + 1}"
+
+
+def _cpu_seconds(pid: int) -> float:
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def launch_chromium(playwright: Any, **options: Any) -> Any:
     """Debian's headless Chromium through Playwright's ``chromium.launch``."""
     if not CHROMIUM.exists():
@@ -154,6 +224,21 @@ def launch_chromium(playwright: Any, **options: Any) -> Any:
     return playwright.chromium.launch(
         executable_path=str(CHROMIUM), headless=True, args=list(CHROMIUM_ARGS), **options
     )
+
+
+def wait_until(page: Any, expression: str, timeout_ms: float = 60_000) -> Any:
+    """Poll a JavaScript expression in a Playwright page (or frame) until it is truthy;
+    its value. Playwright's ``wait_for_function`` evaluates its predicate with ``eval``
+    inside the page, which the app's CSP (no 'unsafe-eval') forbids; ``evaluate`` runs
+    through the DevTools protocol, which the CSP does not govern."""
+    deadline = time.monotonic() + timeout_ms / 1000
+    while True:
+        value = page.evaluate(expression)
+        if value:
+            return value
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"not true within {timeout_ms / 1000:.0f} s: {expression}")
+        time.sleep(0.05)
 
 
 def pass_intro(page: Any, timeout_ms: float = 60_000) -> None:

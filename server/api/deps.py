@@ -10,9 +10,11 @@ from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from sqlalchemy.orm import Session
 
 from server import models
+from server.api.cookies import WORKER_COOKIE, require_csrf
 from server.blobstore import BlobStore
 from server.config import Settings
 from server.security import read_admin_token, read_worker_token
+from server.services.quality import QualityCache
 
 bearer = HTTPBearer(auto_error=False, description="a worker or admin token")
 
@@ -25,6 +27,10 @@ async def get_settings(request: Request) -> Settings:
 
 async def get_blobs(request: Request) -> BlobStore:
     return request.app.state.blobs
+
+
+async def get_quality_cache(request: Request) -> QualityCache:
+    return request.app.state.quality_cache
 
 
 async def get_db(request: Request) -> AsyncIterator[Session]:
@@ -47,6 +53,7 @@ RowId = Annotated[int, Path(ge=1, le=2_147_483_647)]
 SettingsDep = Annotated[Settings, Depends(get_settings)]
 SessionDep = Annotated[Session, Depends(get_db)]
 BlobsDep = Annotated[BlobStore, Depends(get_blobs)]
+QualityCacheDep = Annotated[QualityCache, Depends(get_quality_cache)]
 Credentials = Annotated[HTTPAuthorizationCredentials | None, Depends(bearer)]
 
 
@@ -58,13 +65,23 @@ def _unauthorized(message: str) -> HTTPException:
     )
 
 
-def get_current_worker(db: SessionDep, settings: SettingsDep, creds: Credentials) -> models.Worker:
-    if creds is None:
-        raise _unauthorized("missing worker token (Authorization: Bearer <token>)")
-    worker_id = read_worker_token(settings=settings, token=creds.credentials)
-    worker = None if worker_id is None else db.get(models.Worker, worker_id)
-    if worker is None:
+def get_current_worker(
+    request: Request, db: SessionDep, settings: SettingsDep, creds: Credentials
+) -> models.Worker:
+    """The worker of the bearer token, else of the session cookie (whose state-changing
+    requests must carry the CSRF token, see ``server.api.cookies``)."""
+    token = creds.credentials if creds is not None else request.cookies.get(WORKER_COOKIE)
+    if token is None:
+        raise _unauthorized(
+            "missing worker token (the session cookie, or Authorization: Bearer <token>); "
+            "open the entry link"
+        )
+    credential = read_worker_token(settings=settings, token=token)
+    worker = None if credential is None else db.get(models.Worker, credential.worker_id)
+    if worker is None or credential is None:
         raise _unauthorized("invalid or expired worker token; open the entry link again")
+    if creds is None:
+        require_csrf(request, settings=settings, session_id=credential.browser)
     return worker
 
 

@@ -13,10 +13,9 @@ import math
 from typing import Any
 
 import pytest
-import sqlalchemy as sa
 
 from robobarista_core.trajectory import Trajectory, Waypoint
-from server.harness import LocalPlatform, pass_intro
+from server.harness import LocalPlatform, pass_intro, wait_until
 from server.services.trajectories import trajectory_rows
 from tests.e2e.conftest import shot
 
@@ -26,15 +25,17 @@ TIMEOUT_MS = 60_000
 
 # -- driving the editor -------------------------------------------------------------------------
 def open_link(page: Any, platform: LocalPlatform, participant: str) -> None:
-    page.goto(f"{platform.base_url}/?invite={platform.invite('e2e')}&participant={participant}")
+    """Open the participant's personal invite link."""
+    page.goto(f"{platform.base_url}/?invite={platform.invite('e2e', participant)}")
 
 
 def wait_ready(page: Any) -> int:
     """Wait until the editor is interactive; the open assignment's id."""
-    page.wait_for_function(
+    wait_until(
+        page,
         "window.__robobarista && window.__robobarista.ready && "
         "window.__robobarista.assignmentId() !== null",
-        timeout=TIMEOUT_MS,
+        timeout_ms=TIMEOUT_MS,
     )
     return int(page.evaluate("window.__robobarista.assignmentId()"))
 
@@ -69,7 +70,7 @@ def orbit(page: Any) -> None:
 
 def select_waypoint(page: Any, index: int) -> None:
     page.get_by_test_id(f"timeline-waypoint-{index}").click()
-    page.wait_for_function(f"window.__robobarista.model().selected === {index}")
+    wait_until(page, f"window.__robobarista.model().selected === {index}")
 
 
 def drag_with_gizmo(page: Any, index: int) -> None:
@@ -111,7 +112,7 @@ def play(page: Any) -> None:
     frames = int(page.evaluate("window.__robobarista.framesRendered"))
     page.get_by_test_id("play").click()
     assert page.get_by_test_id("play").get_attribute("aria-pressed") == "true"
-    page.wait_for_function("window.__robobarista.model().playhead > 0.2", timeout=TIMEOUT_MS)
+    wait_until(page, "window.__robobarista.model().playhead > 0.2", timeout_ms=TIMEOUT_MS)
     assert int(page.evaluate("window.__robobarista.framesRendered")) > frames
     page.get_by_test_id("play").click()  # pause
     assert page.get_by_test_id("play").get_attribute("aria-pressed") == "false"
@@ -132,28 +133,21 @@ def do_the_tutorial(page: Any) -> None:
 
 def submit_and_wait(page: Any, assignment: int) -> None:
     page.get_by_test_id("submit").click()
-    page.wait_for_function(
+    wait_until(
+        page,
         f"window.__robobarista.assignmentId() !== {assignment} || "
         "document.querySelector('[data-testid=completion]') !== null",
-        timeout=TIMEOUT_MS,
+        timeout_ms=TIMEOUT_MS,
     )
 
 
 # -- reading what was stored ------------------------------------------------------------------
 def stored(platform: LocalPlatform, assignment: int) -> list[dict[str, Any]]:
     """Every crowd demonstration of an assignment: idempotency key and waypoint rows."""
-    engine = sa.create_engine(platform.database_url)
-    try:
-        with engine.connect() as connection:
-            rows = connection.execute(
-                sa.text(
-                    "SELECT idempotency_key, waypoints FROM crowd_demonstrations "
-                    "WHERE assignment_id = :a"
-                ),
-                {"a": assignment},
-            ).all()
-    finally:
-        engine.dispose()
+    rows = platform.query(
+        "SELECT idempotency_key, waypoints FROM crowd_demonstrations WHERE assignment_id = :a",
+        a=assignment,
+    )
     return [
         {"key": key, "rows": json.loads(rows) if isinstance(rows, str) else rows}
         for key, rows in rows
@@ -256,8 +250,8 @@ def test_a_failed_submission_is_shown_and_retried_with_the_same_key(
     page.get_by_test_id("submit").click()
     page.get_by_test_id("error-banner").wait_for(timeout=TIMEOUT_MS)
     shot(page, "06-network-error")
-    page.wait_for_function(
-        f"window.__robobarista.assignmentId() !== {assignment}", timeout=2 * TIMEOUT_MS
+    wait_until(
+        page, f"window.__robobarista.assignmentId() !== {assignment}", timeout_ms=2 * TIMEOUT_MS
     )
     assert len(keys) >= 3 and len(set(keys)) == 1, keys
     records = stored(platform, assignment)
@@ -306,18 +300,11 @@ def test_the_session_ends_with_the_completion_code(
     page.get_by_test_id("completion").wait_for(timeout=TIMEOUT_MS)
     code = page.get_by_test_id("completion-code").inner_text().strip()
     shot(page, "09-completion")
-    engine = sa.create_engine(short_platform.database_url)
-    try:
-        with engine.connect() as connection:
-            stored_code, status = connection.execute(
-                sa.text(
-                    "SELECT s.completion_code, s.status FROM sessions s "
-                    "JOIN workers w ON w.id = s.worker_id WHERE w.external_id LIKE :who"
-                ),
-                {"who": "%:e2e-complete"},
-            ).one()
-    finally:
-        engine.dispose()
+    ((stored_code, status),) = short_platform.query(
+        "SELECT s.completion_code, s.status FROM sessions s "
+        "JOIN workers w ON w.id = s.worker_id WHERE w.external_id LIKE :who",
+        who="%:e2e-complete",
+    )
     assert code == stored_code and status == "completed"
 
 
