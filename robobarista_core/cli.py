@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import shutil
 import sys
 from collections.abc import Callable, Sequence
 from importlib.metadata import entry_points
@@ -143,9 +144,14 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         progress=True,
         n_folds=args.folds,
         truth=args.ground_truth,
+        checkpoint=args.out / "checkpoint",
     )
-    written = _evaluate_extras(args, dataset, result)
-    written = write_report(result, args.out) + written
+    written = write_report(result, args.out)  # kept should the simulation fail
+    extras = _evaluate_extras(args, dataset, result)
+    if args.simulate:  # again, with the success rates
+        written = write_report(result, args.out)
+    written += extras
+    shutil.rmtree(args.out / "checkpoint", ignore_errors=True)  # done: nothing to resume
     sys.stdout.write(markdown_table(result))
     for path in written:
         print(f"wrote {path}", file=sys.stderr)
@@ -340,7 +346,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--out",
         type=Path,
         default=Path("evaluation"),
-        help="folder for results.json, results.md and plots",
+        help="folder for results.json, results.md and plots; while it runs, OUT/checkpoint "
+        "keeps each finished model-fold, so that the same command run again after a stop "
+        "goes on from there",
     )
     evaluate.add_argument(
         "--jobs", type=int, default=None, help="folds run in parallel (default: one per core)"

@@ -12,13 +12,16 @@ mean ± std over folds.
 from __future__ import annotations
 
 import dataclasses
+import json
 import multiprocessing
 import os
+import pickle
 import queue
 import sys
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field
+from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
@@ -28,8 +31,9 @@ from robobarista_core.config import DTWConfig, GroundTruthChoice
 from robobarista_core.dataset.model import Dataset, Task
 from robobarista_core.dtw import consensus_index, dtw_mt_matrix, dtw_mt_paired, pack
 from robobarista_core.errors import ConfigError, RobobaristaError
-from robobarista_core.learning.base import ModelConfig
-from robobarista_core.learning.registry import create, model_class
+from robobarista_core.learning.base import ModelConfig, PoolModel, TransferModel
+from robobarista_core.learning.models.ensemble.modeling import EnsembleModel, member_key
+from robobarista_core.learning.registry import MODELS, create, model_class
 from robobarista_core.learning.training_data import InsufficientDataError
 from robobarista_core.learning.validation import group_folds
 from robobarista_core.trajectory import Trajectory
@@ -154,13 +158,17 @@ def evaluate_fold(
     model_configs: Mapping[str, ModelConfig] | None = None,
     on_model_done: Callable[[str], None] | None = None,
     truth: GroundTruthChoice = "auto",
+    checkpoint: Path | None = None,
 ) -> tuple[list[FoldResult], dict[str, str]]:
     """Train every model on the other folds and score it on ``fold``.
 
     Each model is built with its ``model_configs`` entry (else its default
     configuration) with ``config`` as its DTW-MT settings: the models train with the
     DTW-MT they are scored with. ``on_model_done(name)`` is called after each model,
-    for progress reports.
+    for progress reports. With a ``checkpoint`` folder, each model's result is kept
+    there as it is done and taken from there (not trained again) when the same model,
+    configuration, ground truth and split come again: a long evaluation that stops can
+    be run again and goes on where it stopped.
     """
     import time
 
@@ -175,9 +183,18 @@ def evaluate_fold(
     packed_truth = pack([t[1] for t in targets], config)
     results: list[FoldResult] = []
     skipped: dict[str, str] = {}
+    fitted: dict[str, PoolModel] = {}  # this fold's, for an ensemble of them
     for name in model_names:
         model_config = (model_configs or {}).get(name) or model_class(name).config_class()
         model = create(name, dataclasses.replace(model_config, dtw=config))
+        kept = _Checkpoint(checkpoint, name, fold, model, truth, train) if checkpoint else None
+        if kept is not None and (done := kept.read()) is not None:
+            results.append(done)
+            if on_model_done:
+                on_model_done(name)
+            continue
+        if isinstance(model, EnsembleModel):
+            model.reuse(fitted)
         start = time.perf_counter()
         try:
             model.fit(train)
@@ -187,6 +204,8 @@ def evaluate_fold(
                 on_model_done(name)
             continue
         trained = time.perf_counter()
+        if isinstance(model, PoolModel):
+            fitted[member_key(model)] = model
         predictions = [model.predict(task.part.points, task.instruction) for task, _, _ in targets]
         predicted = time.perf_counter()
         distances = dtw_mt_paired(pack(predictions, config), packed_truth, config)
@@ -211,13 +230,55 @@ def evaluate_fold(
                 predict_seconds=(predicted - trained) / len(targets),
             )
         )
+        if kept is not None:
+            kept.write(results[-1])
         if on_model_done:
             on_model_done(name)
     return results, skipped
 
 
+class _Checkpoint:
+    """One model's result on one fold, kept in a file beside what it was computed from."""
+
+    def __init__(
+        self,
+        folder: Path,
+        name: str,
+        fold: int,
+        model: TransferModel,
+        truth: GroundTruthChoice,
+        train: Dataset,
+    ) -> None:
+        self.path = folder / f"fold{fold}-{name}.pickle"
+        self.key = json.dumps(
+            [name, model.config.to_json(), truth, fold, sorted(train.objects)], sort_keys=True
+        )
+
+    def read(self) -> FoldResult | None:
+        try:
+            key, result = pickle.loads(self.path.read_bytes())
+        except (OSError, pickle.UnpicklingError, EOFError, ValueError):
+            return None
+        return result if key == self.key and isinstance(result, FoldResult) else None
+
+    def write(self, result: FoldResult) -> None:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        partial = self.path.with_suffix(".partial")
+        partial.write_bytes(pickle.dumps((self.key, result)))
+        partial.replace(self.path)  # whole or not at all
+
+
 def _fold_worker(
-    args: tuple[Dataset, list[str], int, DTWConfig, dict[str, ModelConfig], Any, GroundTruthChoice],
+    args: tuple[
+        Dataset,
+        list[str],
+        int,
+        DTWConfig,
+        dict[str, ModelConfig],
+        Any,
+        GroundTruthChoice,
+        Path | None,
+    ],
 ) -> tuple[list[FoldResult], dict[str, str]]:
     """One fold in a worker process, on one thread so that folds run side by side."""
     import numba
@@ -225,8 +286,8 @@ def _fold_worker(
 
     torch.set_num_threads(1)
     numba.set_num_threads(1)
-    dataset, names, fold, config, configs, done, truth = args
-    return evaluate_fold(dataset, names, fold, config, configs, done.put, truth)
+    dataset, names, fold, config, configs, done, truth, checkpoint = args
+    return evaluate_fold(dataset, names, fold, config, configs, done.put, truth, checkpoint)
 
 
 def _summarise(name: str, folds: list[FoldResult], threshold: float) -> ModelSummary:
@@ -266,14 +327,17 @@ def cross_validate(
     params: dict[str, Any] | None = None,
     model_configs: Mapping[str, ModelConfig] | None = None,
     truth: GroundTruthChoice = "auto",
+    checkpoint: str | Path | None = None,
 ) -> EvaluationResult:
     """Cross-validate ``model_names`` by object; folds run in ``jobs`` processes.
 
     Each model is built with its ``model_configs`` entry, else its default configuration.
     One DTW-MT configuration trains and scores every model: ``dtw_config`` where given
     (it replaces each model's), else the one the model configurations share. ``truth``
-    chooses the ground truth (see :func:`ground_truth`).
+    chooses the ground truth (see :func:`ground_truth`). ``checkpoint``: a folder that
+    keeps each model's result per fold as it is done (see :func:`evaluate_fold`).
     """
+    kept = Path(checkpoint) if checkpoint is not None else None
     configs = {
         name: (model_configs or {}).get(name) or model_class(name).config_class()
         for name in model_names  # unknown names fail here, before any work
@@ -310,7 +374,7 @@ def cross_validate(
 
     if jobs <= 1:
         for fold in fold_ids:
-            outcomes.append(evaluate_fold(folded, names, fold, config, configs, tick, truth))
+            outcomes.append(evaluate_fold(folded, names, fold, config, configs, tick, truth, kept))
     else:
         context = multiprocessing.get_context("spawn")
         with (
@@ -319,7 +383,7 @@ def cross_validate(
         ):
             done = manager.Queue()
             futures = [
-                pool.submit(_fold_worker, (folded, names, fold, config, configs, done, truth))
+                pool.submit(_fold_worker, (folded, names, fold, config, configs, done, truth, kept))
                 for fold in fold_ids
             ]
             reported = 0
@@ -351,7 +415,8 @@ def cross_validate(
         },
         skipped={name: reason for name, reason in skipped.items() if name not in by_model},
     )
-    for name in names:
+    table_order = {name: k for k, name in enumerate(MODELS)}  # models run in the order given
+    for name in sorted(names, key=lambda n: table_order.get(n, len(table_order))):
         if name in by_model:
             folds = sorted(by_model[name], key=lambda r: r.fold)
             result.models[name] = _summarise(name, folds, config.accuracy_threshold)

@@ -65,9 +65,9 @@ class CrowdModel:
 
     skill_a: float = 3.0
     skill_b: float = 1.8
-    bad_base: float = 0.05
+    bad_base: float = 0.03
     bad_slope: float = 0.2
-    bad_min: float = 0.05
+    bad_min: float = 0.03
     bad_max: float = 0.85
     #: Sloppy, wrong direction and wrong gripper are common; random clicks, unedited
     #: seeds and the wrong part are rare (they are what makes crowd data look noisy).
@@ -76,9 +76,9 @@ class CrowdModel:
     seed_edit: float = 0.25
     # Placement error of a reasonable attempt: a per-worker offset (m), jitter per
     # keyframe (m) and tilt (deg), each a base plus a part that grows as skill falls.
-    bias_m: tuple[float, float] = (0.015, 0.03)
+    bias_m: tuple[float, float] = (0.012, 0.035)
     jitter_m: tuple[float, float] = (0.003, 0.01)
-    rotation_deg: tuple[float, float] = (8.0, 14.0)
+    rotation_deg: tuple[float, float] = (6.0, 11.0)
     approach_tilt_deg: float = 20.0
     #: Standard deviation of the fraction of the joint's travel a worker operates.
     travel_sd: float = 0.2
@@ -94,8 +94,8 @@ class CrowdModel:
     push_open: float = 0.0
     #: Where a reasonable attempt starts (metres before the contact) and how far it
     #: retreats after the release (uniform in each range).
-    approach_m: tuple[float, float] = (0.12, 0.35)
-    retreat_m: tuple[float, float] = (0.08, 0.3)
+    approach_m: tuple[float, float] = (0.08, 0.25)
+    retreat_m: tuple[float, float] = (0.05, 0.2)
 
 
 #: The crowd model the generator uses (the calibrated default).

@@ -204,3 +204,57 @@ def test_report_states_the_ranking_agreement_and_plots_it(tmp_path):
     assert "(Spearman over 9 models evaluated there): ρ = 1.00." in markdown_table(result)
     files = {p.name for p in write_report(result, tmp_path)}
     assert "ranking_agreement.png" in files
+
+
+def _count_fits(monkeypatch, cls) -> Counter:
+    fits: Counter = Counter()
+    original = cls._fit
+
+    def counted(self, train):
+        fits[cls.name] += 1
+        return original(self, train)
+
+    monkeypatch.setattr(cls, "_fit", counted)
+    return fits
+
+
+def test_a_stopped_evaluation_goes_on_from_its_checkpoint(small_dataset, tmp_path, monkeypatch):
+    from robobarista_core.learning.models.nearest_neighbour.modeling import NearestNeighbourModel
+
+    names = ["chance", "nearest-neighbour"]
+    first = cross_validate(small_dataset, names, jobs=1, checkpoint=tmp_path / "kept")
+    assert len(list((tmp_path / "kept").glob("fold*-*.pickle"))) == 2 * 5
+    (tmp_path / "kept" / "fold3-nearest-neighbour.pickle").unlink()  # stopped before it
+    fits = _count_fits(monkeypatch, NearestNeighbourModel)
+    again = cross_validate(small_dataset, names, jobs=1, checkpoint=tmp_path / "kept")
+    assert fits["nearest-neighbour"] == 1  # only the missing fold is trained
+    assert _without_timings(again.to_json()) == _without_timings(first.to_json())
+    # Another configuration of a model is not taken from the checkpoint.
+    other = cross_validate(
+        small_dataset,
+        ["chance"],
+        jobs=1,
+        checkpoint=tmp_path / "kept",
+        model_configs={"chance": ChanceConfig(seed=7)},
+    )
+    assert fits["nearest-neighbour"] == 1
+    assert other.to_json()["params"]["models"]["chance"]["seed"] == 7
+    assert _without_timings(other.to_json()["models"]["chance"]) != _without_timings(
+        first.to_json()["models"]["chance"]
+    )
+
+
+def test_an_ensemble_takes_its_members_fitted_in_the_same_fold(small_dataset, monkeypatch):
+    from robobarista_core.learning.models.ensemble.configuration import EnsembleConfig
+    from robobarista_core.learning.models.nearest_neighbour.modeling import NearestNeighbourModel
+
+    configs = {"ensemble": EnsembleConfig(members=("nearest-neighbour", "chance"))}
+    alone = cross_validate(small_dataset, ["ensemble"], jobs=1, model_configs=configs)
+    fits = _count_fits(monkeypatch, NearestNeighbourModel)
+    together = cross_validate(
+        small_dataset, ["nearest-neighbour", "chance", "ensemble"], jobs=1, model_configs=configs
+    )
+    assert fits["nearest-neighbour"] == 5  # once per fold, not again for the ensemble
+    assert _without_timings(together.to_json()["models"]["ensemble"]) == _without_timings(
+        alone.to_json()["models"]["ensemble"]
+    )

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import dataclasses
+import json
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
@@ -24,6 +26,7 @@ class EnsembleModel(PoolModel):
     def __init__(self, config: ModelConfig | None = None) -> None:
         super().__init__(config)
         self.members_: list[PoolModel] = []
+        self._fitted_elsewhere: Mapping[str, PoolModel] = {}
 
     @property
     def cfg(self) -> EnsembleConfig:
@@ -43,9 +46,21 @@ class EnsembleModel(PoolModel):
             raise ModelFileError(f"ensemble member {name!r} does not rank a trajectory pool")
         return model
 
+    def reuse(self, fitted: Mapping[str, PoolModel]) -> None:
+        """Members already fitted on the same training data (by :func:`member_key`), taken
+        instead of fitting again where their configuration is the member's (cross-validation
+        fits the members on their own first)."""
+        self._fitted_elsewhere = fitted
+
     def _fit(self, train: Dataset) -> None:
         data = self.training_data(train)
-        self.members_ = [self._member(name).fit(train) for name in self.cfg.members]
+        members = []
+        for name in self.cfg.members:
+            member = self._member(name)
+            done = self._fitted_elsewhere.get(member_key(member))
+            members.append(done if done is not None else member.fit(train))
+        self.members_ = members
+        self._fitted_elsewhere = {}
         self.set_pool(data.pool_trajectories, [e.uuid for e in data.pool])
 
     def score_pool(self, points: PointCloud, instruction: str) -> FloatArray:
@@ -81,3 +96,9 @@ class EnsembleModel(PoolModel):
                 raise ModelFileError(f"{directory}: member {name!r} is missing or another model")
             members.append(member)
         self.members_ = members
+
+
+def member_key(model: PoolModel) -> str:
+    """A model's name and configuration: equal keys, fitted on the same data, are the
+    same fitted model (training is deterministic given the configuration's seed)."""
+    return json.dumps([model.name, model.config.to_json()], sort_keys=True)
