@@ -1,8 +1,8 @@
 """The default synthetic set shows the real crowd data's aggregate figures.
 
 Each test holds one figure of the default set (``robobarista synth``) to the real
-value measured on the original study's crowd data (``REAL_CROWD``, ``REAL_LANGUAGE``,
-DESIGN.md), within the tolerance stated beside it. A change of the crowd model
+value measured on the original study's crowd data (``REAL_CROWD``, ``REAL_TRANSFER``,
+``REAL_LANGUAGE``, DESIGN.md), within the tolerance stated beside it. A change of the crowd model
 (synth/demos.py), the manuals' language (synth/language.py) or the scenes that moves a
 figure out of its band fails here; recalibrate the model's knobs, do not widen the band.
 """
@@ -15,20 +15,19 @@ from robobarista_core.dataset import Dataset
 from robobarista_core.synth.calibration import (
     REAL_CROWD,
     REAL_LANGUAGE,
+    REAL_TRANSFER,
     CrowdStatistics,
     LanguageStatistics,
+    TransferStatistics,
     crowd_statistics,
     language_statistics,
+    transfer_statistics,
 )
 
 #: Tolerances: absolute, in the unit of each figure (DTW-MT, a fraction, a count).
 CROWD_TOLERANCE = CrowdStatistics(
     random_pair_mean=2.0,
-    # The one figure the crowd model does not reach (about 6 %, not 10 %): below 10 a
-    # random pair must be two tasks of one motion, and the synthetic parts' frames
-    # often differ by a half turn about z (x points to the viewer's side, which for a
-    # part facing the sensor flips with the appliance's yaw).
-    random_pair_below=0.045,
+    random_pair_below=0.02,
     same_task_median=0.8,
     same_task_mean=1.0,
     same_task_below=0.06,
@@ -36,6 +35,10 @@ CROWD_TOLERANCE = CrowdStatistics(
     gripper_changes_per_demonstration=0.08,
     other_fold_consensus_within=0.04,
 )
+#: Plain transfers, cross-validated by object (fractions of test tasks within DTW-MT 10).
+#: Grid cosine alone is not held to its real 23 %: it reaches about 40 % here, the
+#: synthetic parts' shapes say more about their motion than real scans do.
+TRANSFER_TOLERANCE = {"nearest_neighbour": 0.05, "language_alone": 0.06, "best_possible": 0.04}
 LANGUAGE_TOLERANCE = LanguageStatistics(
     content_words=25,
     content_words_per_instruction=0.5,
@@ -46,6 +49,11 @@ LANGUAGE_TOLERANCE = LanguageStatistics(
 @pytest.fixture(scope="module")
 def crowd(default_dataset: Dataset) -> CrowdStatistics:
     return crowd_statistics(default_dataset)
+
+
+@pytest.fixture(scope="module")
+def transfer(default_dataset: Dataset) -> TransferStatistics:
+    return transfer_statistics(default_dataset)
 
 
 @pytest.fixture(scope="module")
@@ -100,6 +108,27 @@ def test_best_other_fold_consensus_within_threshold_like_real(crowd):
         REAL_CROWD.other_fold_consensus_within,
         CROWD_TOLERANCE.other_fold_consensus_within,
     )
+
+
+# -- what a plain transfer reaches ------------------------------------------------------------
+def test_nearest_neighbour_transfer_like_real(transfer):
+    """Language + grid cosine, the training task's consensus: about 60 % on real data."""
+    _near(
+        transfer.nearest_neighbour,
+        REAL_TRANSFER.nearest_neighbour,
+        TRANSFER_TOLERANCE["nearest_neighbour"],
+    )
+
+
+def test_language_alone_transfer_like_real(transfer):
+    _near(
+        transfer.language_alone, REAL_TRANSFER.language_alone, TRANSFER_TOLERANCE["language_alone"]
+    )
+
+
+def test_best_possible_transfer_like_real(transfer):
+    """The best training consensus for each test task: about 93 % on real data."""
+    _near(transfer.best_possible, REAL_TRANSFER.best_possible, TRANSFER_TOLERANCE["best_possible"])
 
 
 # -- the manuals' language --------------------------------------------------------------------
