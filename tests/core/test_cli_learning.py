@@ -128,6 +128,7 @@ def test_evaluate_writes_results_table_and_plots(dataset_dir, tmp_path, capsys):
     assert set(results["models"]) == {"chance"}
     for name in ("results.md", "accuracy_curves.png", "fold_accuracy.png"):
         assert (out / name).is_file()
+    assert not (out / "checkpoint").exists()  # kept only while a run can still resume
 
 
 @pytest.mark.parametrize(
