@@ -2,7 +2,8 @@
 
 Fold 1 is held out; both models are fitted on the other folds, once with one torch
 thread (as in cross-validation, where folds run side by side) and once with torch's
-default number of threads. Then ``predict`` of one (point cloud, instruction) against
+default number of threads; the one-thread fit also in CPU seconds, the figure a shared
+machine changes least. Then ``predict`` of one (point cloud, instruction) against
 every training trajectory (the pool) is timed over test queries, after a warm-up.
 The table goes to stdout; the LAST line is one JSON object.
 
@@ -25,18 +26,20 @@ from robobarista_core.learning.base import PoolModel
 from robobarista_core.synth import SynthConfig, generate
 
 
-def _fit_seconds(name: str, train: Any, threads: int) -> tuple[PoolModel, float]:
+def _fit_seconds(name: str, train: Any, threads: int) -> tuple[PoolModel, float, float]:
+    """The fitted model, its wall-clock and its CPU seconds (this process's, all threads:
+    on one thread the time a quiet machine would take, whatever else shares it)."""
     previous = torch.get_num_threads()
     torch.set_num_threads(threads)
     try:
         model = create(name)
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         model.fit(train)
-        seconds = time.perf_counter() - start
+        seconds, cpu_seconds = time.perf_counter() - start, time.process_time() - cpu
     finally:
         torch.set_num_threads(previous)
     assert isinstance(model, PoolModel)
-    return model, seconds
+    return model, seconds, cpu_seconds
 
 
 def _latencies_ms(model: PoolModel, queries: list[Any], calls: int) -> NDArray[np.float64]:
@@ -62,23 +65,26 @@ def main() -> None:
     queries = [(t.part.points, t.instruction) for t in test.tasks()]
     rows: dict[str, dict[str, float]] = {}
     for name in ("ours", "dme"):
-        _, one = _fit_seconds(name, train, 1)
-        model, many = _fit_seconds(name, train, default_threads)
+        _, one, one_cpu = _fit_seconds(name, train, 1)
+        model, many, _ = _fit_seconds(name, train, default_threads)
         ms = _latencies_ms(model, queries, max(args.calls, 200))
         rows[name] = {
             "train_1": one,
+            "train_1_cpu": one_cpu,
             "train_default": many,
             "median": float(np.median(ms)),
             "p99": float(np.percentile(ms, 99)),
             "pool": float(len(model.pool_)),
         }
     print(
-        f"{'model':6s} {'train s (1 thr)':>16s} {f'train s ({default_threads} thr)':>16s} "
+        f"{'model':6s} {'train s (1 thr)':>16s} {'CPU s (1 thr)':>14s} "
+        f"{f'train s ({default_threads} thr)':>16s} "
         f"{'predict ms p50':>15s} {'predict ms p99':>15s} {'pool':>6s}"
     )
     for name, row in rows.items():
         print(
-            f"{name:6s} {row['train_1']:16.1f} {row['train_default']:16.1f} "
+            f"{name:6s} {row['train_1']:16.1f} {row['train_1_cpu']:14.1f} "
+            f"{row['train_default']:16.1f} "
             f"{row['median']:15.2f} {row['p99']:15.2f} {int(row['pool']):6d}"
         )
     ours, dme = rows["ours"], rows["dme"]
@@ -88,6 +94,8 @@ def main() -> None:
                 "predict_ms_median": round(ours["median"], 3),
                 "predict_ms_p99": round(ours["p99"], 3),
                 "train_seconds_per_fold": round(ours["train_1"], 2),
+                "train_cpu_seconds_per_fold": round(ours["train_1_cpu"], 2),
+                "dme_train_cpu_seconds_per_fold": round(dme["train_1_cpu"], 2),
                 "train_seconds_per_fold_default_threads": round(ours["train_default"], 2),
                 "dme_train_seconds_per_fold": round(dme["train_1"], 2),
                 "dme_train_seconds_per_fold_default_threads": round(dme["train_default"], 2),
