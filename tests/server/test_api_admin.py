@@ -243,6 +243,8 @@ SAMPLES: dict[tuple[str, str], Sample] = {
         "/api/v1/admin/invites",
         json={"study": "pilot", "participant": "p-01", "expires_in_days": 7},
     ),
+    # owners and labellers read the workers' skips and problem reports
+    ("GET", "/api/v1/admin/reports"): Sample("/api/v1/admin/reports?kind=problem&limit=10"),
 }
 
 
