@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import asyncio
-from collections.abc import Mapping
+from collections.abc import AsyncIterator, Mapping
+from contextlib import asynccontextmanager
 from pathlib import Path
 
 from fastapi import FastAPI, Request
@@ -25,6 +26,7 @@ from server.db import make_engine, make_session_factory
 from server.errors import InvalidInputError, RateLimitedError, ServiceError
 from server.proxy import TrustedProxy
 from server.ratelimit import Limiter, RequestRateLimit, make_storage
+from server.services.predictions import ServingModel
 from server.services.quality import QualityCache
 
 API_PREFIX = "/api/v1"
@@ -117,6 +119,16 @@ def _too_large(limit: int) -> JSONResponse:
     return JSONResponse({"detail": f"request body over {limit} bytes"}, status_code=413)
 
 
+@asynccontextmanager
+async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
+    """The serving model's poller runs while the app serves (see services/predictions)."""
+    app.state.serving.start()
+    try:
+        yield
+    finally:
+        app.state.serving.stop()
+
+
 def create_app(settings: Settings | None = None) -> FastAPI:
     settings = settings or get_settings()
     app = FastAPI(
@@ -125,6 +137,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         openapi_url=f"{API_PREFIX}/openapi.json",
         docs_url=None,  # server.api.docs: from the app's own files
         redoc_url=None,
+        lifespan=_lifespan,
     )
     engine = make_engine(
         settings.sqlalchemy_url,
@@ -135,6 +148,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.engine = engine
     app.state.session_factory = make_session_factory(engine)
     app.state.blobs = BlobStore(settings.blob_path)
+    app.state.serving = ServingModel(
+        sessions=app.state.session_factory, blobs=app.state.blobs, poll_s=settings.model_poll_s
+    )
     app.state.proxy = proxy = TrustedProxy(settings)
     app.state.limiter = limiter = Limiter(make_storage(settings, engine))
     app.state.quality_cache = QualityCache()

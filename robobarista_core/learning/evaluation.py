@@ -18,7 +18,7 @@ import os
 import pickle
 import queue
 import sys
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -33,6 +33,7 @@ from robobarista_core.dtw import consensus_index, dtw_mt_matrix, dtw_mt_paired, 
 from robobarista_core.errors import ConfigError, RobobaristaError
 from robobarista_core.learning.base import ModelConfig, PoolModel, TransferModel
 from robobarista_core.learning.models.ensemble.modeling import EnsembleModel, member_key
+from robobarista_core.learning.progress import report
 from robobarista_core.learning.registry import MODELS, create, model_class
 from robobarista_core.learning.training_data import InsufficientDataError
 from robobarista_core.learning.validation import group_folds
@@ -150,29 +151,46 @@ def ground_truth(
     return None
 
 
-def evaluate_fold(
+@dataclass(frozen=True)
+class Contender:
+    """A model in an evaluation: ``label`` names it in the results; ``model`` is its
+    registry name, ``config`` its configuration (None: the default); ``train`` the data
+    it learns from (None: the evaluated dataset itself).
+
+    On each fold a contender is fitted on the objects of its ``train`` outside that fold
+    and scored on the evaluated dataset's tasks of the fold, so contenders that learn
+    from different data (a serving model and its successor) meet the same test tasks
+    and the same ground truth.
+    """
+
+    label: str
+    model: str
+    config: ModelConfig | None = None
+    train: Dataset | None = None
+
+
+def _score_fold(
     dataset: Dataset,
-    model_names: Sequence[str],
+    contenders: Sequence[Contender],
     fold: int,
     config: DTWConfig,
-    model_configs: Mapping[str, ModelConfig] | None = None,
-    on_model_done: Callable[[str], None] | None = None,
+    before_fit: Callable[[str], None] | None = None,
+    after_fit: Callable[[str], None] | None = None,
     truth: GroundTruthChoice = "auto",
     checkpoint: Path | None = None,
 ) -> tuple[list[FoldResult], dict[str, str]]:
-    """Train every model on the other folds and score it on ``fold``.
+    """Fit every contender without ``fold``'s objects and score it on ``fold``.
 
-    Each model is built with its ``model_configs`` entry (else its default
-    configuration) with ``config`` as its DTW-MT settings: the models train with the
-    DTW-MT they are scored with. ``on_model_done(name)`` is called after each model,
-    for progress reports. With a ``checkpoint`` folder, each model's result is kept
-    there as it is done and taken from there (not trained again) when the same model,
+    Each contender's model trains with ``config`` as its DTW-MT settings (the DTW-MT it
+    is scored with). With a ``checkpoint`` folder, each contender's result is kept there
+    as it is done and taken from there (not trained again) when the same model,
     configuration, ground truth and split come again: a long evaluation that stops can
     be run again and goes on where it stopped.
     """
     import time
 
-    train, test = dataset.split(fold)
+    own_train, test = dataset.split(fold)
+    held_out = set(test.objects)
     targets = []
     for task in test.tasks():
         found = ground_truth(task, config, truth)
@@ -184,27 +202,32 @@ def evaluate_fold(
     results: list[FoldResult] = []
     skipped: dict[str, str] = {}
     fitted: dict[str, PoolModel] = {}  # this fold's, for an ensemble of them
-    for name in model_names:
-        model_config = (model_configs or {}).get(name) or model_class(name).config_class()
-        model = create(name, dataclasses.replace(model_config, dtw=config))
+    for contender in contenders:
+        name = contender.label
+        if before_fit:
+            before_fit(name)
+        data = contender.train
+        train = own_train if data is None else data.subset(set(data.objects) - held_out)
+        model_config = contender.config or model_class(contender.model).config_class()
+        model = create(contender.model, dataclasses.replace(model_config, dtw=config))
         kept = _Checkpoint(checkpoint, name, fold, model, truth, train) if checkpoint else None
         if kept is not None and (done := kept.read()) is not None:
             results.append(done)
-            if on_model_done:
-                on_model_done(name)
+            if after_fit:
+                after_fit(name)
             continue
-        if isinstance(model, EnsembleModel):
+        if isinstance(model, EnsembleModel) and data is None:
             model.reuse(fitted)
         start = time.perf_counter()
         try:
             model.fit(train)
         except InsufficientDataError as error:
             skipped[name] = str(error)
-            if on_model_done:
-                on_model_done(name)
+            if after_fit:
+                after_fit(name)
             continue
         trained = time.perf_counter()
-        if isinstance(model, PoolModel):
+        if isinstance(model, PoolModel) and data is None:
             fitted[member_key(model)] = model
         predictions = [model.predict(task.part.points, task.instruction) for task, _, _ in targets]
         predicted = time.perf_counter()
@@ -232,9 +255,26 @@ def evaluate_fold(
         )
         if kept is not None:
             kept.write(results[-1])
-        if on_model_done:
-            on_model_done(name)
+        if after_fit:
+            after_fit(name)
     return results, skipped
+
+
+def evaluate_fold(
+    dataset: Dataset,
+    model_names: Sequence[str],
+    fold: int,
+    config: DTWConfig,
+    model_configs: Mapping[str, ModelConfig] | None = None,
+    on_model_done: Callable[[str], None] | None = None,
+    truth: GroundTruthChoice = "auto",
+    checkpoint: Path | None = None,
+) -> tuple[list[FoldResult], dict[str, str]]:
+    """Train every model on the other folds and score it on ``fold`` (see
+    :func:`_score_fold`); ``on_model_done(name)`` is called after each model, for
+    progress reports."""
+    contenders = [Contender(name, name, (model_configs or {}).get(name)) for name in model_names]
+    return _score_fold(dataset, contenders, fold, config, None, on_model_done, truth, checkpoint)
 
 
 class _Checkpoint:
@@ -396,6 +436,21 @@ def cross_validate(
                         break
             outcomes = [future.result() for future in futures]
     bar.close()
+    table_order = {name: k for k, name in enumerate(MODELS)}  # models run in the order given
+    labels = sorted(names, key=lambda n: table_order.get(n, len(table_order)))
+    model_params = {name: configs[name].to_json() for name in names}
+    return _result(outcomes, labels, model_params, folded, config, params)
+
+
+def _result(
+    outcomes: list[tuple[list[FoldResult], dict[str, str]]],
+    labels: list[str],
+    model_params: dict[str, Any],
+    folded: Dataset,
+    config: DTWConfig,
+    params: dict[str, Any] | None,
+) -> EvaluationResult:
+    """The summary of every label's fold results (in ``labels`` order)."""
     by_model: dict[str, list[FoldResult]] = {}
     skipped: dict[str, str] = {}
     for results, skips in outcomes:
@@ -408,17 +463,61 @@ def cross_validate(
         ground_truth=kind,
         params={
             "dtw": config.as_dict(),
-            "folds": {str(f): len(folded.objects_in_fold(f)) for f in fold_ids},
+            "folds": {str(f): len(folded.objects_in_fold(f)) for f in folded.fold_ids},
             "accuracy_threshold": config.accuracy_threshold,
-            "models": {name: configs[name].to_json() for name in names},
+            "models": model_params,
             **(params or {}),
         },
         skipped={name: reason for name, reason in skipped.items() if name not in by_model},
     )
-    table_order = {name: k for k, name in enumerate(MODELS)}  # models run in the order given
-    for name in sorted(names, key=lambda n: table_order.get(n, len(table_order))):
+    for name in labels:
         if name in by_model:
             folds = sorted(by_model[name], key=lambda r: r.fold)
             result.models[name] = _summarise(name, folds, config.accuracy_threshold)
             result.tasks[name] = [t for f in folds for t in f.tasks]
     return result
+
+
+def compare(
+    dataset: Dataset,
+    contenders: Sequence[Contender],
+    *,
+    dtw_config: DTWConfig | None = None,
+    n_folds: int = 5,
+    params: dict[str, Any] | None = None,
+) -> EvaluationResult:
+    """Cross-validate ``contenders`` by object on the same folds and ground truth.
+
+    The folds and the test tasks (with their ground truth) are ``dataset``'s; each
+    contender learns from its own ``train`` (see :class:`Contender`) with the DTW-MT it
+    is scored with. Folds run one after the other in this process; each fit is reported
+    (phase ``"fit"``, see :mod:`robobarista_core.learning.progress`) before it starts,
+    and once more at the end. Results are keyed by label.
+    """
+    config = dtw_config or DTWConfig()
+    labels = [c.label for c in contenders]
+    if len(set(labels)) != len(labels):
+        raise RobobaristaError(f"contenders need distinct labels, got {labels}")
+    configs = {
+        c.label: c.config or model_class(c.model).config_class()
+        for c in contenders  # unknown names fail here, before any work
+    }
+    folded = Dataset(objects=dataset.objects, folds=assign_folds(dataset, n_folds))
+    fold_ids = folded.fold_ids
+    if len(fold_ids) < 2:
+        raise RobobaristaError("cross-validation needs objects in at least two folds")
+    total = len(fold_ids) * len(contenders)
+    outcomes: list[tuple[list[FoldResult], dict[str, str]]] = []
+    for k, fold in enumerate(fold_ids):
+        steps = iter(range(k * len(contenders), (k + 1) * len(contenders)))
+
+        def before_fit(label: str, fold: int = fold, steps: Iterator[int] = steps) -> None:
+            report("fit", next(steps), total, fold=fold, model=label)
+
+        outcomes.append(_score_fold(folded, contenders, fold, config, before_fit=before_fit))
+    report("fit", total, total)
+    model_params = {
+        c.label: {"model": c.model, **dataclasses.replace(configs[c.label], dtw=config).to_json()}
+        for c in contenders
+    }
+    return _result(outcomes, labels, model_params, folded, config, params)

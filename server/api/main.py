@@ -2,10 +2,14 @@ from fastapi import APIRouter
 
 from server.api.routes import (
     admin,
+    api_keys,
     assignments,
     export,
+    jobs,
     labelling,
+    models,
     objects,
+    predict,
     quality,
     scenes,
     sessions,
@@ -22,3 +26,7 @@ api_router.include_router(scenes.router)
 api_router.include_router(labelling.router)
 api_router.include_router(quality.router)
 api_router.include_router(export.router)
+api_router.include_router(predict.router)
+api_router.include_router(models.router)
+api_router.include_router(jobs.router)
+api_router.include_router(api_keys.router)

@@ -15,6 +15,7 @@ scene is all the parts' points mapped to the world by ``info["part_poses"]``
 from __future__ import annotations
 
 import json
+from collections.abc import Collection
 from dataclasses import dataclass
 from typing import Any
 
@@ -243,12 +244,32 @@ def _cloud(blobs: BlobStore, points_hash: str, colours_hash: str | None) -> Poin
     return PointCloud.make(xyz, rgb)
 
 
-def export_dataset(
-    *, db: Session, blobs: BlobStore, include_rejected: bool = False, fold: int | None = None
-) -> Dataset:
-    """The database as a core :class:`Dataset`: tutorial submissions left out, rejected
-    crowd demonstrations too unless ``include_rejected``; only ``fold``'s objects when
-    given; objects without parts yet (a scene still being labelled) are not in it."""
+@dataclass(frozen=True)
+class Exported:
+    """A dataset read from the database, and the rows of its demonstrations."""
+
+    dataset: Dataset
+    crowd_ids: list[int]
+    expert_ids: list[int]
+
+
+def export_selection(
+    *,
+    db: Session,
+    blobs: BlobStore,
+    include_rejected: bool = False,
+    fold: int | None = None,
+    crowd_ids: Collection[int] | None = None,
+    experts: bool | Collection[int] = True,
+) -> Exported:
+    """The database as a core :class:`Dataset`: every object with parts (a scene still
+    being labelled has none yet), or only ``fold``'s, with their parts and manuals, and
+    a selection of demonstrations (tutorial submissions are always left out).
+
+    Crowd demonstrations: the accepted ones (and the rejected ones with
+    ``include_rejected``), or exactly those of ``crowd_ids`` whatever their review.
+    Expert demonstrations: all, none (``experts=False``) or those of the ids given.
+    """
     objects: dict[str, ObjectRecord] = {}
     fold_order: list[tuple[int, str, int]] = []
     query = select(models.Object).order_by(models.Object.position, models.Object.id)
@@ -291,30 +312,53 @@ def export_dataset(
         .outerjoin(
             models.Assignment, models.CrowdDemonstration.assignment_id == models.Assignment.id
         )
-        .where(not_practice())
+        .where(not_practice(), models.CrowdDemonstration.object_id.in_(by_object_id))
         .where(
-            models.CrowdDemonstration.object_id.in_(by_object_id),
-            true() if include_rejected else models.CrowdDemonstration.review == "accepted",
+            true()
+            if crowd_ids is not None or include_rejected
+            else models.CrowdDemonstration.review == "accepted"
         )
         .order_by(models.CrowdDemonstration.position, models.CrowdDemonstration.id)
     ).all()
+    wanted = None if crowd_ids is None else set(crowd_ids)
+    chosen_crowd: list[int] = []
     for demo, worker_name in crowd:
+        if wanted is not None and demo.id not in wanted:
+            continue
+        chosen_crowd.append(demo.id)
         by_object_id[demo.object_id].crowd.append(
             _demonstration(demo, "crowd", worker_name, parts_by_id, steps_by_id, by_object_id)
         )
-    experts = db.scalars(
-        select(models.ExpertDemonstration)
-        .where(models.ExpertDemonstration.object_id.in_(by_object_id))
-        .order_by(models.ExpertDemonstration.position, models.ExpertDemonstration.id)
-    ).all()
-    for expert in experts:
-        by_object_id[expert.object_id].expert.append(
-            _demonstration(
-                expert, "expert", expert.expert_name, parts_by_id, steps_by_id, by_object_id
+    chosen_experts: list[int] = []
+    if experts is not False:
+        wanted = None if experts is True else set(experts)
+        rows_experts = db.scalars(
+            select(models.ExpertDemonstration)
+            .where(models.ExpertDemonstration.object_id.in_(by_object_id))
+            .order_by(models.ExpertDemonstration.position, models.ExpertDemonstration.id)
+        ).all()
+        for expert in rows_experts:
+            if wanted is not None and expert.id not in wanted:
+                continue
+            chosen_experts.append(expert.id)
+            by_object_id[expert.object_id].expert.append(
+                _demonstration(
+                    expert, "expert", expert.expert_name, parts_by_id, steps_by_id, by_object_id
+                )
             )
-        )
     folds = {name: fold for _, name, fold in sorted(fold_order)}
-    return Dataset(objects=objects, folds=folds)
+    return Exported(Dataset(objects=objects, folds=folds), chosen_crowd, chosen_experts)
+
+
+def export_dataset(
+    *, db: Session, blobs: BlobStore, include_rejected: bool = False, fold: int | None = None
+) -> Dataset:
+    """The database as a core :class:`Dataset`: tutorial submissions left out, rejected
+    crowd demonstrations too unless ``include_rejected``; only ``fold``'s objects when
+    given; objects without parts yet (a scene still being labelled) are not in it."""
+    return export_selection(
+        db=db, blobs=blobs, include_rejected=include_rejected, fold=fold
+    ).dataset
 
 
 def _demonstration(

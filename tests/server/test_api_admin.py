@@ -23,6 +23,7 @@ from sqlalchemy.orm import Session
 
 from robobarista_core.dataset.format import read_dataset
 from robobarista_core.dataset.model import Dataset
+from robobarista_core.learning import TransferModel
 from robobarista_core.pointcloud_io import CloudFormat
 from server import models, schemas
 from server.api.deps import get_owner
@@ -32,8 +33,10 @@ from server.config import Settings
 from server.errors import ConflictError
 from server.main import API_PREFIX, create_app
 from server.security import make_worker_token
-from server.services import admins, manuals, parts, scenes
+from server.services import admins, manuals, parts, registry, scenes
 from server.services.admins import create_admin, ensure_first_admin
+from server.services.api_keys import create_api_key
+from server.services.jobs import enqueue_job
 from tests.server.helpers import demonstration_body, enter, invite_entry, login
 from tests.server.scans import scan_bytes
 
@@ -245,6 +248,31 @@ SAMPLES: dict[tuple[str, str], Sample] = {
     ),
     # owners and labellers read the workers' skips and problem reports
     ("GET", "/api/v1/admin/reports"): Sample("/api/v1/admin/reports?kind=problem&limit=10"),
+    # The learning loop (rows from ``learning_rows``): v1 retired, v2 serving, job 1, key 1.
+    ("GET", f"{API_PREFIX}/admin/models/{{version_id}}"): Sample(f"{API_PREFIX}/admin/models/1"),
+    ("GET", f"{API_PREFIX}/admin/models/{{version_id}}/artifact.zip"): Sample(
+        f"{API_PREFIX}/admin/models/1/artifact.zip"
+    ),
+    ("GET", f"{API_PREFIX}/admin/models/{{version_id}}/plots/{{name}}"): Sample(
+        f"{API_PREFIX}/admin/models/1/plots/accuracy_curves.png"
+    ),
+    ("POST", f"{API_PREFIX}/admin/models/{{version_id}}/promote"): Sample(
+        f"{API_PREFIX}/admin/models/1/promote"
+    ),
+    ("POST", f"{API_PREFIX}/admin/models/rollback"): Sample(f"{API_PREFIX}/admin/models/rollback"),
+    ("GET", f"{API_PREFIX}/admin/jobs/{{job_id}}"): Sample(f"{API_PREFIX}/admin/jobs/1"),
+    ("POST", f"{API_PREFIX}/admin/jobs"): Sample(
+        f"{API_PREFIX}/admin/jobs", json={"kind": "evaluate", "version": 1}
+    ),
+    ("POST", f"{API_PREFIX}/admin/jobs/{{job_id}}/cancel"): Sample(
+        f"{API_PREFIX}/admin/jobs/1/cancel"
+    ),
+    ("POST", f"{API_PREFIX}/admin/api-keys"): Sample(
+        f"{API_PREFIX}/admin/api-keys", json={"name": "arm-1"}
+    ),
+    ("POST", f"{API_PREFIX}/admin/api-keys/{{key_id}}/revoke"): Sample(
+        f"{API_PREFIX}/admin/api-keys/1/revoke"
+    ),
 }
 
 
@@ -259,6 +287,22 @@ def _sample(method: str, path: str) -> Sample:
         return SAMPLES[method, path]
     assert method == "GET", f"{method} {path} needs a sample request in SAMPLES"
     return Sample(_concrete(path))
+
+
+@pytest.fixture
+def learning_rows(
+    db: Session, blobs: BlobStore, served: tuple[models.ModelVersion, TransferModel]
+) -> None:
+    """Model version 1 (retired, with a plot), 2 (serving, after 1), job 1, API key 1."""
+    first, model = served
+    first.report = {"markdown": "", "plots": {"accuracy_curves.png": blobs.put(b"\x89PNG")}}
+    db.commit()
+    second = registry.add_candidate(
+        db=db, blobs=blobs, model=model, training=first.training, job_id=None, parent_id=1
+    )
+    registry.promote(db=db, version_id=second.id)
+    enqueue_job(db=db, kind="evaluate", payload={"version": 1})
+    create_api_key(db=db, name="arm-0", admin=None)
 
 
 @pytest.fixture
@@ -302,6 +346,24 @@ def test_admin_routes_are_listed() -> None:
     ]
     assert {r: role[r] for r in labeller} == dict.fromkeys(labeller, "labeller")
     assert {r: role[r] for r in owner} == dict.fromkeys(owner, "owner")
+    # The learning loop: writes, and the API keys, are the owner's; its reads any admin's.
+    learning_owner = [
+        ("POST", f"{a}/jobs"),
+        ("POST", f"{a}/jobs/{{job_id}}/cancel"),
+        ("POST", f"{a}/models/{{version_id}}/promote"),
+        ("POST", f"{a}/models/rollback"),
+        ("GET", f"{a}/api-keys"),
+        ("POST", f"{a}/api-keys"),
+        ("POST", f"{a}/api-keys/{{key_id}}/revoke"),
+    ]
+    learning_reads = [
+        ("GET", f"{a}/jobs"),
+        ("GET", f"{a}/jobs/{{job_id}}"),
+        ("GET", f"{a}/models"),
+        ("GET", f"{a}/models/{{version_id}}"),
+    ]
+    assert {r: role[r] for r in learning_owner} == dict.fromkeys(learning_owner, "owner")
+    assert {r: role[r] for r in learning_reads} == dict.fromkeys(learning_reads, "labeller")
 
 
 @pytest.mark.parametrize(("method", "path", "owners_only"), ADMIN_ROUTES)
@@ -315,8 +377,11 @@ def test_admin_route_role_matrix(
     blobs: BlobStore,
     admin_headers: dict[str, str],
     labeller_headers: dict[str, str],
+    request: pytest.FixtureRequest,
 ) -> None:
     """No token 401; worker or forged token 403; labeller 403 on owner routes; owner 200."""
+    if path.startswith(tuple(f"{API_PREFIX}/admin/{r}" for r in ("models", "jobs", "api-keys"))):
+        request.getfixturevalue("learning_rows")
     sample = _sample(method, path)
     world = World(db, blobs, settings)
 
