@@ -16,6 +16,7 @@ from tqdm import tqdm
 from robobarista_core.learning.models.common.neural import EarlyStopping
 from robobarista_core.learning.models.deep.configuration import DeepConfig
 from robobarista_core.learning.models.deep.networks import PairNet
+from robobarista_core.learning.progress import report
 from robobarista_core.learning.validation import transfer_error
 
 FloatArray = NDArray[np.float64]
@@ -144,6 +145,7 @@ def train_pair_net(
             net.max_norm_(config.max_norm)
         if mine:
             sampler.mine(pair_scores(net, arrays, sampler.tasks, sampler.pool))
+        report("epoch", epoch + 1, epochs, model=description)
         if validation is not None:
             error = validation_error(net, arrays, validation, config.validation_clip)
             bar.set_postfix(validation=f"{error:.2f}")

@@ -14,6 +14,7 @@ from tqdm import tqdm
 from robobarista_core.learning.models.common.neural import EarlyStopping, pretrain_layer
 from robobarista_core.learning.models.dme.configuration import DMEConfig
 from robobarista_core.learning.models.dme.networks import EmbeddingNet
+from robobarista_core.learning.progress import report
 from robobarista_core.learning.training_data import TrainingData
 from robobarista_core.learning.validation import InnerSplit, transfer_error
 
@@ -82,6 +83,7 @@ def train_embedding(
             loss.backward()
             optimiser.step()
             net.max_norm_(cfg.max_norm)
+        report("epoch", epoch + 1, epochs, model=description)
         if split is not None:
             error = validation_error(net, arrays, data, split, cfg.validation_clip)
             bar.set_postfix(validation=f"{error:.2f}")
