@@ -4,6 +4,7 @@ from server.api.routes import (
     admin,
     api_keys,
     assignments,
+    experts,
     export,
     jobs,
     labelling,
@@ -13,6 +14,7 @@ from server.api.routes import (
     quality,
     scenes,
     sessions,
+    studies,
     utils,
 )
 
@@ -26,6 +28,8 @@ api_router.include_router(scenes.router)
 api_router.include_router(labelling.router)
 api_router.include_router(quality.router)
 api_router.include_router(export.router)
+api_router.include_router(studies.router)
+api_router.include_router(experts.router)
 api_router.include_router(predict.router)
 api_router.include_router(models.router)
 api_router.include_router(jobs.router)

@@ -9,13 +9,9 @@ import re
 from dataclasses import dataclass
 from urllib.parse import urlencode
 
-from sqlalchemy.orm import Session
-
-from server import models
 from server.config import Settings
 from server.errors import FieldError, InvalidInputError
 from server.security import make_invite
-from server.services import audit
 
 #: A study or participant name: what an entry's ids may hold (see ``schemas.ExternalId``).
 NAME = re.compile(r"^[A-Za-z0-9_.:\-]{1,100}$")
@@ -40,6 +36,7 @@ def issue_invite(
     study: str,
     participant: str | None = None,
     expires_in_days: float | None = None,
+    link: str | None = None,
 ) -> IssuedInvite:
     """A signed invite code for ``study`` (personal when ``participant`` is given)."""
     errors = [
@@ -55,30 +52,6 @@ def issue_invite(
     now = dt.datetime.now(dt.UTC).replace(microsecond=0)
     expires_at = now + dt.timedelta(seconds=round(days * 86400))
     code = make_invite(
-        settings=settings, study=study, participant=participant, expires_at=expires_at
+        settings=settings, study=study, participant=participant, expires_at=expires_at, link=link
     )
     return IssuedInvite(code, study, participant, expires_at)
-
-
-def create_invite(
-    *,
-    db: Session,
-    settings: Settings,
-    actor: models.Admin | None,
-    study: str,
-    participant: str | None = None,
-    expires_in_days: float | None = None,
-) -> IssuedInvite:
-    """:func:`issue_invite`, recorded in the audit log (commits)."""
-    issued = issue_invite(
-        settings=settings, study=study, participant=participant, expires_in_days=expires_in_days
-    )
-    audit.record(
-        db=db,
-        admin=actor,
-        action="invite.create",
-        target=f"study:{issued.study}",
-        after={"participant": issued.participant, "expires_at": issued.expires_at.isoformat()},
-    )
-    db.commit()
-    return issued

@@ -40,8 +40,7 @@ def assignment_payload(
 ) -> schemas.AssignmentPayload:
     step = assignment.step
     part = step.part
-    manual = step.manual
-    obj = manual.object
+    obj = step.manual.object
     return schemas.AssignmentPayload(
         id=assignment.id,
         session_id=assignment.session_id,
@@ -50,30 +49,17 @@ def assignment_payload(
         status=assignment.status,  # type: ignore[arg-type]
         instruction=step.instruction,
         object=object_ref(obj),
-        scene=schemas.SceneRef(
-            url=f"/api/v1/assignments/{assignment.id}/scene.ply",
-            levels_of_detail=list(range(len(settings.scene_lod_points))),
-            lod_points=[min(obj.scene.n_points, b) for b in settings.scene_lod_points],
-            n_points=obj.scene.n_points,
+        scene=scene_ref(
+            settings=settings, scene=obj.scene, url=f"/api/v1/assignments/{assignment.id}/scene.ply"
         ),
         part=part_payload(blobs=blobs, settings=settings, part=part),
-        manual=schemas.ManualPublic(
-            name=manual.name,
-            steps=[
-                schemas.ManualStepPublic(part=s.part.name, instruction=s.instruction)
-                for s in manual.steps
-            ],
-            step=step.position,
-        ),
+        manual=manual_public(step),
         seed=schemas.SeedPublic(
             case=assignment.seed_case,  # type: ignore[arg-type]
             source=assignment.seed_source,  # type: ignore[arg-type]
             waypoints=waypoints_public(assignment.seed_trajectory),
         ),
-        limits=schemas.LimitsPublic(
-            max_waypoints=settings.max_waypoints,
-            workspace_half_extent_m=settings.workspace_half_extent_m,
-        ),
+        limits=limits_public(settings),
         lease_s=settings.assignment_lease_s,
         checks=schemas.ChecksPublic(near_part_m=settings.near_part_m),
     )
@@ -144,3 +130,33 @@ def part_points(blobs: BlobStore, points_hash: str, budget: int) -> list[list[fl
     """
     points: list[list[float]] = _part_points(blobs, points_hash, budget).tolist()
     return points
+
+
+def scene_ref(*, settings: Settings, scene: models.Scene, url: str) -> schemas.SceneRef:
+    """Where the editor fetches a scene (``url`` ``?lod=``) and its levels of detail."""
+    return schemas.SceneRef(
+        url=url,
+        levels_of_detail=list(range(len(settings.scene_lod_points))),
+        lod_points=[min(scene.n_points, b) for b in settings.scene_lod_points],
+        n_points=scene.n_points,
+    )
+
+
+def manual_public(step: models.ManualStep) -> schemas.ManualPublic:
+    """The manual of ``step`` as the editor shows it, ``step`` its current one."""
+    return schemas.ManualPublic(
+        name=step.manual.name,
+        steps=[
+            schemas.ManualStepPublic(part=s.part.name, instruction=s.instruction)
+            for s in step.manual.steps
+        ],
+        step=step.position,
+    )
+
+
+def limits_public(settings: Settings) -> schemas.LimitsPublic:
+    """What the editor may not exceed (the server checks the same)."""
+    return schemas.LimitsPublic(
+        max_waypoints=settings.max_waypoints,
+        workspace_half_extent_m=settings.workspace_half_extent_m,
+    )

@@ -14,7 +14,7 @@ import { distanceColour } from "../../view/palette";
 import { TaskScene } from "../../view/taskScene";
 import { TrajectoryOverlay } from "../../view/trajectoryOverlay";
 import { adminHooks } from "../hooks";
-import { describe, type Page, type PageContext } from "../page";
+import { describe, nextFrame, type Page, type PageContext } from "../page";
 import { SortableTable, badge, formatNumber } from "../widgets";
 
 const PLAY_MS = 4000;
@@ -156,6 +156,13 @@ export function taskPage(ctx: PageContext, stepId: number): Page {
           ".",
         ),
       ),
+      h(
+        "section",
+        { class: "panel" },
+        h("h2", {}, "Expert demonstrations"),
+        h("p", { class: "small", "data-testid": "task-experts" }, detail.experts.length ? detail.experts.map((e) => `${e.expert ?? "expert"} (${e.uuid.slice(0, 8)})`).join(", ") : "None yet."),
+        h("div", { class: "button-row" }, h("a", { class: "button secondary", href: `#/expert/${stepId}`, "data-testid": "record-expert" }, "Record an expert demonstration")),
+      ),
       h("section", { class: "panel" }, h("h2", {}, "Demonstrations ", h("span", { class: "muted" }, "— click one to draw and play it")), table.el),
     );
   };
@@ -180,13 +187,7 @@ export function taskPage(ctx: PageContext, stepId: number): Page {
     renderSide();
     draw();
     loading.hidden = true;
-    await new Promise<void>((resolve) => {
-      const off = viewer.onAfterRender(() => {
-        off();
-        resolve();
-      });
-      viewer.requestRender();
-    });
+    await nextFrame(viewer);
     view.shown();
   })();
 
