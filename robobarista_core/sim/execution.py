@@ -273,8 +273,16 @@ class ApplianceSimulator:
             moved = (d.qpos[q_adr] - op.q_from) * direction
             deepest = max(deepest, moved)
             backwards = min(backwards, moved)
-            if record and (i % every == 0 or i == n_steps - 1):
+            stop = blocked > config.collision_m
+            if record and (i % every == 0 or i == n_steps - 1 or stop):
                 frames.append(self._frame(float(times[i]), GripperState(int(states[i]))))
+            if stop:
+                # A collision ends the execution, as a force-limited arm's controller
+                # would: driven on, the weld pushes the gripper through the body with
+                # unbounded force, and the energy stored in those contacts can fling the
+                # part through its travel when it is released.
+                break
+        executed = i + 1
 
         q_final = float(d.qpos[q_adr])
         final = (q_final - op.q_from) * direction
@@ -302,8 +310,8 @@ class ApplianceSimulator:
             q_final=q_final,
             touched=touched,
             blocked_m=blocked,
-            seconds=float(n_steps * config.timestep_s),
-            steps=n_steps,
+            seconds=float(executed * config.timestep_s),
+            steps=executed,
             frames=tuple(frames),
         )
 

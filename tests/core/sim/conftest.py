@@ -10,5 +10,6 @@ from robobarista_core.synth import SynthConfig, generate
 
 @pytest.fixture(scope="session")
 def sim_dataset() -> Dataset:
-    """24 objects (about 50 tasks): enough for the calibration's rates to mean something."""
+    """24 objects (about 50 tasks): quick, for the behaviours (chance, mirrored, determinism);
+    the experts' rate is measured on the whole default set (``default_dataset``)."""
     return generate(SynthConfig(objects=24, seed=1))

@@ -41,13 +41,18 @@ def mirrored(trajectory: Trajectory, joint: Joint) -> Trajectory:
     return trajectory.with_poses(t, q)
 
 
-def test_experts_operate_at_least_90_percent_of_tasks(sim_dataset: Dataset) -> None:
-    simulators = Simulators(sim_dataset.objects)
+def test_experts_operate_at_least_90_percent_of_tasks(default_dataset: Dataset) -> None:
+    """Measured on every task of the default set (about 250), the figure the issue and the
+    README state: on a 24-object subset (about 50 tasks) one task is two points and the
+    sampling error at 90 % is four, so a subset says little about "≥ 90 % of tasks".
+    The default set is generated once per session (the synthetic set's own tests share
+    it); its 250 executions take about ten seconds."""
+    simulators = Simulators(default_dataset.objects)
     outcomes = [
-        simulators.execute(task.key, task.expert[0].trajectory) for task in sim_dataset.tasks()
+        simulators.execute(task.key, task.expert[0].trajectory) for task in default_dataset.tasks()
     ]
     rate = np.mean([r.success for r in outcomes])
-    assert len(outcomes) >= 40
+    assert len(outcomes) >= 200
     assert rate >= 0.9, [str(r.reason) for r in outcomes if not r.success]
 
 
