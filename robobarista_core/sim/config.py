@@ -31,7 +31,8 @@ class SimConfig:
     through the operation (a press counts its deepest point: it springs back) and the
     gripper was never blocked by the body or the support by more than
     ``collision_m`` (how far the commanded pose ran ahead of the gripper while it
-    touched them: the trajectory would drive the gripper into the appliance).
+    touched them: the trajectory would drive the gripper into the appliance; the
+    execution stops there).
     ``touched_fraction`` of the operation is the least motion that counts as having
     moved the part at all.
     """

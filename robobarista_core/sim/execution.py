@@ -11,7 +11,9 @@ a reverse task such as closing a lid starts with the lid open).
 **Success**: the part's joint ends at least ``success_fraction`` of the way from
 ``from`` to ``to`` (a press counts the deepest point it reached, since it springs
 back when released) and the gripper was never blocked by the body or the support
-(see :class:`SimConfig`). A failure has one reason, checked in this order:
+(see :class:`SimConfig`). A collision ends the execution where it happens, as a
+force-limited arm's controller would stop: the displacement reported is the part's
+there. A failure has one reason, checked in this order:
 ``collision``; ``missed the part`` (the gripper never touched it); ``wrong
 direction`` (it barely moved, and the gripper drove it backwards or against the
 joint's limit on the ``from`` side); ``not enough travel``.

@@ -136,7 +136,6 @@ def _joint(parent: ET.Element, part_id: str, joint: Joint, config: SimConfig) ->
         "range": _numbers([joint.lower, joint.upper]),
         "limited": "true",
         "armature": "0.0005",
-        "solreflimit": f"{config.contact_timeconst_s:.9g} 1",
     }
     if joint.type == "revolute":
         attributes |= {

@@ -5,6 +5,8 @@ The figures of the default set are in the README (benchmarks/sim.py measures the
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -13,6 +15,7 @@ from robobarista_core.dataset import Dataset
 from robobarista_core.dataset.appliance import Joint
 from robobarista_core.learning import create
 from robobarista_core.sim import FailureReason, Simulators
+from robobarista_core.sim.execution import schedule
 from robobarista_core.trajectory import Trajectory
 
 
@@ -107,3 +110,34 @@ def test_a_trajectory_far_off_the_part_misses_it(sim_dataset: Dataset, noise_m: 
     assert not result.success
     assert result.reason == FailureReason.MISSED_PART
     assert not result.touched
+
+
+def test_a_collision_ends_the_execution(sim_dataset: Dataset) -> None:
+    """Driven on into the body, MuJoCo's weld would push the gripper through it with
+    unbounded force, and the energy stored in those contacts could fling the part through
+    its travel when released (a mirrored fridge handle reached full travel): the
+    execution stops at the collision, as a force-limited arm would, and the part stays
+    where the collision left it."""
+    simulators = Simulators(sim_dataset.objects)
+    checked = 0
+    for task in sim_dataset.tasks():
+        simulator = simulators.simulator(task.key.object_id)
+        expert = task.expert[0].trajectory
+        if simulator.operation(task.key).joint.type == "press":
+            continue
+        t = expert.translations
+        approach = (t[1] - t[0]) / np.linalg.norm(t[1] - t[0])
+        # The same approach, then 15 cm on along it: through the part into the appliance.
+        through = t + np.where(np.arange(len(t))[:, None] >= 1, 0.15 * approach, 0.0)
+        result = simulator.execute(expert.with_poses(through, expert.rotations), task.key)
+        if result.reason != FailureReason.COLLISION:
+            continue
+        frame = simulator.appliance.part_frames[task.part.id]
+        planned = schedule(frame.trajectory_to_world(expert.with_poses(through, expert.rotations)),
+                           simulator.config)  # fmt: skip
+        assert result.blocked_m > simulator.config.collision_m
+        # Stopped where the gripper was first blocked beyond the limit, not at the end.
+        assert result.steps < math.ceil(planned.duration / simulator.config.timestep_s)
+        assert not result.success
+        checked += 1
+    assert checked >= 10
