@@ -11,7 +11,9 @@ a reverse task such as closing a lid starts with the lid open).
 **Success**: the part's joint ends at least ``success_fraction`` of the way from
 ``from`` to ``to`` (a press counts the deepest point it reached, since it springs
 back when released) and the gripper was never blocked by the body or the support
-(see :class:`SimConfig`). A failure has one reason, checked in this order:
+(see :class:`SimConfig`). A collision ends the execution where it happens, as a
+force-limited arm's controller would stop: the displacement reported is the part's
+there. A failure has one reason, checked in this order:
 ``collision``; ``missed the part`` (the gripper never touched it); ``wrong
 direction`` (it barely moved, and the gripper drove it backwards or against the
 joint's limit on the ``from`` side); ``not enough travel``.
@@ -273,8 +275,16 @@ class ApplianceSimulator:
             moved = (d.qpos[q_adr] - op.q_from) * direction
             deepest = max(deepest, moved)
             backwards = min(backwards, moved)
-            if record and (i % every == 0 or i == n_steps - 1):
+            stop = blocked > config.collision_m
+            if record and (i % every == 0 or i == n_steps - 1 or stop):
                 frames.append(self._frame(float(times[i]), GripperState(int(states[i]))))
+            if stop:
+                # A collision ends the execution, as a force-limited arm's controller
+                # would: driven on, the weld pushes the gripper through the body with
+                # unbounded force, and the energy stored in those contacts can fling the
+                # part through its travel when it is released.
+                break
+        executed = i + 1
 
         q_final = float(d.qpos[q_adr])
         final = (q_final - op.q_from) * direction
@@ -302,8 +312,8 @@ class ApplianceSimulator:
             q_final=q_final,
             touched=touched,
             blocked_m=blocked,
-            seconds=float(n_steps * config.timestep_s),
-            steps=n_steps,
+            seconds=float(executed * config.timestep_s),
+            steps=executed,
             frames=tuple(frames),
         )
 
