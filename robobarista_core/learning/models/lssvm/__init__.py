@@ -19,5 +19,13 @@ type only, a type prior from x(p, l), the goodness of fit of τ's motion to that
 centre from the part's points, verticality of the axis) and a bias per axis source.
 Score of a pool trajectory: w·φ maximised over h. Training: CCCP alternation (impute
 h for each ground truth by argmax, then solve the SSVM with loss-augmented inference
-over pool × latent; Yu & Joachims 2009), DTW-MT as the loss, λ by inner CV by object.
+over pool × latent; Yu & Joachims 2009), DTW-MT as the loss. CCCP starts from the
+``ssvm`` baseline's solution (same λ grid, same steps; latent weights 0, the first
+round's truths imputed by the geometric fit), and λ and the number of rounds (0: the
+SSVM itself) are chosen together by the SSVM's inner CV by object, so the latent joint
+is kept only as far as it lowers the held-out DTW-MT. (Trained from zero with its own
+smaller λ grid, the latent SSVM was worse than the SSVM: the geometric joint types the
+first round fixes for the truths are noisy on crowd demonstrations, whose gripper turns
+by 10° or more while pressing or sliding, so that round learns from wrong latent
+joints.)
 """

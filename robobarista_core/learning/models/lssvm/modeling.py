@@ -37,7 +37,8 @@ FloatArray = NDArray[np.float64]
 
 class LSSVMKinematicModel(SSVMModel):
     """The SSVM (its query encoder, trajectory vectors and W, saved alike) with latent
-    joint weights θ and the motion table of the pool."""
+    joint weights θ and the motion table of the pool. θ = 0 (no CCCP round chosen) is
+    the SSVM exactly."""
 
     name = "lssvm-kinematic"
     title = "LSSVM + kinematic structure"
@@ -59,33 +60,47 @@ class LSSVMKinematicModel(SSVMModel):
         terms = LatentTerms.build(X, geometries, table)
         loss = data.consensus_to_pool / config.loss_scale
         initial = table.geometric[data.consensus]
+        deepest = max(config.rounds)
+        # (λ, rounds) pairs, fewest rounds first: on a tie the inner CV keeps the SSVM.
+        candidates = [(lam, r) for lam in config.lambdas for r in config.rounds]
+        solved: dict[tuple[float, bytes], list[tuple[FloatArray, Theta]]] = {}
 
         def train_and_predict(
-            lam: float, tr: NDArray[np.int64], te: NDArray[np.int64]
+            candidate: tuple[float, int], tr: NDArray[np.int64], te: NDArray[np.int64]
         ) -> NDArray[np.int64]:
+            lam, rounds = candidate
             pool = data.pool_of(tr)
-            truth = np.searchsorted(pool, data.consensus[tr])
-            W, theta = train_latent_ssvm(
-                X[tr],
-                Psi[pool],
-                terms.subset(tr, pool),
-                truth,
-                initial[tr],
-                loss[np.ix_(tr, pool)],
-                lam,
-                config.iterations,
-                config.rounds,
-            )
+            key = (lam, tr.tobytes())
+            if key not in solved:  # one CCCP run per (λ, split) gives every round count
+                truth = np.searchsorted(pool, data.consensus[tr])
+                solved[key] = train_latent_ssvm(
+                    X[tr],
+                    Psi[pool],
+                    terms.subset(tr, pool),
+                    truth,
+                    initial[tr],
+                    loss[np.ix_(tr, pool)],
+                    lam,
+                    config.iterations,
+                    deepest,
+                )
+            W, theta = solved[key][rounds]
             latent, _, _ = terms.subset(te, pool).scores(theta)
             return pool[np.argmax(X[te] @ W @ Psi[pool].T + latent, axis=1)]
 
-        lam, errors = select_by_inner_cv(
-            data, list(config.lambdas), train_and_predict, config.inner_folds
+        (lam, rounds), errors = select_by_inner_cv(
+            data, candidates, train_and_predict, config.inner_folds
         )
-        self.chosen_ = {"lambda": lam, "inner_cv_dtw": errors}
+        solved.clear()
+        self.chosen_ = {
+            "lambda": lam,
+            "rounds": rounds,
+            "candidates": [[c_lam, c_rounds] for c_lam, c_rounds in candidates],
+            "inner_cv_dtw": errors,
+        }
         self.W_, self.theta_ = train_latent_ssvm(
-            X, Psi, terms, data.consensus, initial, loss, lam, config.iterations, config.rounds
-        )
+            X, Psi, terms, data.consensus, initial, loss, lam, config.iterations, rounds
+        )[-1]
         self.psi_ = Psi
         self.table_ = table
         self.set_pool(data.pool_trajectories, [e.uuid for e in data.pool])

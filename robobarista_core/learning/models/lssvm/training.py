@@ -1,8 +1,10 @@
 """CCCP for the latent structured SVM (Yu & Joachims 2009), on the shared SSVM solver.
 
-Hand-written, as the SSVM's (see ``ssvm``): each round imputes the latent joint of
-every ground truth, then runs :func:`~robobarista_core.learning.models.ssvm.training.pegasos`
-with loss-augmented inference over pool × latent joints.
+Hand-written, as the SSVM's (see ``ssvm``): CCCP starts from the SSVM's solution
+(:func:`~robobarista_core.learning.models.ssvm.training.train_bilinear_ssvm`, latent
+weights 0); each round imputes the latent joint of every ground truth, then runs
+:func:`~robobarista_core.learning.models.ssvm.training.pegasos` from the last round's
+weights with loss-augmented inference over pool × latent joints.
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from robobarista_core.learning.models.lssvm.latent import LatentTerms, Theta
-from robobarista_core.learning.models.ssvm.training import pegasos
+from robobarista_core.learning.models.ssvm.training import pegasos, train_bilinear_ssvm
 
 FloatArray = NDArray[np.float64]
 
@@ -28,12 +30,19 @@ def train_latent_ssvm(
     lam: float,
     iterations: int,
     rounds: int,
-) -> tuple[FloatArray, Theta]:
-    """CCCP: ``rounds`` × (impute the latent joint of each truth, SSVM steps); each round
-    starts from the last. Returns W (dx, dψ) and the latent weights per joint type."""
+) -> list[tuple[FloatArray, Theta]]:
+    """W (dx, dψ) and the latent weights per joint type after each of 0..``rounds``
+    rounds of CCCP. Round 0 is the SSVM (its W, latent weights 0), where CCCP starts.
+
+    The first round imputes each truth's joint type as ``initial_kind`` (the geometric
+    fit; the SSVM's latent weights 0 would tie every joint), later rounds by
+    h* = argmax_h w·φ(x_i, y_i, h) under the last round's weights.
+    """
     n = len(X)
     rows = np.arange(n)
-    params = [np.zeros((X.shape[1], Psi.shape[1]))] + [np.zeros(d) for d in terms.dims]
+    W = train_bilinear_ssvm(X, Psi, truth, loss, lam, iterations)
+    params = [W] + [np.zeros(d) for d in terms.dims]
+    solutions = [(params[0], _theta(params))]
     psi_truth = Psi[truth]
     truth_kind, truth_axis = initial_kind.copy(), np.zeros(n, dtype=np.int64)
     for round_ in range(rounds):
@@ -41,10 +50,10 @@ def train_latent_ssvm(
             _, kinds, axes = terms.subset(rows, truth).scores(_theta(params))
             truth_kind, truth_axis = kinds[rows, rows], axes[rows, rows]
         truth_features = terms.features(rows, truth, truth_kind, truth_axis)
-
         subgradient = _subgradient(X, Psi, terms, psi_truth, loss, truth_features)
         params = pegasos(params, subgradient, lam, iterations)
-    return params[0], _theta(params)
+        solutions.append((params[0], _theta(params)))
+    return solutions
 
 
 def _subgradient(
