@@ -26,6 +26,8 @@ from robobarista_core.learning.models.nearest_neighbour.configuration import (
     NearestNeighbourConfig,
 )
 from robobarista_core.learning.models.part_classifier.modeling import PartClassifierModel
+from robobarista_core.learning.models.ssvm.configuration import SSVMConfig
+from robobarista_core.learning.models.ssvm.modeling import SSVMModel
 from robobarista_core.trajectory import Trajectory
 
 FITTED = ["similarity-random", "similarity-weights", "nearest-neighbour"]
@@ -39,8 +41,11 @@ def _quick(name: str) -> TransferModel:
 def fitted(small_split: tuple[Dataset, Dataset]) -> dict[str, TransferModel]:
     train, _ = small_split
     out = {name: _quick(name).fit(train) for name in FITTED}
-    # The latent joints need the default budget of steps to be learnt (one λ: no search).
-    out["lssvm-kinematic"] = create("lssvm-kinematic", LSSVMConfig(lambdas=(0.1,))).fit(train)
+    # The latent joints need the default budget of steps to be learnt (one λ and a fixed
+    # number of CCCP rounds: no search, which may keep the SSVM's latent weights 0).
+    out["lssvm-kinematic"] = create(
+        "lssvm-kinematic", LSSVMConfig(lambdas=(0.1,), rounds=(3,))
+    ).fit(train)
     return out
 
 
@@ -160,3 +165,59 @@ def test_arc_fit_without_rotation_uses_the_circle():
     joint = fit_joint(Trajectory(arc.gripper, arc.translations, still))
     assert joint.type == "revolute"
     assert math.isclose(abs(joint.axis[2]), 1.0, abs_tol=1e-6)
+
+
+# -- the latent SSVM starts from the SSVM ---------------------------------------------
+def test_lssvm_searches_the_ssvms_grid_with_the_ssvms_steps():
+    ssvm, lssvm = SSVMConfig(), LSSVMConfig()
+    assert (lssvm.lambdas, lssvm.iterations) == (ssvm.lambdas, ssvm.iterations)
+    assert 0 in lssvm.rounds and max(lssvm.rounds) >= 1
+    quick_ssvm, quick_lssvm = SSVMConfig.quick(), LSSVMConfig.quick()
+    assert (quick_lssvm.lambdas, quick_lssvm.iterations) == (
+        quick_ssvm.lambdas,
+        quick_ssvm.iterations,
+    )
+
+
+def test_lssvm_rounds_are_a_grid_of_whole_numbers():
+    assert LSSVMConfig(rounds=[2, 0, 2]).rounds == (0, 2)  # type: ignore[arg-type]
+    # Saved before the grid: one number, exactly that many rounds.
+    assert LSSVMConfig(rounds=3).rounds == (3,)  # type: ignore[arg-type]
+    for bad in ((), (-1,), (1.5,), "3", (True,)):
+        with pytest.raises(ConfigError, match="rounds"):
+            LSSVMConfig(rounds=bad)  # type: ignore[arg-type]
+
+
+def test_lssvm_without_cccp_rounds_is_the_ssvm(small_split):
+    """Round 0 of CCCP is the SSVM's solution, latent weights 0: the same scores."""
+    train, test = small_split
+    ssvm = create("ssvm", SSVMConfig(lambdas=(0.01,), iterations=40)).fit(train)
+    lssvm = create("lssvm-kinematic", LSSVMConfig(lambdas=(0.01,), iterations=40, rounds=(0,)))
+    lssvm.fit(train)
+    assert isinstance(ssvm, SSVMModel) and isinstance(lssvm, LSSVMKinematicModel)
+    assert all(not theta.any() for theta in lssvm.theta_)
+    for task in test.tasks()[:5]:
+        np.testing.assert_allclose(
+            lssvm.score_pool(task.part.points, task.instruction),
+            ssvm.score_pool(task.part.points, task.instruction),
+            rtol=0,
+            atol=1e-9,
+        )
+
+
+def test_lssvm_inner_cv_is_never_worse_than_the_ssvms(small_split):
+    """λ and the rounds are chosen together by the SSVM's inner CV, round 0 being the
+    SSVM: the latent joint is kept only where it lowers the held-out DTW-MT."""
+    train, _ = small_split
+    lambdas = (0.01, 0.1)
+    ssvm = create("ssvm", SSVMConfig(lambdas=lambdas, iterations=40)).fit(train)
+    lssvm = create("lssvm-kinematic", LSSVMConfig(lambdas=lambdas, iterations=40, rounds=(0, 1)))
+    lssvm.fit(train)
+    assert isinstance(ssvm, SSVMModel) and isinstance(lssvm, LSSVMKinematicModel)
+    chosen = lssvm.chosen_
+    by_candidate = dict(zip(map(tuple, chosen["candidates"]), chosen["inner_cv_dtw"], strict=True))
+    assert [by_candidate[(lam, 0)] for lam in lambdas] == pytest.approx(
+        ssvm.chosen_["inner_cv_dtw"], abs=1e-9
+    )
+    assert min(chosen["inner_cv_dtw"]) <= min(ssvm.chosen_["inner_cv_dtw"])
+    assert by_candidate[(chosen["lambda"], chosen["rounds"])] == min(chosen["inner_cv_dtw"])

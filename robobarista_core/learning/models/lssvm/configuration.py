@@ -13,21 +13,25 @@ class LSSVMConfig(SSVMConfig):
     """The SSVM's options with the SSVM's values (the λ grid searched by inner CV by
     object, subgradient steps per solve, trajectory components, loss scale), and
     ``rounds``: the numbers of CCCP rounds searched with λ by the same inner CV, each
-    round ``iterations`` steps. Round 0 is the SSVM itself, where CCCP starts (latent
-    weights 0): the latent joint is kept only as far as it helps on held-out objects."""
+    round ``iterations`` steps (one number: exactly that many). Round 0 is the SSVM
+    itself, where CCCP starts (latent weights 0): the latent joint is kept only as far
+    as it helps on held-out objects."""
 
     rounds: tuple[int, ...] = (0, 1, 2, 3)
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        rounds = self.rounds
+        given: object = self.rounds
+        if isinstance(given, int) and not isinstance(given, bool):
+            given = (given,)  # one number of rounds, as saved before the grid
         require(
-            isinstance(rounds, list | tuple) and len(rounds) > 0,
-            f"rounds must be a non-empty list of integers >= 0, got {rounds!r}",
+            isinstance(given, list | tuple) and len(given) > 0,
+            f"rounds must be a non-empty list of integers >= 0, got {given!r}",
         )
-        for r in rounds:
+        assert isinstance(given, list | tuple)
+        for r in given:
             check_int("rounds", r, 0)
-        object.__setattr__(self, "rounds", tuple(sorted(set(rounds))))
+        object.__setattr__(self, "rounds", tuple(sorted(set(given))))
 
     @classmethod
     def quick(cls) -> LSSVMConfig:
