@@ -61,7 +61,8 @@ class LSSVMKinematicModel(SSVMModel):
         loss = data.consensus_to_pool / config.loss_scale
         initial = table.geometric[data.consensus]
         deepest = max(config.rounds)
-        # (λ, rounds) pairs, fewest rounds first: on a tie the inner CV keeps the SSVM.
+        # (λ, rounds) pairs, each λ's round 0 first: on a tie with more rounds at that λ,
+        # or without an inner CV (too few objects), the SSVM is kept.
         candidates = [(lam, r) for lam in config.lambdas for r in config.rounds]
         solved: dict[tuple[float, bytes], list[tuple[FloatArray, Theta]]] = {}
 
