@@ -26,6 +26,6 @@ SSVM itself) are chosen together by the SSVM's inner CV by object, so the latent
 is kept only as far as it lowers the held-out DTW-MT. (Trained from zero with its own
 smaller λ grid, the latent SSVM was worse than the SSVM: the geometric joint types the
 first round fixes for the truths are noisy on crowd demonstrations, whose gripper turns
-by 10° or more while pressing or sliding, so that round learns from wrong latent
-joints.)
+by about 10° (median) while pressing or sliding, above the 8° that makes a fit
+revolute, so that round learns from wrong latent joints.)
 """
