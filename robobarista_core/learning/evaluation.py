@@ -320,12 +320,16 @@ def _fold_worker(
         Path | None,
     ],
 ) -> tuple[list[FoldResult], dict[str, str]]:
-    """One fold in a worker process, on one thread so that folds run side by side."""
+    """One fold in a worker process, on one thread so that folds run side by side (torch,
+    numba and the BLAS under numpy: the structured SVMs multiply small matrices, which a
+    multi-threaded BLAS slows about five times when folds already fill the cores)."""
     import numba
     import torch
+    from threadpoolctl import threadpool_limits
 
     torch.set_num_threads(1)
     numba.set_num_threads(1)
+    threadpool_limits(1)
     dataset, names, fold, config, configs, done, truth, checkpoint = args
     return evaluate_fold(dataset, names, fold, config, configs, done.put, truth, checkpoint)
 
