@@ -11,13 +11,14 @@ import argparse
 import dataclasses
 import json
 import os
+import shutil
 import sys
 from collections.abc import Callable, Sequence
 from importlib.metadata import entry_points
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
-from robobarista_core.config import DTWConfig
+from robobarista_core.config import GROUND_TRUTH_CHOICES, DTWConfig
 from robobarista_core.errors import RobobaristaError
 
 Handler = Callable[[argparse.Namespace], int]
@@ -26,6 +27,8 @@ Handler = Callable[[argparse.Namespace], int]
 #: ``db``, ``invite``, ``openapi``): each entry is ``register(subparsers)``, adding
 #: parsers whose ``handler`` default runs them. The core never imports them.
 COMMANDS_GROUP = "robobarista.commands"
+#: What to install for the platform's commands when only the library is installed.
+PLATFORM_EXTRA = "robobarista[server]"
 
 #: The options of ``compare-trajectories``: flag, DTWConfig field, meaning.
 DTW_OPTIONS = (
@@ -186,10 +189,20 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     dataset = read_dataset(args.dataset)
     names = [n.strip() for n in args.models.split(",") if n.strip()] if args.models else None
     result = cross_validate(
-        dataset, names or model_names(), jobs=args.jobs, progress=True, n_folds=args.folds
+        dataset,
+        names or model_names(),
+        jobs=args.jobs,
+        progress=True,
+        n_folds=args.folds,
+        truth=args.ground_truth,
+        checkpoint=args.out / "checkpoint",
     )
-    written = _evaluate_extras(args, dataset, result)
-    written = write_report(result, args.out) + written
+    written = write_report(result, args.out)  # kept should the simulation fail
+    extras = _evaluate_extras(args, dataset, result)
+    if args.simulate:  # again, with the success rates
+        written = write_report(result, args.out)
+    written += extras
+    shutil.rmtree(args.out / "checkpoint", ignore_errors=True)  # done: nothing to resume
     sys.stdout.write(markdown_table(result))
     for path in written:
         print(f"wrote {path}", file=sys.stderr)
@@ -305,8 +318,19 @@ def _add_synth_options(parser: argparse.ArgumentParser) -> None:
             parser.add_argument(flag, dest=f.name, type=type(value), default=None, help=help_text)
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors repeat the epilog (which says what commands a
+    missing extra would add), so that ``robobarista serve`` without the platform says
+    what to install."""
+
+    def error(self, message: str) -> NoReturn:
+        if self.epilog and "invalid choice" in message:
+            message = f"{message}\n{self.epilog}"
+        super().error(message)
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="robobarista",
         description="Robobarista: crowd-sourced manipulation demonstrations and trajectory "
         "transfer.",
@@ -389,13 +413,22 @@ def build_parser() -> argparse.ArgumentParser:
         "--out",
         type=Path,
         default=Path("evaluation"),
-        help="folder for results.json, results.md and plots",
+        help="folder for results.json, results.md and plots; while it runs, OUT/checkpoint "
+        "keeps each finished model-fold, so that the same command run again after a stop "
+        "goes on from there",
     )
     evaluate.add_argument(
         "--jobs", type=int, default=None, help="folds run in parallel (default: one per core)"
     )
     evaluate.add_argument(
         "--folds", type=int, default=5, help="folds by object when the dataset has no folds.json"
+    )
+    evaluate.add_argument(
+        "--ground-truth",
+        choices=GROUND_TRUTH_CHOICES,
+        default="auto",
+        help="the expert demonstration where one exists (auto), or always the test task's "
+        "crowd consensus, as on real crowd data without experts (default: %(default)s)",
     )
     evaluate.add_argument(
         "--simulate",
@@ -442,8 +475,19 @@ def build_parser() -> argparse.ArgumentParser:
     )
     view.add_argument("--port", type=int, default=8080, help="port (default: %(default)s)")
     view.set_defaults(handler=_cmd_view)
+    missing = []
     for plugin in entry_points(group=COMMANDS_GROUP):
-        plugin.load()(sub)
+        try:
+            register = plugin.load()
+        except ModuleNotFoundError as error:  # installed without its extra
+            missing.append(f"{plugin.name} (needs {error.name})")
+            continue
+        register(sub)
+    if missing:
+        parser.epilog = (
+            f"Commands not available: {', '.join(missing)}. The platform's commands (serve, "
+            f"db, admin, invite, openapi) come with: pip install '{PLATFORM_EXTRA}'"
+        )
     return parser
 
 

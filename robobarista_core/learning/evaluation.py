@@ -11,26 +11,32 @@ mean ± std over folds.
 
 from __future__ import annotations
 
-import hashlib
+import dataclasses
+import json
 import multiprocessing
 import os
+import pickle
 import queue
 import sys
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field
+from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
 from tqdm import tqdm
 
-from robobarista_core.config import DTWConfig
+from robobarista_core.config import DTWConfig, GroundTruthChoice
 from robobarista_core.dataset.model import Dataset, Task
 from robobarista_core.dtw import consensus_index, dtw_mt_matrix, dtw_mt_paired, pack
-from robobarista_core.errors import RobobaristaError
-from robobarista_core.learning.base import ModelConfig, create, model_class
+from robobarista_core.errors import ConfigError, RobobaristaError
+from robobarista_core.learning.base import ModelConfig, PoolModel, TransferModel
+from robobarista_core.learning.models.ensemble.modeling import EnsembleModel, member_key
 from robobarista_core.learning.progress import report
+from robobarista_core.learning.registry import MODELS, create, model_class
 from robobarista_core.learning.training_data import InsufficientDataError
+from robobarista_core.learning.validation import group_folds
 from robobarista_core.trajectory import Trajectory
 
 GroundTruthKind = Literal["expert", "consensus"]
@@ -113,18 +119,32 @@ class EvaluationResult:
 
 
 def assign_folds(dataset: Dataset, n_folds: int = 5) -> dict[str, int]:
-    """Folds by object: those of ``folds.json`` where present, else a deterministic
-    round-robin over objects ordered by a hash of their id."""
+    """Folds by object: those of ``folds.json`` where present, else ``n_folds`` folds (as
+    many as there are objects, at most) of balanced numbers of tasks (``GroupKFold``)."""
     if dataset.folds and all(oid in dataset.folds for oid in dataset.objects):
         return dict(dataset.folds)
-    order = sorted(dataset.objects, key=lambda oid: hashlib.sha256(oid.encode()).hexdigest())
-    return {oid: 1 + k % n_folds for k, oid in enumerate(order)}
+    # One item per task (at least one per object), grouped by object.
+    items = [
+        oid
+        for oid, obj in dataset.objects.items()
+        for _ in range(max(1, sum(len(m.steps) for m in obj.manuals)))
+    ]
+    folds: dict[str, int] = {}
+    for k, (_, test) in enumerate(group_folds(items, min(n_folds, len(dataset.objects)))):
+        folds.update({items[i]: k + 1 for i in test})
+    return {oid: folds[oid] for oid in dataset.objects}
 
 
-def ground_truth(task: Task, config: DTWConfig) -> tuple[Trajectory, GroundTruthKind] | None:
-    """The expert demonstration, else the consensus of the task's crowd set, else None."""
-    if task.expert:
+def ground_truth(
+    task: Task, config: DTWConfig, prefer: GroundTruthChoice = "auto"
+) -> tuple[Trajectory, GroundTruthKind] | None:
+    """The expert demonstration, else the consensus of the task's crowd set, else None
+    (``prefer="consensus"``: the consensus even where an expert demonstration exists, as
+    on real crowd data without experts; ``"expert"``: experts only)."""
+    if task.expert and prefer != "consensus":
         return task.expert[0].trajectory, "expert"
+    if prefer == "expert":
+        return None
     if task.crowd:
         trajectories = [d.trajectory for d in task.crowd]
         return trajectories[consensus_index(dtw_mt_matrix(trajectories, config))], "consensus"
@@ -156,43 +176,65 @@ def _score_fold(
     config: DTWConfig,
     before_fit: Callable[[str], None] | None = None,
     after_fit: Callable[[str], None] | None = None,
+    truth: GroundTruthChoice = "auto",
+    checkpoint: Path | None = None,
 ) -> tuple[list[FoldResult], dict[str, str]]:
-    """Fit every contender without ``fold``'s objects and score it on ``fold``."""
+    """Fit every contender without ``fold``'s objects and score it on ``fold``.
+
+    Each contender's model trains with ``config`` as its DTW-MT settings (the DTW-MT it
+    is scored with). With a ``checkpoint`` folder, each contender's result is kept there
+    as it is done and taken from there (not trained again) when the same model,
+    configuration, ground truth and split come again: a long evaluation that stops can
+    be run again and goes on where it stopped.
+    """
     import time
 
     own_train, test = dataset.split(fold)
     held_out = set(test.objects)
     targets = []
     for task in test.tasks():
-        truth = ground_truth(task, config)
-        if truth is not None:
-            targets.append((task, truth[0], truth[1]))
+        found = ground_truth(task, config, truth)
+        if found is not None:
+            targets.append((task, found[0], found[1]))
     if not targets:
         raise RobobaristaError(f"fold {fold} has no task with a demonstration to test against")
     packed_truth = pack([t[1] for t in targets], config)
     results: list[FoldResult] = []
     skipped: dict[str, str] = {}
+    fitted: dict[str, PoolModel] = {}  # this fold's, for an ensemble of them
     for contender in contenders:
+        name = contender.label
         if before_fit:
-            before_fit(contender.label)
+            before_fit(name)
         data = contender.train
         train = own_train if data is None else data.subset(set(data.objects) - held_out)
-        model = create(contender.model, contender.config)
+        model_config = contender.config or model_class(contender.model).config_class()
+        model = create(contender.model, dataclasses.replace(model_config, dtw=config))
+        kept = _Checkpoint(checkpoint, name, fold, model, truth, train) if checkpoint else None
+        if kept is not None and (done := kept.read()) is not None:
+            results.append(done)
+            if after_fit:
+                after_fit(name)
+            continue
+        if isinstance(model, EnsembleModel) and data is None:
+            model.reuse(fitted)
         start = time.perf_counter()
         try:
             model.fit(train)
         except InsufficientDataError as error:
-            skipped[contender.label] = str(error)
+            skipped[name] = str(error)
             if after_fit:
-                after_fit(contender.label)
+                after_fit(name)
             continue
         trained = time.perf_counter()
+        if isinstance(model, PoolModel) and data is None:
+            fitted[member_key(model)] = model
         predictions = [model.predict(task.part.points, task.instruction) for task, _, _ in targets]
         predicted = time.perf_counter()
         distances = dtw_mt_paired(pack(predictions, config), packed_truth, config)
         results.append(
             FoldResult(
-                model=contender.label,
+                model=name,
                 fold=fold,
                 tasks=[
                     TaskResult(
@@ -211,8 +253,10 @@ def _score_fold(
                 predict_seconds=(predicted - trained) / len(targets),
             )
         )
+        if kept is not None:
+            kept.write(results[-1])
         if after_fit:
-            after_fit(contender.label)
+            after_fit(name)
     return results, skipped
 
 
@@ -223,26 +267,71 @@ def evaluate_fold(
     config: DTWConfig,
     model_configs: Mapping[str, ModelConfig] | None = None,
     on_model_done: Callable[[str], None] | None = None,
+    truth: GroundTruthChoice = "auto",
+    checkpoint: Path | None = None,
 ) -> tuple[list[FoldResult], dict[str, str]]:
-    """Train every model on the other folds and score it on ``fold``.
-
-    ``on_model_done(name)`` is called after each model, for progress reports.
-    """
+    """Train every model on the other folds and score it on ``fold`` (see
+    :func:`_score_fold`); ``on_model_done(name)`` is called after each model, for
+    progress reports."""
     contenders = [Contender(name, name, (model_configs or {}).get(name)) for name in model_names]
-    return _score_fold(dataset, contenders, fold, config, after_fit=on_model_done)
+    return _score_fold(dataset, contenders, fold, config, None, on_model_done, truth, checkpoint)
+
+
+class _Checkpoint:
+    """One model's result on one fold, kept in a file beside what it was computed from."""
+
+    def __init__(
+        self,
+        folder: Path,
+        name: str,
+        fold: int,
+        model: TransferModel,
+        truth: GroundTruthChoice,
+        train: Dataset,
+    ) -> None:
+        self.path = folder / f"fold{fold}-{name}.pickle"
+        self.key = json.dumps(
+            [name, model.config.to_json(), truth, fold, sorted(train.objects)], sort_keys=True
+        )
+
+    def read(self) -> FoldResult | None:
+        try:
+            key, result = pickle.loads(self.path.read_bytes())
+        except (OSError, pickle.UnpicklingError, EOFError, ValueError):
+            return None
+        return result if key == self.key and isinstance(result, FoldResult) else None
+
+    def write(self, result: FoldResult) -> None:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        partial = self.path.with_suffix(".partial")
+        partial.write_bytes(pickle.dumps((self.key, result)))
+        partial.replace(self.path)  # whole or not at all
 
 
 def _fold_worker(
-    args: tuple[Dataset, list[str], int, DTWConfig, dict[str, ModelConfig], Any],
+    args: tuple[
+        Dataset,
+        list[str],
+        int,
+        DTWConfig,
+        dict[str, ModelConfig],
+        Any,
+        GroundTruthChoice,
+        Path | None,
+    ],
 ) -> tuple[list[FoldResult], dict[str, str]]:
-    """One fold in a worker process, on one thread so that folds run side by side."""
+    """One fold in a worker process, on one thread so that folds run side by side (torch,
+    numba and the BLAS under numpy: the structured SVMs multiply small matrices, which a
+    multi-threaded BLAS slows about five times when folds already fill the cores)."""
     import numba
     import torch
+    from threadpoolctl import threadpool_limits
 
     torch.set_num_threads(1)
     numba.set_num_threads(1)
-    dataset, names, fold, config, configs, done = args
-    return evaluate_fold(dataset, names, fold, config, configs, on_model_done=done.put)
+    threadpool_limits(1)
+    dataset, names, fold, config, configs, done, truth, checkpoint = args
+    return evaluate_fold(dataset, names, fold, config, configs, done.put, truth, checkpoint)
 
 
 def _summarise(name: str, folds: list[FoldResult], threshold: float) -> ModelSummary:
@@ -281,16 +370,32 @@ def cross_validate(
     progress: bool = False,
     params: dict[str, Any] | None = None,
     model_configs: Mapping[str, ModelConfig] | None = None,
+    truth: GroundTruthChoice = "auto",
+    checkpoint: str | Path | None = None,
 ) -> EvaluationResult:
     """Cross-validate ``model_names`` by object; folds run in ``jobs`` processes.
 
     Each model is built with its ``model_configs`` entry, else its default configuration.
+    One DTW-MT configuration trains and scores every model: ``dtw_config`` where given
+    (it replaces each model's), else the one the model configurations share. ``truth``
+    chooses the ground truth (see :func:`ground_truth`). ``checkpoint``: a folder that
+    keeps each model's result per fold as it is done (see :func:`evaluate_fold`).
     """
-    config = dtw_config or DTWConfig()
+    kept = Path(checkpoint) if checkpoint is not None else None
     configs = {
         name: (model_configs or {}).get(name) or model_class(name).config_class()
         for name in model_names  # unknown names fail here, before any work
     }
+    if dtw_config is None:
+        used = {c.dtw for c in configs.values()}
+        if len(used) > 1:
+            raise ConfigError(
+                "the model configurations train with different DTW-MT settings; pass "
+                "dtw_config to train and score every model with one"
+            )
+        dtw_config = used.pop() if used else DTWConfig()
+    config = dtw_config
+    configs = {name: dataclasses.replace(c, dtw=config) for name, c in configs.items()}
     folded = Dataset(objects=dataset.objects, folds=assign_folds(dataset, n_folds))
     fold_ids = folded.fold_ids
     if len(fold_ids) < 2:
@@ -313,7 +418,7 @@ def cross_validate(
 
     if jobs <= 1:
         for fold in fold_ids:
-            outcomes.append(evaluate_fold(folded, names, fold, config, configs, tick))
+            outcomes.append(evaluate_fold(folded, names, fold, config, configs, tick, truth, kept))
     else:
         context = multiprocessing.get_context("spawn")
         with (
@@ -322,7 +427,7 @@ def cross_validate(
         ):
             done = manager.Queue()
             futures = [
-                pool.submit(_fold_worker, (folded, names, fold, config, configs, done))
+                pool.submit(_fold_worker, (folded, names, fold, config, configs, done, truth, kept))
                 for fold in fold_ids
             ]
             reported = 0
@@ -335,14 +440,10 @@ def cross_validate(
                         break
             outcomes = [future.result() for future in futures]
     bar.close()
-    return _result(
-        outcomes,
-        names,
-        {name: configs[name].to_json() for name in names},
-        folded,
-        config,
-        params,
-    )
+    table_order = {name: k for k, name in enumerate(MODELS)}  # models run in the order given
+    labels = sorted(names, key=lambda n: table_order.get(n, len(table_order)))
+    model_params = {name: configs[name].to_json() for name in names}
+    return _result(outcomes, labels, model_params, folded, config, params)
 
 
 def _result(
@@ -361,9 +462,9 @@ def _result(
             by_model.setdefault(r.model, []).append(r)
         skipped.update(skips)
     kinds = {t.ground_truth for rs in by_model.values() for r in rs for t in r.tasks}
-    truth = "expert" if kinds == {"expert"} else "consensus" if kinds == {"consensus"} else "mixed"
+    kind = "expert" if kinds == {"expert"} else "consensus" if kinds == {"consensus"} else "mixed"
     result = EvaluationResult(
-        ground_truth=truth,
+        ground_truth=kind,
         params={
             "dtw": config.as_dict(),
             "folds": {str(f): len(folded.objects_in_fold(f)) for f in folded.fold_ids},
@@ -392,10 +493,10 @@ def compare(
     """Cross-validate ``contenders`` by object on the same folds and ground truth.
 
     The folds and the test tasks (with their ground truth) are ``dataset``'s; each
-    contender learns from its own ``train`` (see :class:`Contender`). Folds run one after
-    the other in this process; each fit is reported (phase ``"fit"``, see
-    :mod:`robobarista_core.learning.progress`) before it starts, and once more at the end.
-    Results are keyed by label.
+    contender learns from its own ``train`` (see :class:`Contender`) with the DTW-MT it
+    is scored with. Folds run one after the other in this process; each fit is reported
+    (phase ``"fit"``, see :mod:`robobarista_core.learning.progress`) before it starts,
+    and once more at the end. Results are keyed by label.
     """
     config = dtw_config or DTWConfig()
     labels = [c.label for c in contenders]
@@ -419,5 +520,8 @@ def compare(
 
         outcomes.append(_score_fold(folded, contenders, fold, config, before_fit=before_fit))
     report("fit", total, total)
-    model_params = {c.label: {"model": c.model, **configs[c.label].to_json()} for c in contenders}
+    model_params = {
+        c.label: {"model": c.model, **dataclasses.replace(configs[c.label], dtw=config).to_json()}
+        for c in contenders
+    }
     return _result(outcomes, labels, model_params, folded, config, params)

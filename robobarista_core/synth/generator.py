@@ -30,7 +30,7 @@ from robobarista_core.part_frame import PartFrame, part_frame_from_points
 from robobarista_core.synth import demos
 from robobarista_core.synth.catalog import KINDS, Kind, PartSpec, Slot
 from robobarista_core.synth.config import SynthConfig
-from robobarista_core.synth.demos import BAD_MODES, Keyframe, Operation, Worker
+from robobarista_core.synth.demos import Keyframe, Operation, Worker
 from robobarista_core.synth.geometry import F
 from robobarista_core.synth.language import OPPOSITE, direction_tag, instruction
 from robobarista_core.synth.scenes import ApplianceScene, build_scene, scan_appliance
@@ -318,7 +318,8 @@ def generate(config: SynthConfig | None = None, *, progress: bool = False) -> Da
                 text = instruction(
                     rng, tag=tag, grasp=spec.grasp, noun=noun,
                     colour=plan.colour, position=positions[k], object_name=name,
-                    purpose=purpose, step=s, steps=len(chunk),
+                    purpose=purpose, step=s, steps=len(chunk), usual_noun=spec.nouns[0],
+                    usual_object_name=kind.names[0],
                 )  # fmt: skip
                 steps.append(ManualStep(plan.part_id, text))
                 op = _operation(spec, R, t, reverse)
@@ -513,18 +514,7 @@ def _crowd(
     )
     for k, task in enumerate(tasks):
         ws = [workers[w] for w in assignment[k]]
-        modes = []
-        for worker in ws:
-            if rng.uniform() < worker.p_bad:
-                pick = int(rng.choice(len(BAD_MODES), p=worker.bad_weights))
-                modes.append(str(BAD_MODES[pick]))
-            else:
-                modes.append("seed_edit" if rng.uniform() < 0.25 else "good")
-        bad = [i for i, m in enumerate(modes) if m in BAD_MODES]
-        limit = len(modes) // 2
-        if len(bad) > limit:
-            for i in rng.choice(bad, size=len(bad) - limit, replace=False).tolist():
-                modes[i] = "good"
+        modes = demos.choose_modes(ws, rng)
         obj = objects[task.object_id]
         others = [t for t in tasks if t.object_id == task.object_id and t.part_id != task.part_id]
         for worker, mode in zip(ws, modes, strict=True):

@@ -14,11 +14,7 @@ from robobarista_core.dtw import consensus_index, dtw_mt_cross, dtw_mt_matrix
 from robobarista_core.errors import ConfigError
 from robobarista_core.interpolation import smooth
 from robobarista_core.synth import SynthConfig, generate
-
-
-@pytest.fixture(scope="module")
-def default_dataset() -> Dataset:
-    return generate(SynthConfig())
+from robobarista_core.synth.language import stock_instruction
 
 
 @pytest.fixture(scope="module")
@@ -189,14 +185,17 @@ def test_trajectories_near_the_part_and_short(default_dataset: Dataset) -> None:
     assert max(np.linalg.norm(d.trajectory.translations, axis=1).max() for d in experts) < 0.35
     crowd = default_dataset.demonstrations("crowd")
     reach = [np.linalg.norm(d.trajectory.translations, axis=1).max() for d in crowd]
-    assert np.median(reach) < 0.25
+    assert np.median(reach) < 0.3  # workers start a little farther out than experts
     assert np.mean([len(smooth(d.trajectory)) for d in crowd]) <= 50
 
 
 # -- noise ----------------------------------------------------------------------
 def test_crowd_bad_fraction_substantial_but_below_half(crowd_distances) -> None:
+    """About one demonstration in ten is far (DTW-MT > 10) from the expert: the share that,
+    with the spread of reasonable attempts, gives the real crowd's agreement (68 % of
+    same-task pairs below 10; test_synth_calibration.py)."""
     bad = np.concatenate([d > 10 for _, d, _ in crowd_distances])
-    assert 0.15 <= bad.mean() < 0.45
+    assert 0.07 <= bad.mean() < 0.45
     per_task = np.array([np.mean(d > 10) for _, d, _ in crowd_distances])
     assert np.mean(per_task <= 0.5) >= 0.95
 
@@ -267,11 +266,30 @@ def test_direction_words_agree_with_kinematics(default_dataset: Dataset) -> None
 
 
 def test_instructions_varied(default_dataset: Dataset) -> None:
+    """Varied, though (as real manuals do: test_synth_calibration.py) a share of steps
+    reuses the stock phrasing of the same motion, part and purpose on another appliance."""
     texts = [t.instruction for t in default_dataset.tasks()]
-    assert len(set(texts)) >= 0.95 * len(texts)
+    assert len(set(texts)) >= 0.7 * len(texts)
     first_words = {t.split()[0].strip(",").lower() for t in texts}
     assert len(first_words) >= 15
     assert any(re.search(r"\bto (?!the\b)\w+", t) for t in texts)
+
+
+def test_stock_phrasing_is_the_same_wherever_motion_part_and_purpose_are() -> None:
+    words = {
+        "tag": "press_in",
+        "grasp": "push",
+        "noun": "button",
+        "position": "on the left",
+        "object_name": "coffee dispenser",
+        "purpose": "start brewing a new pot",
+    }
+    text = stock_instruction(**words)
+    assert text == (
+        "Press the button on the left of the coffee dispenser until it clicks to start "
+        "brewing a new pot."
+    )
+    assert stock_instruction(**{**words, "purpose": "dispense hot coffee"}) != text
 
 
 def test_part_class_operated_in_two_ways(default_dataset: Dataset) -> None:

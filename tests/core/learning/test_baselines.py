@@ -1,4 +1,5 @@
-"""The paper's baselines: part classifier, SSVM, LSSVM + kinematics, similarity models."""
+"""What is particular to the paper's baselines: part classifier, SSVM, LSSVM +
+kinematics, similarity models (the contract every model keeps is test_contract.py)."""
 
 from __future__ import annotations
 
@@ -11,85 +12,41 @@ import pytest
 from robobarista_core import rotations
 from robobarista_core.dataset import Dataset
 from robobarista_core.dtw import consensus_index, dtw_mt_matrix
-from robobarista_core.learning import create, load, model_class
-from robobarista_core.learning.base import PoolModel, TransferModel
-from robobarista_core.learning.models.lssvm import (
-    LSSVMKinematicModel,
-    fit_joint,
+from robobarista_core.errors import ConfigError
+from robobarista_core.learning import create, model_class
+from robobarista_core.learning.base import TransferModel
+from robobarista_core.learning.models.common.shape_features import (
+    DESCRIPTOR_DIM,
+    shape_descriptor,
 )
-from robobarista_core.learning.models.part_classifier import PartClassifierModel
-from robobarista_core.learning.models.shape_features import DESCRIPTOR_DIM, shape_descriptor
-from robobarista_core.learning.training_data import InsufficientDataError
-from robobarista_core.synth import SynthConfig, generate
+from robobarista_core.learning.models.lssvm.configuration import LSSVMConfig
+from robobarista_core.learning.models.lssvm.kinematics import fit_joint
+from robobarista_core.learning.models.lssvm.modeling import LSSVMKinematicModel
+from robobarista_core.learning.models.nearest_neighbour.configuration import (
+    NearestNeighbourConfig,
+)
+from robobarista_core.learning.models.part_classifier.modeling import PartClassifierModel
+from robobarista_core.learning.models.ssvm.configuration import SSVMConfig
+from robobarista_core.learning.models.ssvm.modeling import SSVMModel
 from robobarista_core.trajectory import Trajectory
 
-BASELINES = [
-    "part-classifier",
-    "ssvm",
-    "lssvm-kinematic",
-    "similarity-random",
-    "similarity-weights",
-]
+FITTED = ["similarity-random", "similarity-weights", "nearest-neighbour"]
 
 
-def _quick(name: str, seed: int = 0) -> TransferModel:
-    config = model_class(name).config_class.quick()
-    return create(name, type(config).from_json({**config.to_json(), "seed": seed}))
+def _quick(name: str) -> TransferModel:
+    return create(name, model_class(name).config_class.quick())
 
 
 @pytest.fixture(scope="module")
 def fitted(small_split: tuple[Dataset, Dataset]) -> dict[str, TransferModel]:
     train, _ = small_split
-    return {name: _quick(name).fit(train) for name in BASELINES}
-
-
-def _ranking(model: TransferModel, test: Dataset, k: int = 5) -> list[list[tuple[str, float]]]:
-    return [
-        [(c.source, c.score) for c in model.rank(t.part.points, t.instruction, k=k)]
-        for t in test.tasks()[:4]
-    ]
-
-
-@pytest.mark.parametrize("name", BASELINES)
-def test_predict_returns_a_pool_trajectory(name, fitted, small_split):
-    model = fitted[name]
-    assert isinstance(model, PoolModel)
-    _, test = small_split
-    task = test.tasks()[0]
-    best = model.rank(task.part.points, task.instruction, k=3)
-    index = model.pool_sources_.index(best[0].source)
-    assert best[0].trajectory == model.pool_[index]
-    assert model.predict(task.part.points, task.instruction) == best[0].trajectory
-    assert best[0].score >= best[1].score >= best[2].score
-
-
-@pytest.mark.parametrize("name", BASELINES)
-def test_save_load_gives_identical_rankings(name, fitted, small_split, tmp_path):
-    _, test = small_split
-    model = fitted[name]
-    loaded = load(model.save(tmp_path / name))
-    assert _ranking(loaded, test) == _ranking(model, test)
-
-
-@pytest.mark.parametrize("name", BASELINES)
-def test_fit_is_deterministic_for_a_seed(name, fitted, small_split):
-    train, test = small_split
-    again = _quick(name).fit(train)
-    assert _ranking(again, test) == _ranking(fitted[name], test)
-
-
-@pytest.mark.parametrize("name", BASELINES)
-def test_unknown_words_at_predict_time(name, fitted, small_split):
-    _, test = small_split
-    points = test.tasks()[0].part.points
-    for text in ("Frobnicate the zorblax quux", "", "turn the flibbertigibbet"):
-        assert isinstance(fitted[name].predict(points, text), Trajectory)
-
-
-def test_part_classifier_refuses_data_without_labels():
-    train, _ = generate(SynthConfig(objects=20, seed=1, with_labels=False)).split(1)
-    with pytest.raises(InsufficientDataError, match="part labels"):
-        create("part-classifier").fit(train)
+    out = {name: _quick(name).fit(train) for name in FITTED}
+    # The latent joints need the default budget of steps to be learnt (one λ and a fixed
+    # number of CCCP rounds: no search, which may keep the SSVM's latent weights 0).
+    out["lssvm-kinematic"] = create(
+        "lssvm-kinematic", LSSVMConfig(lambdas=(0.1,), rounds=(3,))
+    ).fit(train)
+    return out
 
 
 def test_part_classifier_beats_the_majority_class_on_held_out_objects(small_dataset):
@@ -117,6 +74,38 @@ def test_similarity_weights_returns_the_consensus_of_an_identical_task(fitted, s
     # similarity-random picks one of that task's demonstrations.
     pick = fitted["similarity-random"].predict(task.part.points, task.instruction)
     assert any(pick == t for t in crowd)
+
+
+def test_nearest_neighbour_transfers_the_consensus_of_the_most_similar_task(fitted, small_split):
+    """Language and grid cosine: a training task's own query is its nearest neighbour."""
+    train, _ = small_split
+    tasks = [t for t in train.tasks() if t.crowd]
+    counts = Counter(t.instruction for t in tasks)
+    model = fitted["nearest-neighbour"]
+    for task in [t for t in tasks if counts[t.instruction] == 1][:5]:
+        crowd = [d.trajectory for d in task.crowd]
+        consensus = crowd[consensus_index(dtw_mt_matrix(crowd))]
+        ranked = model.rank(task.part.points, task.instruction, k=len(crowd))
+        assert ranked[0].trajectory == consensus
+        assert {hash(c.trajectory) for c in ranked} == {hash(t) for t in crowd}
+
+
+def test_nearest_neighbour_weights_choose_the_modality(small_split):
+    """Language alone ranks every task with the query's words first, whatever the cloud;
+    the grid alone ignores the words."""
+    train, test = small_split
+    language = create("nearest-neighbour", NearestNeighbourConfig(grid_weight=0.0)).fit(train)
+    grid = create("nearest-neighbour", NearestNeighbourConfig(language_weight=0.0)).fit(train)
+    task = test.tasks()[0]
+    other = test.tasks()[1].part.points
+    assert language.predict(other, task.instruction) == language.predict(
+        task.part.points, task.instruction
+    )
+    assert grid.predict(task.part.points, "push the button") == grid.predict(
+        task.part.points, "pull the lever"
+    )
+    with pytest.raises(ConfigError, match="cannot both be 0"):
+        NearestNeighbourConfig(language_weight=0.0, grid_weight=0.0)
 
 
 def test_shape_descriptor_is_finite_and_fixed_size(small_dataset):
@@ -176,3 +165,59 @@ def test_arc_fit_without_rotation_uses_the_circle():
     joint = fit_joint(Trajectory(arc.gripper, arc.translations, still))
     assert joint.type == "revolute"
     assert math.isclose(abs(joint.axis[2]), 1.0, abs_tol=1e-6)
+
+
+# -- the latent SSVM starts from the SSVM ---------------------------------------------
+def test_lssvm_searches_the_ssvms_grid_with_the_ssvms_steps():
+    ssvm, lssvm = SSVMConfig(), LSSVMConfig()
+    assert (lssvm.lambdas, lssvm.iterations) == (ssvm.lambdas, ssvm.iterations)
+    assert 0 in lssvm.rounds and max(lssvm.rounds) >= 1
+    quick_ssvm, quick_lssvm = SSVMConfig.quick(), LSSVMConfig.quick()
+    assert (quick_lssvm.lambdas, quick_lssvm.iterations) == (
+        quick_ssvm.lambdas,
+        quick_ssvm.iterations,
+    )
+
+
+def test_lssvm_rounds_are_a_grid_of_whole_numbers():
+    assert LSSVMConfig(rounds=[2, 0, 2]).rounds == (0, 2)  # type: ignore[arg-type]
+    # Saved before the grid: one number, exactly that many rounds.
+    assert LSSVMConfig(rounds=3).rounds == (3,)  # type: ignore[arg-type]
+    for bad in ((), (-1,), (1.5,), "3", (True,)):
+        with pytest.raises(ConfigError, match="rounds"):
+            LSSVMConfig(rounds=bad)  # type: ignore[arg-type]
+
+
+def test_lssvm_without_cccp_rounds_is_the_ssvm(small_split):
+    """Round 0 of CCCP is the SSVM's solution, latent weights 0: the same scores."""
+    train, test = small_split
+    ssvm = create("ssvm", SSVMConfig(lambdas=(0.01,), iterations=40)).fit(train)
+    lssvm = create("lssvm-kinematic", LSSVMConfig(lambdas=(0.01,), iterations=40, rounds=(0,)))
+    lssvm.fit(train)
+    assert isinstance(ssvm, SSVMModel) and isinstance(lssvm, LSSVMKinematicModel)
+    assert all(not theta.any() for theta in lssvm.theta_)
+    for task in test.tasks()[:5]:
+        np.testing.assert_allclose(
+            lssvm.score_pool(task.part.points, task.instruction),
+            ssvm.score_pool(task.part.points, task.instruction),
+            rtol=0,
+            atol=1e-9,
+        )
+
+
+def test_lssvm_inner_cv_is_never_worse_than_the_ssvms(small_split):
+    """λ and the rounds are chosen together by the SSVM's inner CV, round 0 being the
+    SSVM: the latent joint is kept only where it lowers the held-out DTW-MT."""
+    train, _ = small_split
+    lambdas = (0.01, 0.1)
+    ssvm = create("ssvm", SSVMConfig(lambdas=lambdas, iterations=40)).fit(train)
+    lssvm = create("lssvm-kinematic", LSSVMConfig(lambdas=lambdas, iterations=40, rounds=(0, 1)))
+    lssvm.fit(train)
+    assert isinstance(ssvm, SSVMModel) and isinstance(lssvm, LSSVMKinematicModel)
+    chosen = lssvm.chosen_
+    by_candidate = dict(zip(map(tuple, chosen["candidates"]), chosen["inner_cv_dtw"], strict=True))
+    assert [by_candidate[(lam, 0)] for lam in lambdas] == pytest.approx(
+        ssvm.chosen_["inner_cv_dtw"], abs=1e-9
+    )
+    assert min(chosen["inner_cv_dtw"]) <= min(ssvm.chosen_["inner_cv_dtw"])
+    assert by_candidate[(chosen["lambda"], chosen["rounds"])] == min(chosen["inner_cv_dtw"])

@@ -1,12 +1,16 @@
 import json
 import os
+from collections import Counter
 from pathlib import Path
 
+import numpy as np
 import pytest
 
+from robobarista_core.config import DTWConfig
 from robobarista_core.dataset import Dataset
-from robobarista_core.errors import RobobaristaError
+from robobarista_core.errors import ConfigError, RobobaristaError
 from robobarista_core.learning.evaluation import (
+    CURVE_THRESHOLDS,
     Contender,
     EvaluationResult,
     ModelSummary,
@@ -15,7 +19,9 @@ from robobarista_core.learning.evaluation import (
     cross_validate,
     ground_truth,
 )
+from robobarista_core.learning.models.chance.configuration import ChanceConfig
 from robobarista_core.learning.progress import ProgressEvent, listening
+from robobarista_core.learning.reference import REAL_CROWD_ACCURACY, ranking_agreement
 from robobarista_core.learning.report import markdown_table, write_report
 from robobarista_core.synth import SynthConfig, generate
 from tests.core.examples import with_random_trajectories
@@ -86,9 +92,18 @@ def test_ground_truth_is_consensus_without_experts():
     result = cross_validate(dataset, ["chance"], jobs=1)
     assert result.ground_truth == "consensus"
     task = next(t for t in dataset.tasks() if t.crowd)
-    truth = ground_truth(task, __import__("robobarista_core").DTWConfig())
+    truth = ground_truth(task, DTWConfig())
     assert truth is not None and truth[1] == "consensus"
     assert truth[0] in [d.trajectory for d in task.crowd]
+
+
+def test_consensus_ground_truth_even_where_experts_exist(small_dataset):
+    task = next(t for t in small_dataset.tasks() if t.expert and len(t.crowd) >= 2)
+    found = ground_truth(task, DTWConfig(), "consensus")
+    assert found is not None and found[1] == "consensus"
+    assert found[0] in [d.trajectory for d in task.crowd]
+    result = cross_validate(small_dataset, ["chance"], jobs=1, truth="consensus", n_folds=2)
+    assert result.ground_truth == "consensus"
 
 
 def test_assign_folds_keeps_folds_json_and_otherwise_is_deterministic(small_dataset):
@@ -135,6 +150,118 @@ def test_models_that_need_missing_labels_are_skipped_not_faked():
     assert set(result.models) == {"chance"}
     assert "label" in result.skipped["part-classifier"]
     assert "Skipped `part-classifier`" in markdown_table(result)
+
+
+def test_one_dtw_config_trains_and_scores_every_model(small_dataset):
+    """``dtw_config`` scores the predictions and is every model's training DTW-MT."""
+    dtw = DTWConfig(alpha_t_m=0.01)
+    result = cross_validate(small_dataset, ["chance"], dtw_config=dtw, jobs=1, n_folds=2)
+    assert result.params["dtw"]["alpha_t_m"] == 0.01
+    assert result.params["models"]["chance"]["dtw"]["alpha_t_m"] == 0.01
+    # Without dtw_config, the models' own (shared) setting is used for both.
+    configs = {"chance": ChanceConfig(dtw=dtw)}
+    shared = cross_validate(small_dataset, ["chance"], model_configs=configs, jobs=1)
+    assert shared.params["dtw"]["alpha_t_m"] == 0.01
+    assert (
+        _without_timings(shared.to_json())["models"]
+        == _without_timings(
+            cross_validate(small_dataset, ["chance"], dtw_config=dtw, jobs=1).to_json()
+        )["models"]
+    )
+
+
+def test_models_with_different_dtw_settings_need_one_dtw_config(small_dataset):
+    configs = {"chance": ChanceConfig(dtw=DTWConfig(alpha_t_m=0.01))}
+    with pytest.raises(ConfigError, match="different DTW-MT settings; pass dtw_config"):
+        cross_validate(small_dataset, ["chance", "ssvm"], model_configs=configs)
+
+
+def test_assign_folds_without_folds_json_balances_tasks_by_object(small_dataset):
+    unfolded = Dataset(objects=small_dataset.objects, folds={})
+    folds = assign_folds(unfolded, n_folds=4)
+    tasks = Counter(folds[t.key.object_id] for t in unfolded.tasks())
+    assert sorted(tasks) == [1, 2, 3, 4]
+    assert max(tasks.values()) - min(tasks.values()) <= 4  # at most one object's tasks
+    three = Dataset(objects=dict(list(small_dataset.objects.items())[:3]))
+    assert sorted(assign_folds(three, n_folds=5).values()) == [1, 2, 3]  # one object each
+
+
+def test_ranking_agreement_is_spearman_over_the_models_in_both():
+    real = REAL_CROWD_ACCURACY
+    same_order = {name: value / 2 for name, value in real.items()}
+    assert ranking_agreement(same_order)[0] == pytest.approx(1.0)
+    reversed_order = {name: -value for name, value in real.items()}
+    assert ranking_agreement(reversed_order)[0] == pytest.approx(-1.0)
+    rho, names = ranking_agreement({"chance": 1.0, "ours": 2.0, "unknown": 3.0})
+    assert names == ["chance", "ours"] and np.isnan(rho)  # fewer than three shared
+
+
+def test_report_states_the_ranking_agreement_and_plots_it(tmp_path):
+    models = {name: _summary(value, 10.0) for name, value in REAL_CROWD_ACCURACY.items()}
+    for summary in models.values():
+        summary.accuracy_curve = [summary.accuracy["mean"]] * len(CURVE_THRESHOLDS)
+    result = EvaluationResult(
+        ground_truth="consensus",
+        params={"accuracy_threshold": 10.0, "folds": {"1": 3, "2": 3}},
+        models=models,
+    )
+    assert "(Spearman over 9 models evaluated there): ρ = 1.00." in markdown_table(result)
+    files = {p.name for p in write_report(result, tmp_path)}
+    assert "ranking_agreement.png" in files
+
+
+def _count_fits(monkeypatch, cls) -> Counter:
+    fits: Counter = Counter()
+    original = cls._fit
+
+    def counted(self, train):
+        fits[cls.name] += 1
+        return original(self, train)
+
+    monkeypatch.setattr(cls, "_fit", counted)
+    return fits
+
+
+def test_a_stopped_evaluation_goes_on_from_its_checkpoint(small_dataset, tmp_path, monkeypatch):
+    from robobarista_core.learning.models.nearest_neighbour.modeling import NearestNeighbourModel
+
+    names = ["chance", "nearest-neighbour"]
+    first = cross_validate(small_dataset, names, jobs=1, checkpoint=tmp_path / "kept")
+    assert len(list((tmp_path / "kept").glob("fold*-*.pickle"))) == 2 * 5
+    (tmp_path / "kept" / "fold3-nearest-neighbour.pickle").unlink()  # stopped before it
+    fits = _count_fits(monkeypatch, NearestNeighbourModel)
+    again = cross_validate(small_dataset, names, jobs=1, checkpoint=tmp_path / "kept")
+    assert fits["nearest-neighbour"] == 1  # only the missing fold is trained
+    assert _without_timings(again.to_json()) == _without_timings(first.to_json())
+    # Another configuration of a model is not taken from the checkpoint.
+    other = cross_validate(
+        small_dataset,
+        ["chance"],
+        jobs=1,
+        checkpoint=tmp_path / "kept",
+        model_configs={"chance": ChanceConfig(seed=7)},
+    )
+    assert fits["nearest-neighbour"] == 1
+    assert other.to_json()["params"]["models"]["chance"]["seed"] == 7
+    assert _without_timings(other.to_json()["models"]["chance"]) != _without_timings(
+        first.to_json()["models"]["chance"]
+    )
+
+
+def test_an_ensemble_takes_its_members_fitted_in_the_same_fold(small_dataset, monkeypatch):
+    from robobarista_core.learning.models.ensemble.configuration import EnsembleConfig
+    from robobarista_core.learning.models.nearest_neighbour.modeling import NearestNeighbourModel
+
+    configs = {"ensemble": EnsembleConfig(members=("nearest-neighbour", "chance"))}
+    alone = cross_validate(small_dataset, ["ensemble"], jobs=1, model_configs=configs)
+    fits = _count_fits(monkeypatch, NearestNeighbourModel)
+    together = cross_validate(
+        small_dataset, ["nearest-neighbour", "chance", "ensemble"], jobs=1, model_configs=configs
+    )
+    assert fits["nearest-neighbour"] == 5  # once per fold, not again for the ensemble
+    assert _without_timings(together.to_json()["models"]["ensemble"]) == _without_timings(
+        alone.to_json()["models"]["ensemble"]
+    )
 
 
 @pytest.fixture(scope="module")

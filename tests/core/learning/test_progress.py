@@ -6,9 +6,10 @@ from __future__ import annotations
 import pytest
 
 from robobarista_core.dataset import Dataset
-from robobarista_core.learning.base import model_class
-from robobarista_core.learning.models.deep import AutoencoderConfig, DeepConfig
-from robobarista_core.learning.models.dme import DMEConfig
+from robobarista_core.learning import model_class
+from robobarista_core.learning.models.common.configuration import AutoencoderConfig
+from robobarista_core.learning.models.deep.configuration import DeepConfig
+from robobarista_core.learning.models.dme.configuration import DMEConfig
 from robobarista_core.learning.progress import ProgressEvent, listening, report
 
 
