@@ -217,13 +217,19 @@ def test_p3_the_timeline_holds_still_while_the_worker_edits(
 
 # -- 4 ------------------------------------------------------------------------------------------
 def coincident_pair(page: Any) -> int:
-    """A waypoint i with i + 1 at the same pose in another state (made with "+" if none)."""
+    """A waypoint i with i + 1 at the same pose in another state (made with "+" if none;
+    a seed that never changes the gripper, as some crowd demonstrations do not, gets its
+    second waypoint closed first)."""
     w = waypoints(page)
     for i in range(len(w) - 1):
         a, b = w[i], w[i + 1]
         same_pose = a["translation"] == b["translation"] and a["rotation"] == b["rotation"]
         if a["gripper"] != b["gripper"] and same_pose:
             return i
+    if all(x["gripper"] == w[0]["gripper"] for x in w):
+        other = "closed" if w[0]["gripper"] != "closed" else "open"
+        page.evaluate(f"window.__robobarista.model().setGripper(1, '{other}')")
+        w = waypoints(page)
     # "+" at the very start of a move to a key in another state: the same pose, its state
     i = next(i for i in range(len(w) - 1) if w[i]["gripper"] != w[i + 1]["gripper"])
     page.evaluate(f"window.__robobarista.model().insertAt({i}, 0)")

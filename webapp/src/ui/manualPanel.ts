@@ -62,5 +62,6 @@ export class ManualPanel {
       if (i === index) b.setAttribute("aria-current", "step");
       else b.removeAttribute("aria-current");
     });
+    this.items[index]?.scrollIntoView({ block: "nearest" });
   }
 }
