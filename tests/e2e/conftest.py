@@ -39,13 +39,9 @@ def platform(tmp_path_factory: pytest.TempPathFactory, dataset: Path) -> Iterato
         yield running
 
 
-@pytest.fixture(scope="session")
-def short_platform(
+def _short_platform(
     tmp_path_factory: pytest.TempPathFactory, dataset: Path
 ) -> Iterator[LocalPlatform]:
-    """Sessions of the tutorial and one assignment, to reach the completion page; a
-    workspace of ±0.45 m around the part (the data's trajectories stay within 0.39 m),
-    so that a drag reaches its edge."""
     settings = {
         "ROBOBARISTA_ASSIGNMENTS_PER_SESSION": "1",
         "ROBOBARISTA_WORKSPACE_HALF_EXTENT_M": str(TIGHT_WORKSPACE_M),
@@ -53,6 +49,25 @@ def short_platform(
     data = tmp_path_factory.mktemp("data-short")
     with LocalPlatform(dataset=dataset, data_dir=data, settings=settings) as running:
         yield running
+
+
+@pytest.fixture(scope="session")
+def short_platform(
+    tmp_path_factory: pytest.TempPathFactory, dataset: Path
+) -> Iterator[LocalPlatform]:
+    """Sessions of the tutorial and one assignment, to reach the completion page; a
+    workspace of ±0.45 m around the part (the data's trajectories stay within 0.39 m),
+    so that a drag reaches its edge."""
+    yield from _short_platform(tmp_path_factory, dataset)
+
+
+@pytest.fixture()
+def fresh_short_platform(
+    tmp_path_factory: pytest.TempPathFactory, dataset: Path
+) -> Iterator[LocalPlatform]:
+    """``short_platform`` new for one test, whose first session is always the same one
+    (the seed trajectory a session starts from depends on the sessions before it)."""
+    yield from _short_platform(tmp_path_factory, dataset)
 
 
 @pytest.fixture(scope="session")

@@ -272,9 +272,9 @@ def test_p4_the_gripper_shows_its_state_offers_all_three_and_coincident_waypoint
 
 # -- 5 ------------------------------------------------------------------------------------------
 def test_p5_at_the_workspace_limit_the_gizmo_stays_on_the_waypoint_and_a_notice_says_why(
-    page: Any, short_platform: LocalPlatform
+    page: Any, fresh_short_platform: LocalPlatform
 ) -> None:
-    enter(page, short_platform, "p5-limit")
+    enter(page, fresh_short_platform, "p5-limit")
     select_waypoint(page, 0)
     centre = screen_of(page, "waypoint", 0)
     arrow = longest_arrow(page, 0)
