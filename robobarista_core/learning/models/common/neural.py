@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import contextlib
 import math
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -192,6 +192,16 @@ class EarlyStopping:
             return False
         self.since_best += 1
         return self.since_best >= self.patience
+
+    def after_epoch(self, epoch: int, bar: Any, validate: Callable[[], float] | None) -> bool:
+        """The end of ``epoch`` (0-based) of a training loop with a progress ``bar``: the
+        validation error measured (when there is validation), shown and recorded; True
+        when training should stop."""
+        if validate is None:
+            return False
+        error = validate()
+        bar.set_postfix(validation=f"{error:.2f}")
+        return self.update(epoch, error)
 
     def finish(self) -> tuple[int, list[float]]:
         """Restore the best weights; (epochs to train for on all data, validation curve)."""

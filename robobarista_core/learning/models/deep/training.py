@@ -7,6 +7,8 @@ layers, then NLL fine-tuning on noise-handled pairs) is no library's.
 
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 import torch
 from numpy.typing import NDArray
@@ -146,11 +148,13 @@ def train_pair_net(
         if mine:
             sampler.mine(pair_scores(net, arrays, sampler.tasks, sampler.pool))
         report("epoch", epoch + 1, epochs, model=description)
-        if validation is not None:
-            error = validation_error(net, arrays, validation, config.validation_clip)
-            bar.set_postfix(validation=f"{error:.2f}")
-            if stopper.update(epoch, error):
-                break
+        validate = (
+            None
+            if validation is None
+            else partial(validation_error, net, arrays, validation, config.validation_clip)
+        )
+        if stopper.after_epoch(epoch, bar, validate):
+            break
     bar.close()
     epochs_used, curve = stopper.finish()
     return net, epochs_used, curve

@@ -6,6 +6,8 @@ averaged over the most violating trajectories), no library's.
 
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 import torch
 from numpy.typing import NDArray
@@ -84,11 +86,13 @@ def train_embedding(
             optimiser.step()
             net.max_norm_(cfg.max_norm)
         report("epoch", epoch + 1, epochs, model=description)
-        if split is not None:
-            error = validation_error(net, arrays, data, split, cfg.validation_clip)
-            bar.set_postfix(validation=f"{error:.2f}")
-            if stopper.update(epoch, error):
-                break
+        validate = (
+            None
+            if split is None
+            else partial(validation_error, net, arrays, data, split, cfg.validation_clip)
+        )
+        if stopper.after_epoch(epoch, bar, validate):
+            break
     bar.close()
     epochs_used, curve = stopper.finish()
     return net, epochs_used, curve
