@@ -121,12 +121,14 @@ def _too_large(limit: int) -> JSONResponse:
 
 @asynccontextmanager
 async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
-    """The serving model's poller runs while the app serves (see services/predictions)."""
+    """The serving model's poller runs while the app serves (see services/predictions);
+    at shutdown the pooled database connections are closed."""
     app.state.serving.start()
     try:
         yield
     finally:
         app.state.serving.stop()
+        app.state.engine.dispose()
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:

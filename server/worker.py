@@ -32,6 +32,7 @@ from dataclasses import dataclass
 from types import FrameType
 from typing import Any, Literal, Protocol
 
+from sqlalchemy import Engine
 from sqlalchemy.orm import Session, sessionmaker
 
 from robobarista_core.learning.progress import Listener, ProgressEvent, listening
@@ -244,9 +245,12 @@ class Worker:
     ) -> None:
         self.settings = settings
         self.name = name or f"{socket.gethostname()}:{os.getpid()}"
+        #: The engine this worker made for itself (none when given ``sessions``), closed
+        #: when :meth:`run` ends.
+        self._own_engine: Engine | None = None
         if sessions is None:
-            engine = make_engine(settings.sqlalchemy_url, pool_size=2, max_overflow=2)
-            sessions = make_session_factory(engine)
+            self._own_engine = make_engine(settings.sqlalchemy_url, pool_size=2, max_overflow=2)
+            sessions = make_session_factory(self._own_engine)
         self.sessions = sessions
         self.blobs = BlobStore(settings.blob_path)
         self.handlers = job_handlers()
@@ -275,6 +279,15 @@ class Worker:
         if threading.current_thread() is threading.main_thread():
             signal.signal(signal.SIGTERM, self._on_signal)
             signal.signal(signal.SIGINT, self._on_signal)
+        try:
+            self._loop(once=once)
+        finally:
+            if self._own_engine is not None:
+                self._own_engine.dispose()  # its pooled connections closed, not left to gc
+        self.log("stopped")
+        return 0
+
+    def _loop(self, *, once: bool) -> None:
         kinds = set(self.handlers)
         self.log(f"started; job kinds {', '.join(sorted(kinds))}")
         while not self.stopping.is_set():
@@ -292,8 +305,6 @@ class Worker:
                 self.stopping.wait(self.settings.worker_poll_s)
                 continue
             self.run_job(claim)
-        self.log("stopped")
-        return 0
 
     def run_job(self, claim: Claim) -> None:
         """Run one claimed job to its end: succeeded, failed, cancelled or released."""

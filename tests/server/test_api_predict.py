@@ -488,3 +488,11 @@ def test_a_version_that_cannot_be_loaded_never_serves_here(
     status = robot_client.get(f"{PREDICT}/status").json()
     assert status["status"] == "serving" and status["version"] == serving.id
     assert json.dumps(status)  # plain JSON
+
+
+def test_the_app_closes_its_pooled_connections_at_shutdown(robot_settings: Settings) -> None:
+    app = create_app(robot_settings)
+    with TestClient(app) as client:
+        assert client.get(f"{PREDICT}/status").status_code == 200
+        assert app.state.engine.pool.checkedin() >= 1  # the request's, back in the pool
+    assert app.state.engine.pool.checkedin() == 0

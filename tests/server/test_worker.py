@@ -155,3 +155,17 @@ def test_a_worker_that_lost_its_claim_drops_its_result(
     taken = get_job(db=db, job_id=job.id)
     assert taken.status == "running" and taken.claimed_by == "other" and taken.result is None
     assert any("lost its lease" in line for line in worker.lines)  # type: ignore[attr-defined]
+
+
+def test_a_worker_closes_the_connections_it_opened_when_it_stops(
+    db: Session, worker_settings: Settings
+) -> None:
+    # `robobarista worker` makes its own engine; left to the garbage collector, its
+    # pooled connections would be dropped open (PostgreSQL logs them as lost).
+    enqueue_job(db=db, kind="test.echo", payload={"value": 1})
+    worker = Worker(worker_settings, "own-engine", log=lambda _line: None)
+    assert worker.run(once=True) == 0
+    assert get_job(db=db, job_id=1).status == "succeeded"
+    assert worker._own_engine is not None
+    pool = worker._own_engine.pool
+    assert isinstance(pool, sa.pool.QueuePool) and pool.checkedin() == 0
