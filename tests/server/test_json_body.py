@@ -3,7 +3,6 @@ library gives, or the standard library's error."""
 
 from __future__ import annotations
 
-import asyncio
 import json
 import math
 from typing import Any
@@ -25,11 +24,21 @@ BODIES = [
 
 
 def _decoded(body: bytes) -> Any:
+    """``request.json()`` driven by hand: the whole body is there at once, so it never
+    waits, and needs no event loop (this thread may hold one of its own, e.g.
+    Playwright's while an end-to-end test's browser lives)."""
+
     async def receive() -> dict[str, Any]:
         return {"type": "http.request", "body": body, "more_body": False}
 
     request = FastJSONRequest({"type": "http", "method": "POST", "headers": []}, receive)
-    return asyncio.run(request.json())
+    decoding = request.json()
+    try:
+        decoding.send(None)
+    except StopIteration as done:
+        return done.value
+    decoding.close()
+    raise AssertionError("decoding a body that is all there waited")
 
 
 def _same(a: Any, b: Any) -> bool:
