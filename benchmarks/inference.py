@@ -5,7 +5,9 @@ thread (as in cross-validation, where folds run side by side) and once with torc
 default number of threads; the one-thread fit also in CPU seconds, the figure a shared
 machine changes least. Then ``predict`` of one (point cloud, instruction) against
 every training trajectory (the pool) is timed over test queries, after a warm-up.
-The table goes to stdout; the LAST line is one JSON object.
+The table goes to stdout; the LAST line is one JSON object, which also gives the epochs
+early stopping ran and chose for ``ours`` (its training time is about proportional to
+them, and they depend on the data: 4 on fold 1, 18 on the whole default set).
 
     python benchmarks/inference.py [--calls 300] [--objects 116]
 """
@@ -23,6 +25,7 @@ from numpy.typing import NDArray
 
 from robobarista_core.learning import create
 from robobarista_core.learning.base import PoolModel
+from robobarista_core.learning.models.common.neural import TorchPoolModel
 from robobarista_core.synth import SynthConfig, generate
 
 
@@ -65,7 +68,7 @@ def main() -> None:
     queries = [(t.part.points, t.instruction) for t in test.tasks()]
     rows: dict[str, dict[str, float]] = {}
     for name in ("ours", "dme"):
-        _, one, one_cpu = _fit_seconds(name, train, 1)
+        first, one, one_cpu = _fit_seconds(name, train, 1)
         model, many, _ = _fit_seconds(name, train, default_threads)
         ms = _latencies_ms(model, queries, max(args.calls, 200))
         rows[name] = {
@@ -76,6 +79,11 @@ def main() -> None:
             "p99": float(np.percentile(ms, 99)),
             "pool": float(len(model.pool_)),
         }
+        if name == "ours":
+            assert isinstance(first, TorchPoolModel)
+            curves = first.history_["validation"]
+            rows[name]["epochs"] = float(first.history_["epochs"][0])
+            rows[name]["validation_epochs"] = float(len(curves[0]) - 1 if curves else 0)
     print(
         f"{'model':6s} {'train s (1 thr)':>16s} {'CPU s (1 thr)':>14s} "
         f"{f'train s ({default_threads} thr)':>16s} "
@@ -95,6 +103,8 @@ def main() -> None:
                 "predict_ms_p99": round(ours["p99"], 3),
                 "train_seconds_per_fold": round(ours["train_1"], 2),
                 "train_cpu_seconds_per_fold": round(ours["train_1_cpu"], 2),
+                "epochs": int(ours["epochs"]),
+                "validation_epochs": int(ours["validation_epochs"]),
                 "dme_train_cpu_seconds_per_fold": round(dme["train_1_cpu"], 2),
                 "train_seconds_per_fold_default_threads": round(ours["train_default"], 2),
                 "dme_train_seconds_per_fold": round(dme["train_1"], 2),
