@@ -23,10 +23,11 @@ import torch
 from numpy.typing import NDArray
 from torch import nn
 
-from robobarista_core.dataset.model import PointCloud
+from robobarista_core.dataset.model import Dataset, PointCloud
 from robobarista_core.learning.base import ModelConfig, ModelFileError, PoolModel
 from robobarista_core.learning.features import FeatureConfig, Vocabulary, point_cloud_features
 from robobarista_core.learning.models.common.configuration import AutoencoderConfig
+from robobarista_core.learning.training_data import TrainingData
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -228,6 +229,18 @@ class TorchPoolModel(PoolModel):
         self.pool_features_ = np.zeros((0, 0), dtype=np.float32)
         self.dims_: tuple[int, int, int] = (0, 0, 0)
         self.history_: dict[str, Any] = {}
+
+    def training_data(self, train: Dataset) -> TrainingData:
+        """The base class's, with torch's number of threads kept: the DTW-MT matrices run
+        on numba's OpenMP threading layer, whose parallel kernels leave OpenMP's thread
+        count (which torch shares) at every core. A fit on one torch thread (as in
+        cross-validation, a worker or the benchmarks) then trained on two, whose
+        barriers on these small matrices cost about as much CPU again."""
+        threads = torch.get_num_threads()
+        try:
+            return super().training_data(train)
+        finally:
+            torch.set_num_threads(threads)
 
     def make_net(self) -> nn.Module:
         """A fresh, untrained network for ``self.dims_`` and the configuration."""
