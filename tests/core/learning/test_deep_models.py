@@ -48,6 +48,19 @@ def test_fit_leaves_the_global_torch_generator_alone(small_split):
     np.testing.assert_array_equal(torch.rand(3).numpy(), expected.numpy())
 
 
+@pytest.mark.parametrize("name", ["ours", "dme"])
+def test_a_one_thread_fit_stays_on_one_torch_thread(name, small_split):
+    """The DTW-MT kernels (numba, OpenMP) must not leave torch on every core: a fit on
+    one thread trained on two, at about twice the CPU (can only fail on 2+ cores)."""
+    previous = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        _tiny(name).fit(small_split[0])
+        assert torch.get_num_threads() == 1
+    finally:
+        torch.set_num_threads(previous)
+
+
 def test_ours_experts_needs_experts():
     data = generate(SynthConfig(objects=8, seed=2, with_experts=False))
     with pytest.raises(InsufficientDataError, match="expert"):
