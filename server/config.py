@@ -128,11 +128,13 @@ class Settings(BaseSettings):
     #: (uvicorn runs handlers in a pool of 40 threads).
     db_pool_size: int = Field(default=20, ge=1)
     db_max_overflow: int = Field(default=20, ge=0)
-    #: Requests inside the app at once (the rest queue); below the thread and
-    #: connection pools, see ``server.main.ConcurrencyLimit``. Few: the handlers share
-    #: one GIL, and more threads in it only add switching (benchmarks/api_load.py:
-    #: ~110 requests/s at 32, ~125 at 3-8 on the 2-core machine).
-    max_concurrent_requests: int = Field(default=8, ge=1, le=39)
+    #: Requests inside the app at once (the rest queue on the event loop, where waiting
+    #: costs nothing); below the thread and connection pools, see
+    #: ``server.main.ConcurrencyLimit``. Few: the handlers share one GIL with the event
+    #: loop, and every thread more in it makes each of them, the loop included, wait
+    #: longer for it. On the 2-core machine (benchmarks/predict_load.py, 50 robots)
+    #: p99 252 ms at 8, 90 ms at 2; throughput is the same.
+    max_concurrent_requests: int = Field(default=2, ge=1, le=39)
     #: Signs every token. None: generated at the first start and kept in
     #: ``data_dir/secret_key`` (see :meth:`signing_key`). Several hosts serving one
     #: database must share it (set it, or share the data folder).
