@@ -1,20 +1,23 @@
 """Training time and predict latency of ``ours`` and ``dme`` on the default synthetic set.
 
-Fold 1 is held out; both models are fitted on the other folds, once with one torch
-thread (as in cross-validation, where folds run side by side) and once with torch's
-default number of threads; the one-thread fit also in CPU seconds, the figure a shared
-machine changes least. Then ``predict`` of one (point cloud, instruction) against
-every training trajectory (the pool) is timed over test queries, after a warm-up.
-The table goes to stdout; the LAST line is one JSON object, which also gives the epochs
-early stopping ran and chose for ``ours`` (its training time is about proportional to
-them, and they depend on the data: 4 on fold 1, 18 on the whole default set).
+For each fold of ``--folds``, both models are fitted on the other folds with one torch
+thread (as in cross-validation, where folds run side by side), timed in wall-clock and
+CPU seconds (the figure a shared machine changes least). On the first fold, also:
+``ours`` fitted with torch's default number of threads; the baseline, ``ours`` fitted
+with subnormal floats kept (as before :func:`denormals_flushed`), in the same process,
+whose CPU time over the flushed fit's is the speed-up; and ``predict`` of one
+(point cloud, instruction) against every training trajectory (the pool), timed over
+test queries after a warm-up. The table goes to stdout; the LAST line is one JSON
+object, which also gives the epochs early stopping chose for ``ours`` on each fold
+(its training time is about proportional to them).
 
-    python benchmarks/inference.py [--calls 300] [--objects 116]
+    python benchmarks/inference.py [--folds 1,2,3,4,5] [--calls 300] [--objects 116]
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import time
 from typing import Any
@@ -25,11 +28,12 @@ from numpy.typing import NDArray
 
 from robobarista_core.learning import create
 from robobarista_core.learning.base import PoolModel
+from robobarista_core.learning.models.common import neural
 from robobarista_core.learning.models.common.neural import TorchPoolModel
 from robobarista_core.synth import SynthConfig, generate
 
 
-def _fit_seconds(name: str, train: Any, threads: int) -> tuple[PoolModel, float, float]:
+def _fit(name: str, train: Any, threads: int) -> tuple[TorchPoolModel, float, float]:
     """The fitted model, its wall-clock and its CPU seconds (this process's, all threads:
     on one thread the time a quiet machine would take, whatever else shares it)."""
     previous = torch.get_num_threads()
@@ -41,8 +45,18 @@ def _fit_seconds(name: str, train: Any, threads: int) -> tuple[PoolModel, float,
         seconds, cpu_seconds = time.perf_counter() - start, time.process_time() - cpu
     finally:
         torch.set_num_threads(previous)
-    assert isinstance(model, PoolModel)
+    assert isinstance(model, TorchPoolModel)
     return model, seconds, cpu_seconds
+
+
+def _fit_keeping_subnormals(name: str, train: Any) -> float:
+    """CPU seconds of the one-thread fit as it ran before subnormals were flushed."""
+    flushed = neural.denormals_flushed
+    neural.denormals_flushed = contextlib.nullcontext  # type: ignore[assignment]
+    try:
+        return _fit(name, train, 1)[2]
+    finally:
+        neural.denormals_flushed = flushed
 
 
 def _latencies_ms(model: PoolModel, queries: list[Any], calls: int) -> NDArray[np.float64]:
@@ -57,63 +71,88 @@ def _latencies_ms(model: PoolModel, queries: list[Any], calls: int) -> NDArray[n
     return out
 
 
+def _folds(text: str) -> list[int]:
+    folds = [int(f) for f in text.split(",") if f.strip()]
+    if not folds or any(not 1 <= f <= 5 for f in folds):
+        raise argparse.ArgumentTypeError(f"folds are 1 to 5, comma-separated; got {text!r}")
+    return folds
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--folds", type=_folds, default=[1, 2, 3, 4, 5], help="held-out folds")
     parser.add_argument("--calls", type=int, default=300, help="timed predict calls (>= 200)")
     parser.add_argument("--objects", type=int, default=116, help="objects of the synthetic set")
     args = parser.parse_args()
     default_threads = torch.get_num_threads()
     dataset = generate(SynthConfig(objects=args.objects))
-    train, test = dataset.split(1)
-    queries = [(t.part.points, t.instruction) for t in test.tasks()]
-    rows: dict[str, dict[str, float]] = {}
-    for name in ("ours", "dme"):
-        first, one, one_cpu = _fit_seconds(name, train, 1)
-        model, many, _ = _fit_seconds(name, train, default_threads)
-        ms = _latencies_ms(model, queries, max(args.calls, 200))
-        rows[name] = {
-            "train_1": one,
-            "train_1_cpu": one_cpu,
-            "train_default": many,
-            "median": float(np.median(ms)),
-            "p99": float(np.percentile(ms, 99)),
-            "pool": float(len(model.pool_)),
-        }
-        if name == "ours":
-            assert isinstance(first, TorchPoolModel)
-            curves = first.history_["validation"]
-            rows[name]["epochs"] = float(first.history_["epochs"][0])
-            rows[name]["validation_epochs"] = float(len(curves[0]) - 1 if curves else 0)
-    print(
-        f"{'model':6s} {'train s (1 thr)':>16s} {'CPU s (1 thr)':>14s} "
-        f"{f'train s ({default_threads} thr)':>16s} "
-        f"{'predict ms p50':>15s} {'predict ms p99':>15s} {'pool':>6s}"
-    )
-    for name, row in rows.items():
+    calls = max(args.calls, 200)
+    fits: dict[str, list[dict[str, float]]] = {"ours": [], "dme": []}
+    latency: dict[str, dict[str, float]] = {}
+    for index, fold in enumerate(args.folds):
+        train, test = dataset.split(fold)
+        for name, rows in fits.items():
+            model, seconds, cpu = _fit(name, train, 1)
+            row = {"fold": fold, "seconds": seconds, "cpu_seconds": cpu}
+            if name == "ours":
+                row["epochs"] = model.history_["epochs"][0]
+            rows.append(row)
+            print(f"fold {fold} {name:4s}: {seconds:6.1f} s, {cpu:6.1f} CPU s", flush=True)
+            if index > 0:
+                continue
+            queries = [(t.part.points, t.instruction) for t in test.tasks()]
+            ms = _latencies_ms(model, queries, calls)
+            latency[name] = {
+                "median": float(np.median(ms)),
+                "p99": float(np.percentile(ms, 99)),
+                "pool": len(model.pool_),
+                "train_default_threads": _fit(name, train, default_threads)[1],
+            }
+            if name == "ours":
+                latency[name]["kept_cpu_seconds"] = _fit_keeping_subnormals(name, train)
+    print(f"\n{'fold':>4s} {'ours s':>8s} {'ours CPU s':>11s} {'epochs':>7s} {'dme CPU s':>10s}")
+    for ours, dme in zip(fits["ours"], fits["dme"], strict=True):
         print(
-            f"{name:6s} {row['train_1']:16.1f} {row['train_1_cpu']:14.1f} "
-            f"{row['train_default']:16.1f} "
-            f"{row['median']:15.2f} {row['p99']:15.2f} {int(row['pool']):6d}"
+            f"{ours['fold']:4d} {ours['seconds']:8.1f} {ours['cpu_seconds']:11.1f} "
+            f"{ours['epochs']:7d} {dme['cpu_seconds']:10.1f}"
         )
-    ours, dme = rows["ours"], rows["dme"]
+    print(f"\n{'model':6s} {'predict ms p50':>15s} {'predict ms p99':>15s} {'pool':>6s}")
+    for name, row in latency.items():
+        print(f"{name:6s} {row['median']:15.2f} {row['p99']:15.2f} {int(row['pool']):6d}")
+    first = fits["ours"][0]
+    kept = latency["ours"]["kept_cpu_seconds"]
+    print(
+        f"\nfold {first['fold']}, ours, one thread: {kept:.1f} CPU s with subnormals kept, "
+        f"{first['cpu_seconds']:.1f} flushed: {kept / first['cpu_seconds']:.2f}x"
+    )
     print(
         json.dumps(
             {
-                "predict_ms_median": round(ours["median"], 3),
-                "predict_ms_p99": round(ours["p99"], 3),
-                "train_seconds_per_fold": round(ours["train_1"], 2),
-                "train_cpu_seconds_per_fold": round(ours["train_1_cpu"], 2),
-                "epochs": int(ours["epochs"]),
-                "validation_epochs": int(ours["validation_epochs"]),
-                "dme_train_cpu_seconds_per_fold": round(dme["train_1_cpu"], 2),
-                "train_seconds_per_fold_default_threads": round(ours["train_default"], 2),
-                "dme_train_seconds_per_fold": round(dme["train_1"], 2),
-                "dme_train_seconds_per_fold_default_threads": round(dme["train_default"], 2),
-                "dme_predict_ms_median": round(dme["median"], 3),
-                "dme_predict_ms_p99": round(dme["p99"], 3),
-                "pool_size": int(ours["pool"]),
+                "predict_ms_median": round(latency["ours"]["median"], 3),
+                "predict_ms_p99": round(latency["ours"]["p99"], 3),
+                "train_seconds_max_fold": round(max(r["seconds"] for r in fits["ours"]), 2),
+                "train_cpu_seconds_max_fold": round(max(r["cpu_seconds"] for r in fits["ours"]), 2),
+                "folds": [
+                    {
+                        "fold": ours["fold"],
+                        "train_seconds": round(ours["seconds"], 2),
+                        "train_cpu_seconds": round(ours["cpu_seconds"], 2),
+                        "epochs": ours["epochs"],
+                        "dme_train_cpu_seconds": round(dme["cpu_seconds"], 2),
+                    }
+                    for ours, dme in zip(fits["ours"], fits["dme"], strict=True)
+                ],
+                "subnormals_kept_cpu_seconds": round(kept, 2),
+                "speedup_flushing_subnormals": round(kept / first["cpu_seconds"], 3),
+                "train_seconds_default_threads": round(latency["ours"]["train_default_threads"], 2),
+                "dme_train_seconds_default_threads": round(
+                    latency["dme"]["train_default_threads"], 2
+                ),
+                "dme_predict_ms_median": round(latency["dme"]["median"], 3),
+                "dme_predict_ms_p99": round(latency["dme"]["p99"], 3),
+                "pool_size": int(latency["ours"]["pool"]),
                 "torch_threads_default": default_threads,
-                "calls": max(args.calls, 200),
+                "calls": calls,
             }
         )
     )

@@ -34,6 +34,7 @@ from robobarista_core.errors import ConfigError, RobobaristaError
 from robobarista_core.learning.base import ModelConfig, PoolModel, TransferModel
 from robobarista_core.learning.models.ensemble.modeling import EnsembleModel, member_key
 from robobarista_core.learning.progress import report
+from robobarista_core.learning.reference import RankingBootstrap, ranking_bootstrap
 from robobarista_core.learning.registry import MODELS, create, model_class
 from robobarista_core.learning.training_data import InsufficientDataError
 from robobarista_core.learning.validation import group_folds
@@ -98,6 +99,9 @@ class EvaluationResult:
     skipped: dict[str, str] = field(default_factory=dict)
     #: Every test task's result per model (not in results.json; see learning.task_results).
     tasks: dict[str, list[TaskResult]] = field(default_factory=dict, repr=False)
+    #: The ranking agreement with the real crowd data and its bootstrap over test tasks,
+    #: where three or more of the models were evaluated there.
+    ranking: RankingBootstrap | None = None
 
     @classmethod
     def from_json(cls, data: dict[str, Any]) -> EvaluationResult:
@@ -107,6 +111,11 @@ class EvaluationResult:
             params=data["params"],
             models={name: ModelSummary(**m) for name, m in data["models"].items()},
             skipped=data.get("skipped", {}),
+            ranking=(
+                RankingBootstrap.from_json(data["ranking_agreement"])
+                if data.get("ranking_agreement")
+                else None
+            ),
         )
 
     def to_json(self) -> dict[str, Any]:
@@ -115,6 +124,7 @@ class EvaluationResult:
             "params": self.params,
             "models": {name: asdict(summary) for name, summary in self.models.items()},
             "skipped": self.skipped,
+            "ranking_agreement": None if self.ranking is None else self.ranking.to_json(),
         }
 
 
@@ -479,6 +489,10 @@ def _result(
             folds = sorted(by_model[name], key=lambda r: r.fold)
             result.models[name] = _summarise(name, folds, config.accuracy_threshold)
             result.tasks[name] = [t for f in folds for t in f.tasks]
+    result.ranking = ranking_bootstrap(
+        {name: [(t.fold, t.task, t.dtw) for t in ts] for name, ts in result.tasks.items()},
+        config.accuracy_threshold,
+    )
     return result
 
 

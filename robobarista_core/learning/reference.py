@@ -7,16 +7,19 @@ objects, 244 parts, 1225 crowd demonstrations, folds by object, no expert
 demonstrations and no part labels, so the ground truth is the crowd consensus).
 Accuracy: % of test instructions with DTW-MT < 10, mean over 5 folds. A synthetic
 set that models are chosen on should rank them as these figures do
-(:func:`ranking_agreement`).
+(:func:`ranking_agreement`), and :func:`ranking_bootstrap` says how far the test tasks'
+sampling alone moves that agreement.
 
 ``PAPER_ACCURACY``: the seed paper's table (Robobarista dataset, 5-fold CV).
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass
 
-from scipy.stats import spearmanr
+import numpy as np
+from scipy.stats import rankdata, spearmanr
 
 REAL_CROWD_ACCURACY: dict[str, float] = {
     "chance": 9.8,
@@ -56,3 +59,97 @@ def ranking_agreement(
         return float("nan"), names
     rho = spearmanr([accuracy[n] for n in names], [reference[n] for n in names]).statistic
     return float(rho), names
+
+
+#: The ranking agreement the issue asks of a synthetic set (issue 13).
+RANKING_TARGET = 0.8
+
+
+@dataclass(frozen=True)
+class RankingBootstrap:
+    """Spearman's ρ against the real crowd data and its spread over resampled test tasks.
+
+    ``low``/``high``: the central ``level`` interval of ρ over ``resamples`` bootstrap
+    resamples; ``reaching_target``: their share with ρ ≥ ``target``; ``accuracy``: each
+    model's accuracy interval (%, same resamples), for error bars."""
+
+    rho: float
+    low: float
+    high: float
+    level: float
+    resamples: int
+    target: float
+    reaching_target: float
+    accuracy: dict[str, tuple[float, float]]
+
+    def to_json(self) -> dict[str, object]:
+        return {k: (dict(v) if isinstance(v, dict) else v) for k, v in asdict(self).items()}
+
+    @classmethod
+    def from_json(cls, data: Mapping[str, object]) -> RankingBootstrap:
+        accuracy = data["accuracy"]
+        assert isinstance(accuracy, Mapping)
+        return cls(
+            **{k: v for k, v in data.items() if k != "accuracy"},  # type: ignore[arg-type]
+            accuracy={str(k): (float(v[0]), float(v[1])) for k, v in accuracy.items()},
+        )
+
+
+def ranking_bootstrap(
+    results: Mapping[str, Sequence[tuple[int, str, float]]],
+    threshold: float,
+    reference: Mapping[str, float] = REAL_CROWD_ACCURACY,
+    resamples: int = 2000,
+    level: float = 0.9,
+    seed: int = 0,
+) -> RankingBootstrap | None:
+    """ρ of the models' accuracies against ``reference``, with a paired bootstrap over test
+    tasks: each resample draws every fold's test tasks with replacement (the same draw for
+    every model), and accuracy is the mean over folds of the share below ``threshold``, as
+    in the evaluation. ``results``: per model, (fold, task, DTW-MT) of each test task; the
+    models must share their tasks. None with fewer than three models in ``reference``."""
+    names = [name for name in reference if name in results]
+    if len(names) < 3:
+        return None
+    keyed = {name: {(fold, task): dtw for fold, task, dtw in results[name]} for name in names}
+    tasks = sorted(set.intersection(*(set(k) for k in keyed.values())))
+    if not tasks:
+        return None
+    hits = np.array([[keyed[n][t] < threshold for t in tasks] for n in names], dtype=float)
+    folds = np.array([fold for fold, _ in tasks])
+    rng = np.random.default_rng(seed)
+    per_fold = []
+    for fold in np.unique(folds):
+        columns = np.flatnonzero(folds == fold)
+        draws = columns[rng.integers(len(columns), size=(resamples, len(columns)))]
+        per_fold.append(hits[:, draws].mean(axis=2))  # (models, resamples)
+    accuracy = 100.0 * np.mean(per_fold, axis=0)  # (models, resamples)
+    real = rankdata([reference[n] for n in names])
+    ranks = rankdata(accuracy, axis=0)
+    ranks -= ranks.mean(axis=0)
+    centred = real - real.mean()
+    with np.errstate(invalid="ignore", divide="ignore"):
+        rhos = (centred @ ranks) / (np.linalg.norm(centred) * np.linalg.norm(ranks, axis=0))
+    rhos = rhos[np.isfinite(rhos)]
+    tail = 100.0 * (1.0 - level) / 2.0
+    observed = {
+        name: 100.0 * float(np.mean([hits[k, folds == f].mean() for f in np.unique(folds)]))
+        for k, name in enumerate(names)
+    }
+    rho, _ = ranking_agreement(observed, reference)
+    return RankingBootstrap(
+        rho=rho,
+        low=float(np.percentile(rhos, tail)),
+        high=float(np.percentile(rhos, 100.0 - tail)),
+        level=level,
+        resamples=resamples,
+        target=RANKING_TARGET,
+        reaching_target=float(np.mean(rhos >= RANKING_TARGET - 1e-12)),
+        accuracy={
+            n: (
+                float(np.percentile(accuracy[k], tail)),
+                float(np.percentile(accuracy[k], 100.0 - tail)),
+            )
+            for k, n in enumerate(names)
+        },
+    )

@@ -78,9 +78,18 @@ def markdown_table(result: EvaluationResult | dict[str, Any]) -> str:
         )
     rho, names = ranking_agreement(_accuracies(data))
     if len(names) >= 3:
+        spread = data.get("ranking_agreement")
         notes.append(
             f"Ranking agreement with the real crowd data (Spearman over {len(names)} models "
-            f"evaluated there): ρ = {rho:.2f}."
+            f"evaluated there): ρ = {rho:.2f}"
+            + (
+                f"; over {spread['resamples']} resamples of the test tasks (paired, by fold) "
+                f"its central {100 * spread['level']:g} % lie in {spread['low']:.2f}–"
+                f"{spread['high']:.2f}, and {100 * spread['reaching_target']:.0f} % reach "
+                f"ρ ≥ {spread['target']:g}."
+                if spread
+                else "."
+            )
         )
     sim = data["params"].get("simulation")
     if simulated and isinstance(sim, dict):
@@ -163,20 +172,53 @@ def write_report(result: EvaluationResult, out_dir: str | Path) -> list[Path]:
     accuracy = _accuracies(result.to_json())
     rho, shared = ranking_agreement(accuracy)
     if len(shared) >= 3:
-        fig, ax = plt.subplots(figsize=(6, 5), dpi=120)
-        for name in shared:
+        fig, ax = plt.subplots(figsize=(6.5, 5.5), dpi=120)
+        spread = result.ranking
+        placed: list[tuple[float, float]] = []
+        for name in sorted(shared, key=lambda n: accuracy[n]):
             x, y = REAL_CROWD_ACCURACY[name], accuracy[name]
+            if spread is not None and name in spread.accuracy:
+                low, high = spread.accuracy[name]
+                ax.errorbar(
+                    [x], [y], yerr=[[y - low], [high - y]], color=colour[name], capsize=3, lw=1
+                )
             ax.scatter([x], [y], color=colour[name], s=40, zorder=3)
-            ax.annotate(name, (x, y), textcoords="offset points", xytext=(5, 3), fontsize=8)
+            label_y = _free_label_height(x, y, placed)
+            placed.append((x, label_y))
+            ax.annotate(
+                name,
+                (x, y),
+                xytext=(x + 4.0, label_y),
+                textcoords="data",
+                fontsize=8,
+                va="center",
+                arrowprops={"arrowstyle": "-", "color": "grey", "lw": 0.5},
+            )
         ax.plot([0, 100], [0, 100], color="grey", linestyle=":", linewidth=1)
         ax.set_xlim(0, 100)
         ax.set_ylim(0, 100)
         ax.set_xlabel("accuracy on real crowd data (%, issue 13)")
         ax.set_ylabel("accuracy on this dataset (%)")
-        ax.set_title(f"Ranking agreement: Spearman ρ = {rho:.2f} over {len(shared)} models")
+        title = f"Ranking agreement: Spearman ρ = {rho:.2f} over {len(shared)} models"
+        if spread is not None:
+            title += (
+                f"\n{100 * spread.level:g} % of task resamples: ρ in "
+                f"{spread.low:.2f}–{spread.high:.2f} (bars: accuracy)"
+            )
+        ax.set_title(title, fontsize=10)
         ax.grid(alpha=0.3)
         fig.tight_layout()
         written.append(out / "ranking_agreement.png")
         fig.savefig(written[-1])
         plt.close(fig)
     return written
+
+
+def _free_label_height(x: float, y: float, placed: list[tuple[float, float]]) -> float:
+    """The height for a label at ``(x, y)`` clear of the labels ``placed`` near ``x``
+    (labels of close models would otherwise print over each other)."""
+    height = y
+    for other_x, other_y in sorted(placed, key=lambda p: p[1]):
+        if abs(other_x - x) < 25.0 and abs(other_y - height) < 3.2:
+            height = other_y + 3.2
+    return height

@@ -3,6 +3,7 @@ budgets, small data; the contract every model keeps is test_contract.py)."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 
 import numpy as np
@@ -12,7 +13,9 @@ import torch
 from robobarista_core.errors import ConfigError
 from robobarista_core.learning import load, model_class
 from robobarista_core.learning.base import PoolModel, TransferModel
+from robobarista_core.learning.models.common import neural
 from robobarista_core.learning.models.common.configuration import AutoencoderConfig
+from robobarista_core.learning.models.common.neural import denormals_flushed
 from robobarista_core.learning.models.deep.configuration import DeepConfig
 from robobarista_core.learning.models.dme.configuration import DMEConfig
 from robobarista_core.learning.training_data import InsufficientDataError, NoiseConfig, prepare
@@ -59,6 +62,71 @@ def test_a_one_thread_fit_stays_on_one_torch_thread(name, small_split):
         assert torch.get_num_threads() == 1
     finally:
         torch.set_num_threads(previous)
+
+
+def _subnormal_survives() -> bool:
+    """Whether this thread keeps a subnormal float through arithmetic (off when flushed)."""
+    return bool((torch.tensor([1e-39], dtype=torch.float32) * 1.0).item() != 0.0)
+
+
+@pytest.mark.parametrize("name", ["ours", "dme"])
+def test_a_fit_flushes_subnormal_floats_and_turns_it_off_after(name, small_split, monkeypatch):
+    """Adam's moments decay into subnormals, on which the CPU runs ~10x slower: a fit runs
+    with them flushed to zero, and leaves the caller's arithmetic as it found it."""
+    model = _tiny(name)
+    seen: list[bool] = []
+    fit_body = type(model)._fit
+
+    def observed(self, train):
+        seen.append(_subnormal_survives())
+        return fit_body(self, train)
+
+    monkeypatch.setattr(type(model), "_fit", observed)
+    assert _subnormal_survives()
+    model.fit(small_split[0])
+    assert seen == [False]
+    assert _subnormal_survives()
+
+
+def test_subnormals_come_back_when_the_flushed_block_raises():
+    with pytest.raises(RuntimeError, match="boom"), denormals_flushed():
+        assert not _subnormal_survives()
+        raise RuntimeError("boom")
+    assert _subnormal_survives()
+
+
+def test_flushing_subnormals_leaves_the_fitted_scores_unchanged(small_split, monkeypatch):
+    train, test = small_split
+    task = next(iter(test.tasks()))
+    flushed = _tiny("ours", epochs=6, patience=6).fit(train)
+    monkeypatch.setattr(neural, "denormals_flushed", contextlib.nullcontext)
+    kept = _tiny("ours", epochs=6, patience=6).fit(train)
+    assert isinstance(flushed, PoolModel) and isinstance(kept, PoolModel)
+    np.testing.assert_array_equal(
+        flushed.score_pool(task.part.points, task.instruction),
+        kept.score_pool(task.part.points, task.instruction),
+    )
+
+
+def test_the_multi_tensor_adam_steps_as_torchs_one_tensor_adam():
+    def trained(make_optimiser) -> list[torch.Tensor]:
+        torch.manual_seed(0)
+        net = torch.nn.Sequential(torch.nn.Linear(50, 16), torch.nn.ReLU(), torch.nn.Linear(16, 1))
+        optimiser = make_optimiser(net.parameters())
+        x, y = torch.randn(32, 50), torch.rand(32)
+        for _ in range(20):
+            loss = torch.nn.functional.binary_cross_entropy_with_logits(net(x).squeeze(-1), y)
+            optimiser.zero_grad()
+            loss.backward()
+            optimiser.step()
+        return [p.detach() for p in net.parameters()]
+
+    ours = trained(lambda params: neural.adam(params, 3e-3, 1e-4))
+    reference = trained(
+        lambda params: torch.optim.Adam(params, lr=3e-3, weight_decay=1e-4, foreach=False)
+    )
+    for a, b in zip(ours, reference, strict=True):
+        assert torch.equal(a, b)
 
 
 def test_ours_experts_needs_experts():

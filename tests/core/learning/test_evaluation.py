@@ -21,7 +21,11 @@ from robobarista_core.learning.evaluation import (
 )
 from robobarista_core.learning.models.chance.configuration import ChanceConfig
 from robobarista_core.learning.progress import ProgressEvent, listening
-from robobarista_core.learning.reference import REAL_CROWD_ACCURACY, ranking_agreement
+from robobarista_core.learning.reference import (
+    REAL_CROWD_ACCURACY,
+    ranking_agreement,
+    ranking_bootstrap,
+)
 from robobarista_core.learning.report import markdown_table, write_report
 from robobarista_core.synth import SynthConfig, generate
 from tests.core.examples import with_random_trajectories
@@ -194,6 +198,64 @@ def test_ranking_agreement_is_spearman_over_the_models_in_both():
     assert ranking_agreement(reversed_order)[0] == pytest.approx(-1.0)
     rho, names = ranking_agreement({"chance": 1.0, "ours": 2.0, "unknown": 3.0})
     assert names == ["chance", "ours"] and np.isnan(rho)  # fewer than three shared
+
+
+def _task_results(accuracy: dict[str, float], tasks_per_fold: int = 40, seed: int = 0):
+    """Per model, (fold, task, DTW-MT) over 5 folds with about ``accuracy`` % below 10."""
+    rng = np.random.default_rng(seed)
+    return {
+        name: [
+            (fold, f"task{fold}-{k}", 5.0 if rng.random() < value / 100 else 15.0)
+            for fold in range(1, 6)
+            for k in range(tasks_per_fold)
+        ]
+        for name, value in accuracy.items()
+    }
+
+
+def test_the_ranking_bootstrap_is_tight_where_models_are_far_apart():
+    spread = ranking_bootstrap(_task_results({"chance": 5, "ssvm": 50, "ours": 95}), 10.0)
+    assert spread is not None
+    assert spread.rho == pytest.approx(ranking_agreement({"chance": 5, "ssvm": 50, "ours": 95})[0])
+    assert spread.low == spread.high == pytest.approx(0.5)  # ours above ssvm in every draw
+    assert spread.reaching_target == 0.0
+    low, high = spread.accuracy["ours"]
+    assert 85 < low < 95 < high <= 100
+
+
+def test_the_ranking_bootstrap_spreads_where_models_are_tied():
+    tied = {name: 60.0 for name in REAL_CROWD_ACCURACY}
+    spread = ranking_bootstrap(_task_results(tied, tasks_per_fold=10), 10.0)
+    assert spread is not None
+    assert spread.low < 0.0 < spread.high  # ties: the test tasks decide the order
+    assert 0.0 < spread.reaching_target < 0.5
+
+
+def test_the_ranking_bootstrap_counts_only_the_tasks_every_model_had():
+    results = _task_results({"chance": 5, "ssvm": 50, "ours": 95})
+    results["ours"] = [r for r in results["ours"] if r[0] != 3]  # fold 3 missing
+    spread = ranking_bootstrap(results, 10.0)
+    assert spread is not None
+    without = {n: [r for r in rs if r[0] != 3] for n, rs in results.items()}
+    assert spread == ranking_bootstrap(without, 10.0)
+    assert ranking_bootstrap({"chance": results["chance"], "x": results["ssvm"]}, 10.0) is None
+    disjoint = {n: [(f, f"{n}-{t}", d) for f, t, d in rs] for n, rs in results.items()}
+    assert ranking_bootstrap(disjoint, 10.0) is None
+
+
+def test_an_evaluation_carries_its_ranking_bootstrap_into_results_json(small_dataset):
+    result = cross_validate(
+        small_dataset, ["chance", "similarity-random", "similarity-weights"], jobs=1
+    )
+    assert result.ranking is not None
+    accuracy = {name: m.accuracy["mean"] for name, m in result.models.items()}
+    assert result.ranking.rho == pytest.approx(ranking_agreement(accuracy)[0])
+    assert set(result.ranking.accuracy) == set(result.models)
+    again = EvaluationResult.from_json(json.loads(json.dumps(result.to_json())))
+    assert again.ranking == result.ranking
+    assert "resamples of the test tasks (paired, by fold)" in markdown_table(result)
+    alone = cross_validate(small_dataset, ["chance"], jobs=1)
+    assert alone.ranking is None and alone.to_json()["ranking_agreement"] is None
 
 
 def test_report_states_the_ranking_agreement_and_plots_it(tmp_path):

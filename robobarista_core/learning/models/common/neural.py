@@ -2,21 +2,21 @@
 
 Hand-written on purpose: the seed paper's networks are layer-wise pre-trained
 sparse de-noising auto-encoders with max-norm constraints, blocks that no library
-ships in this form. Here: reproducible seeding, the trajectory standardiser, the
-input encodings, :class:`Joint` (one hidden layer over several inputs, so that a
-query-independent input's share can be cached), layer-wise auto-encoder
-pre-training, early stopping, and :class:`TorchPoolModel` (what the neural pool
-models save alike).
+ships in this form. Here: reproducible seeding, fits with subnormal floats flushed,
+the trajectory standardiser, the input encodings, :class:`Joint` (one hidden layer
+over several inputs, so that a query-independent input's share can be cached),
+layer-wise auto-encoder pre-training, Adam, early stopping, and
+:class:`TorchPoolModel` (what the neural pool models save alike).
 """
 
 from __future__ import annotations
 
 import contextlib
 import math
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Self
 
 import numpy as np
 import torch
@@ -51,6 +51,23 @@ def seeded(seed: int) -> Iterator[None]:
         yield
     finally:
         torch.random.set_rng_state(state)
+
+
+@contextlib.contextmanager
+def denormals_flushed() -> Iterator[None]:
+    """Treat subnormal floats as zero in this thread while the block runs, then go back to
+    torch's default (off).
+
+    Adam's second moments of weights that see (almost) no gradient, such as those of
+    always-empty occupancy cells, decay geometrically into the subnormal range, where
+    every CPU operation on them takes a slow path: without this, a fit of ``ours`` spent
+    about 40 % of its time on such values. Scores and weights stayed bit for bit the
+    same on the default set's folds (values that small never reach a score)."""
+    torch.set_flush_denormal(True)
+    try:
+        yield
+    finally:
+        torch.set_flush_denormal(False)
 
 
 @dataclass(frozen=True)
@@ -106,14 +123,30 @@ class Joint(nn.Module):
 
     @torch.no_grad()
     def max_norm_(self, limit: float) -> None:
-        """Scale each unit's incoming weights (over every input) to norm ≤ ``limit``."""
+        """Scale each unit's incoming weights (over every input) to norm ≤ ``limit``.
+
+        Runs after every optimiser step, so it skips the scaling when no unit is over
+        the limit (multiplying by 1 changes nothing)."""
         if limit <= 0:
             return
-        linears = [part for part in self.parts if isinstance(part, nn.Linear)]
-        squared = torch.stack([(p.weight**2).sum(dim=1) for p in linears]).sum(dim=0)
+        weights = [part.weight for part in self.parts if isinstance(part, nn.Linear)]
+        squared = (weights[0] ** 2).sum(dim=1)
+        for weight in weights[1:]:
+            squared = squared + (weight**2).sum(dim=1)
         factor = torch.clamp(limit / (torch.sqrt(squared) + 1e-12), max=1.0)
-        for p in linears:
-            p.weight.mul_(factor[:, None])
+        if bool((factor < 1.0).any()):
+            for weight in weights:
+                weight.mul_(factor[:, None])
+
+
+def adam(
+    params: Iterable[nn.Parameter], learning_rate: float, weight_decay: float = 0.0
+) -> torch.optim.Adam:
+    """Adam over ``params`` with torch's multi-tensor ("foreach") update. On the CPU
+    torch otherwise updates one tensor at a time: some ten small operations per
+    parameter and step, which for these small nets was 40 % of a fit. The arithmetic is
+    the same, so the weights are bit for bit those of the one-tensor update."""
+    return torch.optim.Adam(params, lr=learning_rate, weight_decay=weight_decay, foreach=True)
 
 
 def pretrain_layer(
@@ -139,7 +172,7 @@ def pretrain_layer(
         n = config.max_samples
     decoders = nn.ModuleList([nn.Linear(layer.out, size) for size in layer.sizes])
     params = list(layer.parameters()) + list(decoders.parameters())
-    optimiser = torch.optim.Adam(params, lr=config.learning_rate)
+    optimiser = adam(params, config.learning_rate)
     keep_p = 1.0 - config.corruption
     for _ in range(config.epochs):
         order = torch.from_numpy(rng.permutation(n))
@@ -229,6 +262,11 @@ class TorchPoolModel(PoolModel):
         self.pool_features_ = np.zeros((0, 0), dtype=np.float32)
         self.dims_: tuple[int, int, int] = (0, 0, 0)
         self.history_: dict[str, Any] = {}
+
+    def fit(self, train: Dataset) -> Self:
+        """The base class's, with subnormal floats flushed to zero (:func:`denormals_flushed`)."""
+        with denormals_flushed():
+            return super().fit(train)
 
     def training_data(self, train: Dataset) -> TrainingData:
         """The base class's, with torch's number of threads kept: the DTW-MT matrices run

@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 from torch import nn
 from tqdm import tqdm
 
-from robobarista_core.learning.models.common.neural import EarlyStopping
+from robobarista_core.learning.models.common.neural import EarlyStopping, adam
 from robobarista_core.learning.models.deep.configuration import DeepConfig
 from robobarista_core.learning.models.deep.networks import PairNet
 from robobarista_core.learning.progress import report
@@ -124,9 +124,7 @@ def train_pair_net(
         rng,
     )
     net.max_norm_(config.max_norm)
-    optimiser = torch.optim.Adam(
-        net.parameters(), lr=config.learning_rate, weight_decay=config.weight_decay
-    )
+    optimiser = adam(net.parameters(), config.learning_rate, config.weight_decay)
     stopper = EarlyStopping(net, config.patience, epochs)
     if validation is not None:
         stopper.start(validation_error(net, arrays, validation, config.validation_clip))

@@ -13,7 +13,7 @@ import torch
 from numpy.typing import NDArray
 from tqdm import tqdm
 
-from robobarista_core.learning.models.common.neural import EarlyStopping, pretrain_layer
+from robobarista_core.learning.models.common.neural import EarlyStopping, adam, pretrain_layer
 from robobarista_core.learning.models.dme.configuration import DMEConfig
 from robobarista_core.learning.models.dme.networks import EmbeddingNet
 from robobarista_core.learning.progress import report
@@ -58,9 +58,7 @@ def train_embedding(
             / cfg.margin_cap
         ).astype(np.float32)
     )
-    optimiser = torch.optim.Adam(
-        net.parameters(), lr=cfg.learning_rate, weight_decay=cfg.weight_decay
-    )
+    optimiser = adam(net.parameters(), cfg.learning_rate, cfg.weight_decay)
     stopper = EarlyStopping(net, cfg.patience, epochs)
     if split is not None:
         stopper.start(validation_error(net, arrays, data, split, cfg.validation_clip))
