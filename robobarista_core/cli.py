@@ -226,6 +226,17 @@ def _evaluate_extras(args: argparse.Namespace, dataset: Any, result: Any) -> lis
     ]
 
 
+def _cmd_report(args: argparse.Namespace) -> int:
+    from robobarista_core.learning.report import markdown_table, read_evaluation, write_report
+
+    result = read_evaluation(args.folder)
+    written = write_report(result, args.folder)
+    sys.stdout.write(markdown_table(result))
+    for path in written:
+        print(f"wrote {path}", file=sys.stderr)
+    return 0
+
+
 #: Exit status of ``simulate`` when the execution ran but its video could not be made.
 EXIT_NO_VIDEO = 3
 
@@ -436,6 +447,14 @@ def build_parser() -> argparse.ArgumentParser:
         help="also execute every transfer in MuJoCo: success rates and success_vs_dtw.png",
     )
     evaluate.set_defaults(handler=_cmd_evaluate)
+
+    report = sub.add_parser(
+        "report",
+        help="redraw an evaluation folder's table, plots and ranking bootstrap from its "
+        "results.json and tasks.json, without training again",
+    )
+    report.add_argument("folder", type=Path, help="the --out folder of `robobarista evaluate`")
+    report.set_defaults(handler=_cmd_report)
 
     simulate = sub.add_parser(
         "simulate",

@@ -1,7 +1,8 @@
 """Results of a cross-validation as the paper shows them: a table and plots.
 
 :func:`markdown_table` is pure; :func:`write_report` writes ``results.json``,
-``results.md`` and the PNG plots into a folder.
+``results.md`` and the PNG plots into a folder; :func:`read_evaluation` reads a
+folder's results back.
 """
 
 from __future__ import annotations
@@ -10,8 +11,13 @@ import json
 from pathlib import Path
 from typing import Any
 
+from robobarista_core.errors import DatasetFormatError
 from robobarista_core.learning.evaluation import CURVE_THRESHOLDS, EvaluationResult
-from robobarista_core.learning.reference import REAL_CROWD_ACCURACY, ranking_agreement
+from robobarista_core.learning.reference import (
+    REAL_CROWD_ACCURACY,
+    ranking_agreement,
+    ranking_bootstrap,
+)
 from robobarista_core.learning.registry import model_class
 
 GROUND_TRUTH_WORDS = {
@@ -105,6 +111,33 @@ def markdown_table(result: EvaluationResult | dict[str, Any]) -> str:
 
 def _accuracies(data: dict[str, Any]) -> dict[str, float]:
     return {name: float(m["accuracy"]["mean"]) for name, m in data["models"].items()}
+
+
+def read_evaluation(directory: str | Path) -> EvaluationResult:
+    """The evaluation that ``robobarista evaluate --out directory`` wrote (results.json),
+    its ranking bootstrap recomputed from the per-task results (tasks.json beside it), so
+    that a report can be redrawn without training again."""
+    from robobarista_core.learning.task_results import read_task_results
+
+    path = Path(directory) / "results.json"
+    if not path.is_file():
+        raise DatasetFormatError(
+            path, "no results here: run `robobarista evaluate --out` into this folder"
+        )
+    try:
+        result = EvaluationResult.from_json(json.loads(path.read_text(encoding="utf-8")))
+    except (json.JSONDecodeError, KeyError, TypeError, ValueError) as error:
+        raise DatasetFormatError(
+            path, f"not a results.json of `robobarista evaluate`: {error!r}"
+        ) from None
+    by_model: dict[str, list[tuple[int, str, float]]] = {}
+    for record in read_task_results(directory):
+        by_model.setdefault(record.model, []).append((record.fold, record.task, record.dtw))
+    threshold = float(result.params.get("accuracy_threshold", 10.0))
+    result.ranking = ranking_bootstrap(
+        {name: rows for name, rows in by_model.items() if name in result.models}, threshold
+    )
+    return result
 
 
 def write_report(result: EvaluationResult, out_dir: str | Path) -> list[Path]:

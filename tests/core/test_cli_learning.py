@@ -131,6 +131,34 @@ def test_evaluate_writes_results_table_and_plots(dataset_dir, tmp_path, capsys):
     assert not (out / "checkpoint").exists()  # kept only while a run can still resume
 
 
+def test_report_redraws_an_evaluation_folder_without_training(dataset_dir, tmp_path, capsys):
+    out = tmp_path / "evaluation"
+    models = "chance,similarity-random,similarity-weights"
+    assert main(["evaluate", str(dataset_dir), "--models", models, "--out", str(out)]) == 0
+    table = (out / "results.md").read_text()
+    assert "resamples of the test tasks" in table
+    (out / "results.md").unlink()
+    (out / "ranking_agreement.png").unlink()
+    capsys.readouterr()
+    assert main(["report", str(out)]) == 0
+    assert capsys.readouterr().out == table
+    assert (out / "results.md").read_text() == table
+    assert (out / "ranking_agreement.png").is_file()
+
+
+def test_report_says_what_is_missing(tmp_path, capsys):
+    assert main(["report", str(tmp_path)]) == 2
+    assert "no results here" in capsys.readouterr().err
+    (tmp_path / "results.json").write_text('{"models": {}}')
+    assert main(["report", str(tmp_path)]) == 2
+    assert "not a results.json of `robobarista evaluate`" in capsys.readouterr().err
+    (tmp_path / "results.json").write_text(
+        '{"ground_truth": "consensus", "params": {}, "models": {}}'
+    )
+    assert main(["report", str(tmp_path)]) == 2
+    assert "no per-task results here" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize(
     ("args", "message"),
     [
