@@ -2,12 +2,13 @@
 
 For each fold of ``--folds``, both models are fitted on the other folds with one torch
 thread (as in cross-validation, where folds run side by side), timed in wall-clock and
-CPU seconds (the figure a shared machine changes least). On the first fold, also:
-``ours`` fitted with torch's default number of threads; the baseline, ``ours`` fitted
-with subnormal floats kept (as before :func:`denormals_flushed`), in the same process,
-whose CPU time over the flushed fit's is the speed-up; and ``predict`` of one
-(point cloud, instruction) against every training trajectory (the pool), timed over
-test queries after a warm-up. The table goes to stdout; the LAST line is one JSON
+CPU seconds (the figure a shared machine changes least). On fold 2 (else the first
+fold given), the baseline: ``ours`` fitted with subnormal floats kept (as before
+:func:`denormals_flushed`), in the same process, whose CPU time over the flushed fit's
+is the speed-up. On the first fold, also: ``ours`` fitted with torch's default number
+of threads, and ``predict`` of one (point cloud, instruction) against every training
+trajectory (the pool) on one torch thread, as the server predicts, timed over test
+queries after a warm-up. The table goes to stdout; the LAST line is one JSON
 object, which also gives the epochs early stopping chose for ``ours`` on each fold
 (its training time is about proportional to them).
 
@@ -60,14 +61,20 @@ def _fit_keeping_subnormals(name: str, train: Any) -> float:
 
 
 def _latencies_ms(model: PoolModel, queries: list[Any], calls: int) -> NDArray[np.float64]:
-    for points, text in queries[:10]:  # warm-up
-        model.predict(points, text)
-    out = np.empty(calls)
-    for k in range(calls):
-        points, text = queries[k % len(queries)]
-        start = time.perf_counter()
-        model.predict(points, text)
-        out[k] = 1000.0 * (time.perf_counter() - start)
+    """Predict latencies on one torch thread, as the server predicts (server/cli.py)."""
+    previous = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        for points, text in queries[:10]:  # warm-up
+            model.predict(points, text)
+        out = np.empty(calls)
+        for k in range(calls):
+            points, text = queries[k % len(queries)]
+            start = time.perf_counter()
+            model.predict(points, text)
+            out[k] = 1000.0 * (time.perf_counter() - start)
+    finally:
+        torch.set_num_threads(previous)
     return out
 
 
@@ -89,8 +96,13 @@ def main() -> None:
     calls = max(args.calls, 200)
     fits: dict[str, list[dict[str, float]]] = {"ours": [], "dme": []}
     latency: dict[str, dict[str, float]] = {}
+    # The baseline on the fold that trains longest (17 epochs), where it matters most.
+    baseline_fold = 2 if 2 in args.folds else args.folds[0]
+    baseline = (baseline_fold, float("nan"))
     for index, fold in enumerate(args.folds):
         train, test = dataset.split(fold)
+        if fold == baseline_fold:
+            baseline = (fold, _fit_keeping_subnormals("ours", train))
         for name, rows in fits.items():
             model, seconds, cpu = _fit(name, train, 1)
             row = {"fold": fold, "seconds": seconds, "cpu_seconds": cpu}
@@ -108,8 +120,6 @@ def main() -> None:
                 "pool": len(model.pool_),
                 "train_default_threads": _fit(name, train, default_threads)[1],
             }
-            if name == "ours":
-                latency[name]["kept_cpu_seconds"] = _fit_keeping_subnormals(name, train)
     print(f"\n{'fold':>4s} {'ours s':>8s} {'ours CPU s':>11s} {'epochs':>7s} {'dme CPU s':>10s}")
     for ours, dme in zip(fits["ours"], fits["dme"], strict=True):
         print(
@@ -119,11 +129,11 @@ def main() -> None:
     print(f"\n{'model':6s} {'predict ms p50':>15s} {'predict ms p99':>15s} {'pool':>6s}")
     for name, row in latency.items():
         print(f"{name:6s} {row['median']:15.2f} {row['p99']:15.2f} {int(row['pool']):6d}")
-    first = fits["ours"][0]
-    kept = latency["ours"]["kept_cpu_seconds"]
+    kept = baseline[1]
+    flushed = next(r["cpu_seconds"] for r in fits["ours"] if r["fold"] == baseline[0])
     print(
-        f"\nfold {first['fold']}, ours, one thread: {kept:.1f} CPU s with subnormals kept, "
-        f"{first['cpu_seconds']:.1f} flushed: {kept / first['cpu_seconds']:.2f}x"
+        f"\nfold {baseline[0]}, ours, one thread: {kept:.1f} CPU s with subnormals kept, "
+        f"{flushed:.1f} flushed: {kept / flushed:.2f}x"
     )
     print(
         json.dumps(
@@ -142,8 +152,9 @@ def main() -> None:
                     }
                     for ours, dme in zip(fits["ours"], fits["dme"], strict=True)
                 ],
+                "baseline_fold": baseline[0],
                 "subnormals_kept_cpu_seconds": round(kept, 2),
-                "speedup_flushing_subnormals": round(kept / first["cpu_seconds"], 3),
+                "speedup_flushing_subnormals": round(kept / flushed, 3),
                 "train_seconds_default_threads": round(latency["ours"]["train_default_threads"], 2),
                 "dme_train_seconds_default_threads": round(
                     latency["dme"]["train_default_threads"], 2
