@@ -3,7 +3,6 @@ budgets, small data; the contract every model keeps is test_contract.py)."""
 
 from __future__ import annotations
 
-import contextlib
 import json
 
 import numpy as np
@@ -93,19 +92,6 @@ def test_subnormals_come_back_when_the_flushed_block_raises():
         assert not _subnormal_survives()
         raise RuntimeError("boom")
     assert _subnormal_survives()
-
-
-def test_flushing_subnormals_leaves_the_fitted_scores_unchanged(small_split, monkeypatch):
-    train, test = small_split
-    task = next(iter(test.tasks()))
-    flushed = _tiny("ours", epochs=6, patience=6).fit(train)
-    monkeypatch.setattr(neural, "denormals_flushed", contextlib.nullcontext)
-    kept = _tiny("ours", epochs=6, patience=6).fit(train)
-    assert isinstance(flushed, PoolModel) and isinstance(kept, PoolModel)
-    np.testing.assert_array_equal(
-        flushed.score_pool(task.part.points, task.instruction),
-        kept.score_pool(task.part.points, task.instruction),
-    )
 
 
 def test_the_multi_tensor_adam_steps_as_torchs_one_tensor_adam():

@@ -61,8 +61,11 @@ def denormals_flushed() -> Iterator[None]:
     Adam's second moments of weights that see (almost) no gradient, such as those of
     always-empty occupancy cells, decay geometrically into the subnormal range, where
     every CPU operation on them takes a slow path: without this, a fit of ``ours`` spent
-    about 40 % of its time on such values. Scores and weights stayed bit for bit the
-    same on the default set's folds (values that small never reach a score)."""
+    about 40 % of its time on such values. A fit stays as reproducible as before, but not
+    always bit for bit the one made with them kept: on the default set, ``ours`` (folds 1
+    and 2), ``dme`` and ``ours-no-multimodal`` (fold 3) scored exactly as before, while on
+    ``ours-no-noise``'s fold 5 the lost last bits tipped early stopping (18 epochs, not 23),
+    as a change of seed would."""
     torch.set_flush_denormal(True)
     try:
         yield
