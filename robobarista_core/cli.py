@@ -227,11 +227,29 @@ def _evaluate_extras(args: argparse.Namespace, dataset: Any, result: Any) -> lis
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
-    from robobarista_core.learning.report import markdown_table, read_evaluation, write_report
+    from robobarista_core.learning.report import (
+        draws_table,
+        markdown_table,
+        read_evaluation,
+        write_draws_report,
+        write_report,
+    )
 
-    result = read_evaluation(args.folder)
-    written = write_report(result, args.folder)
-    sys.stdout.write(markdown_table(result))
+    if args.draws is None and len(args.folders) > 1:
+        raise RobobaristaError("several folders are set side by side into --draws OUT: give it")
+    if args.draws is not None and len(args.folders) < 2:
+        raise RobobaristaError("--draws sets several evaluations side by side: give two or more")
+    results = {folder.name: read_evaluation(folder) for folder in args.folders}
+    if len(results) < len(args.folders):
+        raise RobobaristaError("the folders must have distinct names (they label the draws)")
+    written = []
+    for folder, result in zip(args.folders, results.values(), strict=True):
+        written += write_report(result, folder)
+    if args.draws is None:
+        sys.stdout.write(markdown_table(next(iter(results.values()))))
+    else:
+        written += write_draws_report(results, args.draws)
+        sys.stdout.write(draws_table(results))
     for path in written:
         print(f"wrote {path}", file=sys.stderr)
     return 0
@@ -450,10 +468,21 @@ def build_parser() -> argparse.ArgumentParser:
 
     report = sub.add_parser(
         "report",
-        help="redraw an evaluation folder's table, plots and ranking bootstrap from its "
-        "results.json and tasks.json, without training again",
+        help="redraw evaluation folders' tables, plots and ranking bootstraps from their "
+        "results.json and tasks.json, without training again; with --draws, set several "
+        "side by side",
     )
-    report.add_argument("folder", type=Path, help="the --out folder of `robobarista evaluate`")
+    report.add_argument(
+        "folders", type=Path, nargs="+", help="--out folders of `robobarista evaluate`"
+    )
+    report.add_argument(
+        "--draws",
+        type=Path,
+        default=None,
+        help="with several folders (evaluations of several draws of a generator): write "
+        "OUT/draws.md and OUT/draws_accuracy.png, each model's accuracy per draw, its mean "
+        "and spread, and each draw's ranking agreement and the mean's",
+    )
     report.set_defaults(handler=_cmd_report)
 
     simulate = sub.add_parser(

@@ -53,9 +53,10 @@ def ranking_agreement(
     accuracy: Mapping[str, float], reference: Mapping[str, float] = REAL_CROWD_ACCURACY
 ) -> tuple[float, list[str]]:
     """Spearman's ρ between ``accuracy`` and ``reference`` over the models in both, and
-    those models (in reference order); ρ is nan with fewer than three."""
+    those models (in reference order); ρ is nan with fewer than three, or when every
+    model has the same accuracy."""
     names = [name for name in reference if name in accuracy]
-    if len(names) < 3:
+    if len(names) < 3 or len({accuracy[n] for n in names}) == 1:
         return float("nan"), names
     rho = spearmanr([accuracy[n] for n in names], [reference[n] for n in names]).statistic
     return float(rho), names

@@ -2,19 +2,24 @@
 
 :func:`markdown_table` is pure; :func:`write_report` writes ``results.json``,
 ``results.md`` and the PNG plots into a folder; :func:`read_evaluation` reads a
-folder's results back.
+folder's results back. :func:`draws_table` and :func:`write_draws_report` set
+evaluations of several draws of a synthetic generator side by side.
 """
 
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from robobarista_core.errors import DatasetFormatError
 from robobarista_core.learning.evaluation import CURVE_THRESHOLDS, EvaluationResult
 from robobarista_core.learning.reference import (
     REAL_CROWD_ACCURACY,
+    REAL_CROWD_NEAREST_NEIGHBOUR,
     ranking_agreement,
     ranking_bootstrap,
 )
@@ -255,3 +260,106 @@ def _free_label_height(x: float, y: float, placed: list[tuple[float, float]]) ->
         if abs(other_x - x) < 25.0 and abs(other_y - height) < 3.2:
             height = other_y + 3.2
     return height
+
+
+#: What the real crowd data's models reached, for display (ρ is over the nine rows only).
+REAL_SHOWN = {**REAL_CROWD_ACCURACY, "nearest-neighbour": REAL_CROWD_NEAREST_NEIGHBOUR}
+
+
+def _mean_accuracies(draws: Mapping[str, EvaluationResult]) -> dict[str, list[float]]:
+    """Each model's mean accuracy per draw (models in order of first appearance; a model
+    missing from a draw has nan there)."""
+    names: list[str] = []
+    for result in draws.values():
+        names += [n for n in result.models if n not in names]
+    return {
+        name: [
+            r.models[name].accuracy["mean"] if name in r.models else float("nan")
+            for r in draws.values()
+        ]
+        for name in names
+    }
+
+
+def draws_table(draws: Mapping[str, EvaluationResult]) -> str:
+    """Accuracy (%) of every model on each draw (a label per evaluation), the mean and
+    spread over draws, and each draw's and the mean's ranking agreement with the real
+    crowd data (with the bootstrap interval over test tasks where known)."""
+    accuracy = _mean_accuracies(draws)
+    labels = list(draws)
+    lines = [
+        "| model | real crowd data | " + " | ".join(labels) + " | mean ± std over draws |",
+        "| --- | ---: |" + " ---: |" * (len(labels) + 1),
+    ]
+    for name, values in accuracy.items():
+        real = REAL_SHOWN.get(name)
+        cells = ["–" if np.isnan(v) else f"{v:.1f}" for v in values]
+        known = [v for v in values if not np.isnan(v)]
+        lines.append(
+            f"| `{name}` | {'–' if real is None else f'{real:.1f}'} | "
+            + " | ".join(cells)
+            + f" | {np.mean(known):.1f} ± {np.std(known):.1f} |"
+        )
+    complete = {n: float(np.mean(v)) for n, v in accuracy.items() if not np.isnan(v).any()}
+    rhos = [ranking_agreement(_accuracies(r.to_json()))[0] for r in draws.values()]
+    intervals = [
+        "–" if r.ranking is None else f"{r.ranking.low:.2f}–{r.ranking.high:.2f}"
+        for r in draws.values()
+    ]
+    lines.append(
+        "| ρ with the real crowd data | | "
+        + " | ".join("–" if np.isnan(rho) else f"{rho:.2f}" for rho in rhos)
+        + f" | {ranking_agreement(complete)[0]:.2f} (of the means) |"
+    )
+    lines.append("| its 90 % over test tasks | | " + " | ".join(intervals) + " | |")
+    return "\n".join(lines) + "\n"
+
+
+def write_draws_report(draws: Mapping[str, EvaluationResult], out_dir: str | Path) -> list[Path]:
+    """``draws.md`` (:func:`draws_table`) and ``draws_accuracy.png`` (each model's accuracy
+    on each draw, the mean over draws, and the real crowd data's where known)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    written = [out / "draws.md"]
+    written[0].write_text(draws_table(draws), encoding="utf-8")
+    accuracy = _mean_accuracies(draws)
+    names = list(accuracy)
+    fig, ax = plt.subplots(figsize=(max(7.0, 0.7 * len(names) + 2), 4.8), dpi=120)
+    markers = "osD^vP*X"
+    for k, label in enumerate(draws):
+        ax.scatter(
+            range(len(names)),
+            [accuracy[n][k] for n in names],
+            marker=markers[k % len(markers)],
+            s=28,
+            label=label,
+            zorder=3,
+        )
+    means = [float(np.nanmean(accuracy[n])) for n in names]
+    ax.scatter(range(len(names)), means, marker="_", s=500, color="black", label="mean of draws")
+    real = [(i, REAL_SHOWN[n]) for i, n in enumerate(names) if n in REAL_SHOWN]
+    if real:
+        ax.scatter(
+            [i for i, _ in real],
+            [v for _, v in real],
+            marker="x",
+            s=40,
+            color="crimson",
+            label="real crowd data",
+        )
+    ax.set_xticks(range(len(names)), names, rotation=35, ha="right", fontsize=8)
+    ax.set_ylabel("accuracy (%, DTW-MT < 10)")
+    ax.set_ylim(0, 100)
+    ax.set_title("Accuracy on each draw of the generator")
+    ax.grid(axis="y", alpha=0.3)
+    ax.legend(fontsize=8, loc="lower right")
+    fig.tight_layout()
+    written.append(out / "draws_accuracy.png")
+    fig.savefig(written[-1])
+    plt.close(fig)
+    return written

@@ -1,6 +1,7 @@
 """``robobarista train``, ``predict`` and ``evaluate`` end to end, on a small dataset."""
 
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -144,6 +145,24 @@ def test_report_redraws_an_evaluation_folder_without_training(dataset_dir, tmp_p
     assert capsys.readouterr().out == table
     assert (out / "results.md").read_text() == table
     assert (out / "ranking_agreement.png").is_file()
+
+
+def test_report_sets_draws_side_by_side(dataset_dir, tmp_path, capsys):
+    first = tmp_path / "seed0"
+    models = "chance,similarity-random,similarity-weights"
+    assert main(["evaluate", str(dataset_dir), "--models", models, "--out", str(first)]) == 0
+    second = tmp_path / "seed1"
+    shutil.copytree(first, second)
+    capsys.readouterr()
+    assert main(["report", str(first), str(second)]) == 2
+    assert "--draws OUT" in capsys.readouterr().err
+    assert main(["report", str(first), "--draws", str(tmp_path / "d")]) == 2
+    assert "two or more" in capsys.readouterr().err
+    assert main(["report", str(first), str(second), "--draws", str(tmp_path / "d")]) == 0
+    table = capsys.readouterr().out
+    assert table.startswith("| model | real crowd data | seed0 | seed1 | mean ± std over draws |")
+    assert (tmp_path / "d" / "draws.md").read_text() == table
+    assert (tmp_path / "d" / "draws_accuracy.png").is_file()
 
 
 def test_report_says_what_is_missing(tmp_path, capsys):

@@ -26,7 +26,12 @@ from robobarista_core.learning.reference import (
     ranking_agreement,
     ranking_bootstrap,
 )
-from robobarista_core.learning.report import markdown_table, write_report
+from robobarista_core.learning.report import (
+    draws_table,
+    markdown_table,
+    write_draws_report,
+    write_report,
+)
 from robobarista_core.synth import SynthConfig, generate
 from tests.core.examples import with_random_trajectories
 
@@ -256,6 +261,36 @@ def test_an_evaluation_carries_its_ranking_bootstrap_into_results_json(small_dat
     assert "resamples of the test tasks (paired, by fold)" in markdown_table(result)
     alone = cross_validate(small_dataset, ["chance"], jobs=1)
     assert alone.ranking is None and alone.to_json()["ranking_agreement"] is None
+
+
+def _draw(accuracy: dict[str, float]) -> EvaluationResult:
+    return EvaluationResult(
+        ground_truth="consensus",
+        params={"accuracy_threshold": 10.0},
+        models={name: _summary(value, 10.0) for name, value in accuracy.items()},
+    )
+
+
+def test_draws_table_sets_draws_side_by_side_with_their_mean_and_agreement(tmp_path):
+    real = REAL_CROWD_ACCURACY
+    agreeing = _draw(dict(real))
+    reversed_order = _draw({name: 100 - value for name, value in real.items()})
+    partial = _draw({"chance": 20.0, "ours": 70.0})
+    table = draws_table({"a": agreeing, "b": reversed_order, "c": partial})
+    lines = table.splitlines()
+    assert lines[0] == "| model | real crowd data | a | b | c | mean ± std over draws |"
+    ours = next(line for line in lines if line.startswith("| `ours` |"))
+    assert ours == "| `ours` | 56.5 | 56.5 | 43.5 | 70.0 | 56.7 ± 10.8 |"
+    ssvm = next(line for line in lines if line.startswith("| `ssvm` |"))
+    assert ssvm == "| `ssvm` | 59.1 | 59.1 | 40.9 | – | 50.0 ± 9.1 |"  # missing from c
+    rho = next(line for line in lines if line.startswith("| ρ"))
+    # Per draw: 1, -1, nan (two models); the means of the two complete models only.
+    assert rho == "| ρ with the real crowd data | | 1.00 | -1.00 | – | nan (of the means) |"
+    halved = _draw({name: value / 2 for name, value in real.items()})
+    files = write_draws_report({"a": agreeing, "d": halved}, tmp_path / "draws")
+    assert [p.name for p in files] == ["draws.md", "draws_accuracy.png"]
+    assert "| 1.00 | 1.00 | 1.00 (of the means) |" in (tmp_path / "draws" / "draws.md").read_text()
+    assert np.isnan(ranking_agreement({"a": 1.0, "b": 1.0, "c": 1.0}, {"a": 1, "b": 2, "c": 3})[0])
 
 
 def test_report_states_the_ranking_agreement_and_plots_it(tmp_path):
