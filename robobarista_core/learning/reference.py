@@ -107,8 +107,9 @@ def ranking_bootstrap(
     """ρ of the models' accuracies against ``reference``, with a paired bootstrap over test
     tasks: each resample draws every fold's test tasks with replacement (the same draw for
     every model), and accuracy is the mean over folds of the share below ``threshold``, as
-    in the evaluation. ``results``: per model, (fold, task, DTW-MT) of each test task; the
-    models must share their tasks. None with fewer than three models in ``reference``."""
+    in the evaluation. ``results``: per model, (fold, task, DTW-MT) of each test task; only
+    the tasks every model was tested on count. None with fewer than three models in
+    ``reference``, or no task they all share."""
     names = [name for name in reference if name in results]
     if len(names) < 3:
         return None

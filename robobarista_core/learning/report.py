@@ -311,7 +311,12 @@ def draws_table(draws: Mapping[str, EvaluationResult]) -> str:
         + " | ".join("–" if np.isnan(rho) else f"{rho:.2f}" for rho in rhos)
         + f" | {ranking_agreement(complete)[0]:.2f} (of the means) |"
     )
-    lines.append("| its 90 % over test tasks | | " + " | ".join(intervals) + " | |")
+    levels = {f"{100 * r.ranking.level:g} %" for r in draws.values() if r.ranking is not None}
+    lines.append(
+        f"| its {' / '.join(sorted(levels)) or 'interval'} over test tasks | | "
+        + " | ".join(intervals)
+        + " | |"
+    )
     return "\n".join(lines) + "\n"
 
 
