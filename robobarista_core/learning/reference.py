@@ -19,6 +19,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 from scipy.stats import rankdata, spearmanr
 
 REAL_CROWD_ACCURACY: dict[str, float] = {
@@ -64,6 +65,24 @@ def ranking_agreement(
 
 #: The ranking agreement the issue asks of a synthetic set (issue 13).
 RANKING_TARGET = 0.8
+
+
+def draws_agreement(
+    draws: Sequence[Mapping[str, float]], models: Sequence[str] = tuple(REAL_CROWD_ACCURACY)
+) -> NDArray[np.float64]:
+    """(D, D) Spearman's ρ between the accuracies of every two draws (datasets from one
+    generator, the same models on each), over those of ``models`` evaluated on both; 1 on
+    the diagonal, nan where fewer than three are shared or one draw ties them all.
+
+    Two draws of one generator agree with each other only so well: were the real crowd
+    data one more draw, a draw could be expected to agree with it about as well, and no
+    better. This is the ceiling of :func:`ranking_agreement` on a set of that size."""
+    out = np.eye(len(draws))
+    for i, first in enumerate(draws):
+        for j in range(i + 1, len(draws)):
+            second = {n: draws[j][n] for n in models if n in draws[j]}
+            out[i, j] = out[j, i] = ranking_agreement(first, second)[0]
+    return out
 
 
 @dataclass(frozen=True)

@@ -20,6 +20,7 @@ from robobarista_core.learning.evaluation import CURVE_THRESHOLDS, EvaluationRes
 from robobarista_core.learning.reference import (
     REAL_CROWD_ACCURACY,
     REAL_CROWD_NEAREST_NEIGHBOUR,
+    draws_agreement,
     ranking_agreement,
     ranking_bootstrap,
 )
@@ -121,8 +122,9 @@ def _accuracies(data: dict[str, Any]) -> dict[str, float]:
 def read_evaluation(directory: str | Path) -> EvaluationResult:
     """The evaluation that ``robobarista evaluate --out directory`` wrote (results.json),
     its ranking bootstrap recomputed from the per-task results (tasks.json beside it), so
-    that a report can be redrawn without training again."""
-    from robobarista_core.learning.task_results import read_task_results
+    that a report can be redrawn without training again. An evaluation written before
+    per-task results existed has no tasks.json; it is read without a bootstrap."""
+    from robobarista_core.learning.task_results import TASKS_FILE, read_task_results
 
     path = Path(directory) / "results.json"
     if not path.is_file():
@@ -135,6 +137,8 @@ def read_evaluation(directory: str | Path) -> EvaluationResult:
         raise DatasetFormatError(
             path, f"not a results.json of `robobarista evaluate`: {error!r}"
         ) from None
+    if not (Path(directory) / TASKS_FILE).is_file():
+        return result  # an evaluation from before per-task results: no bootstrap
     by_model: dict[str, list[tuple[int, str, float]]] = {}
     for record in read_task_results(directory):
         by_model.setdefault(record.model, []).append((record.fold, record.task, record.dtw))
@@ -284,7 +288,10 @@ def _mean_accuracies(draws: Mapping[str, EvaluationResult]) -> dict[str, list[fl
 def draws_table(draws: Mapping[str, EvaluationResult]) -> str:
     """Accuracy (%) of every model on each draw (a label per evaluation), the mean and
     spread over draws, and each draw's and the mean's ranking agreement with the real
-    crowd data (with the bootstrap interval over test tasks where known)."""
+    crowd data (with the bootstrap interval over test tasks where known); last, how well
+    each draw agrees with the others (:func:`~robobarista_core.learning.reference.
+    draws_agreement`, the median over the other draws) and the range over every pair:
+    what agreement with the real data a draw could reach if that data were one more."""
     accuracy = _mean_accuracies(draws)
     labels = list(draws)
     lines = [
@@ -308,7 +315,7 @@ def draws_table(draws: Mapping[str, EvaluationResult]) -> str:
     ]
     lines.append(
         "| ρ with the real crowd data | | "
-        + " | ".join("–" if np.isnan(rho) else f"{rho:.2f}" for rho in rhos)
+        + " | ".join(_rho_cell(rho) for rho in rhos)
         + f" | {ranking_agreement(complete)[0]:.2f} (of the means) |"
     )
     levels = {f"{100 * r.ranking.level:g} %" for r in draws.values() if r.ranking is not None}
@@ -317,7 +324,32 @@ def draws_table(draws: Mapping[str, EvaluationResult]) -> str:
         + " | ".join(intervals)
         + " | |"
     )
+    between = draws_agreement([_accuracies(r.to_json()) for r in draws.values()])
+    others = [np.delete(row, k) for k, row in enumerate(between)]
+    pairs = between[np.triu_indices(len(between), k=1)]
+    pairs = pairs[~np.isnan(pairs)]
+    lines.append(
+        "| ρ with the other draws (median) | | "
+        + " | ".join(
+            _rho_cell(float(np.nanmedian(row)) if np.any(~np.isnan(row)) else np.nan)
+            for row in others
+        )
+        + f" | {_rho_range(pairs)} |"
+    )
     return "\n".join(lines) + "\n"
+
+
+def _rho_cell(rho: float) -> str:
+    return "–" if np.isnan(rho) else f"{rho:.2f}"
+
+
+def _rho_range(values: np.ndarray) -> str:
+    """ "0.39–0.80 over 6 pairs" (blank without any)."""
+    if not len(values):
+        return ""
+    low, high = _rho_cell(float(values.min())), _rho_cell(float(values.max()))
+    span = low if low == high else f"{low}–{high}"
+    return f"{span} over {len(values)} pair{'s' if len(values) > 1 else ''}"
 
 
 def write_draws_report(draws: Mapping[str, EvaluationResult], out_dir: str | Path) -> list[Path]:

@@ -174,8 +174,30 @@ def test_report_says_what_is_missing(tmp_path, capsys):
     (tmp_path / "results.json").write_text(
         '{"ground_truth": "consensus", "params": {}, "models": {}}'
     )
+    (tmp_path / "tasks.json").write_text("{")
     assert main(["report", str(tmp_path)]) == 2
-    assert "no per-task results here" in capsys.readouterr().err
+    assert "tasks.json" in capsys.readouterr().err
+
+
+def test_report_reads_an_evaluation_from_before_per_task_results(dataset_dir, tmp_path, capsys):
+    """Folders written before tasks.json existed are reported, without the bootstrap."""
+    out = tmp_path / "old"
+    models = "chance,similarity-random,similarity-weights"
+    assert main(["evaluate", str(dataset_dir), "--models", models, "--out", str(out)]) == 0
+    (out / "tasks.json").unlink()
+    results = json.loads((out / "results.json").read_text())
+    del results["ranking_agreement"]  # not written then either
+    (out / "results.json").write_text(json.dumps(results))
+    capsys.readouterr()
+    assert main(["report", str(out)]) == 0
+    table = capsys.readouterr().out
+    assert "Ranking agreement with the real crowd data" in table
+    assert "resamples of the test tasks" not in table
+    shutil.copytree(out, tmp_path / "other")
+    assert main(["report", str(out), str(tmp_path / "other"), "--draws", str(tmp_path / "d")]) == 0
+    rows = capsys.readouterr().out.splitlines()
+    assert rows[-2] == "| its interval over test tasks | | – | – | |"
+    assert rows[-1] == "| ρ with the other draws (median) | | 1.00 | 1.00 | 1.00 over 1 pair |"
 
 
 @pytest.mark.parametrize(

@@ -23,6 +23,7 @@ from robobarista_core.learning.models.chance.configuration import ChanceConfig
 from robobarista_core.learning.progress import ProgressEvent, listening
 from robobarista_core.learning.reference import (
     REAL_CROWD_ACCURACY,
+    draws_agreement,
     ranking_agreement,
     ranking_bootstrap,
 )
@@ -286,11 +287,31 @@ def test_draws_table_sets_draws_side_by_side_with_their_mean_and_agreement(tmp_p
     rho = next(line for line in lines if line.startswith("| ρ"))
     # Per draw: 1, -1, nan (two models); the means of the two complete models only.
     assert rho == "| ρ with the real crowd data | | 1.00 | -1.00 | – | nan (of the means) |"
+    # a agrees with b at -1, and c shares too few models with either to count.
+    between = lines[-1]
+    assert (
+        between == "| ρ with the other draws (median) | | -1.00 | -1.00 | – | -1.00 over 1 pair |"
+    )
     halved = _draw({name: value / 2 for name, value in real.items()})
     files = write_draws_report({"a": agreeing, "d": halved}, tmp_path / "draws")
     assert [p.name for p in files] == ["draws.md", "draws_accuracy.png"]
     assert "| 1.00 | 1.00 | 1.00 (of the means) |" in (tmp_path / "draws" / "draws.md").read_text()
     assert np.isnan(ranking_agreement({"a": 1.0, "b": 1.0, "c": 1.0}, {"a": 1, "b": 2, "c": 3})[0])
+
+
+def test_draws_agreement_is_the_ranking_agreement_of_every_two_draws():
+    real = dict(REAL_CROWD_ACCURACY)
+    swapped = dict(real, ours=real["ssvm"], ssvm=real["ours"])  # two models trade places
+    extra = dict(real, **{"nearest-neighbour": 0.0})  # not a real-measured row: ignored
+    matrix = draws_agreement([real, swapped, extra, {"chance": 1.0, "ours": 2.0}])
+    assert matrix.shape == (4, 4) and np.array_equal(matrix, matrix.T, equal_nan=True)
+    assert np.array_equal(np.diag(matrix), np.ones(4))
+    assert matrix[0, 2] == pytest.approx(1.0)  # the extra model does not count
+    assert matrix[0, 1] == pytest.approx(ranking_agreement(swapped)[0])
+    assert matrix[0, 1] < 1.0
+    assert np.isnan(matrix[3, :3]).all()  # two shared models give no ρ
+    restricted = draws_agreement([real, swapped], models=["chance", "similarity-random", "dme"])
+    assert restricted[0, 1] == pytest.approx(1.0)  # ours and ssvm's swap is not among them
 
 
 def test_report_states_the_ranking_agreement_and_plots_it(tmp_path):
