@@ -319,11 +319,12 @@ def draws_table(draws: Mapping[str, EvaluationResult]) -> str:
         + f" | {ranking_agreement(complete)[0]:.2f} (of the means) |"
     )
     levels = {f"{100 * r.ranking.level:g} %" for r in draws.values() if r.ranking is not None}
-    lines.append(
-        f"| its {' / '.join(sorted(levels)) or 'interval'} over test tasks | | "
-        + " | ".join(intervals)
-        + " | |"
-    )
+    if levels:  # evaluations from before per-task results have no bootstrap
+        lines.append(
+            f"| its {' / '.join(sorted(levels))} over test tasks | | "
+            + " | ".join(intervals)
+            + " | |"
+        )
     between = draws_agreement([_accuracies(r.to_json()) for r in draws.values()])
     others = [np.delete(row, k) for k, row in enumerate(between)]
     pairs = between[np.triu_indices(len(between), k=1)]

@@ -196,7 +196,7 @@ def test_report_reads_an_evaluation_from_before_per_task_results(dataset_dir, tm
     shutil.copytree(out, tmp_path / "other")
     assert main(["report", str(out), str(tmp_path / "other"), "--draws", str(tmp_path / "d")]) == 0
     rows = capsys.readouterr().out.splitlines()
-    assert rows[-2] == "| its interval over test tasks | | – | – | |"
+    assert rows[-2].startswith("| ρ with the real crowd data |")  # no bootstrap row
     assert rows[-1] == "| ρ with the other draws (median) | | 1.00 | 1.00 | 1.00 over 1 pair |"
 
 
