@@ -308,36 +308,37 @@ def draws_table(draws: Mapping[str, EvaluationResult]) -> str:
             + f" | {np.mean(known):.1f} ± {np.std(known):.1f} |"
         )
     complete = {n: float(np.mean(v)) for n, v in accuracy.items() if not np.isnan(v).any()}
-    rhos = [ranking_agreement(_accuracies(r.to_json()))[0] for r in draws.values()]
-    intervals = [
-        "–" if r.ranking is None else f"{r.ranking.low:.2f}–{r.ranking.high:.2f}"
-        for r in draws.values()
-    ]
+    per_draw = [{n: m.accuracy["mean"] for n, m in r.models.items()} for r in draws.values()]
     lines.append(
         "| ρ with the real crowd data | | "
-        + " | ".join(_rho_cell(rho) for rho in rhos)
+        + " | ".join(_rho_cell(ranking_agreement(a)[0]) for a in per_draw)
         + f" | {ranking_agreement(complete)[0]:.2f} (of the means) |"
     )
     levels = {f"{100 * r.ranking.level:g} %" for r in draws.values() if r.ranking is not None}
     if levels:  # evaluations from before per-task results have no bootstrap
+        intervals = [
+            "–" if r.ranking is None else f"{r.ranking.low:.2f}–{r.ranking.high:.2f}"
+            for r in draws.values()
+        ]
         lines.append(
             f"| its {' / '.join(sorted(levels))} over test tasks | | "
             + " | ".join(intervals)
             + " | |"
         )
-    between = draws_agreement([_accuracies(r.to_json()) for r in draws.values()])
-    others = [np.delete(row, k) for k, row in enumerate(between)]
-    pairs = between[np.triu_indices(len(between), k=1)]
-    pairs = pairs[~np.isnan(pairs)]
+    between = draws_agreement(per_draw)
+    pairs = _known(between[np.triu_indices(len(between), k=1)])
+    np.fill_diagonal(between, np.nan)  # a draw's agreement with itself does not count
+    medians = [float(np.median(_known(row))) if len(_known(row)) else np.nan for row in between]
     lines.append(
         "| ρ with the other draws (median) | | "
-        + " | ".join(
-            _rho_cell(float(np.nanmedian(row)) if np.any(~np.isnan(row)) else np.nan)
-            for row in others
-        )
+        + " | ".join(_rho_cell(m) for m in medians)
         + f" | {_rho_range(pairs)} |"
     )
     return "\n".join(lines) + "\n"
+
+
+def _known(values: np.ndarray) -> np.ndarray:
+    return values[~np.isnan(values)]
 
 
 def _rho_cell(rho: float) -> str:
