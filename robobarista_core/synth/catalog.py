@@ -215,7 +215,10 @@ def faucet_cross(rng: np.random.Generator, m: F) -> PartSpec:
 
 # -- round caps on a front face: knobs, dials, buttons, pull knobs ---------------------------
 def _round_front(
-    rng: np.random.Generator, m: F, radius: tuple[float, float], depth: tuple[float, float],
+    rng: np.random.Generator,
+    m: F,
+    radius: tuple[float, float],
+    depth: tuple[float, float],
     grip: float,
 ) -> tuple[list[Primitive], F]:
     """A round cap standing out of a front face, and its front (where it is taken or pushed).

@@ -13,8 +13,7 @@ from robobarista_core.dataset import Dataset, Task, read_dataset, write_dataset
 from robobarista_core.dtw import consensus_index, dtw_mt_cross, dtw_mt_matrix
 from robobarista_core.errors import ConfigError
 from robobarista_core.interpolation import smooth
-from robobarista_core.synth import SynthConfig, generate
-from robobarista_core.synth import catalog
+from robobarista_core.synth import SynthConfig, catalog, generate
 from robobarista_core.synth.catalog import PartSpec
 from robobarista_core.synth.geometry import bounds
 from robobarista_core.synth.language import stock_instruction
