@@ -449,13 +449,8 @@ def _bar_handle(
     length, r, standoff = _u(rng, 0.08, 0.18), _u(rng, 0.007, 0.013), _u(rng, 0.025, 0.04)
     centre = m - Y * standoff
     a, b = centre - along * length / 2, centre + along * length / 2
-    # A round bar, or a flat one (as wide as the round one, a little taller).
-    bar: Primitive = _cyl(a, b, r)
-    if rng.uniform() < 0.4:
-        across = np.cross(along, Y)
-        bar = Box(centre, np.column_stack([along, Y, across]), np.array([length / 2, r, 1.4 * r]))
     prims: list[Primitive] = [
-        bar,
+        _cyl(a, b, r),
         _cyl(a + Y * standoff, a, 0.005),
         _cyl(b + Y * standoff, b, 0.005),
     ]

@@ -76,7 +76,7 @@ class CrowdModel:
     seed_edit: float = 0.25
     # Placement error of a reasonable attempt: a per-worker offset (m), jitter per
     # keyframe (m) and tilt (deg), each a base plus a part that grows as skill falls.
-    bias_m: tuple[float, float] = (0.008, 0.05)
+    bias_m: tuple[float, float] = (0.012, 0.035)
     jitter_m: tuple[float, float] = (0.003, 0.01)
     rotation_deg: tuple[float, float] = (6.0, 11.0)
     approach_tilt_deg: float = 20.0
