@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from scipy.spatial import cKDTree
 
 from robobarista_core import rotations
 from robobarista_core.dataset import Dataset
@@ -172,10 +173,12 @@ def test_part_subsets_are_disjoint_and_the_body_surrounds_them(dataset: Dataset)
         rest = np.ones(len(obj.scene.points), dtype=bool)
         rest[owners] = False
         others = obj.scene.points.xyz[rest]
+        body = cKDTree(others)
         for pid in obj.parts:
-            centre = obj.scene.part_points(pid).mean(axis=0)
-            near = np.linalg.norm(others - centre, axis=1) < 0.08
-            assert near.sum() > 50, f"{obj.id}/{pid} floats in space"
+            # Mounted, not floating: some of the part's points touch the body (a nozzle
+            # hanging below a hand dryer has little body around its centre).
+            gap, _ = body.query(obj.scene.part_points(pid))
+            assert np.count_nonzero(gap < 0.01) >= 5, f"{obj.id}/{pid} floats in space"
 
 
 def test_scene_sizes_and_frame(dataset: Dataset) -> None:

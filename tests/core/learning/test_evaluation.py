@@ -27,6 +27,7 @@ from robobarista_core.learning.reference import (
     ranking_agreement,
     ranking_bootstrap,
 )
+from robobarista_core.learning.registry import model_class
 from robobarista_core.learning.report import (
     draws_table,
     markdown_table,
@@ -95,6 +96,31 @@ def test_cross_validation_is_reproducible_and_folds_by_object(small_dataset, tmp
     assert set(saved["models"]["chance"]) >= {"per_manual_dtw", "per_instruction_dtw", "accuracy"}
     assert (tmp_path / "out" / "accuracy_curves.png").read_bytes()[:4] == b"\x89PNG"
     assert EvaluationResult.from_json(saved).to_json() == first.to_json()
+
+
+def test_folds_in_this_process_fit_on_one_torch_thread(small_dataset, monkeypatch):
+    """``jobs=1`` fits as the worker processes do, on one torch thread (two train these
+    networks slower, and oversubscribe the cores beside another job), and gives the
+    caller's thread count back."""
+    import torch
+
+    chance = model_class("chance")
+    fit = chance.fit
+    seen: list[int] = []
+
+    def recording_fit(self, train):
+        seen.append(torch.get_num_threads())
+        return fit(self, train)
+
+    monkeypatch.setattr(chance, "fit", recording_fit)
+    before = torch.get_num_threads()
+    torch.set_num_threads(2)
+    try:
+        cross_validate(small_dataset, ["chance"], jobs=1, n_folds=2)
+        assert seen and set(seen) == {1}
+        assert torch.get_num_threads() == 2
+    finally:
+        torch.set_num_threads(before)
 
 
 def test_ground_truth_is_consensus_without_experts():

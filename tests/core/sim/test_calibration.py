@@ -87,10 +87,11 @@ def test_mirrored_experts_fail(sim_dataset: Dataset) -> None:
         result = simulator.execute(mirrored(expert, joint), task.key)
         assert not result.success, task.key
         assert result.fraction < 0.6
-        reasons.append(result.reason)
+        # Driven the wrong way: so judged, or stopped by a collision on the way back.
+        reasons.append(result.reason == FailureReason.WRONG_DIRECTION or result.fraction < 0)
     assert len(reasons) >= 20
-    # Mostly pushed the wrong way; pressing into a limit never counts as travel.
-    assert reasons.count(FailureReason.WRONG_DIRECTION) >= len(reasons) // 2
+    # Mostly driven the wrong way; pressing into a limit never counts as travel.
+    assert sum(reasons) >= len(reasons) // 2
 
 
 def test_the_same_execution_twice_gives_the_same_result(sim_dataset: Dataset) -> None:
