@@ -6,19 +6,12 @@ project's DTW-MT on smooth trajectories (see DESIGN.md, "Real crowd data, in
 aggregate"). :func:`statistics` measures the same figures on any dataset, so that the
 synthetic generator can be held to them (tests/core/test_synth_calibration.py) and a
 new dataset can be compared with both.
-
-One draw of 116 objects moves the transfer figures by several points from the next
-(which objects, parts and phrasings land in which fold), so the generator is held to
-the mean over the draws of :data:`CALIBRATION_SEEDS` (:func:`mean_over_draws`), not to
-one draw's luck.
 """
 
 from __future__ import annotations
 
 from collections import Counter
-from collections.abc import Sequence
-from dataclasses import asdict, dataclass, fields
-from typing import TypeVar
+from dataclasses import asdict, dataclass
 
 import numpy as np
 from numpy.typing import NDArray
@@ -36,11 +29,6 @@ from robobarista_core.learning.features import (
 from robobarista_core.trajectory import Trajectory
 
 FloatArray = NDArray[np.float64]
-Figures = TypeVar("Figures", "CrowdStatistics", "TransferStatistics", "LanguageStatistics")
-
-#: The generator's seeds whose mean figures are held to the real ones (seed 0 is the
-#: default set).
-CALIBRATION_SEEDS = (0, 1, 2, 3)
 
 
 @dataclass(frozen=True)
@@ -101,18 +89,6 @@ REAL_LANGUAGE = LanguageStatistics(
     content_words_per_instruction=8.3,
     same_bag_in_other_fold=0.20,
 )
-
-
-def mean_over_draws(draws: Sequence[Figures]) -> Figures:
-    """Each figure's mean over several draws (datasets) of one kind of statistics."""
-    if not draws:
-        raise ValueError("mean_over_draws needs at least one draw")
-    kind = type(draws[0])
-    if any(type(d) is not kind for d in draws):
-        raise TypeError(f"mean_over_draws: every draw must be a {kind.__name__}")
-    return kind(
-        **{f.name: float(np.mean([getattr(d, f.name) for d in draws])) for f in fields(kind)}
-    )
 
 
 def crowd_tasks(dataset: Dataset) -> list[Task]:

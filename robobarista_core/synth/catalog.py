@@ -5,12 +5,7 @@ object (away from the viewer), z up; the front face is the plane y = 0 and the
 top face z = height. A *style* builds one part: its primitives, its joint and
 how a gripper takes it. Some classes have several styles (a faucet handle is
 lifted on one sink and pushed sideways on another), so that the label alone
-does not tell how to operate a part. The reverse holds too: controls of one
-*look* are operated in different ways (a round cap on a front face is a knob to
-turn, a button to press or a knob to pull; a small box is a rocker, a slide switch
-or a key), and every look varies widely from one appliance to the next, so that the
-part's shape alone says little about its motion, as on real appliances; the
-instruction's words say the rest.
+does not tell how to operate a part.
 """
 
 from __future__ import annotations
@@ -213,38 +208,20 @@ def faucet_cross(rng: np.random.Generator, m: F) -> PartSpec:
     )  # fmt: skip
 
 
-# -- round caps on a front face: knobs, dials, buttons, pull knobs ---------------------------
-def _round_front(
-    rng: np.random.Generator,
-    m: F,
-    radius: tuple[float, float],
-    depth: tuple[float, float],
-    grip: float,
-) -> tuple[list[Primitive], F]:
-    """A round cap standing out of a front face, and its front (where it is taken or pushed).
-
-    With probability ``grip`` a ridge across its front (a knob's pointer, a button's
-    raised symbol); else, half of the time, a bezel ring behind it. Knobs, dials,
-    buttons and pull knobs are all built this way, so that their look overlaps.
-    """
-    r, d = _u(rng, *radius), _u(rng, *depth)
-    prims: list[Primitive] = [Cylinder(m - Y * d / 2, Y, r, d)]
-    front = m - Y * d
-    if rng.uniform() < grip:
-        prims.append(_box(m - Y * (d + 0.004), (0.8 * r, 0.005, _u(rng, 0.003, 0.006))))
-        front = m - Y * (d + 0.008)
-    elif rng.uniform() < 0.5:
-        prims.append(Cylinder(m - Y * 0.002, Y, _u(rng, 1.2, 1.5) * r, 0.004))
-    return prims, front
-
-
+# -- knobs, dials ----------------------------------------------------------------------------
 def knob_front(rng: np.random.Generator, m: F, label: str = "knob") -> PartSpec:
     if label == "dial":
-        prims, front = _round_front(rng, m, (0.022, 0.045), (0.006, 0.016), grip=0.8)
-        nouns = ["dial", "timer dial", "knob"]
+        r, depth = _u(rng, 0.025, 0.045), _u(rng, 0.008, 0.016)
     else:
-        prims, front = _round_front(rng, m, (0.01, 0.028), (0.006, 0.025), grip=0.5)
-        nouns = ["knob", "dial", "control knob"]
+        r, depth = _u(rng, 0.012, 0.028), _u(rng, 0.015, 0.03)
+    prims: list[Primitive] = [Cylinder(m - Y * depth / 2, Y, r, depth)]
+    if rng.uniform() < 0.6 or label == "dial":
+        prims.append(_box(m - Y * (depth + 0.004), (0.8 * r, 0.005, 0.005)))
+        front = m - Y * (depth + 0.008)
+    else:
+        prims.append(Cylinder(m - Y * 0.002, Y, 1.35 * r, 0.004))
+        front = m - Y * depth
+    nouns = ["knob", "dial", "control knob"] if label == "knob" else ["dial", "timer dial", "knob"]
     return _spec(
         label, nouns, prims, joint="revolute", axis=Y, origin=m,
         target=_sign(rng) * _deg(rng, 45, 100), contact=front, approach=Y, finger=Z,
@@ -256,35 +233,20 @@ def dial_front(rng: np.random.Generator, m: F) -> PartSpec:
     return knob_front(rng, m, "dial")
 
 
-def _round_top(rng: np.random.Generator, m: F) -> tuple[list[Primitive], F]:
-    """A round cap standing on a top face (a knob to turn or a button to press)."""
-    r, h = _u(rng, 0.009, 0.025), _u(rng, 0.006, 0.025)
-    prims: list[Primitive] = [Cylinder(m + Z * h / 2, Z, r, h)]
-    if rng.uniform() < 0.4:
-        # A ring of at most 2.5 cm (a top button sits close to the front edge on some kinds).
-        prims.append(Cylinder(m + Z * 0.002, Z, min(_u(rng, 1.2, 1.5) * r, 0.025), 0.004))
-    return prims, m + Z * h
-
-
 def knob_top(rng: np.random.Generator, m: F) -> PartSpec:
-    prims, top = _round_top(rng, m)
+    r, h = _u(rng, 0.01, 0.02), _u(rng, 0.012, 0.025)
     return _spec(
-        "knob", ["knob", "switch knob", "dial"], prims,
+        "knob", ["knob", "switch knob", "dial"], [Cylinder(m + Z * h / 2, Z, r, h)],
         joint="revolute", axis=Z, origin=m, target=_sign(rng) * _deg(rng, 45, 90),
-        contact=top, approach=-Z, finger=X, grasp="hold", describe="rotate",
+        contact=m + Z * h, approach=-Z, finger=X, grasp="hold", describe="rotate",
         reversible=True,
     )  # fmt: skip
 
 
 def knob_pull(rng: np.random.Generator, m: F) -> PartSpec:
-    """A drawer's knob: a ball on a stem, or a round cap like a control knob's."""
-    if rng.uniform() < 0.5:
-        r, stem = _u(rng, 0.01, 0.016), _u(rng, 0.006, 0.015)
-        centre = m - Y * (stem + r)
-        prims: list[Primitive] = [_cyl(m, m - Y * stem, 0.005), Sphere(centre, r)]
-    else:
-        prims, front = _round_front(rng, m, (0.012, 0.028), (0.01, 0.025), grip=0.3)
-        centre = (m + front) / 2
+    r, stem = _u(rng, 0.012, 0.02), _u(rng, 0.015, 0.03)
+    centre = m - Y * (stem + r)
+    prims: list[Primitive] = [_cyl(m, m - Y * stem, 0.005), Sphere(centre, r)]
     return _spec(
         "knob", ["knob", "drawer knob", "pull"], prims, joint="prismatic", axis=-Y,
         origin=centre, target=_u(rng, 0.08, 0.15), contact=centre, approach=Y, finger=X,
@@ -293,40 +255,28 @@ def knob_pull(rng: np.random.Generator, m: F) -> PartSpec:
 
 
 # -- buttons, pumps, switches -------------------------------------------------------------------
-def _small_box_front(rng: np.random.Generator, m: F) -> tuple[F, F, list[Primitive]]:
-    """A small box standing out of a front face, on a plate half of the time: a key, a
-    rocker or a slide switch (its centre, half sizes and primitives)."""
-    half = np.array([_u(rng, 0.006, 0.025), _u(rng, 0.003, 0.009), _u(rng, 0.006, 0.02)])
-    centre = m - Y * half[1]
-    prims: list[Primitive] = [Box(centre, np.eye(3), half)]
-    if rng.uniform() < 0.5:
-        scale = _u(rng, 1.4, 3.0)
-        prims.append(_box(m - Y * 0.001, (half[0] * scale, 0.001, half[2] * _u(rng, 1.2, 1.8))))
-    return centre, half, prims
-
-
 def button_front(rng: np.random.Generator, m: F) -> PartSpec:
     # A button travels at most 80 % of how far it stands out (a finger on a deeper press
     # would hit the face around it).
+    depth = _u(rng, 0.005, 0.015)
     if rng.uniform() < 0.6:
-        prims, front = _round_front(rng, m, (0.008, 0.025), (0.008, 0.028), grip=0.2)
-        depth = float(-(front - m) @ Y)
+        r = _u(rng, 0.009, 0.022)
+        prims: list[Primitive] = [Cylinder(m - Y * depth / 2, Y, r, depth)]
     else:
-        centre, half, prims = _small_box_front(rng, m)
-        depth, front = 2 * float(half[1]), centre - Y * half[1]
+        prims = [_box(m - Y * depth / 2, (_u(rng, 0.01, 0.025), depth / 2, _u(rng, 0.008, 0.02)))]
     return _spec(
         "button", ["button", "push button", "key"], prims, joint="press", axis=Y,
-        origin=front, target=min(_u(rng, 0.005, 0.015), 0.8 * depth), contact=front,
-        approach=Y, finger=X, grasp="push", describe="press", reversible=False,
+        origin=m - Y * depth, target=min(_u(rng, 0.005, 0.015), 0.8 * depth),
+        contact=m - Y * depth, approach=Y,
+        finger=X, grasp="push", describe="press", reversible=False,
     )  # fmt: skip
 
 
 def button_top(rng: np.random.Generator, m: F) -> PartSpec:
-    prims, top = _round_top(rng, m)
-    h = float((top - m) @ Z)
+    h, r = _u(rng, 0.005, 0.012), _u(rng, 0.01, 0.025)
     return _spec(
-        "button", ["button", "push button"], prims, joint="press",
-        axis=-Z, origin=top, target=min(_u(rng, 0.006, 0.015), 0.8 * h), contact=top,
+        "button", ["button", "push button"], [Cylinder(m + Z * h / 2, Z, r, h)], joint="press",
+        axis=-Z, origin=m + Z * h, target=min(_u(rng, 0.006, 0.015), 0.8 * h), contact=m + Z * h,
         approach=-Z, finger=X, grasp="push", describe="press", reversible=False,
     )  # fmt: skip
 
@@ -366,23 +316,27 @@ def switch_toggle(rng: np.random.Generator, m: F) -> PartSpec:
 
 
 def switch_slide(rng: np.random.Generator, m: F) -> PartSpec:
-    centre, half, prims = _small_box_front(rng, m)
+    half = (_u(rng, 0.006, 0.012), 0.006, _u(rng, 0.006, 0.01))
     s = _sign(rng)
+    centre = m - Y * half[1]
     return _spec(
-        "switch", ["switch", "slide switch", "slider"], prims,
+        "switch", ["switch", "slide switch", "slider"],
+        [_box(centre, half), _box(m - Y * 0.001, (half[0] * 3, 0.001, half[2] * 1.5))],
         joint="prismatic", axis=s * X, origin=centre, target=_u(rng, 0.012, 0.025),
         contact=centre - s * half[0] * X, approach=(s * X + Y) / np.sqrt(2), finger=Z,
-        grasp="push", describe="move", reversible=True,
+        grasp="push",
+        describe="move", reversible=True,
     )  # fmt: skip
 
 
 def switch_rocker(rng: np.random.Generator, m: F) -> PartSpec:
-    centre, half, prims = _small_box_front(rng, m)
+    half = (_u(rng, 0.008, 0.015), 0.005, _u(rng, 0.01, 0.018))
+    centre = m - Y * half[1]
     contact = centre + np.array([0, -half[1], 0.6 * half[2]])
     return _spec(
-        "switch", ["switch", "rocker switch", "power switch"], prims,
-        joint="press", axis=Y, origin=contact, target=min(_u(rng, 0.004, 0.008), 1.6 * half[1]),
-        contact=contact, approach=Y, finger=X, grasp="push", describe="press", reversible=False,
+        "switch", ["switch", "rocker switch", "power switch"], [_box(centre, half)],
+        joint="press", axis=Y, origin=contact, target=_u(rng, 0.004, 0.008), contact=contact,
+        approach=Y, finger=X, grasp="push", describe="press", reversible=False,
     )  # fmt: skip
 
 

@@ -84,17 +84,6 @@ def _distribute(rng: np.random.Generator, total: int, low: list[int], high: list
     return counts
 
 
-def _kind_mix(rng: np.random.Generator, count: int) -> list[int]:
-    """Indices into :data:`KINDS` for ``count`` objects, every kind as often as the others
-    (to one), in random order: a draw differs from the next in its objects, not in its mix
-    of appliances (which would move every aggregate figure with it)."""
-    whole, rest = divmod(count, len(KINDS))
-    mix = np.concatenate(
-        [np.tile(np.arange(len(KINDS)), whole), rng.choice(len(KINDS), size=rest, replace=False)]
-    )
-    return [int(k) for k in rng.permutation(mix)]
-
-
 def _object_numbers(rng: np.random.Generator, count: int) -> list[str]:
     numbers, n = [], 0
     for _ in range(count):
@@ -214,7 +203,7 @@ def generate(config: SynthConfig | None = None, *, progress: bool = False) -> Da
     rng = np.random.default_rng(config.seed)
     n_obj = config.objects
     # -- sizes ---------------------------------------------------------------------------
-    kinds = [KINDS[k] for k in _kind_mix(rng, n_obj)]
+    kinds = [KINDS[int(k)] for k in rng.integers(len(KINDS), size=n_obj)]
     caps = [_capacity(k) for k in kinds]
     four = [k for k in KINDS if _capacity(k) == 4]
     while sum(caps) < config.n_parts:

@@ -28,11 +28,11 @@ class ManualStyle:
 
     #: Share of steps written in the stock phrasing of their (motion, part, purpose):
     #: the first verb of the motion, the part with its position, the purpose.
-    stock: float = 0.7
+    stock: float = 0.55
     #: Share of free-form steps that name the object ("... of the espresso machine").
     object_mention: float = 0.9
     #: Share of free-form steps that leave the direction out.
-    drop_direction: float = 0.05
+    drop_direction: float = 0.1
 
 
 #: The style the generator writes manuals in (the calibrated default).

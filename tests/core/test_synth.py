@@ -13,9 +13,7 @@ from robobarista_core.dataset import Dataset, Task, read_dataset, write_dataset
 from robobarista_core.dtw import consensus_index, dtw_mt_cross, dtw_mt_matrix
 from robobarista_core.errors import ConfigError
 from robobarista_core.interpolation import smooth
-from robobarista_core.synth import SynthConfig, catalog, generate
-from robobarista_core.synth.catalog import PartSpec
-from robobarista_core.synth.geometry import bounds
+from robobarista_core.synth import SynthConfig, generate
 from robobarista_core.synth.language import stock_instruction
 
 
@@ -308,39 +306,6 @@ def test_part_class_operated_in_two_ways(default_dataset: Dataset) -> None:
         ways.setdefault(task.part.label, set()).add((joint, axis))
     assert max(len(v) for v in ways.values()) >= 3
     assert len({j for j, _ in ways["lever"]}) >= 2
-
-
-def _extent(spec: PartSpec) -> np.ndarray:
-    """The part's size at rest (object frame): width, depth, height (m)."""
-    lows, highs = zip(*(bounds(p) for p in spec.prims), strict=True)
-    return np.max(highs, axis=0) - np.min(lows, axis=0)
-
-
-@pytest.mark.parametrize(
-    "styles",
-    [
-        (catalog.knob_front, catalog.button_front, catalog.knob_pull),
-        (catalog.switch_rocker, catalog.switch_slide),
-        (catalog.knob_top, catalog.button_top),
-    ],
-    ids=["round cap on a front face", "small box on a front face", "round cap on a top face"],
-)
-def test_controls_of_one_look_move_in_different_ways(styles) -> None:
-    """Look-alikes: the middle half of one style's sizes overlaps every other's, along
-    every axis, while their joints or directions differ (shape alone must not say how)."""
-    rng = np.random.default_rng(0)
-    mount = np.array([0.0, 0.0, 0.2])
-    drawn = {style: [style(rng, mount) for _ in range(300)] for style in styles}
-    quartiles = {
-        style: np.percentile([_extent(s) for s in specs], [25, 75], axis=0)
-        for style, specs in drawn.items()
-    }
-    for a in styles:
-        for b in styles:
-            (a_lo, a_hi), (b_lo, b_hi) = quartiles[a], quartiles[b]
-            assert np.all(a_lo <= b_hi) and np.all(b_lo <= a_hi), (a.__name__, b.__name__)
-    motions = {(specs[0].joint, tuple(np.round(specs[0].axis, 3))) for specs in drawn.values()}
-    assert len(motions) == len(styles)
 
 
 # -- switches and validation ----------------------------------------------------------------------
