@@ -37,15 +37,11 @@ from robobarista_core.synth import SynthConfig, generate
 def _fit(name: str, train: Any, threads: int) -> tuple[TorchPoolModel, float, float]:
     """The fitted model, its wall-clock and its CPU seconds (this process's, all threads:
     on one thread the time a quiet machine would take, whatever else shares it)."""
-    previous = torch.get_num_threads()
-    torch.set_num_threads(threads)
-    try:
+    with neural.torch_threads(threads):
         model = create(name)
         start, cpu = time.perf_counter(), time.process_time()
         model.fit(train)
         seconds, cpu_seconds = time.perf_counter() - start, time.process_time() - cpu
-    finally:
-        torch.set_num_threads(previous)
     assert isinstance(model, TorchPoolModel)
     return model, seconds, cpu_seconds
 
@@ -62,9 +58,7 @@ def _fit_keeping_subnormals(name: str, train: Any) -> float:
 
 def _latencies_ms(model: PoolModel, queries: list[Any], calls: int) -> NDArray[np.float64]:
     """Predict latencies on one torch thread, as the server predicts (server/cli.py)."""
-    previous = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
+    with neural.torch_threads(1):
         for points, text in queries[:10]:  # warm-up
             model.predict(points, text)
         out = np.empty(calls)
@@ -73,8 +67,6 @@ def _latencies_ms(model: PoolModel, queries: list[Any], calls: int) -> NDArray[n
             start = time.perf_counter()
             model.predict(points, text)
             out[k] = 1000.0 * (time.perf_counter() - start)
-    finally:
-        torch.set_num_threads(previous)
     return out
 
 

@@ -20,7 +20,6 @@ import queue
 import sys
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
-from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -345,22 +344,6 @@ def _fold_worker(
     return evaluate_fold(dataset, names, fold, config, configs, done.put, truth, checkpoint)
 
 
-@contextmanager
-def one_torch_thread() -> Iterator[None]:
-    """Fits on one torch thread within, the thread count restored after: the networks'
-    small matrices train faster on one thread than on two (benchmarks/inference.py), and
-    on two a second job beside this one oversubscribes the cores (OpenMP's threads spin
-    at their barriers). numba's DTW-MT kernels keep every core."""
-    import torch
-
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
-        yield
-    finally:
-        torch.set_num_threads(threads)
-
-
 def _summarise(name: str, folds: list[FoldResult], threshold: float) -> ModelSummary:
     def stats(values: list[float]) -> dict[str, float]:
         return {"mean": float(np.mean(values)), "std": float(np.std(values))}
@@ -444,7 +427,13 @@ def cross_validate(
         bar.update()
 
     if jobs <= 1:
-        with one_torch_thread():
+        # Fits on one torch thread, as in the workers: the networks' small matrices train
+        # faster on one than on two (benchmarks/inference.py), and on two a job beside this
+        # one oversubscribes the cores (OpenMP's threads spin at their barriers). numba's
+        # DTW-MT kernels keep every core.
+        from robobarista_core.learning.models.common.neural import torch_threads
+
+        with torch_threads(1):
             for fold in fold_ids:
                 outcomes.append(
                     evaluate_fold(folded, names, fold, config, configs, tick, truth, kept)

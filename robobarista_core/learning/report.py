@@ -328,7 +328,7 @@ def draws_table(draws: Mapping[str, EvaluationResult]) -> str:
     between = draws_agreement(per_draw)
     pairs = _known(between[np.triu_indices(len(between), k=1)])
     np.fill_diagonal(between, np.nan)  # a draw's agreement with itself does not count
-    medians = [float(np.median(_known(row))) if len(_known(row)) else np.nan for row in between]
+    medians = [_median(_known(row)) for row in between]
     lines.append(
         "| ρ with the other draws (median) | | "
         + " | ".join(_rho_cell(m) for m in medians)
@@ -339,6 +339,10 @@ def draws_table(draws: Mapping[str, EvaluationResult]) -> str:
 
 def _known(values: np.ndarray) -> np.ndarray:
     return values[~np.isnan(values)]
+
+
+def _median(values: np.ndarray) -> float:
+    return float(np.median(values)) if len(values) else np.nan
 
 
 def _rho_cell(rho: float) -> str:

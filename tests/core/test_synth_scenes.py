@@ -164,7 +164,7 @@ def test_parts_lie_on_their_primitives_and_are_part_of_the_scene(dataset: Datase
             assert np.abs(world - obj.scene.part_points(pid)).max() < 1e-4
 
 
-def test_part_subsets_are_disjoint_and_the_body_surrounds_them(dataset: Dataset) -> None:
+def test_part_subsets_are_disjoint_and_rest_on_the_body(dataset: Dataset) -> None:
     for obj in dataset.objects.values():
         assert obj.scene is not None
         owners = np.concatenate(list(obj.scene.part_indices.values()))

@@ -73,7 +73,7 @@ def test_chance_transfers_operate_at_most_15_percent_of_tasks(sim_dataset: Datas
 
 def test_mirrored_experts_fail(sim_dataset: Dataset) -> None:
     simulators = Simulators(sim_dataset.objects)
-    reasons = []
+    wrong_way = []
     for task in sim_dataset.tasks():
         simulator = simulators.simulator(task.key.object_id)
         expert = task.expert[0].trajectory
@@ -88,10 +88,10 @@ def test_mirrored_experts_fail(sim_dataset: Dataset) -> None:
         assert not result.success, task.key
         assert result.fraction < 0.6
         # Driven the wrong way: so judged, or stopped by a collision on the way back.
-        reasons.append(result.reason == FailureReason.WRONG_DIRECTION or result.fraction < 0)
-    assert len(reasons) >= 20
+        wrong_way.append(result.reason == FailureReason.WRONG_DIRECTION or result.fraction < 0)
+    assert len(wrong_way) >= 20
     # Mostly driven the wrong way; pressing into a limit never counts as travel.
-    assert sum(reasons) >= len(reasons) // 2
+    assert sum(wrong_way) >= len(wrong_way) // 2
 
 
 def test_the_same_execution_twice_gives_the_same_result(sim_dataset: Dataset) -> None:

@@ -73,6 +73,17 @@ def denormals_flushed() -> Iterator[None]:
         torch.set_flush_denormal(False)
 
 
+@contextlib.contextmanager
+def torch_threads(count: int) -> Iterator[None]:
+    """Run the block on ``count`` torch threads, then give back the count found before."""
+    previous = torch.get_num_threads()
+    torch.set_num_threads(count)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(previous)
+
+
 @dataclass(frozen=True)
 class Standardizer:
     """Per-column mean and scale of the trajectory features (part of the saved state)."""
@@ -277,11 +288,8 @@ class TorchPoolModel(PoolModel):
         count (which torch shares) at every core. A fit on one torch thread (as in
         cross-validation, a worker or the benchmarks) then trained on two, whose
         barriers on these small matrices cost about as much CPU again."""
-        threads = torch.get_num_threads()
-        try:
+        with torch_threads(torch.get_num_threads()):
             return super().training_data(train)
-        finally:
-            torch.set_num_threads(threads)
 
     def make_net(self) -> nn.Module:
         """A fresh, untrained network for ``self.dims_`` and the configuration."""
