@@ -15,6 +15,13 @@ REAL_INSTRUCTIONS = 250
 REAL_MANUALS = 155
 REAL_CROWD = 1225
 REAL_WORKERS = 71
+#: Supervoxel sizes of the labelled parts: twice VCCS's 6 mm voxel, up to PCL's
+#: tutorial default seed resolution (10 cm).
+MIN_LABELLED_SUPERVOXEL_M = 0.012
+MAX_LABELLED_SUPERVOXEL_M = 0.1
+#: The default: 4 cm supervoxels (the ranking of the models measured on real data came
+#: nearer the real one on each of four draws; README, "Calibrated to real crowd data").
+LABELLED_SUPERVOXEL_M = 0.04
 
 
 @dataclass(frozen=True)
@@ -39,6 +46,13 @@ class SynthConfig:
     folds: int = field(default=5, metadata={"help": "number of cross-validation folds"})
     point_density: float = field(
         default=1.0, metadata={"help": "scale of the number of points per part"}
+    )
+    labelled_supervoxel_m: float = field(
+        default=LABELLED_SUPERVOXEL_M,
+        metadata={
+            "help": "label each part as an admin would: the scan's supervoxels of this size "
+            "(m, >= 0.012) that are mostly the part's; 0: each part is exactly its own points"
+        },
     )
     with_labels: bool = field(default=True, metadata={"help": "store part labels"})
     with_colours: bool = field(default=True, metadata={"help": "store point colours"})
@@ -72,6 +86,17 @@ class SynthConfig:
             and 0.05 <= self.point_density <= 10
         ):
             raise ConfigError(f"point_density must lie in [0.05, 10], got {self.point_density!r}")
+        seed = self.labelled_supervoxel_m
+        if not (
+            isinstance(seed, (int, float))
+            and not isinstance(seed, bool)
+            and math.isfinite(seed)
+            and (seed == 0 or MIN_LABELLED_SUPERVOXEL_M <= seed <= MAX_LABELLED_SUPERVOXEL_M)
+        ):
+            raise ConfigError(
+                f"labelled_supervoxel_m must be 0 (exact parts) or lie in "
+                f"[{MIN_LABELLED_SUPERVOXEL_M}, {MAX_LABELLED_SUPERVOXEL_M}] metres, got {seed!r}"
+            )
         for name in ("parts", "instructions", "manuals", "crowd"):
             if getattr(self, name) < 0:
                 raise ConfigError(

@@ -32,6 +32,7 @@ from robobarista_core.synth.catalog import KINDS, Kind, PartSpec, Slot
 from robobarista_core.synth.config import SynthConfig
 from robobarista_core.synth.demos import Keyframe, Operation, Worker
 from robobarista_core.synth.geometry import F
+from robobarista_core.synth.labelling import labelled_parts
 from robobarista_core.synth.language import OPPOSITE, direction_tag, instruction
 from robobarista_core.synth.scenes import ApplianceScene, build_scene, scan_appliance
 from robobarista_core.trajectory import Trajectory
@@ -387,8 +388,10 @@ def _scan(
 ) -> tuple[dict[str, Part], Scene]:
     """The simulated Kinect scan of an appliance; each part's points in its own part frame.
 
-    A part's cloud is the subset of the scene that belongs to it. The scene is kept as
-    float32, as its file stores it, so that parts are cut from exactly what is written.
+    A part's cloud is the subset of the scene that belongs to it, or, with
+    ``config.labelled_supervoxel_m``, the supervoxels an admin would label as it. The
+    scene is kept as float32, as its file stores it, so that parts are cut from exactly
+    what is written.
     """
     colour_rng = np.random.default_rng([config.seed, index, 7])
     low, high = SCENE_CELL_M
@@ -399,10 +402,13 @@ def _scan(
     xyz = scan.points.astype(np.float32).astype(np.float64)
     rgb = scan.rgb if config.with_colours else None
     owner = scan.owner
+    if config.labelled_supervoxel_m:
+        members = labelled_parts(xyz, scan.rgb, owner, len(plans), config.labelled_supervoxel_m)
+    else:
+        members = [np.flatnonzero(owner == k) for k in range(len(plans))]
     parts: dict[str, Part] = {}
     indices: dict[str, NDArray[np.int64]] = {}
-    for k, plan in enumerate(plans):
-        mine = np.flatnonzero(owner == k)
+    for plan, mine in zip(plans, members, strict=True):
         world = xyz[mine]
         frame = part_frame_from_points(world, viewpoint=(0.0, 0.0, 0.0))
         frames[(oid, plan.part_id)] = frame

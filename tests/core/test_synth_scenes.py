@@ -46,7 +46,9 @@ MATTE = Material((200, 200, 200))
 
 @pytest.fixture(scope="module")
 def dataset() -> Dataset:
-    return generate(SynthConfig(objects=8, seed=3))
+    """Parts exactly their own points, to test the scan's geometry (labelled parts, which
+    keep patches of the body, are tested in test_synth_labelling.py)."""
+    return generate(SynthConfig(objects=8, seed=3, labelled_supervoxel_m=0))
 
 
 def _object_frame(yaw: float = 0.25, distance: float = 1.0, bottom: float = -0.45):
