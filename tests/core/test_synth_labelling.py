@@ -13,18 +13,21 @@ from robobarista_core.synth import SynthConfig, generate
 from robobarista_core.synth.config import LABELLED_SUPERVOXEL_M
 from robobarista_core.synth.labelling import labelled_parts
 
-SIZES = {"objects": 6, "seed": 3}
+
+def _config(**switches: float | bool) -> SynthConfig:
+    """Six objects of seed 3, labelled as ``switches`` say."""
+    return SynthConfig(objects=6, seed=3, **switches)  # type: ignore[arg-type]
 
 
 @pytest.fixture(scope="module")
 def exact() -> Dataset:
-    return generate(SynthConfig(**SIZES, labelled_supervoxel_m=0))
+    return generate(_config(labelled_supervoxel_m=0))
 
 
 @pytest.fixture(scope="module")
 def labelled() -> Dataset:
     """The default: parts labelled on 4 cm supervoxels."""
-    config = SynthConfig(**SIZES)
+    config = _config()
     assert config.labelled_supervoxel_m == LABELLED_SUPERVOXEL_M == 0.04
     return generate(config)
 
@@ -86,7 +89,7 @@ def test_the_part_frame_is_the_labelled_clouds_and_the_motions_stay_in_place(
 
 
 def test_larger_supervoxels_take_in_more_of_the_body(exact: Dataset, labelled: Dataset) -> None:
-    fine = generate(SynthConfig(**SIZES, labelled_supervoxel_m=0.015, with_experts=False))
+    fine = generate(_config(labelled_supervoxel_m=0.015, with_experts=False))
     _, coarse_foreign = _true_and_foreign(exact, labelled)
     _, fine_foreign = _true_and_foreign(exact, fine)
     assert np.mean(fine_foreign) < np.mean(coarse_foreign)

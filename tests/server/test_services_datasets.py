@@ -91,12 +91,12 @@ def test_import_stores_the_scan_as_the_scene_and_each_parts_indices(
         obj = synth_dataset.objects[row.name]
         assert obj.scene is not None
         assert row.scene.n_points == len(obj.scene.points)
-        xyz = decode_array(blobs.get(row.scene.points_hash))
+        xyz = decode_array(blobs.get(row.scene.points_hash)).astype(np.float64)
         assert np.array_equal(xyz, obj.scene.points.xyz)
         # The scene is the whole appliance: far more than its parts.
         assert row.scene.n_points > 5 * sum(p.n_points for p in row.parts)
         for part in row.parts:
-            indices = decode_array(blobs.get(part.indices_hash))
+            indices = decode_array(blobs.get(part.indices_hash)).astype(np.int64)
             assert np.array_equal(indices, obj.scene.part_indices[part.name])
             frame = PartFrame.make(part.frame_origin, part.frame_rotation)
             world = frame.points_to_world(decode_array(blobs.get(part.points_hash)))
