@@ -73,26 +73,52 @@ def transfer_error(scores: FloatArray, dtw: FloatArray, clip: float) -> float:
     return float(np.mean(np.minimum(chosen, clip)))
 
 
-def select_by_inner_cv(
+def inner_cv_errors(
     data: TrainingData,
     candidates: list[Any],
     train_and_predict: Callable[[Any, IntArray, IntArray], IntArray],
     folds: int,
-) -> tuple[Any, list[float]]:
-    """The candidate of least inner-CV mean DTW-MT, and every candidate's value.
+) -> FloatArray | None:
+    """(C, T) the DTW-MT to each task's consensus of what each candidate transfers to it,
+    held out in ``folds`` folds by object; None with one candidate or fewer objects than
+    folds (nothing to choose, or no inner CV possible).
 
     ``train_and_predict(candidate, train_tasks, test_tasks)`` returns the predicted pool
     index (into the full pool, among the train tasks' demonstrations) of each test task.
     """
     objects = [t.key.object_id for t in data.tasks]
     if len(candidates) == 1 or len(set(objects)) < folds:
-        return candidates[0], []
+        return None
     splits = group_folds(objects, folds)
-    errors = []
-    for candidate in candidates:
-        total = 0.0
+    errors = np.zeros((len(candidates), len(objects)))
+    for c, candidate in enumerate(candidates):
         for train, test in splits:
             chosen = train_and_predict(candidate, train, test)
-            total += float(data.consensus_to_pool[test, chosen].sum())
-        errors.append(total / len(objects))
-    return candidates[int(np.argmin(errors))], errors
+            errors[c, test] = data.consensus_to_pool[test, chosen]
+    return errors
+
+
+def select_by_inner_cv(
+    data: TrainingData,
+    candidates: list[Any],
+    train_and_predict: Callable[[Any, IntArray, IntArray], IntArray],
+    folds: int,
+) -> tuple[Any, list[float]]:
+    """The candidate of least inner-CV mean DTW-MT (:func:`inner_cv_errors`), and every
+    candidate's mean; the first candidate, and no means, when there is nothing to choose."""
+    errors = inner_cv_errors(data, candidates, train_and_predict, folds)
+    if errors is None:
+        return candidates[0], []
+    means = errors.mean(axis=1)
+    return candidates[int(np.argmin(means))], means.tolist()
+
+
+def clearly_better(errors: FloatArray, than: FloatArray) -> bool:
+    """Whether per-task ``errors`` are lower than ``than`` (the same tasks) by more than
+    one standard error of their paired difference: the one-standard-error rule, which
+    keeps the simpler model unless the held-out tasks say clearly otherwise."""
+    difference = np.asarray(errors, dtype=np.float64) - np.asarray(than, dtype=np.float64)
+    if len(difference) < 2:
+        return False
+    standard_error = float(difference.std(ddof=1) / np.sqrt(len(difference)))
+    return float(difference.mean()) < -standard_error

@@ -21,13 +21,14 @@ from robobarista_core.learning.models.common.shape_features import (
 )
 from robobarista_core.learning.models.lssvm.configuration import LSSVMConfig
 from robobarista_core.learning.models.lssvm.kinematics import fit_joint
-from robobarista_core.learning.models.lssvm.modeling import LSSVMKinematicModel
+from robobarista_core.learning.models.lssvm.modeling import LSSVMKinematicModel, choose_rounds
 from robobarista_core.learning.models.nearest_neighbour.configuration import (
     NearestNeighbourConfig,
 )
 from robobarista_core.learning.models.part_classifier.modeling import PartClassifierModel
 from robobarista_core.learning.models.ssvm.configuration import SSVMConfig
 from robobarista_core.learning.models.ssvm.modeling import SSVMModel
+from robobarista_core.learning.validation import clearly_better
 from robobarista_core.trajectory import Trajectory
 
 FITTED = ["similarity-random", "similarity-weights", "nearest-neighbour"]
@@ -220,4 +221,27 @@ def test_lssvm_inner_cv_is_never_worse_than_the_ssvms(small_split):
         ssvm.chosen_["inner_cv_dtw"], abs=1e-9
     )
     assert min(chosen["inner_cv_dtw"]) <= min(ssvm.chosen_["inner_cv_dtw"])
-    assert by_candidate[(chosen["lambda"], chosen["rounds"])] == min(chosen["inner_cv_dtw"])
+    best = min(by_candidate, key=by_candidate.__getitem__)
+    best_ssvm = min((c for c in by_candidate if c[1] == 0), key=by_candidate.__getitem__)
+    assert (chosen["lambda"], chosen["rounds"]) in (best, best_ssvm)
+
+
+def test_a_latent_round_must_beat_the_ssvm_by_more_than_its_standard_error():
+    """The one-standard-error rule: a latent model that wins the inner CV by a hair, on
+    noisy tasks, gives way to the best SSVM; one that wins on every task is kept."""
+    candidates = [(0.01, 0), (0.01, 1), (0.1, 0), (0.1, 1)]
+    ssvm = np.array([5.0, 6.0, 7.0, 8.0, 9.0, 10.0])
+    worse_ssvm = ssvm + 1.0
+    noisy = ssvm + np.array([-2.0, 2.0, -2.0, 2.0, -2.0, 1.4])  # 0.1 lower on average
+    steady = ssvm - 0.5
+    per_task = np.stack([worse_ssvm, noisy, ssvm, worse_ssvm])
+    assert per_task.mean(axis=1).argmin() == 1, "the latent model wins on the mean"
+    assert choose_rounds(candidates, per_task) == (0.1, 0)
+    assert choose_rounds(candidates, np.stack([worse_ssvm, steady, ssvm, noisy])) == (0.01, 1)
+    assert choose_rounds(candidates, np.stack([ssvm, noisy + 5, worse_ssvm, steady + 5])) == (
+        0.01,
+        0,
+    )
+    assert choose_rounds(candidates, None) == (0.01, 0), "no inner CV: the first, an SSVM"
+    assert not clearly_better(ssvm, ssvm)
+    assert not clearly_better(ssvm[:1] - 1, ssvm[:1]), "one task says nothing"

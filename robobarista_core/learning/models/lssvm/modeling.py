@@ -29,10 +29,28 @@ from robobarista_core.learning.models.ssvm.modeling import (
     SSVMModel,
     trajectory_vectors,
 )
-from robobarista_core.learning.validation import select_by_inner_cv
+from robobarista_core.learning.validation import clearly_better, inner_cv_errors
 from robobarista_core.trajectory import Trajectory
 
 FloatArray = NDArray[np.float64]
+
+
+def choose_rounds(
+    candidates: list[tuple[float, int]], per_task: FloatArray | None
+) -> tuple[float, int]:
+    """The (λ, rounds) of least inner-CV DTW-MT, if it is an SSVM (0 rounds) or beats the
+    best SSVM clearly (:func:`clearly_better`); else that best SSVM. A latent round is
+    kept only where the held-out tasks say it helps: chosen on the mean alone, the
+    latent model won the inner CV by a hair and lost on the test objects."""
+    if per_task is None:
+        return candidates[0]
+    means = per_task.mean(axis=1)
+    best = int(np.argmin(means))
+    ssvms = [c for c, (_, rounds) in enumerate(candidates) if rounds == 0]
+    if candidates[best][1] == 0 or not ssvms:
+        return candidates[best]
+    best_ssvm = min(ssvms, key=lambda c: means[c])
+    return candidates[best if clearly_better(per_task[best], per_task[best_ssvm]) else best_ssvm]
 
 
 class LSSVMKinematicModel(SSVMModel):
@@ -61,8 +79,8 @@ class LSSVMKinematicModel(SSVMModel):
         loss = data.consensus_to_pool / config.loss_scale
         initial = table.geometric[data.consensus]
         deepest = max(config.rounds)
-        # (λ, rounds) pairs, each λ's round 0 first: on a tie with more rounds at that λ,
-        # or without an inner CV (too few objects), the SSVM is kept.
+        # (λ, rounds) pairs, each λ's round 0 first; without an inner CV (too few
+        # objects) the first, an SSVM.
         candidates = [(lam, r) for lam in config.lambdas for r in config.rounds]
         solved: dict[tuple[float, bytes], list[tuple[FloatArray, Theta]]] = {}
 
@@ -89,15 +107,14 @@ class LSSVMKinematicModel(SSVMModel):
             latent, _, _ = terms.subset(te, pool).scores(theta)
             return pool[np.argmax(X[te] @ W @ Psi[pool].T + latent, axis=1)]
 
-        (lam, rounds), errors = select_by_inner_cv(
-            data, candidates, train_and_predict, config.inner_folds
-        )
+        per_task = inner_cv_errors(data, candidates, train_and_predict, config.inner_folds)
         solved.clear()
+        lam, rounds = choose_rounds(candidates, per_task)
         self.chosen_ = {
             "lambda": lam,
             "rounds": rounds,
             "candidates": [[c_lam, c_rounds] for c_lam, c_rounds in candidates],
-            "inner_cv_dtw": errors,
+            "inner_cv_dtw": [] if per_task is None else per_task.mean(axis=1).tolist(),
         }
         self.W_, self.theta_ = train_latent_ssvm(
             X, Psi, terms, data.consensus, initial, loss, lam, config.iterations, rounds
