@@ -20,7 +20,7 @@ REAL_WORKERS = 71
 MIN_LABELLED_SUPERVOXEL_M = 0.012
 MAX_LABELLED_SUPERVOXEL_M = 0.1
 #: The default: 4 cm supervoxels (the ranking of the models measured on real data came
-#: nearer the real one on each of four draws; README, "Calibrated to real crowd data").
+#: nearer the real one on each of four draws; README, "Results").
 LABELLED_SUPERVOXEL_M = 0.04
 
 

@@ -403,6 +403,7 @@ def _scan(
     rgb = scan.rgb if config.with_colours else None
     owner = scan.owner
     if config.labelled_supervoxel_m:
+        # The labeller sees the scan's colours, stored or not.
         members = labelled_parts(xyz, scan.rgb, owner, len(plans), config.labelled_supervoxel_m)
     else:
         members = [np.flatnonzero(owner == k) for k in range(len(plans))]

@@ -41,15 +41,16 @@ def labelled_parts(
     Returns one sorted index array per part; the arrays are disjoint and none is empty
     when each part owns a point.
     """
-    labels = supervoxels(
+    segments = supervoxels(
         points, colours, config=SupervoxelConfig(seed_size=seed_size), viewpoint=viewpoint
-    ).labels
+    )
+    labels = segments.labels
     rows = np.where(owner >= 0, owner, parts).astype(np.int64)  # body and support: one row
-    counts = np.zeros((int(labels.max()) + 1, parts + 1), dtype=np.int64)
+    counts = np.zeros((len(segments), parts + 1), dtype=np.int64)
     np.add.at(counts, (labels, rows), 1)
     plurality = np.argmax(counts, axis=1)
-    holder = np.where(counts.max(axis=1) >= MAJORITY * counts.sum(axis=1), plurality, parts)
-    holder[holder == parts] = -1
+    taken = (plurality < parts) & (counts.max(axis=1) >= MAJORITY * counts.sum(axis=1))
+    holder = np.where(taken, plurality, -1)  # the part each supervoxel is labelled as
     exact: dict[int, int] = {}  # part -> the other part's supervoxel it keeps its points of
     for k in range(parts):
         if not np.any(holder == k) and counts[:, k].any():

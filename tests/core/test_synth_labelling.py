@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 
@@ -14,9 +16,9 @@ from robobarista_core.synth.config import LABELLED_SUPERVOXEL_M
 from robobarista_core.synth.labelling import labelled_parts
 
 
-def _config(**switches: float | bool) -> SynthConfig:
+def _config(**switches: Any) -> SynthConfig:
     """Six objects of seed 3, labelled as ``switches`` say."""
-    return SynthConfig(objects=6, seed=3, **switches)  # type: ignore[arg-type]
+    return SynthConfig(objects=6, seed=3, **switches)
 
 
 @pytest.fixture(scope="module")
