@@ -113,12 +113,43 @@ def select_by_inner_cv(
     return candidates[int(np.argmin(means))], means.tolist()
 
 
-def clearly_better(errors: FloatArray, than: FloatArray) -> bool:
-    """Whether per-task ``errors`` are lower than ``than`` (the same tasks) by more than
-    one standard error of their paired difference: the one-standard-error rule, which
-    keeps the simpler model unless the held-out tasks say clearly otherwise."""
-    difference = np.asarray(errors, dtype=np.float64) - np.asarray(than, dtype=np.float64)
-    if len(difference) < 2:
-        return False
-    standard_error = float(difference.std(ddof=1) / np.sqrt(len(difference)))
-    return float(difference.mean()) < -standard_error
+def clearly_better(
+    errors: FloatArray, than: FloatArray, *, alpha: float = 0.05, draws: int = 2000
+) -> NDArray[np.bool_]:
+    """Which of K candidates' per-task errors (``errors``, (K, T)) lie clearly below
+    ``than`` ((T,), the same tasks' errors of the simpler model): a max-T sign-flip test
+    (Westfall and Young's single-step method) at level ``alpha``.
+
+    A candidate's statistic is its paired mean improvement over ``than`` in standard
+    errors. Under "no better", each task's differences are as likely to have the other
+    sign, so flipping the sign of a task's differences (for every candidate at once, which
+    keeps their correlation) gives the null; a candidate is clearly better if its
+    statistic beats the 1 - ``alpha`` quantile of the *largest* statistic over the K
+    candidates in ``draws`` seeded flips. Taking the best of K candidates is what that
+    corrects: the best of several noisy inner-CV means is low by chance, and a fixed
+    margin such as one standard error lets it through. Fewer than 2 tasks say nothing."""
+    diff = np.asarray(than, dtype=np.float64)[None, :] - np.atleast_2d(
+        np.asarray(errors, dtype=np.float64)
+    )
+    count, tasks = diff.shape
+    if tasks < 2:
+        return np.zeros(count, dtype=bool)
+    rng = np.random.default_rng(0)
+    largest = np.concatenate(
+        [
+            _improvement_in_standard_errors(
+                rng.choice((-1.0, 1.0), size=(min(200, draws - start), 1, tasks)) * diff
+            ).max(axis=1)
+            for start in range(0, draws, 200)
+        ]
+    )
+    return _improvement_in_standard_errors(diff) > np.quantile(largest, 1.0 - alpha)
+
+
+def _improvement_in_standard_errors(diff: FloatArray) -> FloatArray:
+    """The mean over the last axis in standard errors of the mean (±inf where the
+    differences are all equal and not zero)."""
+    mean = diff.mean(axis=-1)
+    standard_error = diff.std(axis=-1, ddof=1) / np.sqrt(diff.shape[-1])
+    flat = np.where(mean > 0, np.inf, np.where(mean < 0, -np.inf, 0.0))
+    return np.where(standard_error > 1e-12, mean / np.maximum(standard_error, 1e-12), flat)

@@ -226,9 +226,9 @@ def test_lssvm_inner_cv_is_never_worse_than_the_ssvms(small_split):
     assert (chosen["lambda"], chosen["rounds"]) in (best, best_ssvm)
 
 
-def test_a_latent_round_must_beat_the_ssvm_by_more_than_its_standard_error():
-    """The one-standard-error rule: a latent model that wins the inner CV by a hair, on
-    noisy tasks, gives way to the best SSVM; one that wins on every task is kept."""
+def test_a_latent_round_must_beat_the_ssvm_clearly():
+    """A latent model that wins the inner CV by a hair, on noisy tasks, gives way to the
+    best SSVM; one that wins on every task is kept."""
     candidates = [(0.01, 0), (0.01, 1), (0.1, 0), (0.1, 1)]
     ssvm = np.array([5.0, 6.0, 7.0, 8.0, 9.0, 10.0])
     worse_ssvm = ssvm + 1.0
@@ -243,5 +243,20 @@ def test_a_latent_round_must_beat_the_ssvm_by_more_than_its_standard_error():
         0,
     )
     assert choose_rounds(candidates, None) == (0.01, 0), "no inner CV: the first, an SSVM"
-    assert not clearly_better(ssvm, ssvm)
-    assert not clearly_better(ssvm[:1] - 1, ssvm[:1]), "one task says nothing"
+    assert not clearly_better(ssvm, ssvm).any()
+    assert not clearly_better(ssvm[:1] - 1, ssvm[:1]).any(), "one task says nothing"
+
+
+def test_clearly_better_corrects_for_the_number_of_candidates_tried():
+    """An improvement of about two standard errors is clear for one candidate tried, but
+    not as the best of nine, eight of which are noise: the best of nine noisy means is
+    that low by chance often enough (the winner's curse of a grid search)."""
+    rng = np.random.default_rng(3)
+    than = rng.normal(10.0, 2.0, size=200)
+    noise = rng.normal(0.0, 1.0, size=200)
+    modest = than + (noise - noise.mean()) / noise.std(ddof=1) - 2.1 / np.sqrt(200)
+    others = than + rng.normal(0.0, 1.0, size=(8, 200))
+    assert clearly_better(modest, than).tolist() == [True]
+    assert not clearly_better(np.vstack([modest, others]), than).any()
+    assert clearly_better(np.vstack([modest - 0.3, others]), than).tolist() == [True] + [False] * 8
+    assert not clearly_better(than + 0.5, than).any(), "worse is never clearly better"

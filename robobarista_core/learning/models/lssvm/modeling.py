@@ -38,19 +38,28 @@ FloatArray = NDArray[np.float64]
 def choose_rounds(
     candidates: list[tuple[float, int]], per_task: FloatArray | None
 ) -> tuple[float, int]:
-    """The (λ, rounds) of least inner-CV DTW-MT, if it is an SSVM (0 rounds) or beats the
-    best SSVM clearly (:func:`clearly_better`); else that best SSVM. A latent round is
-    kept only where the held-out tasks say it helps: chosen on the mean alone, the
-    latent model won the inner CV by a hair and lost on the test objects."""
+    """The best SSVM (0 rounds) by inner-CV DTW-MT, unless latent candidates beat it
+    clearly (:func:`clearly_better`, corrected for trying every (λ, rounds) of the
+    grid): then the one of those of least inner-CV DTW-MT. A latent round is kept only
+    where the held-out tasks say it helps: chosen on the mean alone, or by a margin of
+    one standard error, the latent model won the inner CV by a hair and lost on the
+    test objects."""
     if per_task is None:
         return candidates[0]
     means = per_task.mean(axis=1)
-    best = int(np.argmin(means))
     ssvms = [c for c, (_, rounds) in enumerate(candidates) if rounds == 0]
-    if candidates[best][1] == 0 or not ssvms:
-        return candidates[best]
+    latent = [c for c, (_, rounds) in enumerate(candidates) if rounds > 0]
+    if not ssvms:
+        return candidates[int(np.argmin(means))]
     best_ssvm = min(ssvms, key=lambda c: means[c])
-    return candidates[best if clearly_better(per_task[best], per_task[best_ssvm]) else best_ssvm]
+    if not latent:
+        return candidates[best_ssvm]
+    clear = [
+        c
+        for c, ok in zip(latent, clearly_better(per_task[latent], per_task[best_ssvm]), strict=True)
+        if ok
+    ]
+    return candidates[min(clear, key=lambda c: means[c]) if clear else best_ssvm]
 
 
 class LSSVMKinematicModel(SSVMModel):
