@@ -22,8 +22,10 @@ h for each ground truth by argmax, then solve the SSVM with loss-augmented infer
 over pool × latent; Yu & Joachims 2009), DTW-MT as the loss. CCCP starts from the
 ``ssvm`` baseline's solution (same λ grid, same steps; latent weights 0, the first
 round's truths imputed by the geometric fit), and λ and the number of rounds (0: the
-SSVM itself) are chosen together by the SSVM's inner CV by object, so the latent joint
-is kept only as far as it lowers the held-out DTW-MT. (Trained from zero with its own
+SSVM itself) are chosen together by the SSVM's inner CV by object, and a latent round
+is kept only where that CV says it beats the best SSVM clearly (a max-T sign-flip test
+over the grid's latent candidates, :func:`validation.clearly_better`): the best of nine
+noisy inner-CV means wins by a hair often enough by chance. (Trained from zero with its own
 smaller λ grid, the latent SSVM was worse than the SSVM: the geometric joint types the
 first round fixes for the truths are noisy on crowd demonstrations, whose gripper turns
 by about 10° (median) while pressing or sliding, above the 8° that makes a fit
