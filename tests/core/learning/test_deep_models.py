@@ -211,3 +211,32 @@ def test_candidate_and_ensemble_options_are_validated():
         DMEConfig(candidates="none")
     with pytest.raises(ConfigError, match="ensemble"):
         DeepConfig(ensemble=0)
+
+
+def test_noise_thresholds_are_chosen_on_the_inner_split(small_split):
+    """With a noise grid, the first member's validated fit runs once per thresholds and
+    the model trains with those of least validation error; thresholds that give no
+    negative pair are left out, and the default's are tried first."""
+    grid = ((4.0, 8.0), (12.0, 24.0), (1.0, 1e6))  # the last: nothing is a negative
+    model = _tiny("ours", noise_grid=grid).fit(small_split[0])
+    history = model.history_  # type: ignore[attr-defined]
+    errors = history["noise_validation"]
+    assert list(errors) == ["8/16", "4/8", "12/24"]
+    best = min(errors, key=errors.get)
+    assert history["noise"] == [float(v) for v in best.split("/")]
+    assert min(history["validation"][0]) == errors[best]
+    assert "noise" not in _tiny("ours").fit(small_split[0]).history_  # type: ignore[attr-defined]
+
+
+def test_a_noise_grid_is_validated_and_round_trips_json():
+    with pytest.raises(ConfigError, match="negative_above"):
+        DeepConfig(noise_grid=((10.0, 5.0),))
+    with pytest.raises(ConfigError, match="noise_grid"):
+        DeepConfig(noise_grid=((1.0,),))  # type: ignore[arg-type]
+    with pytest.raises(ConfigError, match="noise_grid"):
+        DeepConfig(noise_grid="6/12")  # type: ignore[arg-type]
+    config = DeepConfig(noise_grid=[[6, 12], [10, 20]])  # type: ignore[arg-type]
+    assert config.noise_grid == ((6.0, 12.0), (10.0, 20.0))
+    assert DeepConfig.from_json(json.loads(json.dumps(config.to_json()))) == config
+    tried = DeepConfig(noise_grid=((8.0, 16.0), (6.0, 12.0))).noise_candidates()
+    assert tried == [NoiseConfig(8.0, 16.0), NoiseConfig(6.0, 12.0)], "the default once, first"

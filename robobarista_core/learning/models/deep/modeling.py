@@ -35,9 +35,10 @@ from robobarista_core.learning.models.deep.training import (
 )
 from robobarista_core.learning.training_data import (
     InsufficientDataError,
+    NoiseConfig,
     TrainingData,
 )
-from robobarista_core.learning.validation import inner_split
+from robobarista_core.learning.validation import InnerSplit, inner_split
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -122,25 +123,32 @@ class DeepModelBase(TorchPoolModel):
         history: dict[str, Any] = {"validation": [], "epochs": []}
         members: list[PairNet] = []
         with seeded(cfg.seed):
-            epochs = cfg.epochs
+            epochs, noise = cfg.epochs, cfg.noise
             for k in range(cfg.ensemble):
                 seed = cfg.seed + 1000 * k
                 split = inner_split(data, cfg.validation_fraction, seed)
                 net: PairNet | None = None
                 # With refitting, the first member's early stopping sets the epoch count
-                # of every member; without, each member stops on its own inner split.
+                # (and, with a noise grid, the thresholds) of every member; without,
+                # each member stops on its own inner split.
                 validate = k == 0 or not cfg.refit
                 if validate and split.has_validation and cfg.epochs > 0:
-                    sampler = self._sampler(data, labels, split.fit_tasks, split.fit_pool)
-                    if sampler.usable:
-                        candidates = (
-                            trusted_pool(labels, split.fit_tasks, split.fit_pool)
-                            if trusted
-                            else split.fit_pool
-                        )
-                        val = (split.val_tasks, candidates, data.consensus_to_pool)
-                        net, epochs, curve = self._train(arrays, sampler, cfg.epochs, val, seed)
+                    options = self._noise_options(data, labels) if k == 0 else [(noise, labels)]
+                    fits = [
+                        (candidate, option, fit)
+                        for candidate, option in options
+                        if (fit := self._validated_fit(data, arrays, option, split, seed, trusted))
+                    ]
+                    if fits:
+                        # min() keeps the first of equals: ``noise`` on a tie.
+                        noise, labels, (net, epochs, curve) = min(fits, key=lambda f: min(f[2][2]))
                         history["validation"].append(curve)
+                        if len(options) > 1:
+                            history["noise"] = [noise.positive_below, noise.negative_above]
+                            history["noise_validation"] = {
+                                f"{n.positive_below:g}/{n.negative_above:g}": min(f[2])
+                                for n, _, f in fits
+                            }
                         if cfg.refit:
                             net = None
                 if net is None:
@@ -155,6 +163,40 @@ class DeepModelBase(TorchPoolModel):
         self.pool_features_ = xt_np[keep]
         self.set_pool([data.pool[j].trajectory for j in keep], [data.pool[j].uuid for j in keep])
         self._build_cache()
+
+    def _noise_options(
+        self, data: TrainingData, labels: NDArray[np.int8]
+    ) -> list[tuple[NoiseConfig, NDArray[np.int8]]]:
+        """The thresholds to validate and their labels: ``noise`` (whose ``labels`` are
+        given), then those of ``noise_grid`` that give positive and negative pairs."""
+        reference = self.reference_distances(data)
+        options = [(self.cfg.noise, labels)]
+        for noise in self.cfg.noise_candidates()[1:]:
+            option = data.threshold_labels(reference, noise)
+            if (option == 1).any() and (option == 0).any():
+                options.append((noise, option))
+        return options
+
+    def _validated_fit(
+        self,
+        data: TrainingData,
+        arrays: Inputs,
+        labels: NDArray[np.int8],
+        split: InnerSplit,
+        seed: int,
+        trusted: bool,
+    ) -> tuple[PairNet, int, list[float]] | None:
+        """A member fitted on ``split``'s fitting objects with early stopping on its
+        validation objects (the net, its best epoch count, the validation curve); None
+        when the split gives no usable pair."""
+        sampler = self._sampler(data, labels, split.fit_tasks, split.fit_pool)
+        if not sampler.usable:
+            return None
+        candidates = (
+            trusted_pool(labels, split.fit_tasks, split.fit_pool) if trusted else split.fit_pool
+        )
+        val = (split.val_tasks, candidates, data.consensus_to_pool)
+        return self._train(arrays, sampler, self.cfg.epochs, val, seed)
 
     def _train(
         self,
