@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from robobarista_core.config import GROUND_TRUTH_CHOICES, DTWConfig
-from robobarista_core.errors import RobobaristaError
+from robobarista_core.errors import ConfigError, RobobaristaError
 
 Handler = Callable[[argparse.Namespace], int]
 
@@ -186,11 +186,13 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     from robobarista_core.learning.evaluation import cross_validate
     from robobarista_core.learning.report import markdown_table, write_report
 
-    dataset = read_dataset(args.dataset)
     names = [n.strip() for n in args.models.split(",") if n.strip()] if args.models else None
+    configs = _model_configs(args.config, names or model_names())
+    dataset = read_dataset(args.dataset)
     result = cross_validate(
         dataset,
         names or model_names(),
+        model_configs=configs,
         jobs=args.jobs,
         progress=True,
         n_folds=args.folds,
@@ -207,6 +209,36 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     for path in written:
         print(f"wrote {path}", file=sys.stderr)
     return 0
+
+
+def _model_configs(specs: Sequence[str], names: Sequence[str]) -> dict[str, Any]:
+    """``NAME=FILE`` pairs: the configurations that replace these models' defaults, each
+    a JSON object of the options that change (as a saved model's ``model.json`` holds
+    its configuration); options left out keep their defaults."""
+    from robobarista_core.learning import model_class
+
+    configs: dict[str, Any] = {}
+    for spec in specs:
+        name, equals, file = spec.partition("=")
+        if not equals or not name or not file:
+            raise RobobaristaError(f"--config takes NAME=FILE (a JSON file), got {spec!r}")
+        if name not in names:
+            raise RobobaristaError(
+                f"--config {name}: not among the models evaluated ({', '.join(names)})"
+            )
+        if name in configs:
+            raise RobobaristaError(f"--config {name}: given twice")
+        try:
+            options = json.loads(Path(file).read_text(encoding="utf-8"))
+        except (json.JSONDecodeError, UnicodeDecodeError) as error:
+            raise RobobaristaError(f"--config {name}: {file} is not JSON ({error})") from None
+        if not isinstance(options, dict):
+            raise RobobaristaError(f"--config {name}: {file} must hold a JSON object of options")
+        try:
+            configs[name] = model_class(name).config_class.from_json(options)
+        except ConfigError as error:
+            raise ConfigError(f"--config {name}: {error}") from None
+    return configs
 
 
 def _evaluate_extras(args: argparse.Namespace, dataset: Any, result: Any) -> list[Path]:
@@ -458,6 +490,15 @@ def build_parser() -> argparse.ArgumentParser:
         default="auto",
         help="the expert demonstration where one exists (auto), or always the test task's "
         "crowd consensus, as on real crowd data without experts (default: %(default)s)",
+    )
+    evaluate.add_argument(
+        "--config",
+        action="append",
+        default=[],
+        metavar="NAME=FILE",
+        help="train model NAME with the options of the JSON object in FILE instead of its "
+        'defaults, e.g. {"noise_grid": [[6, 12], [10, 20]]} for ours (repeatable; the '
+        "options used are in results.json)",
     )
     evaluate.add_argument(
         "--simulate",

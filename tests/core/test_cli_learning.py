@@ -132,6 +132,27 @@ def test_evaluate_writes_results_table_and_plots(dataset_dir, tmp_path, capsys):
     assert not (out / "checkpoint").exists()  # kept only while a run can still resume
 
 
+def test_evaluate_trains_a_model_with_the_configuration_given(dataset_dir, tmp_path, capsys):
+    """--config NAME=FILE replaces the model's defaults by FILE's options (the others
+    keep theirs), and results.json says which were used."""
+    options = tmp_path / "chance.json"
+    options.write_text('{"seed": 7}')
+    runs = {}
+    for label, extra in (("default", []), ("seed7", ["--config", f"chance={options}"])):
+        out = tmp_path / label
+        args = ["evaluate", str(dataset_dir), "--models", "chance", "--out", str(out), *extra]
+        assert main([*args, "--jobs", "1"]) == 0
+        runs[label] = json.loads((out / "results.json").read_text())
+    used = runs["seed7"]["params"]["models"]["chance"]
+    assert used["seed"] == 7
+    assert used["features"] == runs["default"]["params"]["models"]["chance"]["features"]
+    assert runs["default"]["params"]["models"]["chance"]["seed"] == 0
+    folds = [runs[k]["models"]["chance"]["folds"] for k in ("default", "seed7")]
+    assert [f["per_instruction_dtw"] for f in folds[0]] != [
+        f["per_instruction_dtw"] for f in folds[1]
+    ]
+
+
 def test_report_redraws_an_evaluation_folder_without_training(dataset_dir, tmp_path, capsys):
     out = tmp_path / "evaluation"
     models = "chance,similarity-random,similarity-weights"
@@ -221,6 +242,26 @@ def test_report_reads_an_evaluation_from_before_per_task_results(dataset_dir, tm
             "instruction is empty",
         ),
         (["evaluate", "{data}", "--models", "chance,nope", "--out", "{tmp}/e"], "unknown model"),
+        (
+            ["evaluate", "{data}", "--models", "chance", "--config", "chance", "--out", "{tmp}/e"],
+            "--config takes NAME=FILE",
+        ),
+        (
+            ["evaluate", "{data}", "--models", "chance", "--config", "ssvm={options}"],
+            "--config ssvm: not among the models evaluated (chance)",
+        ),
+        (
+            ["evaluate", "{data}", "--models", "chance", "--config", "chance={bad}"],
+            "bad.txt is not JSON",
+        ),
+        (
+            ["evaluate", "{data}", "--models", "chance", "--config", "chance={options}"],
+            "--config chance: ChanceConfig has no option(s) ['espresso']",
+        ),
+        (
+            ["evaluate", "{data}", "--models", "chance", "--config", "chance={tmp}/missing.json"],
+            "no such file",
+        ),
     ],
 )
 def test_learning_commands_report_bad_input_with_exit_2(
@@ -230,10 +271,16 @@ def test_learning_commands_report_bad_input_with_exit_2(
     bad.write_text("0.1,0.2,0.3\n0.1,zero,0.3\n")
     good = tmp_path / "good.txt"
     good.write_text("0.1,0.2,0.3\n")
+    options = tmp_path / "options.json"
+    options.write_text('{"espresso": 1}')
     filled = [
-        a.format(data=dataset_dir, tmp=tmp_path, model=model_dir, bad=bad, good=good) for a in args
+        a.format(
+            data=dataset_dir, tmp=tmp_path, model=model_dir, bad=bad, good=good, options=options
+        )
+        for a in args
     ]
     assert main(filled) == 2
     captured = capsys.readouterr()
     assert message in captured.err
     assert captured.out == ""
+    assert not (tmp_path / "e").exists(), "nothing written for a command refused"
