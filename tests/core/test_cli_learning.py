@@ -221,6 +221,14 @@ def test_report_reads_an_evaluation_from_before_per_task_results(dataset_dir, tm
     assert rows[-1] == "| ρ with the other draws (median) | | 1.00 | 1.00 | 1.00 over 1 pair |"
 
 
+def _with_config(spec: str, message: str) -> tuple[list[str], str]:
+    """``evaluate`` of ``chance`` with ``--config SPEC``, and the error it must print."""
+    return (
+        ["evaluate", "{data}", "--models", "chance", "--config", spec, "--out", "{tmp}/e"],
+        message,
+    )
+
+
 @pytest.mark.parametrize(
     ("args", "message"),
     [
@@ -242,26 +250,13 @@ def test_report_reads_an_evaluation_from_before_per_task_results(dataset_dir, tm
             "instruction is empty",
         ),
         (["evaluate", "{data}", "--models", "chance,nope", "--out", "{tmp}/e"], "unknown model"),
-        (
-            ["evaluate", "{data}", "--models", "chance", "--config", "chance", "--out", "{tmp}/e"],
-            "--config takes NAME=FILE",
+        _with_config("chance", "--config takes NAME=FILE"),
+        _with_config("ssvm={options}", "--config ssvm: not among the models evaluated (chance)"),
+        _with_config("chance={bad}", "bad.txt is not JSON"),
+        _with_config(
+            "chance={options}", "--config chance: ChanceConfig has no option(s) ['espresso']"
         ),
-        (
-            ["evaluate", "{data}", "--models", "chance", "--config", "ssvm={options}"],
-            "--config ssvm: not among the models evaluated (chance)",
-        ),
-        (
-            ["evaluate", "{data}", "--models", "chance", "--config", "chance={bad}"],
-            "bad.txt is not JSON",
-        ),
-        (
-            ["evaluate", "{data}", "--models", "chance", "--config", "chance={options}"],
-            "--config chance: ChanceConfig has no option(s) ['espresso']",
-        ),
-        (
-            ["evaluate", "{data}", "--models", "chance", "--config", "chance={tmp}/missing.json"],
-            "no such file",
-        ),
+        _with_config("chance={tmp}/missing.json", "no such file"),
     ],
 )
 def test_learning_commands_report_bad_input_with_exit_2(
