@@ -13,7 +13,7 @@ import json
 import os
 import shutil
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from importlib.metadata import entry_points
 from pathlib import Path
 from typing import Any, NoReturn
@@ -188,11 +188,13 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
 
     names = [n.strip() for n in args.models.split(",") if n.strip()] if args.models else None
     configs = _model_configs(args.config, names or model_names())
+    grids = _model_grids(args.grid, names or model_names(), configs)
     dataset = read_dataset(args.dataset)
     result = cross_validate(
         dataset,
         names or model_names(),
         model_configs=configs,
+        model_grids=grids,
         jobs=args.jobs,
         progress=True,
         n_folds=args.folds,
@@ -218,20 +220,7 @@ def _model_configs(specs: Sequence[str], names: Sequence[str]) -> dict[str, Any]
     from robobarista_core.learning import model_class
 
     configs: dict[str, Any] = {}
-    for spec in specs:
-        name, equals, file = spec.partition("=")
-        if not equals or not name or not file:
-            raise RobobaristaError(f"--config takes NAME=FILE (a JSON file), got {spec!r}")
-        if name not in names:
-            raise RobobaristaError(
-                f"--config {name}: not among the models evaluated ({', '.join(names)})"
-            )
-        if name in configs:
-            raise RobobaristaError(f"--config {name}: given twice")
-        try:
-            options = json.loads(Path(file).read_text(encoding="utf-8"))
-        except (json.JSONDecodeError, UnicodeDecodeError) as error:
-            raise RobobaristaError(f"--config {name}: {file} is not JSON ({error})") from None
+    for name, file, options in _option_files("--config", specs, names):
         if not isinstance(options, dict):
             raise RobobaristaError(f"--config {name}: {file} must hold a JSON object of options")
         try:
@@ -239,6 +228,55 @@ def _model_configs(specs: Sequence[str], names: Sequence[str]) -> dict[str, Any]
         except ConfigError as error:
             raise ConfigError(f"--config {name}: {error}") from None
     return configs
+
+
+def _model_grids(
+    specs: Sequence[str], names: Sequence[str], configs: Mapping[str, Any]
+) -> dict[str, list[Any]]:
+    """``NAME=FILE`` pairs: the candidate configurations of these models, each FILE a
+    JSON list of two or more objects of options that change (as for ``--config``),
+    chosen on each fold by nested cross-validation."""
+    from robobarista_core.learning import model_class
+
+    grids: dict[str, list[Any]] = {}
+    for name, file, grid in _option_files("--grid", specs, names):
+        if name in configs:
+            raise RobobaristaError(f"--grid {name}: the model has a --config too; give one")
+        if not (
+            isinstance(grid, list) and len(grid) >= 2 and all(isinstance(o, dict) for o in grid)
+        ):
+            raise RobobaristaError(
+                f"--grid {name}: {file} must hold a JSON list of two or more objects of options"
+            )
+        try:
+            grids[name] = [model_class(name).config_class.from_json(o) for o in grid]
+        except ConfigError as error:
+            raise ConfigError(f"--grid {name}: {error}") from None
+    return grids
+
+
+def _option_files(
+    flag: str, specs: Sequence[str], names: Sequence[str]
+) -> Iterator[tuple[str, str, Any]]:
+    """(model name, file, its JSON) of each ``NAME=FILE`` of ``flag``, checked: the
+    spec's shape, a model evaluated and given once, a readable JSON file."""
+    seen: set[str] = set()
+    for spec in specs:
+        name, equals, file = spec.partition("=")
+        if not equals or not name or not file:
+            raise RobobaristaError(f"{flag} takes NAME=FILE (a JSON file), got {spec!r}")
+        if name not in names:
+            raise RobobaristaError(
+                f"{flag} {name}: not among the models evaluated ({', '.join(names)})"
+            )
+        if name in seen:
+            raise RobobaristaError(f"{flag} {name}: given twice")
+        seen.add(name)
+        try:
+            options = json.loads(Path(file).read_text(encoding="utf-8"))
+        except (json.JSONDecodeError, UnicodeDecodeError) as error:
+            raise RobobaristaError(f"{flag} {name}: {file} is not JSON ({error})") from None
+        yield name, file, options
 
 
 def _evaluate_extras(args: argparse.Namespace, dataset: Any, result: Any) -> list[Path]:
@@ -499,6 +537,16 @@ def build_parser() -> argparse.ArgumentParser:
         help="train model NAME with the options of the JSON object in FILE instead of its "
         'defaults, e.g. {"noise_grid": [[6, 12], [10, 20]]} for ours (repeatable; the '
         "options used are in results.json)",
+    )
+    evaluate.add_argument(
+        "--grid",
+        action="append",
+        default=[],
+        metavar="NAME=FILE",
+        help="nested cross-validation: on each fold, train model NAME with whichever of the "
+        "configurations in FILE (a JSON list of objects of options) transfers best in a "
+        "3-fold cross-validation by object of the fold's training objects alone "
+        "(repeatable; each fold's choice is in results.json)",
     )
     evaluate.add_argument(
         "--simulate",

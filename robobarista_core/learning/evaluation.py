@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import multiprocessing
 import os
 import pickle
@@ -31,7 +32,7 @@ from robobarista_core.config import DTWConfig, GroundTruthChoice
 from robobarista_core.dataset.model import Dataset, Task
 from robobarista_core.dtw import consensus_index, dtw_mt_matrix, dtw_mt_paired, pack
 from robobarista_core.errors import ConfigError, RobobaristaError
-from robobarista_core.learning.base import ModelConfig, PoolModel, TransferModel
+from robobarista_core.learning.base import ModelConfig, PoolModel
 from robobarista_core.learning.models.ensemble.modeling import EnsembleModel, member_key
 from robobarista_core.learning.progress import report
 from robobarista_core.learning.reference import RankingBootstrap, ranking_bootstrap
@@ -65,6 +66,9 @@ class FoldResult:
     tasks: list[TaskResult]
     train_seconds: float
     predict_seconds: float
+    #: With a grid of configurations: the one chosen by inner cross-validation (see
+    #: :func:`select_config`).
+    chosen: dict[str, Any] | None = None
 
     def per_instruction(self) -> float:
         return float(np.mean([t.dtw for t in self.tasks]))
@@ -84,7 +88,7 @@ class ModelSummary:
     per_manual_dtw: dict[str, float]
     per_instruction_dtw: dict[str, float]
     accuracy: dict[str, float]
-    folds: list[dict[str, float]]
+    folds: list[dict[str, Any]]
     accuracy_curve: list[float]
     train_seconds_per_fold: float
     #: Simulated success (%, mean and std over folds), once ``sim.simulate_results`` ran.
@@ -177,6 +181,14 @@ class Contender:
     model: str
     config: ModelConfig | None = None
     train: Dataset | None = None
+    #: Candidate configurations (nested cross-validation): on each fold, the one that
+    #: :func:`select_config` chooses on the fold's training objects is fitted (``config``
+    #: is then unused).
+    grid: tuple[ModelConfig, ...] = ()
+
+    def candidates(self) -> tuple[ModelConfig, ...]:
+        """The configurations to choose from: the grid, else the one configuration."""
+        return self.grid or (self.config or model_class(self.model).config_class(),)
 
 
 def _score_fold(
@@ -218,18 +230,22 @@ def _score_fold(
             before_fit(name)
         data = contender.train
         train = own_train if data is None else data.subset(set(data.objects) - held_out)
-        model_config = contender.config or model_class(contender.model).config_class()
-        model = create(contender.model, dataclasses.replace(model_config, dtw=config))
-        kept = _Checkpoint(checkpoint, name, fold, model, truth, train) if checkpoint else None
+        candidates = [dataclasses.replace(c, dtw=config) for c in contender.candidates()]
+        kept = _Checkpoint(checkpoint, name, fold, candidates, truth, train) if checkpoint else None
         if kept is not None and (done := kept.read()) is not None:
             results.append(done)
             if after_fit:
                 after_fit(name)
             continue
-        if isinstance(model, EnsembleModel) and data is None:
-            model.reuse(fitted)
         start = time.perf_counter()
+        chosen: dict[str, Any] | None = None
         try:
+            if len(candidates) > 1:
+                index, errors = select_config(contender.model, candidates, train, config, truth)
+                chosen = {"index": index, "inner_dtw": errors}
+            model = create(contender.model, candidates[chosen["index"] if chosen else 0])
+            if isinstance(model, EnsembleModel) and data is None:
+                model.reuse(fitted)
             model.fit(train)
         except InsufficientDataError as error:
             skipped[name] = str(error)
@@ -261,6 +277,7 @@ def _score_fold(
                 ],
                 train_seconds=trained - start,
                 predict_seconds=(predicted - trained) / len(targets),
+                chosen=chosen,
             )
         )
         if kept is not None:
@@ -268,6 +285,51 @@ def _score_fold(
         if after_fit:
             after_fit(name)
     return results, skipped
+
+
+#: Folds by object of a fold's training objects in nested cross-validation.
+INNER_FOLDS = 3
+
+
+def select_config(
+    model: str,
+    candidates: Sequence[ModelConfig],
+    train: Dataset,
+    config: DTWConfig,
+    truth: GroundTruthChoice = "auto",
+    folds: int = INNER_FOLDS,
+) -> tuple[int, list[float]]:
+    """Nested cross-validation: which of ``candidates`` (configurations of ``model``)
+    transfers best within ``train`` alone.
+
+    Each candidate is fitted on ``folds`` folds by object of ``train``'s objects and
+    scored on the held-out ones as the outer evaluation scores (``truth``, DTW-MT
+    ``config``). Returns the index of the least mean DTW-MT (the first on a tie) and
+    every candidate's mean; a candidate that cannot be fitted on some inner fold gets
+    infinity.
+    """
+    if len(train.objects) < 2:
+        raise InsufficientDataError(
+            f"nested cross-validation needs at least 2 training objects, got {len(train.objects)}"
+        )
+    # New folds, not the outer ones that ``train`` keeps from folds.json.
+    inner = Dataset(objects=train.objects, folds=assign_folds(Dataset(train.objects), folds))
+    contenders = [Contender(f"candidate {k}", model, c) for k, c in enumerate(candidates)]
+    distances: dict[str, list[float]] = {c.label: [] for c in contenders}
+    failed: set[str] = set()
+    for fold in inner.fold_ids:
+        results, skipped = _score_fold(inner, contenders, fold, config, truth=truth)
+        failed.update(skipped)
+        for result in results:
+            distances[result.model].extend(t.dtw for t in result.tasks)
+    errors = [
+        math.inf if c.label in failed else float(np.mean(distances[c.label])) for c in contenders
+    ]
+    if all(math.isinf(e) for e in errors):
+        raise InsufficientDataError(
+            f"{model}: no candidate configuration could be fitted on every inner fold"
+        )
+    return int(np.argmin(errors)), errors
 
 
 def evaluate_fold(
@@ -279,11 +341,17 @@ def evaluate_fold(
     on_model_done: Callable[[str], None] | None = None,
     truth: GroundTruthChoice = "auto",
     checkpoint: Path | None = None,
+    model_grids: Mapping[str, Sequence[ModelConfig]] | None = None,
 ) -> tuple[list[FoldResult], dict[str, str]]:
     """Train every model on the other folds and score it on ``fold`` (see
-    :func:`_score_fold`); ``on_model_done(name)`` is called after each model, for
-    progress reports."""
-    contenders = [Contender(name, name, (model_configs or {}).get(name)) for name in model_names]
+    :func:`_score_fold`); a model with a ``model_grids`` entry is fitted with the
+    configuration that :func:`select_config` chooses on the fold's training objects.
+    ``on_model_done(name)`` is called after each model, for progress reports."""
+    configs, grids = model_configs or {}, model_grids or {}
+    contenders = [
+        Contender(name, name, configs.get(name), grid=tuple(grids.get(name, ())))
+        for name in model_names
+    ]
     return _score_fold(dataset, contenders, fold, config, None, on_model_done, truth, checkpoint)
 
 
@@ -295,14 +363,13 @@ class _Checkpoint:
         folder: Path,
         name: str,
         fold: int,
-        model: TransferModel,
+        candidates: Sequence[ModelConfig],
         truth: GroundTruthChoice,
         train: Dataset,
     ) -> None:
         self.path = folder / f"fold{fold}-{name}.pickle"
-        self.key = json.dumps(
-            [name, model.config.to_json(), truth, fold, sorted(train.objects)], sort_keys=True
-        )
+        settings = [c.to_json() for c in candidates]
+        self.key = json.dumps([name, settings, truth, fold, sorted(train.objects)], sort_keys=True)
 
     def read(self) -> FoldResult | None:
         try:
@@ -328,6 +395,7 @@ def _fold_worker(
         Any,
         GroundTruthChoice,
         Path | None,
+        dict[str, tuple[ModelConfig, ...]],
     ],
 ) -> tuple[list[FoldResult], dict[str, str]]:
     """One fold in a worker process, on one thread so that folds run side by side (torch,
@@ -340,8 +408,8 @@ def _fold_worker(
     torch.set_num_threads(1)
     numba.set_num_threads(1)
     threadpool_limits(1)
-    dataset, names, fold, config, configs, done, truth, checkpoint = args
-    return evaluate_fold(dataset, names, fold, config, configs, done.put, truth, checkpoint)
+    dataset, names, fold, config, configs, done, truth, checkpoint, grids = args
+    return evaluate_fold(dataset, names, fold, config, configs, done.put, truth, checkpoint, grids)
 
 
 def _summarise(name: str, folds: list[FoldResult], threshold: float) -> ModelSummary:
@@ -362,6 +430,7 @@ def _summarise(name: str, folds: list[FoldResult], threshold: float) -> ModelSum
                 "accuracy": f.accuracy(threshold),
                 "train_seconds": f.train_seconds,
                 "predict_ms": 1000.0 * f.predict_seconds,
+                **({} if f.chosen is None else {"chosen": f.chosen}),
             }
             for f in folds
         ],
@@ -382,10 +451,14 @@ def cross_validate(
     model_configs: Mapping[str, ModelConfig] | None = None,
     truth: GroundTruthChoice = "auto",
     checkpoint: str | Path | None = None,
+    model_grids: Mapping[str, Sequence[ModelConfig]] | None = None,
 ) -> EvaluationResult:
     """Cross-validate ``model_names`` by object; folds run in ``jobs`` processes.
 
-    Each model is built with its ``model_configs`` entry, else its default configuration.
+    Each model is built with its ``model_configs`` entry, else its default configuration;
+    a model with a ``model_grids`` entry (two or more configurations) is fitted on each
+    fold with the one that nested cross-validation on the fold's training objects
+    chooses (:func:`select_config`; each fold's choice is in its results).
     One DTW-MT configuration trains and scores every model: ``dtw_config`` where given
     (it replaces each model's), else the one the model configurations share. ``truth``
     chooses the ground truth (see :func:`ground_truth`). ``checkpoint``: a folder that
@@ -396,8 +469,16 @@ def cross_validate(
         name: (model_configs or {}).get(name) or model_class(name).config_class()
         for name in model_names  # unknown names fail here, before any work
     }
+    grids = {name: tuple(grid) for name, grid in (model_grids or {}).items()}
+    for name, grid in grids.items():
+        if name not in configs:
+            raise ConfigError(f"a grid is given for {name!r}, which is not evaluated")
+        if len(grid) < 2:
+            raise ConfigError(f"the grid of {name!r} needs at least 2 configurations")
     if dtw_config is None:
-        used = {c.dtw for c in configs.values()}
+        used = {c.dtw for name, c in configs.items() if name not in grids} | {
+            c.dtw for grid in grids.values() for c in grid
+        }
         if len(used) > 1:
             raise ConfigError(
                 "the model configurations train with different DTW-MT settings; pass "
@@ -406,6 +487,9 @@ def cross_validate(
         dtw_config = used.pop() if used else DTWConfig()
     config = dtw_config
     configs = {name: dataclasses.replace(c, dtw=config) for name, c in configs.items()}
+    grids = {
+        name: tuple(dataclasses.replace(c, dtw=config) for c in g) for name, g in grids.items()
+    }
     folded = Dataset(objects=dataset.objects, folds=assign_folds(dataset, n_folds))
     fold_ids = folded.fold_ids
     if len(fold_ids) < 2:
@@ -436,7 +520,7 @@ def cross_validate(
         with torch_threads(1):
             for fold in fold_ids:
                 outcomes.append(
-                    evaluate_fold(folded, names, fold, config, configs, tick, truth, kept)
+                    evaluate_fold(folded, names, fold, config, configs, tick, truth, kept, grids)
                 )
     else:
         context = multiprocessing.get_context("spawn")
@@ -446,7 +530,10 @@ def cross_validate(
         ):
             done = manager.Queue()
             futures = [
-                pool.submit(_fold_worker, (folded, names, fold, config, configs, done, truth, kept))
+                pool.submit(
+                    _fold_worker,
+                    (folded, names, fold, config, configs, done, truth, kept, grids),
+                )
                 for fold in fold_ids
             ]
             reported = 0
@@ -461,7 +548,12 @@ def cross_validate(
     bar.close()
     table_order = {name: k for k, name in enumerate(MODELS)}  # models run in the order given
     labels = sorted(names, key=lambda n: table_order.get(n, len(table_order)))
-    model_params = {name: configs[name].to_json() for name in names}
+    model_params = {
+        name: {"grid": [c.to_json() for c in grids[name]]}
+        if name in grids
+        else configs[name].to_json()
+        for name in names
+    }
     return _result(outcomes, labels, model_params, folded, config, params)
 
 

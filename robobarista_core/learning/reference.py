@@ -85,6 +85,29 @@ def draws_agreement(
     return out
 
 
+def agreement_with_the_others(
+    draws: Sequence[Mapping[str, float]], models: Sequence[str] = tuple(REAL_CROWD_ACCURACY)
+) -> list[float]:
+    """Spearman's ρ of each draw with the mean accuracy of the other draws, over those of
+    ``models`` evaluated on every draw; nan with one draw or fewer than three such models.
+
+    A synthetic set is judged by the mean of its draws against one real dataset. Were
+    the real data one more draw of the generator, it would meet that mean as a draw meets
+    the mean of the others: the agreement that a generator ranking the models exactly as
+    the real world does could be expected to reach, given the models' noise from draw to
+    draw."""
+    shared = [n for n in models if all(n in draw for draw in draws)]
+    out: list[float] = []
+    for i, draw in enumerate(draws):
+        others = [d for j, d in enumerate(draws) if j != i]
+        if not others or len(shared) < 3:
+            out.append(float("nan"))
+            continue
+        mean = {n: float(np.mean([d[n] for d in others])) for n in shared}
+        out.append(ranking_agreement({n: draw[n] for n in shared}, mean)[0])
+    return out
+
+
 @dataclass(frozen=True)
 class RankingBootstrap:
     """Spearman's ρ against the real crowd data and its spread over resampled test tasks.

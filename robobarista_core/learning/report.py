@@ -20,6 +20,7 @@ from robobarista_core.learning.evaluation import CURVE_THRESHOLDS, EvaluationRes
 from robobarista_core.learning.reference import (
     REAL_CROWD_ACCURACY,
     REAL_CROWD_NEAREST_NEIGHBOUR,
+    agreement_with_the_others,
     draws_agreement,
     ranking_agreement,
     ranking_bootstrap,
@@ -291,7 +292,9 @@ def draws_table(draws: Mapping[str, EvaluationResult]) -> str:
     crowd data (with the bootstrap interval over test tasks where known); last, how well
     each draw agrees with the others (:func:`~robobarista_core.learning.reference.
     draws_agreement`, the median over the other draws) and the range over every pair:
-    what agreement with the real data a draw could reach if that data were one more."""
+    what agreement with the real data a draw could reach if that data were one more; and
+    each draw's agreement with the mean of the others (:func:`~robobarista_core.learning.
+    reference.agreement_with_the_others`), as the real data meets the draws' mean."""
     accuracy = _mean_accuracies(draws)
     labels = list(draws)
     lines = [
@@ -334,6 +337,12 @@ def draws_table(draws: Mapping[str, EvaluationResult]) -> str:
         + " | ".join(_rho_cell(m) for m in medians)
         + f" | {_rho_range(pairs)} |"
     )
+    held_out = agreement_with_the_others(per_draw)
+    lines.append(
+        "| ρ with the other draws' mean | | "
+        + " | ".join(_rho_cell(r) for r in held_out)
+        + f" | {_rho_range(_known(np.array(held_out)), 'draw')} |"
+    )
     return "\n".join(lines) + "\n"
 
 
@@ -349,13 +358,13 @@ def _rho_cell(rho: float) -> str:
     return "–" if np.isnan(rho) else f"{rho:.2f}"
 
 
-def _rho_range(values: np.ndarray) -> str:
+def _rho_range(values: np.ndarray, unit: str = "pair") -> str:
     """ "0.39–0.80 over 6 pairs" (blank without any)."""
     if not len(values):
         return ""
     low, high = _rho_cell(float(values.min())), _rho_cell(float(values.max()))
     span = low if low == high else f"{low}–{high}"
-    return f"{span} over {len(values)} pair{'s' if len(values) > 1 else ''}"
+    return f"{span} over {len(values)} {unit}{'s' if len(values) > 1 else ''}"
 
 
 def write_draws_report(draws: Mapping[str, EvaluationResult], out_dir: str | Path) -> list[Path]:

@@ -153,6 +153,23 @@ def test_evaluate_trains_a_model_with_the_configuration_given(dataset_dir, tmp_p
     ]
 
 
+def test_evaluate_chooses_among_a_grid_on_each_fold(dataset_dir, tmp_path):
+    """--grid NAME=FILE: each fold is fitted with the configuration that nested
+    cross-validation on its training objects chooses; results.json shows the grid and
+    each fold's choice with the candidates' inner DTW-MT."""
+    grid = tmp_path / "grid.json"
+    grid.write_text('[{"seed": 1}, {"seed": 2}]')
+    out = tmp_path / "nested"
+    args = ["evaluate", str(dataset_dir), "--models", "chance", "--grid", f"chance={grid}"]
+    assert main([*args, "--out", str(out), "--jobs", "1"]) == 0
+    results = json.loads((out / "results.json").read_text())
+    assert [c["seed"] for c in results["params"]["models"]["chance"]["grid"]] == [1, 2]
+    for fold in results["models"]["chance"]["folds"]:
+        chosen = fold["chosen"]
+        assert len(chosen["inner_dtw"]) == 2
+        assert chosen["index"] == int(np.argmin(chosen["inner_dtw"]))
+
+
 def test_report_redraws_an_evaluation_folder_without_training(dataset_dir, tmp_path, capsys):
     out = tmp_path / "evaluation"
     models = "chance,similarity-random,similarity-weights"
@@ -217,16 +234,15 @@ def test_report_reads_an_evaluation_from_before_per_task_results(dataset_dir, tm
     shutil.copytree(out, tmp_path / "other")
     assert main(["report", str(out), str(tmp_path / "other"), "--draws", str(tmp_path / "d")]) == 0
     rows = capsys.readouterr().out.splitlines()
-    assert rows[-2].startswith("| ρ with the real crowd data |")  # no bootstrap row
-    assert rows[-1] == "| ρ with the other draws (median) | | 1.00 | 1.00 | 1.00 over 1 pair |"
+    assert rows[-3].startswith("| ρ with the real crowd data |")  # no bootstrap row
+    assert rows[-2] == "| ρ with the other draws (median) | | 1.00 | 1.00 | 1.00 over 1 pair |"
+    assert rows[-1] == "| ρ with the other draws' mean | | 1.00 | 1.00 | 1.00 over 2 draws |"
 
 
-def _with_config(spec: str, message: str) -> tuple[list[str], str]:
-    """``evaluate`` of ``chance`` with ``--config SPEC``, and the error it must print."""
-    return (
-        ["evaluate", "{data}", "--models", "chance", "--config", spec, "--out", "{tmp}/e"],
-        message,
-    )
+def _with_config(spec: str, message: str, flag: str = "--config") -> tuple[list[str], str]:
+    """``evaluate`` of ``chance`` with ``--config SPEC`` (or ``flag``), and the error it
+    must print."""
+    return (["evaluate", "{data}", "--models", "chance", flag, spec, "--out", "{tmp}/e"], message)
 
 
 @pytest.mark.parametrize(
@@ -257,6 +273,23 @@ def _with_config(spec: str, message: str) -> tuple[list[str], str]:
             "chance={options}", "--config chance: ChanceConfig has no option(s) ['espresso']"
         ),
         _with_config("chance={tmp}/missing.json", "no such file"),
+        _with_config("chance", "--grid takes NAME=FILE", "--grid"),
+        _with_config("chance={options}", "must hold a JSON list of two or more", "--grid"),
+        _with_config("chance={one}", "must hold a JSON list of two or more", "--grid"),
+        _with_config("chance={bad}", "bad.txt is not JSON", "--grid"),
+        _with_config(
+            "chance={bad_grid}",
+            "--grid chance: ChanceConfig has no option(s) ['espresso']",
+            "--grid",
+        ),
+        _with_config("ssvm={grid}", "--grid ssvm: not among the models evaluated", "--grid"),
+        (
+            [
+                *_with_config("chance={seed}", "")[0],
+                *["--grid", "chance={grid}"],
+            ],
+            "--grid chance: the model has a --config too",
+        ),
     ],
 )
 def test_learning_commands_report_bad_input_with_exit_2(
@@ -266,12 +299,18 @@ def test_learning_commands_report_bad_input_with_exit_2(
     bad.write_text("0.1,0.2,0.3\n0.1,zero,0.3\n")
     good = tmp_path / "good.txt"
     good.write_text("0.1,0.2,0.3\n")
-    options = tmp_path / "options.json"
-    options.write_text('{"espresso": 1}')
+    files = {
+        "options": '{"espresso": 1}',
+        "seed": '{"seed": 7}',
+        "grid": '[{"seed": 1}, {"seed": 2}]',
+        "one": '[{"seed": 1}]',
+        "bad_grid": '[{"seed": 1}, {"espresso": 1}]',
+    }
+    for name, text in files.items():
+        (tmp_path / f"{name}.json").write_text(text)
+    paths = {name: tmp_path / f"{name}.json" for name in files}
     filled = [
-        a.format(
-            data=dataset_dir, tmp=tmp_path, model=model_dir, bad=bad, good=good, options=options
-        )
+        a.format(data=dataset_dir, tmp=tmp_path, model=model_dir, bad=bad, good=good, **paths)
         for a in args
     ]
     assert main(filled) == 2

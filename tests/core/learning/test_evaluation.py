@@ -11,18 +11,25 @@ from robobarista_core.dataset import Dataset
 from robobarista_core.errors import ConfigError, RobobaristaError
 from robobarista_core.learning.evaluation import (
     CURVE_THRESHOLDS,
+    INNER_FOLDS,
     Contender,
     EvaluationResult,
     ModelSummary,
     assign_folds,
     compare,
     cross_validate,
+    evaluate_fold,
     ground_truth,
+    select_config,
 )
 from robobarista_core.learning.models.chance.configuration import ChanceConfig
+from robobarista_core.learning.models.nearest_neighbour.configuration import (
+    NearestNeighbourConfig,
+)
 from robobarista_core.learning.progress import ProgressEvent, listening
 from robobarista_core.learning.reference import (
     REAL_CROWD_ACCURACY,
+    agreement_with_the_others,
     draws_agreement,
     ranking_agreement,
     ranking_bootstrap,
@@ -314,10 +321,12 @@ def test_draws_table_sets_draws_side_by_side_with_their_mean_and_agreement(tmp_p
     # Per draw: 1, -1, nan (two models); the means of the two complete models only.
     assert rho == "| ρ with the real crowd data | | 1.00 | -1.00 | – | nan (of the means) |"
     # a agrees with b at -1, and c shares too few models with either to count.
-    between = lines[-1]
+    between = lines[-2]
     assert (
         between == "| ρ with the other draws (median) | | -1.00 | -1.00 | – | -1.00 over 1 pair |"
     )
+    # c shares only two models with the others: no draw can be held against their mean.
+    assert lines[-1] == "| ρ with the other draws' mean | | – | – | – |  |"
     halved = _draw({name: value / 2 for name, value in real.items()})
     files = write_draws_report({"a": agreeing, "d": halved}, tmp_path / "draws")
     assert [p.name for p in files] == ["draws.md", "draws_accuracy.png"]
@@ -338,6 +347,22 @@ def test_draws_agreement_is_the_ranking_agreement_of_every_two_draws():
     assert np.isnan(matrix[3, :3]).all()  # two shared models give no ρ
     restricted = draws_agreement([real, swapped], models=["chance", "similarity-random", "dme"])
     assert restricted[0, 1] == pytest.approx(1.0)  # ours and ssvm's swap is not among them
+
+
+def test_agreement_with_the_others_holds_each_draw_against_the_mean_of_the_rest():
+    real = dict(REAL_CROWD_ACCURACY)
+    swapped = dict(real, ours=real["ssvm"], ssvm=real["ours"])
+    shifted = {name: value + 5.0 for name, value in real.items()}
+    rhos = agreement_with_the_others([real, swapped, shifted])
+    for i, draw in enumerate([real, swapped, shifted]):
+        others = [d for j, d in enumerate([real, swapped, shifted]) if j != i]
+        mean = {n: float(np.mean([d[n] for d in others])) for n in real}
+        assert rhos[i] == pytest.approx(ranking_agreement(draw, mean)[0])
+    assert rhos[1] < 1.0 and rhos[0] == pytest.approx(rhos[2])
+    # Only the models on every draw count; one draw alone has nothing to meet.
+    partial = {n: v for n, v in real.items() if n not in ("ours", "ssvm")}
+    assert agreement_with_the_others([swapped, partial, real]) == pytest.approx([1.0, 1.0, 1.0])
+    assert np.isnan(agreement_with_the_others([real])).all()
 
 
 def test_report_states_the_ranking_agreement_and_plots_it(tmp_path):
@@ -462,3 +487,125 @@ def test_compare_refuses_duplicate_labels_and_unknown_models(small_dataset):
         compare(small_dataset, [Contender("a", "chance"), Contender("a", "chance")])
     with pytest.raises(RobobaristaError, match="unknown model 'nope'"):
         compare(small_dataset, [Contender("a", "nope")])
+
+
+# -- nested cross-validation (a grid of configurations) ------------------------------------
+NN_GRID = tuple(
+    NearestNeighbourConfig(language_weight=language, grid_weight=grid)
+    for language, grid in ((1.0, 0.0), (0.0, 1.0), (1.0, 1.0))
+)
+
+
+def test_select_config_cross_validates_each_candidate_on_the_training_objects(small_split):
+    train, _ = small_split
+    index, errors = select_config("nearest-neighbour", NN_GRID, train, DTWConfig(), "consensus")
+    expected = []
+    for config in NN_GRID:
+        inner = cross_validate(
+            Dataset(train.objects),  # new folds, not the outer ones train keeps
+            ["nearest-neighbour"],
+            n_folds=INNER_FOLDS,
+            jobs=1,
+            truth="consensus",
+            model_configs={"nearest-neighbour": config},
+        )
+        assert len(inner.params["folds"]) == INNER_FOLDS
+        expected.append(np.mean([t.dtw for t in inner.tasks["nearest-neighbour"]]))
+    assert errors == pytest.approx(expected)
+    assert len({round(e, 9) for e in errors}) == 3  # the candidates differ: a real choice
+    assert index == int(np.argmin(expected))
+
+
+def test_a_grid_fits_each_fold_with_what_its_training_objects_choose(small_dataset):
+    result = cross_validate(
+        small_dataset,
+        ["nearest-neighbour"],
+        jobs=1,
+        truth="consensus",
+        model_grids={"nearest-neighbour": NN_GRID},
+    )
+    assert result.params["models"]["nearest-neighbour"] == {"grid": [c.to_json() for c in NN_GRID]}
+    for fold in result.to_json()["models"]["nearest-neighbour"]["folds"]:
+        train, _ = small_dataset.split(fold["fold"])
+        index, errors = select_config("nearest-neighbour", NN_GRID, train, DTWConfig(), "consensus")
+        assert fold["chosen"] == {"index": index, "inner_dtw": errors}
+        (alone,), _ = evaluate_fold(
+            small_dataset,
+            ["nearest-neighbour"],
+            fold["fold"],
+            DTWConfig(),
+            {"nearest-neighbour": NN_GRID[index]},
+            truth="consensus",
+        )
+        assert alone.accuracy(10.0) == fold["accuracy"]
+        assert alone.per_instruction() == fold["per_instruction_dtw"]
+
+
+def test_the_held_out_fold_never_sways_the_choice(small_dataset):
+    """Nested means the test objects play no part: scrambling their demonstrations
+    changes their scores, not the configuration chosen."""
+    _, test = small_dataset.split(1)
+    noisy = with_random_trajectories(small_dataset, seed=3)
+    scrambled = Dataset(
+        objects={
+            oid: noisy.objects[oid] if oid in test.objects else obj
+            for oid, obj in small_dataset.objects.items()
+        },
+        folds=dict(small_dataset.folds),
+    )
+    grids = {"nearest-neighbour": NN_GRID}
+    runs = [
+        evaluate_fold(
+            data, ["nearest-neighbour"], 1, DTWConfig(), truth="consensus", model_grids=grids
+        )
+        for data in (small_dataset, scrambled)
+    ]
+    (clean,), _ = runs[0]
+    (other,), _ = runs[1]
+    assert clean.chosen == other.chosen
+    assert [t.dtw for t in clean.tasks] != [t.dtw for t in other.tasks]
+
+
+def test_a_grid_needs_two_configurations_of_a_model_evaluated(small_dataset):
+    with pytest.raises(ConfigError, match="needs at least 2 configurations"):
+        cross_validate(
+            small_dataset, ["nearest-neighbour"], model_grids={"nearest-neighbour": NN_GRID[:1]}
+        )
+    with pytest.raises(ConfigError, match="not evaluated"):
+        cross_validate(small_dataset, ["chance"], model_grids={"nearest-neighbour": NN_GRID})
+
+
+def test_a_grid_without_objects_to_choose_on_skips_the_model_and_says_why():
+    two = generate(SynthConfig(objects=2, folds=2, seed=2, with_scenes=False))
+    result = cross_validate(
+        two, ["chance", "nearest-neighbour"], jobs=1, model_grids={"nearest-neighbour": NN_GRID}
+    )
+    assert set(result.models) == {"chance"}
+    assert (
+        "nested cross-validation needs at least 2 training objects, got 1"
+        in (result.skipped["nearest-neighbour"])
+    )
+
+
+def test_a_grid_is_kept_in_the_checkpoint_as_one_setting(small_dataset, tmp_path, monkeypatch):
+    from robobarista_core.learning.models.nearest_neighbour.modeling import NearestNeighbourModel
+
+    grids = {"nearest-neighbour": NN_GRID}
+    kept = tmp_path / "kept"
+    first = cross_validate(
+        small_dataset, ["nearest-neighbour"], jobs=1, model_grids=grids, checkpoint=kept
+    )
+    fits = _count_fits(monkeypatch, NearestNeighbourModel)
+    again = cross_validate(
+        small_dataset, ["nearest-neighbour"], jobs=1, model_grids=grids, checkpoint=kept
+    )
+    assert fits["nearest-neighbour"] == 0
+    assert _without_timings(again.to_json()) == _without_timings(first.to_json())
+    cross_validate(
+        small_dataset,
+        ["nearest-neighbour"],
+        jobs=1,
+        model_grids={"nearest-neighbour": NN_GRID[:2]},
+        checkpoint=kept,
+    )
+    assert fits["nearest-neighbour"] == 5 * (1 + 2 * INNER_FOLDS)  # another grid: trained
