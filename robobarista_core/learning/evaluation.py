@@ -241,7 +241,9 @@ def _score_fold(
         chosen: dict[str, Any] | None = None
         try:
             if len(candidates) > 1:
-                index, errors = select_config(contender.model, candidates, train, config, truth)
+                index, errors = select_config(
+                    contender.model, candidates, train, config, truth, after_fit=after_fit
+                )
                 chosen = {"index": index, "inner_dtw": errors}
             model = create(contender.model, candidates[chosen["index"] if chosen else 0])
             if isinstance(model, EnsembleModel) and data is None:
@@ -291,6 +293,11 @@ def _score_fold(
 INNER_FOLDS = 3
 
 
+def _inner_folds(training_objects: int) -> int:
+    """How many inner folds :func:`select_config` makes of this many training objects."""
+    return min(INNER_FOLDS, training_objects) if training_objects >= 2 else 0
+
+
 def select_config(
     model: str,
     candidates: Sequence[ModelConfig],
@@ -298,6 +305,7 @@ def select_config(
     config: DTWConfig,
     truth: GroundTruthChoice = "auto",
     folds: int = INNER_FOLDS,
+    after_fit: Callable[[str], None] | None = None,
 ) -> tuple[int, list[float]]:
     """Nested cross-validation: which of ``candidates`` (configurations of ``model``)
     transfers best within ``train`` alone.
@@ -306,7 +314,7 @@ def select_config(
     scored on the held-out ones as the outer evaluation scores (``truth``, DTW-MT
     ``config``). Returns the index of the least mean DTW-MT (the first on a tie) and
     every candidate's mean; a candidate that cannot be fitted on some inner fold gets
-    infinity.
+    infinity. ``after_fit("candidate K")`` is called after each inner fit, for progress.
     """
     if len(train.objects) < 2:
         raise InsufficientDataError(
@@ -318,7 +326,9 @@ def select_config(
     distances: dict[str, list[float]] = {c.label: [] for c in contenders}
     failed: set[str] = set()
     for fold in inner.fold_ids:
-        results, skipped = _score_fold(inner, contenders, fold, config, truth=truth)
+        results, skipped = _score_fold(
+            inner, contenders, fold, config, after_fit=after_fit, truth=truth
+        )
         failed.update(skipped)
         for result in results:
             distances[result.model].extend(t.dtw for t in result.tasks)
@@ -497,11 +507,16 @@ def cross_validate(
     jobs = jobs if jobs is not None else min(len(fold_ids), os.cpu_count() or 1)
     names = list(model_names)
     outcomes: list[tuple[list[FoldResult], dict[str, str]]] = []
-    steps = len(fold_ids) * len(names)
+    # A fit per model and fold, and a grid's inner fits on the fold's training objects.
+    steps = sum(
+        1 + _inner_folds(len(dataset.objects) - len(folded.objects_in_fold(fold))) * len(grid)
+        for fold in fold_ids
+        for grid in (grids.get(name, ()) for name in names)
+    )
     bar = tqdm(
         total=steps,
         desc="cross-validation",
-        unit="model-fold",
+        unit="fit",
         file=sys.stderr,
         disable=not progress,
     )

@@ -609,3 +609,28 @@ def test_a_grid_is_kept_in_the_checkpoint_as_one_setting(small_dataset, tmp_path
         checkpoint=kept,
     )
     assert fits["nearest-neighbour"] == 5 * (1 + 2 * INNER_FOLDS)  # another grid: trained
+
+
+def test_a_grid_shows_its_inner_fits_in_the_progress(small_dataset, capsys):
+    """Nested runs are long: every inner fit moves the bar, which ends exactly full."""
+    done: list[str] = []
+    evaluate_fold(
+        small_dataset,
+        ["nearest-neighbour"],
+        1,
+        DTWConfig(),
+        on_model_done=done.append,
+        model_grids={"nearest-neighbour": NN_GRID},
+    )
+    inner = [f"candidate {k}" for k in range(len(NN_GRID))] * INNER_FOLDS
+    assert done == [*inner, "nearest-neighbour"]
+    capsys.readouterr()
+    cross_validate(
+        small_dataset,
+        ["chance", "nearest-neighbour"],
+        jobs=1,
+        progress=True,
+        model_grids={"nearest-neighbour": NN_GRID[:2]},
+    )
+    steps = 5 * (1 + 1 + INNER_FOLDS * 2)  # per fold: chance, the grid's inner fits, its fit
+    assert f"{steps}/{steps}" in capsys.readouterr().err
