@@ -293,9 +293,10 @@ def _score_fold(
 INNER_FOLDS = 3
 
 
-def _inner_folds(training_objects: int) -> int:
-    """How many inner folds :func:`select_config` makes of this many training objects."""
-    return min(INNER_FOLDS, training_objects) if training_objects >= 2 else 0
+def _inner_folds(training_objects: int, folds: int = INNER_FOLDS) -> int:
+    """How many inner folds :func:`select_config` makes of this many training objects
+    (0: too few to choose on)."""
+    return min(folds, training_objects) if training_objects >= 2 else 0
 
 
 def select_config(
@@ -316,12 +317,13 @@ def select_config(
     every candidate's mean; a candidate that cannot be fitted on some inner fold gets
     infinity. ``after_fit("candidate K")`` is called after each inner fit, for progress.
     """
-    if len(train.objects) < 2:
+    made = _inner_folds(len(train.objects), folds)
+    if made == 0:
         raise InsufficientDataError(
             f"nested cross-validation needs at least 2 training objects, got {len(train.objects)}"
         )
     # New folds, not the outer ones that ``train`` keeps from folds.json.
-    inner = Dataset(objects=train.objects, folds=assign_folds(Dataset(train.objects), folds))
+    inner = Dataset(objects=train.objects, folds=assign_folds(Dataset(train.objects), made))
     contenders = [Contender(f"candidate {k}", model, c) for k, c in enumerate(candidates)]
     distances: dict[str, list[float]] = {c.label: [] for c in contenders}
     failed: set[str] = set()
