@@ -175,14 +175,26 @@ def segments(trajectory: Trajectory) -> list[tuple[int, int]]:
     return list(itertools.pairwise(bounds))
 
 
-def minimum_normalized_length(trajectory: Trajectory) -> int:
-    """The fewest waypoints :func:`normalize_length` can keep every gripper change in."""
-    total = 0
+def _runs(
+    trajectory: Trajectory, config: InterpolationConfig
+) -> tuple[NDArray[np.float64], list[int]]:
+    """Each run of one gripper state: its length (in interpolation steps) and the
+    fewest samples that keep its ends: 1 for a run whose poses are all written alike,
+    else 2 (a run may move and have no length, as from q to -q: both ends are kept)."""
     t, q = trajectory.translations, trajectory.rotations
-    for start, stop in segments(trajectory):
-        moves = not (np.all(t[start:stop] == t[start]) and np.all(q[start:stop] == q[start]))
-        total += 2 if moves else 1
-    return total
+    lengths, minimum = [], []
+    for a, b in segments(trajectory):
+        lengths.append(float(step_lengths(t[a:b], q[a:b], config).sum()) if b - a > 1 else 0.0)
+        holds = np.all(t[a:b] == t[a]) and np.all(q[a:b] == q[a])
+        minimum.append(1 if holds else 2)
+    return np.array(lengths), minimum
+
+
+def minimum_normalized_length(
+    trajectory: Trajectory, config: InterpolationConfig | None = None
+) -> int:
+    """The fewest waypoints :func:`normalize_length` can keep every gripper change in."""
+    return sum(_runs(trajectory, config or InterpolationConfig())[1])
 
 
 def _allocate(lengths: NDArray[np.float64], minimum: list[int], total: int) -> list[int]:
@@ -221,8 +233,8 @@ def _resample_segment(
     out_t = np.empty((count, 3))
     out_q = np.empty((count, 4))
     for j, s in enumerate(targets.tolist()):
-        if j == count - 1:
-            out_t[j], out_q[j] = t[-1], q[-1]
+        if j in (0, count - 1):  # the ends as written (a run's first poses may not move)
+            out_t[j], out_q[j] = (t[0], q[0]) if j == 0 else (t[-1], q[-1])
             continue
         k = int(np.searchsorted(cumulative, s, side="right") - 1)
         k = min(max(k, 0), len(t) - 2)
@@ -244,21 +256,18 @@ def normalize_length(
     evenly along each segment.
     """
     config = config or InterpolationConfig()
-    needed = minimum_normalized_length(trajectory)
-    if length < needed:
+    lengths, minimum = _runs(trajectory, config)
+    if length < sum(minimum):
         raise TrajectoryError(
-            f"cannot normalise to {length} waypoints: this trajectory needs at least {needed} "
-            "to keep its gripper changes"
+            f"cannot normalise to {length} waypoints: this trajectory needs at least "
+            f"{sum(minimum)} to keep its gripper changes"
         )
     t, q, g = trajectory.translations, trajectory.rotations, trajectory.gripper
-    spans = segments(trajectory)
-    lengths = np.array(
-        [float(step_lengths(t[a:b], q[a:b], config).sum()) if b - a > 1 else 0.0 for a, b in spans]
-    )
-    minimum = [2 if length_k > 0 else 1 for length_k in lengths.tolist()]
     counts = _allocate(lengths, minimum, length)
-    out_t, out_q, out_g = [], [], []
-    for (a, b), count in zip(spans, counts, strict=True):
+    out_t: list[NDArray[np.float64]] = []
+    out_q: list[NDArray[np.float64]] = []
+    out_g: list[NDArray[np.int8]] = []
+    for (a, b), count in zip(segments(trajectory), counts, strict=True):
         seg_t, seg_q = _resample_segment(t[a:b], q[a:b], count, config)
         out_t.append(seg_t)
         out_q.append(seg_q)

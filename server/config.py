@@ -282,11 +282,15 @@ class Settings(BaseSettings):
     retrain_model: str = "ours"
     retrain_preset: Literal["default", "quick"] = "default"
     retrain_config: dict[str, Any] = Field(default_factory=dict)
-    #: The promotion guard: a candidate is promoted unless its accuracy (%) is lower
-    #: than the serving model's by more than this many points, or its per-instruction
-    #: DTW-MT higher by more than ``promotion_dtw_tolerance``.
+    #: The promotion guard (server/services/promotion.py): a candidate is promoted
+    #: unless, paired task by task with the serving model, it is worse beyond noise: the
+    #: one-sided ``promotion_level`` bound of its accuracy difference below
+    #: ``-promotion_tolerance`` points, or that of its per-instruction DTW-MT difference
+    #: above ``promotion_dtw_tolerance`` (a paired bootstrap of ``promotion_resamples``).
     promotion_tolerance: float = Field(default=1.0, ge=0)
     promotion_dtw_tolerance: float = Field(default=0.5, ge=0)
+    promotion_level: float = Field(default=0.95, gt=0.5, lt=1.0)
+    promotion_resamples: int = Field(default=2000, ge=100, le=100_000)
     #: A claimed job's lease (seconds), renewed by the worker's heartbeat; a job whose
     #: lease expired (its worker died) is claimed again, up to ``job_max_attempts``.
     job_lease_s: float = Field(default=60.0, gt=0)

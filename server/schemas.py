@@ -731,6 +731,10 @@ class DemonstrationQuality(BaseModel):
     unchanged_seed: bool | None = Field(description="submitted as seeded (None: imported)")
     duration_s: float | None
     waypoints: list[WaypointPublic]
+    training_problem: str | None = Field(
+        default=None,
+        description="why retraining leaves this demonstration out (None: it is learnt from)",
+    )
 
 
 class ExpertPublic(BaseModel):

@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 
 from robobarista_core.config import InterpolationConfig
 from robobarista_core.dataset.model import PointCloud
-from robobarista_core.errors import ConfigError
+from robobarista_core.errors import ConfigError, TrajectoryError
 from robobarista_core.interpolation import minimum_normalized_length, normalize_length, smooth
 from robobarista_core.trajectory import Trajectory
 
@@ -146,7 +146,7 @@ def _resampled_arrays(
     spaced waypoints of its smooth form.
     """
     length = config.trajectory_length
-    if minimum_normalized_length(trajectory) <= length:
+    if minimum_normalized_length(trajectory, config.interpolation) <= length:
         norm = normalize_length(trajectory, length, config.interpolation)
         return norm.gripper, norm.translations, norm.rotations
     dense = smooth(trajectory, config.interpolation)
@@ -160,6 +160,25 @@ def trajectory_features(trajectory: Trajectory, config: FeatureConfig) -> FloatA
     one_hot = np.eye(3)[gripper.astype(np.int64)]
     q = rotations * np.where(rotations[:, 3:] < 0, -1.0, 1.0)
     return np.concatenate([one_hot, translations, q], axis=1).ravel()
+
+
+def training_problem(trajectory: Trajectory, config: FeatureConfig | None = None) -> str | None:
+    """Why ``trajectory`` cannot be learnt from, or None when it can.
+
+    The one definition of a trajectory that trains, used where demonstrations come in
+    (the server refuses a submission with this reason) and where training data are
+    read (a stored one that fails is left out with it): its smooth form (what DTW-MT
+    reads) and its length-normalised features (what the models read) can be made.
+    """
+    config = config or FeatureConfig()
+    try:
+        smooth(trajectory, config.interpolation)
+        features = trajectory_features(trajectory, config)
+    except TrajectoryError as error:
+        return str(error)
+    if not np.all(np.isfinite(features)):
+        return "its features are not finite"
+    return None
 
 
 def trajectory_feature_matrix(

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Collection
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -35,7 +35,8 @@ from robobarista_core.dataset.model import (
     PointCloud,
     Scene,
 )
-from robobarista_core.errors import RobobaristaError
+from robobarista_core.errors import RobobaristaError, TrajectoryError
+from robobarista_core.learning.features import training_problem
 from robobarista_core.part_frame import PartFrame
 from server import models
 from server.blobstore import BlobStore
@@ -43,7 +44,7 @@ from server.errors import ImportRejectedError
 from server.pointcloud import decode_array, encode_array
 from server.services import studies
 from server.services.folds import not_practice
-from server.services.trajectories import trajectory_from_rows, trajectory_rows
+from server.services.trajectories import trajectory_from_rows, trajectory_rows, unreadable
 
 DATASET_MARKETPLACE = "dataset"
 #: The key of an object's ``info`` that says its scene is a scan (``info.yaml``'s own).
@@ -252,6 +253,8 @@ class Exported:
     dataset: Dataset
     crowd_ids: list[int]
     expert_ids: list[int]
+    #: Demonstrations left out, with why: ``{"source", "demonstration" (id), "reason"}``.
+    skipped: list[dict[str, Any]] = field(default_factory=list)
 
 
 def export_selection(
@@ -263,6 +266,7 @@ def export_selection(
     crowd_ids: Collection[int] | None = None,
     experts: bool | Collection[int] = True,
     study_id: int | None = None,
+    trainable_only: bool = False,
 ) -> Exported:
     """The database as a core :class:`Dataset`: every object with parts (a scene still
     being labelled has none yet), or only ``fold``'s, with their parts and manuals, and
@@ -273,6 +277,10 @@ def export_selection(
     Expert demonstrations: all, none (``experts=False``) or those of the ids given.
     With ``study_id``: the objects of the study's tasks, the crowd demonstrations of its
     sessions and the expert ones of its tasks.
+
+    A stored demonstration that the core cannot read back is left out and listed in
+    ``skipped`` with the reason; with ``trainable_only``, so is one that a model cannot
+    learn from (:func:`~robobarista_core.learning.features.training_problem`).
     """
     objects: dict[str, ObjectRecord] = {}
     fold_order: list[tuple[int, str, int]] = []
@@ -338,15 +346,36 @@ def export_selection(
         )
         .order_by(models.CrowdDemonstration.position, models.CrowdDemonstration.id)
     ).all()
+    skipped: list[dict[str, Any]] = []
+
+    def usable(
+        row: models.CrowdDemonstration | models.ExpertDemonstration,
+        source: str,
+        worker_name: str | None,
+    ) -> Demonstration | None:
+        try:
+            demonstration = _demonstration(
+                row, source, worker_name, parts_by_id, steps_by_id, by_object_id
+            )
+        except TrajectoryError as error:
+            problem: str | None = unreadable(error)
+        else:
+            problem = training_problem(demonstration.trajectory) if trainable_only else None
+        if problem is None:
+            return demonstration
+        skipped.append({"source": source, "demonstration": row.id, "reason": problem})
+        return None
+
     wanted = None if crowd_ids is None else set(crowd_ids)
     chosen_crowd: list[int] = []
     for demo, worker_name in crowd:
         if wanted is not None and demo.id not in wanted:
             continue
+        kept = usable(demo, "crowd", worker_name)
+        if kept is None:
+            continue
         chosen_crowd.append(demo.id)
-        by_object_id[demo.object_id].crowd.append(
-            _demonstration(demo, "crowd", worker_name, parts_by_id, steps_by_id, by_object_id)
-        )
+        by_object_id[demo.object_id].crowd.append(kept)
     chosen_experts: list[int] = []
     if experts is not False:
         wanted = None if experts is True else set(experts)
@@ -358,14 +387,13 @@ def export_selection(
         for expert in rows_experts:
             if wanted is not None and expert.id not in wanted:
                 continue
+            kept = usable(expert, "expert", expert.expert_name)
+            if kept is None:
+                continue
             chosen_experts.append(expert.id)
-            by_object_id[expert.object_id].expert.append(
-                _demonstration(
-                    expert, "expert", expert.expert_name, parts_by_id, steps_by_id, by_object_id
-                )
-            )
+            by_object_id[expert.object_id].expert.append(kept)
     folds = {name: fold for _, name, fold in sorted(fold_order)}
-    return Exported(Dataset(objects=objects, folds=folds), chosen_crowd, chosen_experts)
+    return Exported(Dataset(objects=objects, folds=folds), chosen_crowd, chosen_experts, skipped)
 
 
 def export_dataset(

@@ -35,6 +35,7 @@ from sqlalchemy.orm import Session, joinedload
 
 from robobarista_core.errors import TrajectoryError
 from robobarista_core.interpolation import smooth
+from robobarista_core.learning.features import training_problem
 from robobarista_core.trajectory import QUATERNION_NORM_TOLERANCE, Trajectory, Waypoint
 from server import models
 from server.blobstore import BlobStore
@@ -99,11 +100,15 @@ def validate_waypoints(*, settings: Settings, waypoints: Sequence[WaypointIn]) -
             ]
         )
     try:
-        return Trajectory.from_waypoints(
+        trajectory = Trajectory.from_waypoints(
             Waypoint.make(GRIPPER[wp.gripper], wp.translation, wp.rotation) for wp in waypoints
         )
     except TrajectoryError as error:
         raise InvalidInputError([FieldError(where, str(error))]) from None
+    problem = training_problem(trajectory)
+    if problem is not None:
+        raise InvalidInputError([FieldError(where, f"a model cannot learn from it: {problem}")])
+    return trajectory
 
 
 #: Two trajectories whose rows agree to this are the same (JSON keeps floats exactly;

@@ -9,10 +9,13 @@ without the fold's objects, and tested on the fold (``robobarista_core`` 's
 ``compare``). So a candidate that learnt from worse data, or with a worse recipe,
 scores worse than the serving model on the same test.
 
-The candidate is promoted unless its accuracy is lower than the serving model's by
-more than ``promotion_tolerance`` points, or its per-instruction DTW-MT higher by
-more than ``promotion_dtw_tolerance``. The decision, its reason and both models'
-figures are stored with the candidate, with the evaluation's table and plots.
+The candidate is promoted unless it is worse than the serving model *beyond noise*:
+each test task's DTW-MT of the one is paired with the other's, and a paired bootstrap
+over those tasks (``robobarista_core.learning.paired``) bounds the difference of
+accuracy and of per-instruction DTW-MT; only a bound past its margin
+(``promotion_tolerance`` points, ``promotion_dtw_tolerance``) refuses. The decision,
+its reason in words and numbers, the paired figures and both models' figures are
+stored with the candidate, with the evaluation's table and plots.
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ from sqlalchemy.orm import Session
 
 from robobarista_core.learning import model_class
 from robobarista_core.learning.evaluation import Contender, EvaluationResult, compare
+from robobarista_core.learning.paired import paired_comparison
 from robobarista_core.learning.report import markdown_table, write_report
 from server import models
 from server.blobstore import BlobStore
@@ -41,6 +45,8 @@ PLOTS: tuple[str, ...] = get_args(PlotName)
 class Verdict:
     promote: bool
     reason: str
+    #: The paired comparison behind it (``PairedComparison.to_json``), where one was made.
+    paired: dict[str, Any] | None = None
 
 
 @dataclass(frozen=True)
@@ -116,8 +122,19 @@ def evaluate(
     )
 
 
+def paired_tasks(evaluation: Evaluation) -> tuple[list[float], list[float]]:
+    """Both models' DTW-MT on the test tasks they share, in one order."""
+    labels = evaluation.labels
+    results = [
+        {(t.fold, t.manual, t.task): t.dtw for t in evaluation.result.tasks[labels[role]]}
+        for role in ("candidate", "serving")
+    ]
+    shared = sorted(results[0].keys() & results[1].keys())
+    return [results[0][k] for k in shared], [results[1][k] for k in shared]
+
+
 def judge(evaluation: Evaluation, settings: Settings) -> Verdict:
-    """Promote, or not and why (the tolerances of the settings)."""
+    """Promote, or not and why (see the module)."""
     candidate, serving = evaluation.figures("candidate"), evaluation.figures("serving")
     if candidate is None:
         return Verdict(
@@ -126,31 +143,19 @@ def judge(evaluation: Evaluation, settings: Settings) -> Verdict:
     if serving is None:
         why = evaluation.skipped("serving") or "no model was serving"
         return Verdict(True, f"nothing to compare with ({why})")
-    tolerance, dtw_tolerance = settings.promotion_tolerance, settings.promotion_dtw_tolerance
-    acc, served_acc = candidate["accuracy"]["mean"], serving["accuracy"]["mean"]
-    dtw, served_dtw = (
-        candidate["per_instruction_dtw"]["mean"],
-        serving["per_instruction_dtw"]["mean"],
+    ours, theirs = paired_tasks(evaluation)
+    if not ours:
+        return Verdict(False, "not promoted: the two models share no test task")
+    comparison = paired_comparison(
+        ours,
+        theirs,
+        threshold=float(evaluation.result.params["accuracy_threshold"]),
+        accuracy_margin=settings.promotion_tolerance,
+        dtw_margin=settings.promotion_dtw_tolerance,
+        level=settings.promotion_level,
+        resamples=settings.promotion_resamples,
     )
-    problems = []
-    if acc < served_acc - tolerance:
-        problems.append(
-            f"accuracy {acc:.1f} % is {served_acc - acc:.1f} points below the serving "
-            f"model's {served_acc:.1f} % (tolerance {tolerance:g})"
-        )
-    if dtw > served_dtw + dtw_tolerance:
-        problems.append(
-            f"per-instruction DTW-MT {dtw:.2f} is {dtw - served_dtw:.2f} above the serving "
-            f"model's {served_dtw:.2f} (tolerance {dtw_tolerance:g})"
-        )
-    if problems:
-        return Verdict(False, "not promoted: " + "; ".join(problems))
-    return Verdict(
-        True,
-        f"accuracy {acc:.1f} % against the serving model's {served_acc:.1f} % and "
-        f"per-instruction DTW-MT {dtw:.2f} against {served_dtw:.2f}, within the tolerances "
-        f"({tolerance:g} points, {dtw_tolerance:g})",
-    )
+    return Verdict(not comparison.worse, comparison.explain(), comparison.to_json())
 
 
 def store(
@@ -181,7 +186,7 @@ def store(
         "serving": evaluation.figures("serving"),
         "verdict": None
         if verdict is None
-        else {"promote": verdict.promote, "reason": verdict.reason},
+        else {"promote": verdict.promote, "reason": verdict.reason, "paired": verdict.paired},
     }
     own = evaluation.figures("candidate")
     version.metrics = {} if own is None else {k: v for k, v in own.items() if k != "version"}

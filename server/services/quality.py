@@ -37,7 +37,7 @@ from server.services.folds import not_practice
 from server.services.payloads import part_payload, waypoints_public
 from server.services.rows import get_row
 from server.services.sessions import utcnow
-from server.services.trajectories import poses_from_rows
+from server.services.trajectories import poses_from_rows, stored_training_problem
 
 #: Two waypoint values closer than this count as the same (an untouched seed).
 SAME_VALUE = 1e-9
@@ -319,6 +319,7 @@ def task_quality(
                 unchanged_seed=None if distances is None else distances.unchanged_seed.get(d.id),
                 duration_s=d.duration_s,
                 waypoints=waypoints_public(d.waypoints),
+                training_problem=stored_training_problem(d.waypoints),
             )
             for d in demos
         ],

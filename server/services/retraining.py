@@ -228,7 +228,12 @@ def run_retrain(ctx: JobContext) -> dict[str, Any]:
         )
     if version is None:
         assert training is not None
-        progress.update(phase="training", percent=5)
+        for row in training.record["skipped"]:
+            ctx.log(
+                f"job {ctx.job_id}: {row['source']} demonstration {row['demonstration']} "
+                f"left out: {row['reason']}"
+            )
+        progress.update(phase="training", percent=5, skipped=len(training.record["skipped"]))
         started = time.perf_counter()
         with progress.listen(5, 40):
             model = create(name, config).fit(training.dataset)
@@ -277,6 +282,7 @@ def run_retrain(ctx: JobContext) -> dict[str, Any]:
         "reason": verdict.reason,
         "accuracy": figures.get("accuracy", {}).get("mean"),
         "per_instruction_dtw": figures.get("per_instruction_dtw", {}).get("mean"),
+        "skipped": version.training.get("skipped", []),
     }
 
 

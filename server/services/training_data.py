@@ -52,6 +52,7 @@ def _training_set(exported: Exported) -> TrainingSet:
         "objects": len(dataset.objects),
         "tasks": len(tasks),
         "folds": {str(f): len(dataset.objects_in_fold(f)) for f in dataset.fold_ids},
+        "skipped": exported.skipped,
     }
     return TrainingSet(dataset, record)
 
@@ -59,7 +60,9 @@ def _training_set(exported: Exported) -> TrainingSet:
 def current_training_set(*, db: Session, blobs: BlobStore, model_name: str) -> TrainingSet:
     """Today's training data for ``model_name``: accepted crowd demonstrations, and the
     expert ones if the model learns from experts."""
-    exported = export_selection(db=db, blobs=blobs, experts=uses_experts(model_name))
+    exported = export_selection(
+        db=db, blobs=blobs, experts=uses_experts(model_name), trainable_only=True
+    )
     return _training_set(exported)
 
 
@@ -72,11 +75,13 @@ def recorded_training_set(*, db: Session, blobs: BlobStore, record: dict[str, An
         blobs=blobs,
         crowd_ids=record.get("crowd_ids", []),
         experts=record.get("expert_ids", []),
+        trainable_only=True,
     )
     return _training_set(exported)
 
 
 def evaluation_dataset(*, db: Session, blobs: BlobStore) -> Dataset:
     """Today's data to test against: accepted crowd demonstrations (for the consensus)
-    and every expert demonstration (the ground truth where one exists)."""
-    return export_selection(db=db, blobs=blobs).dataset
+    and every expert demonstration (the ground truth where one exists), those that
+    cannot be learnt from left out."""
+    return export_selection(db=db, blobs=blobs, trainable_only=True).dataset

@@ -8,6 +8,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from robobarista_core.errors import TrajectoryError
+from robobarista_core.learning.features import training_problem
 from robobarista_core.trajectory import Trajectory
 
 
@@ -41,3 +43,17 @@ def poses_from_rows(rows: list[list[Any]]) -> StoredPoses:
 def trajectory_from_rows(rows: list[list[Any]]) -> Trajectory:
     array = np.asarray([row[1:] for row in rows], dtype=np.float64).reshape(-1, 7)
     return Trajectory(np.asarray([int(row[0]) for row in rows]), array[:, :3], array[:, 3:])
+
+
+def stored_training_problem(rows: list[list[Any]]) -> str | None:
+    """Why a model cannot learn from a stored trajectory (what retraining says when it
+    leaves it out), or None."""
+    try:
+        return training_problem(trajectory_from_rows(rows))
+    except TrajectoryError as error:
+        return unreadable(error)
+
+
+def unreadable(error: TrajectoryError) -> str:
+    """The reason given for a stored trajectory that the core refuses to read."""
+    return f"its stored trajectory cannot be read: {error}"

@@ -220,15 +220,20 @@ def test_guard_refuses_a_model_trained_on_random_trajectories(
     candidate = registry.get_version(db=db, version_id=2)
     assert candidate.status == "candidate" and candidate.decision == "refused"
     reason = candidate.decision_reason or ""
-    assert reason.startswith("not promoted: accuracy") and "below the serving model's" in reason
-    assert "(tolerance 1)" in reason
+    assert reason.startswith("not promoted: worse beyond noise on the same 17 test tasks")
+    assert "below" not in reason and "margin -1)" in reason
     evaluation = candidate.evaluation
     assert evaluation is not None
     ours, theirs = evaluation["candidate"], evaluation["serving"]
     assert ours["version"] == 2 and theirs["version"] == 1
     assert ours["accuracy"]["mean"] < theirs["accuracy"]["mean"] - 1
     assert [f["fold"] for f in ours["folds"]] == [f["fold"] for f in theirs["folds"]]
-    assert evaluation["verdict"] == {"promote": False, "reason": reason}
+    verdict = evaluation["verdict"]
+    assert verdict["promote"] is False and verdict["reason"] == reason
+    paired = verdict["paired"]
+    assert paired["tasks"] == 17 and paired["worse"] is True
+    assert paired["accuracy"]["high"] < -1  # the one-sided 95 % bound, past the margin
+    assert paired["accuracy"]["candidate"] == pytest.approx(ours["accuracy"]["mean"], abs=15)
     assert registry.serving_version(db=db).id == 1  # type: ignore[union-attr]
     assert "serving v1 (similarity-weights)" in (candidate.report or {})["markdown"]
 
@@ -240,7 +245,10 @@ def test_guard_promotes_an_equal_model_and_an_owner_rolls_back(
     assert job.result is not None and job.result["promoted"], job.result
     second = registry.get_version(db=db, version_id=2)
     assert second.status == "serving" and second.previous_id == 1 and second.parent_id == 1
-    assert "within the tolerances" in (second.decision_reason or "")
+    reason = second.decision_reason or ""
+    assert reason.startswith("not worse beyond noise on the same 17 test tasks"), reason
+    # The same recipe on the same data: the same per-task errors, a difference of zero.
+    assert "(+0.0 points;" in reason and "(+0.00;" in reason
     assert registry.get_version(db=db, version_id=1).status == "retired"
     owner = create_admin(db=db, username="owner", password="owner-password-1")
     back = registry.rollback(db=db, admin=owner)

@@ -176,18 +176,18 @@ export function segments(w: readonly Waypoint[]): [number, number][] {
   return out;
 }
 
-function minimumOfExpanded(w: readonly Waypoint[]): number {
-  let total = 0;
-  for (const [a, b] of segments(w)) {
-    const first = w[a]!;
-    let moves = false;
-    for (let i = a; i < b && !moves; i++) {
-      const x = w[i]!;
-      moves = x.translation.some((v, k) => v !== first.translation[k]) || x.rotation.some((v, k) => v !== first.rotation[k]);
-    }
-    total += moves ? 2 : 1;
+/** The fewest samples that keep a run's ends: 1 when its poses are all written alike, else 2. */
+function runMinimum(w: readonly Waypoint[], a: number, b: number): number {
+  const first = w[a]!;
+  for (let i = a; i < b; i++) {
+    const x = w[i]!;
+    if (x.translation.some((v, k) => v !== first.translation[k]) || x.rotation.some((v, k) => v !== first.rotation[k])) return 2;
   }
-  return total;
+  return 1;
+}
+
+function minimumOfExpanded(w: readonly Waypoint[]): number {
+  return segments(w).reduce((total, [a, b]) => total + runMinimum(w, a, b), 0);
 }
 
 /** The fewest waypoints {@link normalizeLength} can keep every gripper change in. */
@@ -222,8 +222,9 @@ function resampleSegment(seg: readonly Waypoint[], count: number, config: Interp
   const step = end / (count - 1);
   const out: Waypoint[] = [];
   for (let j = 0; j < count; j++) {
-    if (j === count - 1) {
-      out.push(cloneWaypoint(seg[seg.length - 1]!));
+    if (j === 0 || j === count - 1) {
+      // the ends as written (a run's first poses may not move)
+      out.push(cloneWaypoint(j === 0 ? first : seg[seg.length - 1]!));
       continue;
     }
     const s = step === 0 ? (j / (count - 1)) * end : j * step;
@@ -264,7 +265,7 @@ export function normalizeLength(
   }
   const spans = segments(expanded);
   const lengths = spans.map(([a, b]) => (b - a > 1 ? pairwiseSum(stepLengths(expanded.slice(a, b), config)) : 0));
-  const minimum = lengths.map((l) => (l > 0 ? 2 : 1));
+  const minimum = spans.map(([a, b]) => runMinimum(expanded, a, b));
   const counts = allocate(lengths, minimum, n);
   return spans.flatMap(([a, b], s) => resampleSegment(expanded.slice(a, b), counts[s]!, config));
 }
