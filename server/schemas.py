@@ -1055,8 +1055,20 @@ class TrajectorySource(BaseModel):
 
 
 class RankedTrajectory(BaseModel):
+    """A transferred trajectory, with what a robot needs to refuse a doubtful one."""
+
     rank: int
     score: float = Field(description="the model's score; higher is better")
+    agreement: float | None = Field(
+        description="how sure the model is of the task: the share of its next best "
+        "trajectories (of its best five) that demonstrate the same (part, instruction) as "
+        "this one, 0..1 (None where the sources are unknown)"
+    )
+    source_part_distance_m: float | None = Field(
+        description="how far the demonstrated part's shape is from the asked one's: the "
+        "symmetric mean nearest-point distance of the two clouds in the part frame, metres "
+        "(None where the source part is unknown)"
+    )
     source: TrajectorySource
     waypoints: list[WaypointPublic]
 

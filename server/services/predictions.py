@@ -18,12 +18,13 @@ import threading
 import time
 from collections import OrderedDict
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from itertools import chain
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.spatial import cKDTree
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
@@ -34,6 +35,7 @@ from server import models, schemas
 from server.blobstore import BlobStore
 from server.config import Settings
 from server.errors import FieldError, InvalidInputError
+from server.pointcloud import decode_array, downsample_indices
 from server.services import registry
 from server.services.payloads import waypoints_public
 from server.services.trajectories import trajectory_rows
@@ -44,19 +46,38 @@ Where = tuple[str | int, ...]
 FLOAT_MAX = float(np.finfo(np.float64).max)
 
 
+#: Points of each part kept to measure how far a query's part is from a source's.
+PART_SHAPE_POINTS = 256
+#: How many of the model's best trajectories vote in a returned one's ``agreement``.
+AGREEMENT_OF = 5
+
+
+@dataclass(frozen=True)
+class Source:
+    """The training demonstration a pool trajectory is: its row, kind, object, and the
+    (part, instruction) task it demonstrates."""
+
+    demonstration_id: int
+    kind: str
+    object: str
+    part_id: int
+    task: tuple[int, int | None]
+
+
 @dataclass(frozen=True)
 class LoadedModel:
     """A serving version in memory; ``sources`` maps a trajectory's uuid to its
-    demonstration (id, "crowd" | "expert", object name)."""
+    demonstration, ``shapes`` a source part's id to a k-d tree of some of its points."""
 
     version: int
     model_name: str
     model: TransferModel
-    sources: dict[str, tuple[int, str, str]]
+    sources: dict[str, Source]
+    shapes: dict[int, cKDTree] = field(default_factory=dict)
 
 
-def _sources(db: Session, training: dict[str, Any]) -> dict[str, tuple[int, str, str]]:
-    out: dict[str, tuple[int, str, str]] = {}
+def _sources(db: Session, training: dict[str, Any]) -> dict[str, Source]:
+    out: dict[str, Source] = {}
     tables: tuple[tuple[str, Any], ...] = (
         ("crowd", models.CrowdDemonstration),
         ("expert", models.ExpertDemonstration),
@@ -66,14 +87,35 @@ def _sources(db: Session, training: dict[str, Any]) -> dict[str, tuple[int, str,
         if not wanted:
             continue
         rows = db.execute(
-            select(table.id, table.uuid, models.Object.name).join(
+            select(table.id, table.uuid, models.Object.name, table.part_id, table.step_id).join(
                 models.Object, table.object_id == models.Object.id
             )
         ).all()
-        for row_id, uuid, name in rows:
+        for row_id, uuid, name, part_id, step_id in rows:
             if row_id in wanted:
-                out.setdefault(uuid, (row_id, source, name))
+                out.setdefault(uuid, Source(row_id, source, name, part_id, (part_id, step_id)))
     return out
+
+
+def _shapes(db: Session, blobs: BlobStore, part_ids: set[int]) -> dict[int, cKDTree]:
+    """A k-d tree of at most :data:`PART_SHAPE_POINTS` part-frame points of each part."""
+    rows = db.execute(
+        select(models.Part.id, models.Part.points_hash).where(models.Part.id.in_(part_ids))
+    ).all()
+    shapes = {}
+    for part_id, digest in rows:
+        xyz = np.asarray(decode_array(blobs.get(digest)), dtype=np.float64)
+        shapes[part_id] = cKDTree(xyz[downsample_indices(len(xyz), PART_SHAPE_POINTS)])
+    return shapes
+
+
+def part_distance(query: NDArray[np.float64], source: cKDTree) -> float:
+    """How far apart two parts' shapes are, in metres: the symmetric mean distance from
+    each one's points to the other's nearest (part frame; 0 for the same cloud)."""
+    ours = query[downsample_indices(len(query), PART_SHAPE_POINTS)]
+    there, _ = source.query(ours, k=1)
+    back, _ = cKDTree(ours).query(source.data, k=1)
+    return float((there.mean() + back.mean()) / 2)
 
 
 class ServingModel:
@@ -111,9 +153,9 @@ class ServingModel:
                 version = registry.get_version(db=db, version_id=serving)
                 started = time.perf_counter()
                 model = registry.load_version(blobs=self.blobs, version=version)
-                loaded = LoadedModel(
-                    version.id, version.model_name, model, _sources(db, version.training)
-                )
+                sources = _sources(db, version.training)
+                shapes = _shapes(db, self.blobs, {s.part_id for s in sources.values()})
+                loaded = LoadedModel(version.id, version.model_name, model, sources, shapes)
                 log.info(
                     "model version %s (%s) loaded in %.2f s",
                     version.id,
@@ -279,22 +321,28 @@ def predict(loaded: LoadedModel, query: Query) -> schemas.PredictionPublic:
     if query.frame == "world":
         frame = part_frame_from_points(cloud.xyz, viewpoint=query.viewpoint)
         cloud = PointCloud.make(frame.points_to_part(cloud.xyz), cloud.rgb)
-    ranked = loaded.model.rank(cloud, query.instruction, k=query.k)
+    ranked = loaded.model.rank(cloud, query.instruction, k=max(query.k, AGREEMENT_OF))
+    known = [loaded.sources.get(c.source) for c in ranked]
+    votes = [s.task for s in known[:AGREEMENT_OF] if s is not None]
     trajectories = []
-    for rank, candidate in enumerate(ranked, start=1):
+    for rank, (candidate, source) in enumerate(zip(ranked[: query.k], known, strict=False), 1):
         trajectory = candidate.trajectory
         if frame is not None:
             trajectory = frame.trajectory_to_world(trajectory)
-        known = loaded.sources.get(candidate.source)
+        shape = None if source is None else loaded.shapes.get(source.part_id)
         trajectories.append(
             schemas.RankedTrajectory(
                 rank=rank,
                 score=candidate.score,
+                agreement=None
+                if source is None or len(votes) < 2
+                else (votes.count(source.task) - 1) / (len(votes) - 1),
+                source_part_distance_m=None if shape is None else part_distance(cloud.xyz, shape),
                 source=schemas.TrajectorySource(
                     uuid=candidate.source,
-                    demonstration_id=None if known is None else known[0],
-                    source=None if known is None else known[1],  # type: ignore[arg-type]
-                    object=None if known is None else known[2],
+                    demonstration_id=None if source is None else source.demonstration_id,
+                    source=None if source is None else source.kind,  # type: ignore[arg-type]
+                    object=None if source is None else source.object,
                 ),
                 waypoints=waypoints_public(trajectory_rows(trajectory)),
             )

@@ -165,6 +165,37 @@ def test_part_frame_prediction_is_the_serving_models_ranking(
     assert status["status"] == "serving" and status["version"] == version.id
 
 
+def test_each_trajectory_says_how_sure_the_model_is_and_how_far_its_source_part_is(
+    robot_client: TestClient,
+    key: dict[str, str],
+    served: tuple[models.ModelVersion, TransferModel],
+    task: Any,
+) -> None:
+    _refresh(robot_client)
+    own = {d.uuid for d in task.crowd}  # this part's own demonstrations are in the pool
+    points = _cloud(task.part.points)
+    data = robot_client.post(PREDICT, json=_body(points, task.instruction, k=5), headers=key)
+    assert data.status_code == 200, data.text
+    ranked = data.json()["trajectories"]
+    distances = {t["source"]["uuid"]: t["source_part_distance_m"] for t in ranked}
+    assert own & distances.keys(), "the part's own demonstrations rank among its best five"
+    for uuid, distance in distances.items():
+        if uuid in own:
+            assert distance < 1e-4  # the same part: the same cloud (as float32)
+        else:
+            assert distance > 0
+    # agreement: the share of the other four of the best five from the same task.
+    same = [t["source"]["uuid"] in own for t in ranked]
+    for t, mine in zip(ranked, same, strict=True):
+        if mine:
+            assert t["agreement"] == pytest.approx((sum(same) - 1) / 4)
+        assert 0 <= t["agreement"] <= 1
+    # A part 20 cm away from every source part is far from all of them.
+    moved = PointCloud.make(points.xyz + [0.2, 0.0, 0.0], points.rgb)
+    far = robot_client.post(PREDICT, json=_body(moved, task.instruction, k=5), headers=key)
+    assert min(t["source_part_distance_m"] for t in far.json()["trajectories"]) > 0.1
+
+
 def test_world_frame_prediction_comes_back_in_the_world(
     robot_client: TestClient,
     key: dict[str, str],
