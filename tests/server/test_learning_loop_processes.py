@@ -23,6 +23,7 @@ fold's accuracy by 33 points (its decisions: test_retraining.py).
 from __future__ import annotations
 
 import functools
+import json
 import io
 import itertools
 import signal
@@ -504,3 +505,92 @@ def test_the_worker_segments_an_uploaded_scene_with_progress(
     assert labels["n_supervoxels"] == result["supervoxels"]
     assert len(labels["supervoxels"]) == labels["n_points"] > 0
     assert set(labels["supervoxels"]) <= set(range(result["supervoxels"]))
+
+
+#: The settings of the loop that closes on its own: the real guard (its default margins),
+#: no admin anywhere.
+AUTONOMOUS = {
+    key: value
+    for key, value in SETTINGS.items()
+    if key not in ("ROBOBARISTA_PROMOTION_TOLERANCE", "ROBOBARISTA_PROMOTION_DTW_TOLERANCE")
+}
+#: What stopped every retrain once: open, open, open, holding, ..., open, the holding
+#: rotation written as q and as -q.
+HELD_TWICE_WRITTEN = [
+    {"gripper": "open", "translation": [0.0, 0.0, 0.20], "rotation": [0, 0, 0, 1.0]},
+    {"gripper": "open", "translation": [0.0, 0.0, 0.08], "rotation": [0, 0, 0, 1.0]},
+    {"gripper": "open", "translation": [0.0, 0.0, 0.02], "rotation": [0, 0, 0, 1.0]},
+    {"gripper": "holding", "translation": [0.0, 0.0, 0.02], "rotation": [0, 0, 0, 1.0]},
+    {"gripper": "holding", "translation": [0.0, 0.0, 0.02], "rotation": [0, 0, 0, -1.0]},
+    {"gripper": "open", "translation": [0.0, 0.0, 0.02], "rotation": [0, 0, 0, -1.0]},
+    {"gripper": "open", "translation": [0.0, 0.0, 0.15], "rotation": [0, 0, 0, 1.0]},
+]
+
+
+def _status(platform: LocalPlatform) -> dict[str, Any]:
+    return dict(httpx.get(f"{platform.base_url}{API}/predict/status", timeout=30).json())
+
+
+@pytest.mark.parametrize("backend", ["postgresql", "sqlite"], indirect=True)
+def test_the_loop_closes_on_its_own(
+    backend: str, dataset_dir: Path, database: str | None, tmp_path: Path
+) -> None:
+    """No admin acts: the worker trains a first model from the imported data, a study's
+    worker submits (the pattern that once stopped every retrain among them), a retrain
+    starts by itself, the guard promotes it, and a robot's prediction comes from it."""
+    workers = ("w1", "w2") if backend == "postgresql" else ("w1",)
+    platform = LocalPlatform(
+        dataset=dataset_dir,
+        settings=AUTONOMOUS,
+        data_dir=tmp_path / "data",
+        database_url=database,
+        workers=workers,
+    )
+    with platform:
+        key = platform.run("api-key", "create", "arm-1")
+        _wait(lambda: _status(platform)["version"] == 1, 240, "a first model to serve")
+        task = _held_out_task()
+        body = {"points": task.part.points.xyz.tolist(), "instruction": task.instruction}
+        with httpx.Client(base_url=platform.base_url + API, timeout=30) as crowd:
+            entry = crowd.post(
+                "/sessions",
+                params={"bearer": "true"},
+                json={"marketplace": "invite", "invite": platform.invite("s")},
+            )
+            assert entry.status_code == 200, entry.text
+            crowd.headers["Authorization"] = f"Bearer {entry.json()['token']}"
+            tutorial, *tasks = entry.json()["session"]["assignments"]
+            submitted = []
+            for k, assignment in enumerate([tutorial, *tasks[:RETRAIN_EVERY]]):
+                waypoints = HELD_TWICE_WRITTEN if k in (1, 2) else good_waypoints()
+                response = crowd.post(
+                    f"/assignments/{assignment['id']}/demonstration",
+                    json={
+                        "idempotency_key": uuid.uuid4().hex,
+                        "waypoints": waypoints,
+                        "stats": {"duration_s": 30.0, "edit_count": 4},
+                    },
+                )
+                assert response.status_code == 201, response.text
+                submitted.append(response.json()["id"])
+        last_submission = time.monotonic()
+        _wait(lambda: _predict(platform, key, body)["model_version"] == 2, 300, "v2 to serve")
+        elapsed = time.monotonic() - last_submission
+        print(f"\nlast submission to the new version serving: {elapsed:.1f} s ({backend})")
+        answer = _predict(platform, key, body)
+        assert answer["trajectories"][0]["source_part_distance_m"] > 0
+        assert 0 <= answer["trajectories"][0]["agreement"] <= 1
+        ((trigger, result),) = platform.query(
+            "SELECT payload, result FROM jobs WHERE kind = 'retrain' AND id > 1"
+        )
+        trigger, result = (json.loads(v) if isinstance(v, str) else v for v in (trigger, result))
+        assert trigger["trigger"] == f"{RETRAIN_EVERY} new accepted demonstrations"
+        assert result["version"] == 2 and result["promoted"] and result["skipped"] == []
+        assert result["reason"].startswith("not worse beyond noise on the same")
+        ((training,),) = platform.query("SELECT training FROM model_versions WHERE id = 2")
+        training = json.loads(training) if isinstance(training, str) else training
+        assert set(submitted[1:3]) <= set(training["crowd_ids"])  # what once stopped it
+        # Nobody signed in, nobody acted as an admin: the audit log names no admin.
+        assert (
+            platform.query("SELECT count(*) FROM audit_log WHERE admin_id IS NOT NULL")[0][0] == 0
+        )
