@@ -23,9 +23,9 @@ fold's accuracy by 33 points (its decisions: test_retraining.py).
 from __future__ import annotations
 
 import functools
-import json
 import io
 import itertools
+import json
 import signal
 import threading
 import time
