@@ -1682,6 +1682,11 @@ export interface components {
             /** Review Reason */
             review_reason: string | null;
             /**
+             * Training Problem
+             * @description why retraining leaves this demonstration out (None: it is learnt from)
+             */
+            training_problem?: string | null;
+            /**
              * Unchanged Seed
              * @description submitted as seeded (None: imported)
              */
@@ -2715,8 +2720,16 @@ export interface components {
              */
             marketplace: "prolific";
         };
-        /** RankedTrajectory */
+        /**
+         * RankedTrajectory
+         * @description A transferred trajectory, with what a robot needs to refuse a doubtful one.
+         */
         RankedTrajectory: {
+            /**
+             * Agreement
+             * @description how sure the model is of the task: the share of its next best trajectories (of its best five) that demonstrate the same (part, instruction) as this one, 0..1 (None where the sources are unknown)
+             */
+            agreement: number | null;
             /** Rank */
             rank: number;
             /**
@@ -2725,6 +2738,11 @@ export interface components {
              */
             score: number;
             source: components["schemas"]["TrajectorySource"];
+            /**
+             * Source Part Distance M
+             * @description how far the demonstrated part's shape is from the asked one's: the symmetric mean nearest-point distance of the two clouds in the part frame, metres (None where the source part is unknown)
+             */
+            source_part_distance_m: number | null;
             /** Waypoints */
             waypoints: components["schemas"]["WaypointPublic"][];
         };

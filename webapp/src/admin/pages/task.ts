@@ -59,6 +59,12 @@ export function taskPage(ctx: PageContext, stepId: number): Page {
       { key: "expert", label: "To expert", value: (d) => d.dtw_mt_to_expert, numeric: true },
       { key: "seed", label: "Seed as is", value: (d) => d.unchanged_seed, render: (d) => (d.unchanged_seed === null ? "—" : d.unchanged_seed ? badge("unchanged", "warn") : "edited") },
       { key: "time", label: "Time (s)", value: (d) => d.duration_s, numeric: true },
+      {
+        key: "training",
+        label: "Training",
+        value: (d) => d.training_problem ?? "",
+        render: (d) => (d.training_problem ? h("span", { title: d.training_problem, "data-testid": `left-out-${d.id}` }, badge("left out", "bad")) : "learnt from"),
+      },
       { key: "review", label: "Review", value: (d) => d.review, render: (d) => reviewCell(d) },
     ],
     { testId: "demonstrations", rowId: (d) => d.id, onRow: (d) => select(d.id), sort: ["dtw", "asc"], selected: () => selected },
