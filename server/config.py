@@ -273,9 +273,13 @@ class Settings(BaseSettings):
         return value
 
     # -- the learning loop (worker, registry, predictions) -----------------------------------
-    #: A retrain job is enqueued with the submission that brings the accepted crowd
-    #: demonstrations that no retraining has seen yet to this many.
-    retrain_every: int = Field(default=50, ge=1)
+    #: A retrain job is enqueued when the accepted crowd demonstrations that no
+    #: retraining has seen yet reach ``retrain_every`` (by the submission that brings
+    #: them there, or by an idle worker), or when the first of them is older than
+    #: ``retrain_after_s`` (by an idle worker, which looks every ``worker_idle_s``).
+    retrain_every: int = Field(default=20, ge=1)
+    retrain_after_s: float = Field(default=3600.0, gt=0)
+    worker_idle_s: float = Field(default=10.0, gt=0)
     #: What a retrain job trains (unless its payload says otherwise): a registry name,
     #: its configuration preset ("default", or "quick": the model's small budgets) and
     #: options of that model over the preset (JSON), e.g. {"epochs": 10}.

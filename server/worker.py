@@ -117,6 +117,20 @@ def job_handlers() -> dict[str, JobHandler]:
     return dict(_HANDLERS)
 
 
+#: Work an idle worker does between its looks for jobs (e.g. enqueue a retrain that time
+#: made due): given the settings and a session factory, it returns what it did, or None.
+IdleTask = Callable[[Settings, "sessionmaker[Session]"], str | None]
+_IDLE_TASKS: list[IdleTask] = []
+
+
+def idle_task(task: IdleTask) -> IdleTask:
+    """Decorator: an idle worker runs ``task`` (see :data:`IdleTask`) at most once every
+    ``worker_idle_s`` (in a module of :data:`HANDLER_MODULES`)."""
+    if task not in _IDLE_TASKS:
+        _IDLE_TASKS.append(task)
+    return task
+
+
 class JobProgress:
     """The progress of the running job, shared by the handler and the heartbeat thread."""
 
@@ -257,6 +271,7 @@ class Worker:
         self._print = log or (lambda line: print(line, file=sys.stderr, flush=True))
         self.stopping = threading.Event()
         self._current: JobProgress | None = None
+        self._next_idle = 0.0
 
     def log(self, message: str) -> None:
         self._print(f"worker {self.name}: {message}")
@@ -302,9 +317,25 @@ class Worker:
             if claim is None:
                 if once:
                     break
+                self._idle()
                 self.stopping.wait(self.settings.worker_poll_s)
                 continue
             self.run_job(claim)
+
+    def _idle(self) -> None:
+        """Run the idle tasks, at most once every ``worker_idle_s``."""
+        now = time.monotonic()
+        if now < self._next_idle:
+            return
+        self._next_idle = now + self.settings.worker_idle_s
+        for task in _IDLE_TASKS:
+            try:
+                done = task(self.settings, self.sessions)
+            except Exception as error:  # the database is away: try again next time
+                self.log(f"idle task {task.__name__} failed ({type(error).__name__}: {error})")
+                continue
+            if done:
+                self.log(done)
 
     def run_job(self, claim: Claim) -> None:
         """Run one claimed job to its end: succeeded, failed, cancelled or released."""

@@ -20,12 +20,13 @@ the figures and the verdict without promoting.
 
 from __future__ import annotations
 
+import datetime as dt
 import time
 from dataclasses import asdict
 from typing import Any
 
 from sqlalchemy import bindparam, func, select, text
-from sqlalchemy.orm import Session
+from sqlalchemy.orm import Session, sessionmaker
 
 from robobarista_core import DTWConfig, __version__
 from robobarista_core.errors import RobobaristaError
@@ -38,7 +39,7 @@ from server.services import jobs, promotion, registry
 from server.services.folds import not_practice
 from server.services.sessions import utcnow
 from server.services.training_data import current_training_set
-from server.worker import JobContext, job_handler
+from server.worker import JobContext, idle_task, job_handler
 
 RETRAIN = "retrain"
 EVALUATE = "evaluate"
@@ -133,6 +134,42 @@ _ACCEPTED_AFTER = (
 )
 
 
+def retrain_due(*, db: Session, settings: Settings) -> str | None:
+    """Why a retrain is due now (the trigger's words), or None: the new accepted
+    demonstrations reach ``retrain_every``, or the first of them is older than
+    ``retrain_after_s``."""
+    count, through = new_demonstrations(db=db)
+    if count >= settings.retrain_every:
+        return f"{count} new accepted demonstrations"
+    if count == 0:
+        return None
+    first = db.scalar(_FIRST_ACCEPTED_AFTER, {"through": through})
+    if first is None:
+        return None
+    if first.tzinfo is None:  # SQLite keeps no zone: the instants are UTC
+        first = first.replace(tzinfo=dt.UTC)
+    age = (utcnow() - first).total_seconds()
+    if age < settings.retrain_after_s:
+        return None
+    return f"{count} new accepted demonstration(s), the first {age / 60:.0f} min old"
+
+
+_FIRST_ACCEPTED_AFTER = _ACCEPTED_AFTER.with_only_columns(
+    func.min(models.CrowdDemonstration.created_at)
+)
+
+
+@idle_task
+def enqueue_retrain_if_stale(settings: Settings, sessions: sessionmaker[Session]) -> str | None:
+    """An idle worker's look: a retrain job when one is due (see :func:`retrain_due`)."""
+    with sessions() as db:
+        job = enqueue_retrain_if_due(db=db, settings=settings)
+        if job is None:
+            return None
+        db.commit()
+        return f"retrain job {job.id} enqueued: {job.payload['trigger']}"
+
+
 def enqueue_retrain_if_due(*, db: Session, settings: Settings) -> models.Job | None:
     """In the caller's transaction (a submission, flushed): a retrain job when the new
     accepted demonstrations reach ``retrain_every``; else None.
@@ -144,14 +181,15 @@ def enqueue_retrain_if_due(*, db: Session, settings: Settings) -> models.Job | N
     """
     if db.get_bind().dialect.name == "postgresql":
         db.execute(text("SELECT pg_advisory_xact_lock(:key)"), {"key": RETRAIN_COUNT_LOCK})
-    count, through = new_demonstrations(db=db)
-    if count < settings.retrain_every:
+    trigger = retrain_due(db=db, settings=settings)
+    if trigger is None:
         return None
+    _, through = new_demonstrations(db=db)
     try:
         return enqueue_retrain(
             db=db,
             settings=settings,
-            trigger=f"{count} new accepted demonstrations",
+            trigger=trigger,
             dedupe_key=f"retrain-after-{through}",
             commit=False,
         )

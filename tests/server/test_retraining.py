@@ -3,6 +3,7 @@ it trains on, the promotion guard, and that a crash leaves the serving model ser
 
 from __future__ import annotations
 
+import datetime as dt
 import uuid
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -331,3 +332,39 @@ def test_an_artefact_loads_back_as_the_same_model(
     )
     with pytest.raises(registry.ArtifactError, match="not a zip"):
         registry.unpack_model(b"not a zip")
+
+
+def test_an_idle_worker_trains_a_first_model_from_imported_data(
+    db: Session, engine: sa.Engine, loop_settings: Settings
+) -> None:
+    """Nothing serves and no retrain ever ran: the imported demonstrations are new work
+    (83 >= RETRAIN_EVERY 3), so the idle worker's look enqueues the first retrain."""
+    lines: list[str] = []
+    worker = Worker(loop_settings, "idle", sessions=make_session_factory(engine), log=lines.append)
+    worker._idle()
+    (job,) = _retrain_jobs(db)
+    assert job.payload["trigger"] == "83 new accepted demonstrations"
+    assert any(f"retrain job {job.id} enqueued" in line for line in lines)
+    worker._idle()  # within worker_idle_s: not looked again
+    assert len(_retrain_jobs(db)) == 1
+
+
+def test_new_work_older_than_retrain_after_s_is_retrained_and_young_work_waits(
+    db: Session, tmp_path: Path, db_url: str, blob_dir: Path
+) -> None:
+    settings = make_settings(
+        tmp_path, db_url, blob_dir, retrain_every=1000, retrain_after_s=3600, **SIMILARITY
+    )
+    factory = make_session_factory(db.get_bind())  # type: ignore[arg-type]
+    assert retraining.enqueue_retrain_if_stale(settings, factory) is None  # all just imported
+    assert _retrain_jobs(db) == []
+    two_hours_ago = dt.datetime.now(dt.UTC) - dt.timedelta(hours=2)
+    db.execute(sa.update(models.CrowdDemonstration).values(created_at=two_hours_ago))
+    db.commit()
+    said = retraining.enqueue_retrain_if_stale(settings, factory)
+    (job,) = _retrain_jobs(db)
+    assert said == f"retrain job {job.id} enqueued: {job.payload['trigger']}"
+    assert job.payload["trigger"] == "83 new accepted demonstration(s), the first 120 min old"
+    # That job has seen them all: nothing is new, nothing more is enqueued.
+    assert retraining.enqueue_retrain_if_stale(settings, factory) is None
+    assert len(_retrain_jobs(db)) == 1
