@@ -291,10 +291,21 @@ def _run_uvicorn(app: Any, host: str, port: int, child: subprocess.Popen[bytes] 
                 child.send_signal(signal.SIGTERM)  # it releases its job, then exits
             super().handle_exit(sig, frame)
 
+    from server.connections import guarded_protocol
+
     # Proxy headers are the app's to judge (server.proxy: only the configured header,
     # only from the trusted proxies); uvicorn's would believe X-Forwarded-For from any
-    # local client.
-    config = uvicorn.Config(app, host=host, port=port, log_level="info", proxy_headers=False)
+    # local client. The protocol bounds slow and many connections (server.connections);
+    # the app serves no WebSockets.
+    config = uvicorn.Config(
+        app,
+        host=host,
+        port=port,
+        log_level="info",
+        proxy_headers=False,
+        http=guarded_protocol(app.state.settings),
+        ws="none",
+    )
     Server(config).run()
 
 

@@ -207,6 +207,43 @@ class Settings(BaseSettings):
     max_duration_s: float = Field(default=4 * 3600, gt=0)
     max_request_bytes: int = Field(default=1_000_000, ge=1_000)
 
+    # -- slow clients and connections (server.connections, under ``serve``) ------------------
+    read_idle_timeout_s: float = Field(
+        default=5.0,
+        gt=0,
+        le=600,
+        description="the longest silence between bytes of a request's head or body; then "
+        "408 and the connection is closed",
+    )
+    header_timeout_s: float = Field(
+        default=10.0,
+        gt=0,
+        le=600,
+        description="a request's head must be complete within this time of its first byte "
+        "(else 408); a connection that sends nothing is closed after it",
+    )
+    body_timeout_s: float = Field(
+        default=20.0,
+        gt=0,
+        le=3600,
+        description="a request's body must be complete within this time of its head, plus "
+        "one second per body_min_rate bytes received (else 408)",
+    )
+    body_min_rate: int = Field(
+        default=10_000,
+        ge=0,
+        description="each this many bytes of a body received extend its deadline by a "
+        "second: a body must come at about this rate on average (10 kB/s: 80 kbit/s); 0: "
+        "the deadline is body_timeout_s whatever the size",
+    )
+    max_connections_per_address: int = Field(
+        default=32,
+        ge=0,
+        description="open connections per TCP peer; more are answered 503 and closed. A "
+        "trusted proxy is not bounded when forwarded_header is set (it bounds its "
+        "clients); 0: no bound",
+    )
+
     # -- scene uploads (admin) ----------------------------------------------------------------
     #: The largest scene file an admin may upload (the one request allowed over
     #: ``max_request_bytes``); an ascii PLY of a 640×480 frame is about 15 MB.

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import asyncio
-from collections.abc import AsyncIterator, Mapping
+from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from pathlib import Path
 
@@ -15,8 +15,9 @@ from fastapi.middleware.gzip import GZipMiddleware
 from fastapi.responses import HTMLResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
 from sqlalchemy.exc import DataError
-from starlette.types import ASGIApp, Message, Receive, Scope, Send
+from starlette.types import ASGIApp, Receive, Scope, Send
 
+from server.api.bodies import BodyLimit, admin_check
 from server.api.docs import mount_docs
 from server.api.main import api_router
 from server.api.security_headers import SecurityHeaders
@@ -30,66 +31,9 @@ from server.services.predictions import ServingModel
 from server.services.quality import QualityCache
 
 API_PREFIX = "/api/v1"
-#: The one route that takes bodies over ``max_request_bytes``: an admin's scene file.
+#: The one route that takes bodies over ``max_request_bytes``: an admin's scene file
+#: (``api.bodies.BodyLimit``: only with a genuine admin token).
 SCENE_UPLOAD_PATH = f"{API_PREFIX}/admin/scenes"
-
-
-class BodyLimit:
-    """Refuse request bodies over ``limit`` bytes with 413, before they are read whole.
-
-    A declared Content-Length over the limit is refused at once; a body without one
-    (chunked) is read up to the limit here, then handed on, so that reading more than
-    the limit is a 413 and never a parse error inside the app.
-
-    ``uploads``: paths that take larger bodies (POST, with credentials: an anonymous
-    caller gets the ordinary limit, so it cannot make the server take a big body only to
-    be refused).
-    """
-
-    def __init__(self, app: ASGIApp, limit: int, uploads: Mapping[str, int] | None = None) -> None:
-        self.app = app
-        self.limit = limit
-        self.uploads = dict(uploads or {})
-
-    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
-        if scope["type"] != "http":
-            await self.app(scope, receive, send)
-            return
-        headers = dict(scope.get("headers", []))
-        limit = self.limit
-        if scope.get("method") == "POST" and b"authorization" in headers:
-            limit = self.uploads.get(scope.get("path", ""), limit)
-        declared = headers.get(b"content-length")
-        if declared is not None:
-            if not declared.isdigit() or int(declared) > limit:
-                await _too_large(limit)(scope, receive, send)
-                return
-            await self.app(scope, receive, send)  # the server holds the body to its length
-            return
-        chunks: list[bytes] = []
-        size = 0
-        while True:
-            message = await receive()
-            if message["type"] != "http.request":  # the client went away
-                return
-            chunk = message.get("body", b"")
-            size += len(chunk)
-            if size > limit:
-                await _too_large(limit)(scope, receive, send)
-                return
-            chunks.append(chunk)
-            if not message.get("more_body", False):
-                break
-        whole: Message | None = {"type": "http.request", "body": b"".join(chunks)}
-
-        async def replay() -> Message:
-            nonlocal whole
-            if whole is not None:
-                message, whole = whole, None
-                return message
-            return await receive()
-
-        await self.app(scope, replay, send)
 
 
 class ConcurrencyLimit:
@@ -100,7 +44,8 @@ class ConcurrencyLimit:
     requests inside than threads or connections, each side can wait for the other
     (connections held by requests waiting for a thread, threads waiting for a
     connection). Keeping ``limit`` below both makes that impossible; the queue is on
-    the event loop, where waiting costs nothing.
+    the event loop, where waiting costs nothing. A request takes its slot with its body
+    read whole (``BodyLimit``, outside this): a client that sends slowly holds none.
     """
 
     def __init__(self, app: ASGIApp, limit: int) -> None:
@@ -113,10 +58,6 @@ class ConcurrencyLimit:
             return
         async with self.slots:
             await self.app(scope, receive, send)
-
-
-def _too_large(limit: int) -> JSONResponse:
-    return JSONResponse({"detail": f"request body over {limit} bytes"}, status_code=413)
 
 
 @asynccontextmanager
@@ -204,6 +145,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         BodyLimit,
         limit=settings.max_request_bytes,
         uploads={SCENE_UPLOAD_PATH: settings.max_scene_upload_bytes},
+        is_admin=admin_check(settings, app.state.session_factory),
     )
     app.add_middleware(
         RequestRateLimit,

@@ -85,12 +85,21 @@ def get_current_worker(
     return worker
 
 
+def admin_of_token(*, db: Session, settings: Settings, token: str) -> models.Admin | None:
+    """The active admin a bearer token names; None for a junk, forged or expired token or
+    an account that is gone or disabled. The one check of an admin token: the routes'
+    (``get_admin``) and the body limit's, which decides before the body is read
+    (``server.api.bodies``)."""
+    admin_id = read_admin_token(settings=settings, token=token)
+    admin = None if admin_id is None else db.get(models.Admin, admin_id)
+    return admin if admin is not None and admin.active else None
+
+
 def get_admin(db: SessionDep, settings: SettingsDep, creds: Credentials) -> models.Admin:
     if creds is None:
         raise _unauthorized("missing admin token (Authorization: Bearer <token>)")
-    admin_id = read_admin_token(settings=settings, token=creds.credentials)
-    admin = None if admin_id is None else db.get(models.Admin, admin_id)
-    if admin is None or not admin.active:
+    admin = admin_of_token(db=db, settings=settings, token=creds.credentials)
+    if admin is None:
         raise HTTPException(status_code=status.HTTP_403_FORBIDDEN, detail="admins only")
     return admin
 
