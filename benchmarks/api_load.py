@@ -36,164 +36,18 @@ from __future__ import annotations
 
 import argparse
 import asyncio
-import itertools
 import json
-import random
 import sys
 import time
-import uuid
-from collections import defaultdict
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import httpx2 as httpx
-import numpy as np
 import sqlalchemy as sa
+from crowd_load import Recorder, percentiles_ms, probe_trivial, simulated_worker
 
 from server.harness import FORWARDED_HEADER, LocalPlatform, simulated_address
-
-API = "/api/v1"
-
-
-@dataclass
-class Recorder:
-    """Latencies (seconds) per endpoint, and what the server acknowledged."""
-
-    latencies: dict[str, list[float]] = field(default_factory=lambda: defaultdict(list))
-    errors: dict[str, list[str]] = field(default_factory=lambda: defaultdict(list))
-    transport_errors: dict[str, list[str]] = field(default_factory=lambda: defaultdict(list))
-    acknowledged: dict[str, str] = field(default_factory=dict)  # idempotency key -> uuid
-    retries_answered_same: int = 0
-    transport_retries: int = 0
-    sessions_completed: int = 0
-    server_cpu_s: float = 0.0
-
-    async def call(
-        self,
-        client: httpx.AsyncClient,
-        endpoint: str,
-        method: str,
-        url: str,
-        *,
-        retry_s: float = 0.0,
-        **kwargs: Any,
-    ) -> httpx.Response | None:
-        """One request; without an answer, the same request again (backing off) for up to
-        ``retry_s``. Latency is that of the attempt that was answered."""
-        deadline = time.monotonic() + retry_s
-        for attempt in itertools.count():
-            start = time.perf_counter()
-            try:
-                response = await client.request(method, url, **kwargs)
-            except httpx.TransportError as error:  # no answer: try the same again
-                self.transport_errors[endpoint].append(f"{type(error).__name__}: {error}")
-                if time.monotonic() >= deadline:
-                    return None
-                self.transport_retries += 1
-                await asyncio.sleep(min(2.0, 0.05 * 2**attempt))
-                continue
-            except httpx.HTTPError as error:
-                self.errors[endpoint].append(f"{type(error).__name__}: {error}")
-                return None
-            self.latencies[endpoint].append(time.perf_counter() - start)
-            if response.status_code >= 400:
-                self.errors[endpoint].append(f"{response.status_code}: {response.text[:200]}")
-                return None
-            return response
-        raise AssertionError("unreachable")
-
-
-def _moved(waypoints: list[dict[str, Any]], rng: random.Random) -> list[dict[str, Any]]:
-    """The seeded trajectory with every waypoint moved up to 1 cm, as a small edit."""
-    return [
-        {
-            "gripper": w["gripper"],
-            "translation": [x + rng.uniform(-0.01, 0.01) for x in w["translation"]],
-            "rotation": w["rotation"],
-        }
-        for w in waypoints
-    ]
-
-
-async def simulated_worker(
-    index: int,
-    client: httpx.AsyncClient,
-    invite: str,
-    recorder: Recorder,
-    args: argparse.Namespace,
-) -> None:
-    rng = random.Random(args.seed * 100_003 + index)
-    await asyncio.sleep(rng.uniform(0, args.ramp_s))  # arrivals spread over the ramp
-    address = {FORWARDED_HEADER: simulated_address(index)}
-    retry = args.retry_s
-    entry = await recorder.call(
-        client,
-        "enter",
-        "POST",
-        f"{API}/sessions",
-        params={"bearer": "true"},
-        json={"marketplace": "invite", "invite": invite},
-        headers=address,
-        retry_s=retry,
-    )
-    if entry is None:
-        return
-    body = entry.json()
-    headers = {"Authorization": f"Bearer {body['token']}", **address}
-    session = body["session"]
-    for summary in session["assignments"]:
-        aid = summary["id"]
-        fetched = await recorder.call(
-            client, "fetch", "GET", f"{API}/assignments/{aid}", headers=headers, retry_s=retry
-        )
-        if fetched is None:
-            return
-        payload = fetched.json()
-        await recorder.call(
-            client,
-            "scene",
-            "GET",
-            f"{API}/assignments/{aid}/scene.ply?lod=0",
-            headers=headers,
-            retry_s=retry,
-        )
-        await asyncio.sleep(rng.expovariate(1 / args.think_s))
-        key = uuid.uuid4().hex
-        demo = {
-            "idempotency_key": key,
-            "waypoints": _moved(payload["seed"]["waypoints"], rng),
-            "stats": {"duration_s": args.think_s, "edit_count": 3},
-        }
-        url = f"{API}/assignments/{aid}/demonstration"
-        submitted = await recorder.call(
-            client, "submit", "POST", url, json=demo, headers=headers, retry_s=retry
-        )
-        if submitted is None:
-            return
-        recorder.acknowledged[key] = submitted.json()["uuid"]
-        if rng.random() < args.retry_share:  # the answer was "lost": the browser sends it again
-            again = await recorder.call(
-                client, "submit", "POST", url, json=demo, headers=headers, retry_s=retry
-            )
-            if again is not None and again.json()["uuid"] == recorder.acknowledged[key]:
-                recorder.retries_answered_same += 1
-    done = await recorder.call(
-        client,
-        "complete",
-        "POST",
-        f"{API}/sessions/{session['id']}/complete",
-        headers=headers,
-        retry_s=retry,
-    )
-    if done is not None and done.json().get("completion_code"):
-        recorder.sessions_completed += 1
-
-
-async def probe_trivial(client: httpx.AsyncClient, recorder: Recorder, stop: asyncio.Event) -> None:
-    while not stop.is_set():
-        await recorder.call(client, "trivial", "GET", f"{API}/utils/health")
-        await asyncio.sleep(0.1)
 
 
 @dataclass
@@ -232,7 +86,12 @@ async def run_load(
         start = time.perf_counter()
         cpu = platform.cpu_seconds()
         await asyncio.gather(
-            *(simulated_worker(i, client, invites[i], recorder, args) for i in range(args.workers))
+            *(
+                simulated_worker(
+                    i, client, invites[i], recorder, args, {FORWARDED_HEADER: simulated_address(i)}
+                )
+                for i in range(args.workers)
+            )
         )
         wall = time.perf_counter() - start
         recorder.server_cpu_s = platform.cpu_seconds() - cpu
@@ -259,15 +118,10 @@ def stored_submissions(database_url: str) -> dict[str, int]:
     return {str(key): int(n) for key, n in rows}
 
 
-def _percentiles_ms(values: list[float]) -> tuple[float, float]:
-    array = np.asarray(values) * 1000
-    return float(np.percentile(array, 50)), float(np.percentile(array, 99))
-
-
 def report(
     recorder: Recorder, wall: float, kill: Kill, args: argparse.Namespace, database_url: str
 ) -> int:
-    trivial_p50, trivial_p99 = _percentiles_ms(recorder.latencies["trivial"])
+    trivial_p50, trivial_p99 = percentiles_ms(recorder.latencies["trivial"])
     print(
         f"{args.workers} simulated workers arriving over {args.ramp_s} s, think time "
         f"{args.think_s} s, wall {wall:.1f} s"
@@ -283,7 +137,7 @@ def report(
         values = recorder.latencies[endpoint]
         if not values:
             continue
-        p50, p99 = _percentiles_ms(values)
+        p50, p99 = percentiles_ms(values)
         print(
             f"{endpoint:10} {len(values):8d} {len(values) / wall:7.1f} {p50:8.1f} {p99:8.1f} "
             f"{p50 / trivial_p50:11.2f} {p99 / trivial_p99:11.2f}"
