@@ -217,7 +217,7 @@ def main(argv: list[str] | None = None) -> int:
         # the demo set already holds ~5 crowd demonstrations per task: room for all
         "ROBOBARISTA_TARGET_DEMONSTRATIONS_PER_TASK": "30",
     }
-    with LocalPlatform(demo=True, settings=settings) as platform:
+    with LocalPlatform(demo=True, settings=settings, startup_timeout_s=900) as platform:
         invites = platform.personal_invites("slow", [f"slow-{i}" for i in range(args.workers)])
         recorder, tally, wall = asyncio.run(run(platform, invites, args))
         if recorder.errors or recorder.transport_errors:
