@@ -15,7 +15,8 @@ import math
 import os
 import secrets
 import stat
-from collections import Counter
+import threading
+from collections.abc import Sequence
 from functools import lru_cache
 from pathlib import Path
 from typing import Any, Literal
@@ -23,6 +24,7 @@ from typing import Any, Literal
 from limits import parse_many
 from pydantic import Field, SecretStr, ValidationInfo, field_validator, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
+from zxcvbn import zxcvbn
 
 #: The placeholder secret of old versions and of many templates; refused everywhere.
 PLACEHOLDER_SECRET = "changethis"
@@ -30,10 +32,14 @@ PLACEHOLDER_SECRET = "changethis"
 SECRET_KEY_FILE = "secret_key"
 #: The shortest secret key production accepts, in bytes (256 bits of a random key).
 MIN_SECRET_BYTES = 32
-#: Below this estimated entropy (bits) a secret key is refused in production.
+#: Below this estimated entropy (bits, ``estimated_entropy_bits``) a secret key is
+#: refused in production; a random 32-byte key has about 140.
 MIN_SECRET_ENTROPY_BITS = 100
 #: The shortest password an admin account may have (in every environment).
 MIN_PASSWORD_LENGTH = 12
+#: Fewer guesses than 10^this (zxcvbn's estimate, its score 3: "safely unguessable"
+#: online, and with Argon2 hashes offline too) and an admin password is refused.
+MIN_PASSWORD_GUESSES_LOG10 = 8
 #: The MTurk worker sites that frame the editor (ExternalQuestion), by default.
 MTURK_WORKER_SITES = (
     "https://worker.mturk.com",
@@ -42,20 +48,26 @@ MTURK_WORKER_SITES = (
 )
 
 
-def estimated_entropy_bits(secret: str) -> float:
-    """Shannon entropy of the secret's characters times its length: a cheap upper
-    estimate that exposes repeated characters and tiny alphabets ("aaaa...", "abab...")."""
-    if not secret:
-        return 0.0
-    counts = Counter(secret)
-    per_char = -sum(n / len(secret) * math.log2(n / len(secret)) for n in counts.values())
-    return per_char * len(secret)
+#: How much of a text zxcvbn rates at once (its own limit; longer texts go by pieces).
+_ZXCVBN_MAX_CHARS = 72
+#: zxcvbn keeps the user inputs of a call in a module global: one call at a time.
+_zxcvbn_lock = threading.Lock()
 
 
-def _is_periodic(secret: str) -> bool:
-    """Whether the secret repeats a shorter unit ("0123abcd0123abcd...")."""
-    n = len(secret)
-    return any(n % p == 0 and secret == secret[:p] * (n // p) for p in range(1, n // 2 + 1))
+def _zxcvbn(text: str, user_inputs: Sequence[str]) -> dict[str, Any]:
+    with _zxcvbn_lock:
+        return zxcvbn(text, user_inputs=list(user_inputs), max_length=_ZXCVBN_MAX_CHARS)
+
+
+def estimated_entropy_bits(text: str, user_inputs: Sequence[str] = ()) -> float:
+    """log2 of the guesses zxcvbn (Dropbox's estimator, maintained on PyPI) needs for
+    ``text``: it knows dictionaries of common passwords, names and words, keyboard
+    patterns, sequences ("abcdef", "0123"), repeats ("changethis" × 3), dates, l33t
+    substitutions and ``user_inputs`` (e.g. the user name). A text longer than zxcvbn's
+    72 characters counts each distinct piece of 72 once."""
+    pieces = {text[i : i + _ZXCVBN_MAX_CHARS] for i in range(0, len(text), _ZXCVBN_MAX_CHARS)}
+    guesses_log10 = sum(float(_zxcvbn(piece, user_inputs)["guesses_log10"]) for piece in pieces)
+    return guesses_log10 * math.log2(10)
 
 
 def secret_problem(secret: str) -> str | None:
@@ -64,12 +76,32 @@ def secret_problem(secret: str) -> str | None:
     if size < MIN_SECRET_BYTES:
         return f"is {size} bytes long; at least {MIN_SECRET_BYTES} are needed"
     bits = estimated_entropy_bits(secret)
-    if bits < MIN_SECRET_ENTROPY_BITS or _is_periodic(secret):
+    if bits < MIN_SECRET_ENTROPY_BITS:
         return (
-            f"has low entropy (about {bits:.0f} bits, repeated characters or patterns); "
-            f"use a random value"
+            f"is guessable (about {bits:.0f} bits by zxcvbn's estimate, below "
+            f"{MIN_SECRET_ENTROPY_BITS}: words, sequences or repeats); use a random value"
         )
     return None
+
+
+def password_problem(password: str, username: str) -> str | None:
+    """Why ``password`` may not be the password of the admin ``username``, or None:
+    too short, or guessable by zxcvbn's estimate (a common password, a repeat, a
+    sequence, words of its dictionaries, the user name)."""
+    if len(password) < MIN_PASSWORD_LENGTH:
+        return f"must be at least {MIN_PASSWORD_LENGTH} characters (got {len(password)})"
+    if is_placeholder(password):
+        return f"is the placeholder {PLACEHOLDER_SECRET!r}"
+    verdict = _zxcvbn(password[:_ZXCVBN_MAX_CHARS], [username])
+    if float(verdict["guesses_log10"]) >= MIN_PASSWORD_GUESSES_LOG10:
+        return None
+    sequence = verdict.get("sequence", [])
+    reasons = [str(verdict["feedback"].get("warning") or "").rstrip(".")]
+    if any(match.get("dictionary_name") == "user_inputs" for match in sequence):
+        reasons.append("it is built on the user name")
+    reasons += [str(s).rstrip(".") for s in verdict["feedback"].get("suggestions", [])]
+    why = "; ".join(r for r in reasons if r) or "it follows a common pattern"
+    return f"is too easy to guess (about 10^{float(verdict['guesses_log10']):.0f} guesses): {why}"
 
 
 def is_placeholder(secret: str) -> bool:
@@ -139,7 +171,12 @@ class Settings(BaseSettings):
     #: ``data_dir/secret_key`` (see :meth:`signing_key`). Several hosts serving one
     #: database must share it (set it, or share the data folder).
     secret_key: SecretStr | None = None
-    first_admin_username: str = "admin"
+    #: The first owner's name, used only when no admin exists yet; None: a name of its
+    #: own for each install (``owner-`` and 6 random characters, printed by ``serve``),
+    #: so that no install has the guessable "admin".
+    first_admin_username: str | None = Field(
+        default=None, description="the first owner's name; default: owner-<random>"
+    )
     #: The first admin's password, used only when that account is created; without it
     #: the password is random and printed once by ``serve``.
     first_admin_password: SecretStr | None = None
@@ -173,7 +210,20 @@ class Settings(BaseSettings):
 
     # -- tokens ------------------------------------------------------------------------
     worker_token_max_age_s: int = Field(default=7 * 24 * 3600, ge=60)
-    admin_token_max_age_s: int = Field(default=12 * 3600, ge=60)
+    #: An admin's access token expires this long after it is issued; the dashboard
+    #: refreshes it before (``POST /admin/refresh``), up to ``admin_session_max_age_s``
+    #: after the sign-in. Sign-out, a new password and disabling revoke every token at once.
+    admin_token_max_age_s: int = Field(
+        default=30 * 60, ge=60, description="lifetime of an admin access token (seconds)"
+    )
+    admin_session_max_age_s: int = Field(
+        default=12 * 3600,
+        ge=60,
+        description="refreshes end this long after the sign-in (seconds): sign in again",
+    )
+    #: A browser that signed in as an admin keeps a device cookie this long: with it, that
+    #: account's sign-ins skip the limits others' failures fill (see login_limits_*).
+    admin_device_cookie_max_age_days: int = Field(default=180, ge=1, le=3650)
     #: Invite links (plain and personal) expire this many days after they are made,
     #: unless the command or the admin route says otherwise.
     invite_expiry_days: int = Field(default=30, ge=1, le=3650)
@@ -218,10 +268,17 @@ class Settings(BaseSettings):
     # -- rate limits ---------------------------------------------------------------------------
     #: Requests per minute per client address (see ``forwarded_header``); 0: no limit.
     rate_limit_per_minute: int = Field(default=1_200, ge=0)
-    #: Admin logins: attempts per client address, and failed attempts per account name
-    #: (existing or not): the windows grow, so does the wait (``limits`` notation).
+    #: Admin logins (OWASP's device cookies, see server/README.md), in ``limits``
+    #: notation; the windows grow, so does the wait. From a browser without a device
+    #: cookie of the account (an untrusted device): attempts per client address, failed
+    #: attempts per (address, account name) pair, and per account name (existing or
+    #: not) over every untrusted device. From a browser with one: only that cookie's own
+    #: failures (over them, it counts as untrusted), so others' failures never lock out
+    #: the owner's browser.
     login_limits_per_address: str = "20/minute;200/hour"
-    login_limits_per_account: str = "5/minute;20/hour;50/day"
+    login_limits_per_address_account: str = "5/minute;20/hour;50/day"
+    login_limits_per_account: str = "10/minute;50/hour;200/day"
+    login_limits_per_device: str = "5/minute;20/hour;50/day"
     #: Predictions per robot's API key ("": no limit).
     predict_limits_per_key: str = "600/minute"
     #: Where the counters live: "memory" (this process only), "database" (a table of
@@ -240,7 +297,11 @@ class Settings(BaseSettings):
     prolific_completion_code: SecretStr | None = None
 
     @field_validator(
-        "login_limits_per_address", "login_limits_per_account", "predict_limits_per_key"
+        "login_limits_per_address",
+        "login_limits_per_address_account",
+        "login_limits_per_account",
+        "login_limits_per_device",
+        "predict_limits_per_key",
     )
     @classmethod
     def _parse_limits(cls, value: str, info: ValidationInfo) -> str:
@@ -325,6 +386,15 @@ class Settings(BaseSettings):
         return self
 
     @model_validator(mode="after")
+    def _session_outlives_token(self) -> Settings:
+        if self.admin_session_max_age_s < self.admin_token_max_age_s:
+            raise ValueError(
+                f"admin_session_max_age_s ({self.admin_session_max_age_s}) must be at least "
+                f"admin_token_max_age_s ({self.admin_token_max_age_s})"
+            )
+        return self
+
+    @model_validator(mode="after")
     def _refuse_weak_secrets(self) -> Settings:
         if self.secret_key is not None:
             key = self.secret_key.get_secret_value()
@@ -342,11 +412,11 @@ class Settings(BaseSettings):
                 )
         if self.first_admin_password is not None:
             password = self.first_admin_password.get_secret_value()
-            if is_placeholder(password) or len(password) < MIN_PASSWORD_LENGTH:
+            weak = password_problem(password, self.first_admin_username or "")
+            if weak is not None:
                 raise ValueError(
-                    f"ROBOBARISTA_FIRST_ADMIN_PASSWORD must be at least {MIN_PASSWORD_LENGTH} "
-                    "characters and not the placeholder (unset it: a random password is "
-                    "then printed once)"
+                    f"ROBOBARISTA_FIRST_ADMIN_PASSWORD {weak} (unset it: a random password "
+                    "is then printed once)"
                 )
         code = self.prolific_completion_code
         if code is not None and len(code.get_secret_value().strip()) < 6:

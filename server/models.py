@@ -208,11 +208,16 @@ class Admin(Timestamped, Base):
     manuals, expert demonstrations; no studies, exports, accounts or reviews)."""
 
     __tablename__ = "admins"
+    #: Names are unique regardless of case (``server.services.names.name_key``).
+    __table_args__ = (Index("uq_admins_username_lower", func.lower(text("username")), unique=True),)
     id: Mapped[int] = mapped_column(primary_key=True)
     username: Mapped[str] = mapped_column(String(100), unique=True)
     password_hash: Mapped[str] = mapped_column(String(200))
     active: Mapped[bool] = mapped_column(Boolean, default=True)
     role: Mapped[str] = mapped_column(String(20), default="owner", server_default="owner")
+    #: In every admin token; bumped by sign-out, a new password, disabling or enabling
+    #: the account: every token issued before stops working (``server.security``).
+    token_version: Mapped[int] = mapped_column(Integer, default=0, server_default="0")
 
 
 class AuditEntry(Base):

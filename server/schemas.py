@@ -336,6 +336,7 @@ class InvitePublic(BaseModel):
 class Token(BaseModel):
     access_token: str
     token_type: Literal["bearer"] = "bearer"
+    expires_in: int = Field(description="seconds until the token expires (refresh before)")
 
 
 class AdminPublic(BaseModel):

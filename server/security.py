@@ -11,6 +11,7 @@ import datetime as dt
 import hashlib
 import hmac
 import secrets
+import time
 from dataclasses import dataclass
 
 from argon2 import PasswordHasher
@@ -65,14 +66,55 @@ def read_worker_token(*, settings: Settings, token: str) -> WorkerCredential | N
 
 
 # -- admins --------------------------------------------------------------------------------
-def make_admin_token(*, settings: Settings, admin_id: int) -> str:
-    return _serializer(settings, "admin").dumps({"a": admin_id})
+@dataclass(frozen=True)
+class AdminCredential:
+    """What an admin token says: the account, its ``token_version`` when the token was
+    issued (a token of an older version is revoked), and when the sign-in began (Unix
+    seconds: a refresh keeps it, so a session ends ``admin_session_max_age_s`` after it)."""
+
+    admin_id: int
+    version: int
+    signed_in_at: int
 
 
-def read_admin_token(*, settings: Settings, token: str) -> int | None:
+def make_admin_token(
+    *, settings: Settings, admin_id: int, version: int, signed_in_at: int | None = None
+) -> str:
+    """An admin's access token, valid ``admin_token_max_age_s``; ``signed_in_at`` (default
+    now) carries over from the token a refresh replaces."""
+    start = int(time.time()) if signed_in_at is None else signed_in_at
+    return _serializer(settings, "admin").dumps({"a": admin_id, "v": version, "s": start})
+
+
+def read_admin_token(*, settings: Settings, token: str) -> AdminCredential | None:
+    """The credential of a genuine, unexpired token; None otherwise (tokens from before
+    token versions, without one, included)."""
     data = _load(settings, "admin", token, settings.admin_token_max_age_s)
-    admin_id = data.get("a") if data else None
-    return admin_id if _is_id(admin_id) else None  # type: ignore[return-value]
+    admin_id, version, start = data.get("a"), data.get("v"), data.get("s")
+    if not (_is_id(admin_id) and _is_id(version) and _is_id(start)):
+        return None
+    assert isinstance(admin_id, int) and isinstance(version, int) and isinstance(start, int)
+    return AdminCredential(admin_id, version, start)
+
+
+def make_device_cookie(*, settings: Settings, username_key: str) -> str:
+    """A device cookie (OWASP's "device cookies" against online guessing): given to the
+    browser that signed in as ``username_key``; it names the account and a random nonce
+    (the browser's own failure counter)."""
+    data = {"u": username_key, "n": secrets.token_urlsafe(12)}
+    return _serializer(settings, "admin-device").dumps(data)
+
+
+def read_device_cookie(*, settings: Settings, cookie: str | None, username_key: str) -> str | None:
+    """The nonce of a genuine, unexpired device cookie of ``username_key``, else None."""
+    if not cookie:
+        return None
+    max_age = settings.admin_device_cookie_max_age_days * 24 * 3600
+    data = _load(settings, "admin-device", cookie, max_age)
+    nonce = data.get("n")
+    if data.get("u") != username_key or not isinstance(nonce, str):
+        return None
+    return nonce
 
 
 # -- invite links --------------------------------------------------------------------------

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import AsyncIterator
+from dataclasses import dataclass
 from typing import Annotated
 
 from fastapi import Depends, HTTPException, Path, Request, status
@@ -13,7 +14,7 @@ from server import models
 from server.api.cookies import WORKER_COOKIE, require_csrf
 from server.blobstore import BlobStore
 from server.config import Settings
-from server.security import read_admin_token, read_worker_token
+from server.security import AdminCredential, read_admin_token, read_worker_token
 from server.services.quality import QualityCache
 
 bearer = HTTPBearer(auto_error=False, description="a worker or admin token")
@@ -85,14 +86,34 @@ def get_current_worker(
     return worker
 
 
-def get_admin(db: SessionDep, settings: SettingsDep, creds: Credentials) -> models.Admin:
+@dataclass(frozen=True)
+class SignedIn:
+    """An active admin and the credential of the token the request carried."""
+
+    admin: models.Admin
+    credential: AdminCredential
+
+
+def get_signed_in(db: SessionDep, settings: SettingsDep, creds: Credentials) -> SignedIn:
+    """The active admin of a genuine, unexpired, unrevoked token (its version is the
+    account's ``token_version``), else 403."""
     if creds is None:
         raise _unauthorized("missing admin token (Authorization: Bearer <token>)")
-    admin_id = read_admin_token(settings=settings, token=creds.credentials)
-    admin = None if admin_id is None else db.get(models.Admin, admin_id)
-    if admin is None or not admin.active:
+    credential = read_admin_token(settings=settings, token=creds.credentials)
+    admin = None if credential is None else db.get(models.Admin, credential.admin_id)
+    if admin is None or credential is None or not admin.active:
         raise HTTPException(status_code=status.HTTP_403_FORBIDDEN, detail="admins only")
-    return admin
+    if credential.version != admin.token_version:
+        raise HTTPException(
+            status_code=status.HTTP_403_FORBIDDEN,
+            detail="admins only: this token was revoked (signed out, or a new password); "
+            "sign in again",
+        )
+    return SignedIn(admin, credential)
+
+
+def get_admin(signed_in: Annotated[SignedIn, Depends(get_signed_in)]) -> models.Admin:
+    return signed_in.admin
 
 
 def get_owner(admin: Annotated[models.Admin, Depends(get_admin)]) -> models.Admin:
@@ -102,6 +123,8 @@ def get_owner(admin: Annotated[models.Admin, Depends(get_admin)]) -> models.Admi
 
 
 CurrentWorker = Annotated[models.Worker, Depends(get_current_worker)]
+#: The signed-in admin and its token's credential (refresh, sign-out).
+SignedInAdmin = Annotated[SignedIn, Depends(get_signed_in)]
 #: Any active admin (owner or labeller).
 AdminUser = Annotated[models.Admin, Depends(get_admin)]
 #: An active admin with the owner role (studies, exports, accounts, reviews, models).

@@ -2,6 +2,7 @@ from fastapi import APIRouter
 
 from server.api.routes import (
     admin,
+    admin_sign_in,
     api_keys,
     assignments,
     experts,
@@ -22,6 +23,7 @@ api_router = APIRouter()
 api_router.include_router(utils.router)
 api_router.include_router(sessions.router)
 api_router.include_router(assignments.router)
+api_router.include_router(admin_sign_in.router)
 api_router.include_router(admin.router)
 api_router.include_router(objects.router)
 api_router.include_router(scenes.router)

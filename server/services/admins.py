@@ -2,43 +2,56 @@
 
 from __future__ import annotations
 
-import re
 import secrets
+import string
 from dataclasses import dataclass
 from typing import get_args
 
 from sqlalchemy import func, select
+from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from server import models, schemas
-from server.config import MIN_PASSWORD_LENGTH, Settings
+from server.config import Settings, password_problem
 from server.errors import ConflictError, FieldError, InvalidInputError, NotFoundError
 from server.security import hash_password, verify_password
 from server.services import audit
+from server.services.names import name_key, name_problem
 from server.services.rows import get_row
 from server.services.sessions import utcnow
 
 ROLES: tuple[str, ...] = get_args(schemas.AdminRole)
-USERNAME = re.compile(r"^[A-Za-z0-9_.@\-]{1,100}$")
+#: The name ``ensure_first_admin`` gives the first owner unless the settings name one:
+#: this and 6 random characters, so that no two installs share a guessable name.
+FIRST_OWNER_PREFIX = "owner-"
+#: Names attackers try first; ``robobarista admin create`` suggests another.
+GUESSABLE_NAMES = frozenset({"admin", "administrator", "root", "owner", "user", "test", "demo"})
 
 
-def _check_password(password: str) -> None:
-    if len(password) < MIN_PASSWORD_LENGTH:
-        raise InvalidInputError(
-            [
-                FieldError(
-                    ("password",),
-                    f"must be at least {MIN_PASSWORD_LENGTH} characters (got {len(password)})",
-                )
-            ]
-        )
+def _check_password(password: str, username: str) -> None:
+    problem = password_problem(password, username)
+    if problem is not None:
+        raise InvalidInputError([FieldError(("password",), problem)])
+
+
+def _find(db: Session, username: str) -> models.Admin | None:
+    """The account of ``username``, regardless of case (names are unique so)."""
+    key = name_key(username)
+    return db.scalar(select(models.Admin).where(func.lower(models.Admin.username) == key))
 
 
 def get_admin_by_name(*, db: Session, username: str) -> models.Admin:
-    admin = db.scalar(select(models.Admin).where(models.Admin.username == username))
+    admin = _find(db, username)
     if admin is None:
         raise NotFoundError(f"no admin named {username!r}")
     return admin
+
+
+def suggested_owner_name() -> str:
+    """A first owner's name that no other install shares: ``owner-`` + 6 random characters."""
+    return FIRST_OWNER_PREFIX + "".join(
+        secrets.choice(string.ascii_lowercase + string.digits) for _ in range(6)
+    )
 
 
 def create_admin(
@@ -49,20 +62,27 @@ def create_admin(
     role: str = "owner",
     actor: models.Admin | None = None,
 ) -> models.Admin:
-    """A new active account (commits); the name must be free, the password long enough."""
+    """A new active account (commits); the name must be valid and free regardless of
+    case (``server.services.names``), the password hard to guess."""
     errors = []
-    if not USERNAME.match(username):
-        errors.append(FieldError(("username",), "1-100 letters, digits, '_', '.', '@' or '-'"))
+    problem = name_problem("admin", username)
+    if problem is not None:
+        errors.append(FieldError(("username",), problem))
     if role not in ROLES:
         errors.append(FieldError(("role",), f"must be one of {', '.join(ROLES)}"))
     if errors:
         raise InvalidInputError(errors)
-    _check_password(password)
-    if db.scalar(select(models.Admin.id).where(models.Admin.username == username)) is not None:
-        raise ConflictError(f"an admin named {username!r} exists already")
+    _check_password(password, username)
+    taken = _conflict(username)
+    if _find(db, username) is not None:
+        raise taken
     admin = models.Admin(username=username, password_hash=hash_password(password), role=role)
     db.add(admin)
-    db.flush()
+    try:
+        db.flush()
+    except IntegrityError:  # created at the same moment by another request
+        db.rollback()
+        raise taken from None
     audit.record(
         db=db,
         admin=actor,
@@ -74,13 +94,34 @@ def create_admin(
     return admin
 
 
+def _conflict(username: str) -> ConflictError:
+    return ConflictError(
+        f"an admin named {username!r} exists already (names are compared regardless of case)"
+    )
+
+
+def revoke_tokens(admin: models.Admin) -> None:
+    """Every token issued to ``admin`` so far stops working (not committed)."""
+    admin.token_version += 1
+
+
+def sign_out(*, db: Session, admin: models.Admin) -> None:
+    """Revoke every token of ``admin`` (commits, audited): sign-out ends the session on
+    every device."""
+    revoke_tokens(admin)
+    audit.record(db=db, admin=admin, action="admin.logout", target=f"admin:{admin.id}")
+    db.commit()
+
+
 def set_password(
     *, db: Session, username: str, password: str, actor: models.Admin | None = None
 ) -> models.Admin:
-    """Replace an account's password (commits); the old one stops working at once."""
+    """Replace an account's password (commits); the old one and every token issued
+    before stop working at once."""
     admin = get_admin_by_name(db=db, username=username)
-    _check_password(password)
+    _check_password(password, admin.username)
     admin.password_hash = hash_password(password)
+    revoke_tokens(admin)
     audit.record(db=db, admin=actor, action="admin.set_password", target=f"admin:{admin.id}")
     db.commit()
     return admin
@@ -131,6 +172,8 @@ def update_admin(
         if (owners or 0) <= 1:
             raise ConflictError(f"{admin.username} is the last active owner; make another first")
     before = {"role": admin.role, "active": admin.active}
+    if new_active != admin.active:  # disabled: its tokens end; enabled: none comes back
+        revoke_tokens(admin)
     admin.role, admin.active = new_role, new_active
     audit.record(
         db=db,
@@ -159,26 +202,37 @@ class FirstAdmin:
 
 
 def ensure_first_admin(*, db: Session, settings: Settings) -> FirstAdmin:
-    """The admin named in the settings, created if missing (commits).
+    """The first owner, created if missing (commits).
 
-    ``first_admin_password`` applies only at creation; without one the password is
-    random. An existing account is never changed: ``robobarista admin set-password``
-    changes a password.
+    With ``first_admin_username`` set: that account, created if missing. Without (the
+    default): the oldest owner if any admin exists, else a new owner named
+    :func:`suggested_owner_name`. ``first_admin_password`` applies only at creation;
+    without one the password is random. An existing account is never changed:
+    ``robobarista admin set-password`` changes a password.
     """
     username = settings.first_admin_username
-    admin = db.scalar(select(models.Admin).where(models.Admin.username == username))
+    if username is not None:
+        admin = _find(db, username)
+    else:
+        admin = db.scalar(
+            select(models.Admin)
+            .order_by(models.Admin.role != "owner", models.Admin.id)
+            .limit(1)
+        )
     if admin is not None:
         return FirstAdmin(admin, created=False, new_password=None)
     given = settings.first_admin_password
     password = given.get_secret_value() if given is not None else secrets.token_urlsafe(15)
-    admin = create_admin(db=db, username=username, password=password, role="owner")
+    name = username if username is not None else suggested_owner_name()
+    admin = create_admin(db=db, username=name, password=password, role="owner")
     return FirstAdmin(admin, created=True, new_password=None if given is not None else password)
 
 
 def authenticate(*, db: Session, username: str, password: str) -> models.Admin | None:
-    """The active admin with these credentials, else None. The password is verified
-    (Argon2) whether or not the account exists, so both answers take the same time."""
-    admin = db.scalar(select(models.Admin).where(models.Admin.username == username))
+    """The active admin with these credentials (the name regardless of case), else None.
+    The password is verified (Argon2) whether or not the account exists, so both answers
+    take the same time."""
+    admin = _find(db, username)
     matches = verify_password(password, admin.password_hash if admin is not None else None)
     if admin is None or not admin.active or not matches:
         return None

@@ -15,6 +15,8 @@ from server import models
 
 #: The actor of writes made from the command line (no admin logged in).
 COMMAND_LINE = "command line"
+#: The actor of a failed sign-in (the name tried is in ``after``).
+ANONYMOUS = "anonymous"
 
 
 def record(
@@ -25,17 +27,39 @@ def record(
     target: str,
     before: dict[str, Any] | None = None,
     after: dict[str, Any] | None = None,
+    actor: str | None = None,
 ) -> models.AuditEntry:
-    """Add an entry to ``db`` (not committed: it goes with the caller's write)."""
+    """Add an entry to ``db`` (not committed: it goes with the caller's write).
+    ``actor``: who, when no admin is (default: the admin's name, else the command line)."""
+    if actor is None:
+        actor = COMMAND_LINE if admin is None else admin.username
     entry = models.AuditEntry(
         admin_id=None if admin is None else admin.id,
-        actor=COMMAND_LINE if admin is None else admin.username,
+        actor=actor,
         action=action,
         target=target,
         before=before,
         after=after,
     )
     db.add(entry)
+    return entry
+
+
+def record_now(
+    *,
+    db: Session,
+    admin: models.Admin | None,
+    action: str,
+    target: str,
+    before: dict[str, Any] | None = None,
+    after: dict[str, Any] | None = None,
+    actor: str | None = None,
+) -> models.AuditEntry:
+    """:func:`record` an event that writes nothing else (a sign-in, an export), and commit."""
+    entry = record(
+        db=db, admin=admin, action=action, target=target, before=before, after=after, actor=actor
+    )
+    db.commit()
     return entry
 
 

@@ -55,6 +55,7 @@ def make_settings(tmp: Path, url: str, blob_dir: Path, **overrides: object) -> S
     values: dict[str, object] = {
         "environment": "test",
         "secret_key": SECRET,
+        "first_admin_username": "admin",
         "first_admin_password": "admin-password-for-tests",
         "data_dir": tmp,
         "database_url": url,

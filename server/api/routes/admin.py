@@ -1,39 +1,12 @@
 from typing import Annotated
 
-from fastapi import APIRouter, HTTPException, Query, Request, status
+from fastapi import APIRouter, Query, status
 
 from server import schemas
 from server.api.deps import AdminUser, OwnerUser, RowId, SessionDep, SettingsDep
-from server.ratelimit import client_address, enforce, limiter_of, parse_limit, refusal
-from server.security import make_admin_token
 from server.services import admins, audit, reports, studies
 
 router = APIRouter(prefix="/admin", tags=["admin"])
-
-
-@router.post("/login")
-def login(
-    body: schemas.AdminLogin, request: Request, db: SessionDep, settings: SettingsDep
-) -> schemas.Token:
-    """An admin token. Attempts are limited per client address, and failed ones per
-    account name (existing or not) in growing windows: 429 with Retry-After."""
-    enforce(
-        request,
-        scope="admin logins",
-        key=client_address(request),
-        limit=settings.login_limits_per_address,
-    )
-    account = parse_limit(settings.login_limits_per_account)
-    limiter = limiter_of(request)
-    wait = limiter.check("admin login failures", body.username, account)
-    if wait is not None:
-        raise refusal("failed logins of this account", settings.login_limits_per_account, wait)
-    admin = admins.authenticate(db=db, username=body.username, password=body.password)
-    if admin is None:
-        limiter.hit("admin login failures", body.username, account)
-        raise HTTPException(status_code=status.HTTP_401_UNAUTHORIZED, detail="wrong credentials")
-    limiter.clear("admin login failures", body.username, account)
-    return schemas.Token(access_token=make_admin_token(settings=settings, admin_id=admin.id))
 
 
 @router.post("/invites", status_code=status.HTTP_201_CREATED)

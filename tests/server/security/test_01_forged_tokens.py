@@ -50,7 +50,9 @@ def test_placeholder_signed_tokens_are_refused_on_default_settings(
         response = client.post("/api/v1/sessions", json=invite)
         assert response.status_code == 422 and "tampered" in response.text
         # the key in force does sign working tokens
-        genuine = make_admin_token(settings=settings, admin_id=admin.id)
+        genuine = make_admin_token(
+            settings=settings, admin_id=admin.id, version=admin.token_version
+        )
         progress = client.get(
             "/api/v1/admin/progress", headers={"Authorization": f"Bearer {genuine}"}
         )
@@ -65,11 +67,12 @@ def test_the_generated_key_is_random_private_kept_and_reused(tmp_path: Path) -> 
     path = tmp_path / "data" / "secret_key"
     assert stat.S_IMODE(path.stat().st_mode) == 0o600
     assert key != PLACEHOLDER and secret_problem(key) is None
-    token = make_admin_token(settings=settings, admin_id=7)
+    token = make_admin_token(settings=settings, admin_id=7, version=0)
     stored_secret.cache_clear()  # as a restarted process would
     restarted = Settings(environment="production", data_dir=tmp_path / "data")
     assert restarted.signing_key() == key
-    assert read_admin_token(settings=restarted, token=token) == 7
+    credential = read_admin_token(settings=restarted, token=token)
+    assert credential is not None and credential.admin_id == 7
     other = Settings(environment="production", data_dir=tmp_path / "elsewhere")
     assert other.signing_key() != key
     assert read_admin_token(settings=other, token=token) is None

@@ -19,11 +19,11 @@ from server.services.admins import authenticate
 STRONG_KEY = "kR3v9Qz-Lw2xT8nB5yH1mC7dF4gJ6pS0aE_uVbNq"
 
 
-def _authenticates(settings: Settings, password: str) -> bool:
+def _authenticates(settings: Settings, password: str, username: str) -> bool:
     engine = make_engine(settings.sqlalchemy_url)
     try:
         with Session(engine) as db:
-            return authenticate(db=db, username="admin", password=password) is not None
+            return authenticate(db=db, username=username, password=password) is not None
     finally:
         engine.dispose()
 
@@ -36,12 +36,12 @@ def test_the_first_password_is_random_and_the_start_says_how_to_change_it(
     data = tmp_path / "data"
     first = Settings(environment="development", data_dir=data)
     lines = "\n".join(start_up(first, host="127.0.0.1", port=8000, demo=False))
-    shown = re.search(r"created with the password (\S+)", lines)
+    shown = re.search(r"admin '(owner-[a-z0-9]{6})' created with the password (\S+)", lines)
     assert shown is not None, lines
-    assert "robobarista admin set-password admin" in lines
-    random_password = shown.group(1)
-    assert _authenticates(first, random_password)
-    assert not _authenticates(first, "changethis")
+    name, random_password = shown.group(1), shown.group(2)
+    assert f"robobarista admin set-password {name}" in lines
+    assert _authenticates(first, random_password, name)
+    assert not _authenticates(first, "changethis", name)
 
     later = Settings(
         environment="production",
@@ -51,20 +51,20 @@ def test_the_first_password_is_random_and_the_start_says_how_to_change_it(
     )
     lines = "\n".join(start_up(later, host="127.0.0.1", port=8000, demo=False))
     assert "ROBOBARISTA_FIRST_ADMIN_PASSWORD applies only when the account is created" in lines
-    assert "robobarista admin set-password admin" in lines
-    assert _authenticates(later, random_password)  # an existing account is never changed
+    assert f"robobarista admin set-password {name}" in lines
+    assert _authenticates(later, random_password, name)  # an existing account is never changed
 
     monkeypatch.setenv("ROBOBARISTA_DATA_DIR", str(data))
     monkeypatch.setattr("sys.stdin", io.StringIO("a-strong-new-password\n"))
-    assert main(["admin", "set-password", "admin", "--password-stdin"]) == 0
-    assert _authenticates(later, "a-strong-new-password")
-    assert not _authenticates(later, random_password)
+    assert main(["admin", "set-password", name, "--password-stdin"]) == 0
+    assert _authenticates(later, "a-strong-new-password", name)
+    assert not _authenticates(later, random_password, name)
 
 
 @pytest.mark.parametrize("password", ["changethis", "changethis  ", "short-pw"])
 @pytest.mark.parametrize("environment", ["development", "production"])
 def test_a_weak_first_admin_password_is_refused(environment: str, password: str) -> None:
-    with pytest.raises(ValueError, match="FIRST_ADMIN_PASSWORD must be at least 12"):
+    with pytest.raises(ValueError, match="FIRST_ADMIN_PASSWORD (must be at least 12|is the placeholder)"):
         Settings(
             environment=environment,  # type: ignore[arg-type]
             secret_key=SecretStr(STRONG_KEY),
