@@ -8,8 +8,9 @@
                                 a scan (PLY, PCD, x,y,z[,r,g,b] text) as a new object's
                                 scene, z up from its support plane; its supervoxels queued
                                 for the worker, or computed now with --segment
-    admin create NAME [--role owner|labeller] [--password-stdin]
-                                a new admin account (password from a prompt or stdin)
+    admin create [NAME] [--role owner|labeller] [--password-stdin]
+                                a new admin account (password from a prompt or stdin;
+                                without NAME: owner-<random>, printed)
     admin set-password NAME [--password-stdin]
                                 change an admin's password
     admin list                  the admin accounts, one JSON object a line
@@ -93,6 +94,7 @@ def cmd_db_export(
 ) -> dict[str, object]:
     from robobarista_core.dataset.format import check_writable, write_dataset
     from server.blobstore import BlobStore
+    from server.services import audit
     from server.services.datasets import export_dataset
 
     check_writable(out_dir, overwrite=overwrite)
@@ -101,6 +103,13 @@ def cmd_db_export(
         with scope as db:
             dataset = export_dataset(
                 db=db, blobs=BlobStore(settings.blob_path), include_rejected=include_rejected
+            )
+            audit.record(
+                db=db,
+                admin=None,
+                action="export.folder",
+                target=str(out_dir),
+                after={"include_rejected": include_rejected, "objects": len(dataset.objects)},
             )
     finally:
         engine.dispose()
@@ -208,10 +217,16 @@ def cmd_admin(settings: Settings, args: argparse.Namespace) -> None:
                 return
             password = _read_password(args)
             if args.admin_command == "create":
-                admin = admins.create_admin(
-                    db=db, username=args.name, password=password, role=args.role
-                )
+                name = args.name if args.name is not None else admins.suggested_owner_name()
+                admin = admins.create_admin(db=db, username=name, password=password, role=args.role)
                 print(f"created {admin.role} {admin.username!r}")
+                if admin.username.lower() in admins.GUESSABLE_NAMES:
+                    print(
+                        f"note: {admin.username!r} is a name attackers try first; a name of "
+                        f"its own such as {admins.suggested_owner_name()!r} is harder to guess "
+                        "(robobarista admin create without NAME makes one)",
+                        file=sys.stderr,
+                    )
             else:
                 admin = admins.set_password(db=db, username=args.name, password=password)
                 print(f"password of {admin.username!r} changed")
@@ -542,7 +557,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     admin.set_defaults(handler=_handle)
     admin_sub = admin.add_subparsers(dest="admin_command", required=True, metavar="ADMIN_COMMAND")
     create = admin_sub.add_parser("create", help="a new admin account")
-    create.add_argument("name")
+    create.add_argument(
+        "name", nargs="?", help="default: owner- and 6 random characters (hard to guess)"
+    )
     create.add_argument("--role", choices=get_args(AdminRole), default="owner")
     set_password = admin_sub.add_parser("set-password", help="change an admin's password")
     set_password.add_argument("name")

@@ -17,6 +17,7 @@ import secrets
 import stat
 import threading
 from collections.abc import Sequence
+from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 from typing import Any, Literal
@@ -54,9 +55,27 @@ _ZXCVBN_MAX_CHARS = 72
 _zxcvbn_lock = threading.Lock()
 
 
-def _zxcvbn(text: str, user_inputs: Sequence[str]) -> dict[str, Any]:
+@dataclass(frozen=True)
+class Guessability:
+    """zxcvbn's verdict on a text: log10 of the guesses it needs, and why it is weak."""
+
+    guesses_log10: float
+    warning: str
+    suggestions: tuple[str, ...]
+    uses_user_inputs: bool
+
+
+def _zxcvbn(text: str, user_inputs: Sequence[str]) -> Guessability:
     with _zxcvbn_lock:
-        return zxcvbn(text, user_inputs=list(user_inputs), max_length=_ZXCVBN_MAX_CHARS)
+        verdict = zxcvbn(text, user_inputs=list(user_inputs), max_length=_ZXCVBN_MAX_CHARS)
+    return Guessability(
+        guesses_log10=float(verdict["guesses_log10"]),
+        warning=str(verdict["feedback"]["warning"] or ""),
+        suggestions=tuple(str(s) for s in verdict["feedback"]["suggestions"]),
+        uses_user_inputs=any(
+            m.get("dictionary_name") == "user_inputs" for m in verdict["sequence"]
+        ),
+    )
 
 
 def estimated_entropy_bits(text: str, user_inputs: Sequence[str] = ()) -> float:
@@ -66,7 +85,7 @@ def estimated_entropy_bits(text: str, user_inputs: Sequence[str] = ()) -> float:
     substitutions and ``user_inputs`` (e.g. the user name). A text longer than zxcvbn's
     72 characters counts each distinct piece of 72 once."""
     pieces = {text[i : i + _ZXCVBN_MAX_CHARS] for i in range(0, len(text), _ZXCVBN_MAX_CHARS)}
-    guesses_log10 = sum(float(_zxcvbn(piece, user_inputs)["guesses_log10"]) for piece in pieces)
+    guesses_log10 = sum(_zxcvbn(piece, user_inputs).guesses_log10 for piece in pieces)
     return guesses_log10 * math.log2(10)
 
 
@@ -93,15 +112,14 @@ def password_problem(password: str, username: str) -> str | None:
     if is_placeholder(password):
         return f"is the placeholder {PLACEHOLDER_SECRET!r}"
     verdict = _zxcvbn(password[:_ZXCVBN_MAX_CHARS], [username])
-    if float(verdict["guesses_log10"]) >= MIN_PASSWORD_GUESSES_LOG10:
+    if verdict.guesses_log10 >= MIN_PASSWORD_GUESSES_LOG10:
         return None
-    sequence = verdict.get("sequence", [])
-    reasons = [str(verdict["feedback"].get("warning") or "").rstrip(".")]
-    if any(match.get("dictionary_name") == "user_inputs" for match in sequence):
+    reasons = [verdict.warning.rstrip(".")]
+    if verdict.uses_user_inputs:
         reasons.append("it is built on the user name")
-    reasons += [str(s).rstrip(".") for s in verdict["feedback"].get("suggestions", [])]
+    reasons += [suggestion.rstrip(".") for suggestion in verdict.suggestions]
     why = "; ".join(r for r in reasons if r) or "it follows a common pattern"
-    return f"is too easy to guess (about 10^{float(verdict['guesses_log10']):.0f} guesses): {why}"
+    return f"is too easy to guess (about 10^{verdict.guesses_log10:.0f} guesses): {why}"
 
 
 def is_placeholder(secret: str) -> bool:

@@ -794,7 +794,12 @@ class FlagIn(Strict):
 class AdminCreate(Strict):
     """A new admin; without ``password`` one is made and shown once in the answer."""
 
-    username: str = Field(min_length=1, max_length=100)
+    username: str = Field(
+        min_length=1,
+        max_length=100,
+        description="letters, digits, '_', '.', '@', '-'; unique regardless of case; not a "
+        "reserved name (server.services.names)",
+    )
     role: AdminRole = "labeller"
     password: str | None = Field(default=None, min_length=1, max_length=200)
 
@@ -1195,7 +1200,12 @@ JobCreate = Annotated[RetrainJobCreate | EvaluateJobCreate, Field(discriminator=
 
 
 class ApiKeyCreate(Strict):
-    name: str = Field(min_length=1, max_length=100, pattern=r"^[\w .:@\-]+$")
+    name: str = Field(
+        min_length=1,
+        max_length=100,
+        description="letters, digits, spaces, '_', '.', ':', '@', '-'; a visible character "
+        "first and last; not a reserved name (server.services.names)",
+    )
 
 
 class ApiKeyPublic(BaseModel):

@@ -38,9 +38,7 @@ def upgrade() -> None:
             f"admin names that differ only in case: {', '.join(sorted(clashes))}; rename all "
             "but one of each (UPDATE admins SET username = ... WHERE id = ...) and upgrade again"
         )
-    op.create_index(
-        "uq_admins_username_lower", "admins", [sa.text("lower(username)")], unique=True
-    )
+    op.create_index("uq_admins_username_lower", "admins", [sa.text("lower(username)")], unique=True)
 
 
 def downgrade() -> None:

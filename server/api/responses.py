@@ -1,4 +1,5 @@
-"""Responses shared by routes: the scene as compressed binary PLY; a retry's status."""
+"""Responses shared by routes: the scene as compressed binary PLY; a retry's status;
+no caching of credentials."""
 
 from __future__ import annotations
 
@@ -22,6 +23,15 @@ def ply_response(gzipped: bytes) -> Response:
         media_type="application/octet-stream",
         headers={"Content-Encoding": "gzip", "Cache-Control": "private, max-age=3600"},
     )
+
+
+#: Answers that carry a credential (a token, a session cookie): no cache may keep them.
+NO_STORE = {"Cache-Control": "no-store"}
+
+
+def no_store(response: Response) -> None:
+    """A dependency of such routes: ``dependencies=[Depends(no_store)]``."""
+    response.headers.update(NO_STORE)
 
 
 def answered_before(response: Response, *, created: bool) -> None:

@@ -215,9 +215,7 @@ def ensure_first_admin(*, db: Session, settings: Settings) -> FirstAdmin:
         admin = _find(db, username)
     else:
         admin = db.scalar(
-            select(models.Admin)
-            .order_by(models.Admin.role != "owner", models.Admin.id)
-            .limit(1)
+            select(models.Admin).order_by(models.Admin.role != "owner", models.Admin.id).limit(1)
         )
     if admin is not None:
         return FirstAdmin(admin, created=False, new_password=None)

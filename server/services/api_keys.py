@@ -16,6 +16,7 @@ from sqlalchemy.orm import Session
 from server import models
 from server.errors import ConflictError
 from server.services import audit
+from server.services.names import check_name
 from server.services.rows import get_row
 from server.services.sessions import utcnow
 
@@ -31,7 +32,10 @@ def key_hash(key: str) -> str:
 def create_api_key(
     *, db: Session, name: str, admin: models.Admin | None
 ) -> tuple[models.ApiKey, str]:
-    """A new key named ``name`` (commits, audited): the row and the key, shown once."""
+    """A new key named ``name`` (commits, audited): the row and the key, shown once. The
+    name follows ``server.services.names`` (kind "api_key": a visible character first and
+    last); names need not be unique (the id tells keys apart)."""
+    check_name("api_key", name, loc=("body", "name"))
     key = KEY_PREFIX + secrets.token_urlsafe(32)
     row = models.ApiKey(
         name=name,

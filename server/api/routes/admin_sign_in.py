@@ -20,6 +20,7 @@ from fastapi import APIRouter, Depends, HTTPException, Request, Response, status
 from server import models, schemas
 from server.api.cookies import set_session_cookie
 from server.api.deps import SessionDep, SettingsDep, SignedInAdmin
+from server.api.responses import NO_STORE, no_store
 from server.config import Settings
 from server.ratelimit import Limiter, client_address, enforce, limiter_of, parse_limit, refusal
 from server.security import make_admin_token, make_device_cookie, read_device_cookie
@@ -38,11 +39,6 @@ _PAIR, _ACCOUNT, _DEVICE = (
     "admin login failures (untrusted devices)",
     "admin login failures (device)",
 )
-
-
-def no_store(response: Response) -> None:
-    """A dependency: the answer carries a credential, no cache may keep it."""
-    response.headers["Cache-Control"] = "no-store"
 
 
 def _token(settings: Settings, admin: models.Admin, signed_in_at: int | None) -> schemas.Token:
@@ -98,12 +94,17 @@ def login(
             limiter.hit(*pair)
             limiter.hit(_ACCOUNT, account, parse_limit(settings.login_limits_per_account))
         audit.record_now(
-            db=db, admin=None, actor=audit.ANONYMOUS, action=LOGIN_FAILED, target="admin", after=seen
+            db=db,
+            admin=None,
+            actor=audit.ANONYMOUS,
+            action=LOGIN_FAILED,
+            target="admin",
+            after=seen,
         )
         raise HTTPException(
             status_code=status.HTTP_401_UNAUTHORIZED,
             detail="wrong credentials",
-            headers={"Cache-Control": "no-store"},
+            headers=NO_STORE,
         )
     if trusted and device is not None:
         limiter.clear(_DEVICE, device, per_device)
@@ -129,7 +130,7 @@ def refresh(signed_in: SignedInAdmin, settings: SettingsDep) -> schemas.Token:
         raise HTTPException(
             status_code=status.HTTP_401_UNAUTHORIZED,
             detail=f"signed in over {settings.admin_session_max_age_s} s ago; sign in again",
-            headers={"WWW-Authenticate": "Bearer", "Cache-Control": "no-store"},
+            headers={"WWW-Authenticate": "Bearer", **NO_STORE},
         )
     return _token(settings, signed_in.admin, credential.signed_in_at)
 

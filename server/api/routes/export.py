@@ -10,7 +10,7 @@ from fastapi import APIRouter, Query, Response
 from robobarista_core.dataset.format import write_dataset
 from server import schemas
 from server.api.deps import BlobsDep, OwnerUser, SessionDep
-from server.services import catalog
+from server.services import audit, catalog
 from server.services.datasets import export_dataset
 
 router = APIRouter(prefix="/admin/export", tags=["export"])
@@ -21,7 +21,7 @@ ObjectName = Annotated[str, Query(min_length=1, max_length=100, pattern=r"^[A-Za
 @router.get("/demonstrations")
 def export_demonstrations(
     db: SessionDep,
-    _owner: OwnerUser,
+    owner: OwnerUser,
     source: Literal["crowd", "expert"] = "crowd",
     fold: Annotated[int | None, Query(ge=1, le=1000)] = None,
     object: ObjectName | None = None,
@@ -48,6 +48,14 @@ def export_demonstrations(
         skip=skip,
         limit=limit,
     )
+    filters = {"source": source, "fold": fold, "object": object, "study": study}
+    audit.record_now(
+        db=db,
+        admin=owner,
+        action="export.demonstrations",
+        target="demonstrations",
+        after={**filters, "include_rejected": include_rejected, "skip": skip, "rows": len(data)},
+    )
     return schemas.DemonstrationsPublic(data=data, count=count)
 
 
@@ -64,7 +72,7 @@ def export_demonstrations(
 def export_zip(
     db: SessionDep,
     blobs: BlobsDep,
-    _owner: OwnerUser,
+    owner: OwnerUser,
     fold: Annotated[int | None, Query(ge=1, le=1000)] = None,
     include_rejected: bool = False,
     study: Annotated[int | None, Query(ge=1, le=2_147_483_647, description="a study's id")] = None,
@@ -87,6 +95,18 @@ def export_zip(
                 )
                 info.compress_type = zipfile.ZIP_DEFLATED
                 archive.writestr(info, path.read_bytes())
+    audit.record_now(
+        db=db,
+        admin=owner,
+        action="export.zip",
+        target="dataset",
+        after={
+            "fold": fold,
+            "study": study,
+            "include_rejected": include_rejected,
+            "objects": len(dataset.objects),
+        },
+    )
     return Response(
         content=buffer.getvalue(),
         media_type="application/zip",

@@ -1,10 +1,11 @@
 from typing import Annotated
 
-from fastapi import APIRouter, Query, Request, Response, status
+from fastapi import APIRouter, Depends, Query, Request, Response, status
 
 from server import models, schemas
 from server.api.cookies import WORKER_COOKIE, set_session_cookie
 from server.api.deps import Credentials, CurrentWorker, RowId, SessionDep, SettingsDep
+from server.api.responses import no_store
 from server.ratelimit import client_address, enforce
 from server.security import (
     browser_fingerprint,
@@ -34,7 +35,7 @@ def _public(session: models.WorkSession) -> schemas.SessionPublic:
     )
 
 
-@router.post("", status_code=status.HTTP_200_OK)
+@router.post("", status_code=status.HTTP_200_OK, dependencies=[Depends(no_store)])
 def enter(
     body: schemas.EntryCreate,
     request: Request,

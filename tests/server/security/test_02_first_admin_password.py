@@ -64,7 +64,9 @@ def test_the_first_password_is_random_and_the_start_says_how_to_change_it(
 @pytest.mark.parametrize("password", ["changethis", "changethis  ", "short-pw"])
 @pytest.mark.parametrize("environment", ["development", "production"])
 def test_a_weak_first_admin_password_is_refused(environment: str, password: str) -> None:
-    with pytest.raises(ValueError, match="FIRST_ADMIN_PASSWORD (must be at least 12|is the placeholder)"):
+    with pytest.raises(
+        ValueError, match=r"FIRST_ADMIN_PASSWORD (must be at least 12|is the placeholder)"
+    ):
         Settings(
             environment=environment,  # type: ignore[arg-type]
             secret_key=SecretStr(STRONG_KEY),
