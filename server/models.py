@@ -203,15 +203,20 @@ class Worker(Timestamped, Base):
     flag_reason: Mapped[str | None] = mapped_column(Text)
 
 
+def _lower_username(context: Any) -> str:
+    return str(context.get_current_parameters()["username"]).lower()
+
+
 class Admin(Timestamped, Base):
     """An admin account. ``role``: "owner" (everything) or "labeller" (scenes, parts,
     manuals, expert demonstrations; no studies, exports, accounts or reviews)."""
 
     __tablename__ = "admins"
-    #: Names are unique regardless of case (``server.services.names.name_key``).
-    __table_args__ = (Index("uq_admins_username_lower", func.lower(text("username")), unique=True),)
     id: Mapped[int] = mapped_column(primary_key=True)
     username: Mapped[str] = mapped_column(String(100), unique=True)
+    #: The name in lower case (``server.services.names.name_key``), unique: names are
+    #: unique regardless of case, even when two requests create them at once.
+    username_key: Mapped[str] = mapped_column(String(100), unique=True, default=_lower_username)
     password_hash: Mapped[str] = mapped_column(String(200))
     active: Mapped[bool] = mapped_column(Boolean, default=True)
     role: Mapped[str] = mapped_column(String(20), default="owner", server_default="owner")

@@ -1,5 +1,5 @@
 """admins: a token version (sign-out, a new password, disabling revoke every token) and
-user names unique regardless of case
+user names unique regardless of case (``username_key``: the name in lower case)
 
 Revision ID: 0008
 Revises: 0007
@@ -18,14 +18,10 @@ depends_on: str | Sequence[str] | None = None
 
 
 def upgrade() -> None:
-    with op.batch_alter_table("admins", schema=None) as batch_op:
-        batch_op.add_column(
-            sa.Column("token_version", sa.Integer(), server_default="0", nullable=False)
-        )
-    # Two names that differ only in case would make the index fail: say which, with the fix.
+    bind = op.get_bind()
+    # Two names that differ only in case cannot both stay: say which, and the fix.
     clashes = (
-        op.get_bind()
-        .execute(
+        bind.execute(
             sa.text(
                 "SELECT lower(username) FROM admins GROUP BY lower(username) HAVING count(*) > 1"
             )
@@ -38,10 +34,19 @@ def upgrade() -> None:
             f"admin names that differ only in case: {', '.join(sorted(clashes))}; rename all "
             "but one of each (UPDATE admins SET username = ... WHERE id = ...) and upgrade again"
         )
-    op.create_index("uq_admins_username_lower", "admins", [sa.text("lower(username)")], unique=True)
+    with op.batch_alter_table("admins", schema=None) as batch_op:
+        batch_op.add_column(
+            sa.Column("token_version", sa.Integer(), server_default="0", nullable=False)
+        )
+        batch_op.add_column(sa.Column("username_key", sa.String(length=100), nullable=True))
+    bind.execute(sa.text("UPDATE admins SET username_key = lower(username)"))
+    with op.batch_alter_table("admins", schema=None) as batch_op:
+        batch_op.alter_column("username_key", existing_type=sa.String(length=100), nullable=False)
+        batch_op.create_unique_constraint(batch_op.f("uq_admins_username_key"), ["username_key"])
 
 
 def downgrade() -> None:
-    op.drop_index("uq_admins_username_lower", table_name="admins")
     with op.batch_alter_table("admins", schema=None) as batch_op:
+        batch_op.drop_constraint(batch_op.f("uq_admins_username_key"), type_="unique")
+        batch_op.drop_column("username_key")
         batch_op.drop_column("token_version")

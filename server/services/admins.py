@@ -37,7 +37,7 @@ def _check_password(password: str, username: str) -> None:
 def _find(db: Session, username: str) -> models.Admin | None:
     """The account of ``username``, regardless of case (names are unique so)."""
     key = name_key(username)
-    return db.scalar(select(models.Admin).where(func.lower(models.Admin.username) == key))
+    return db.scalar(select(models.Admin).where(models.Admin.username_key == key))
 
 
 def get_admin_by_name(*, db: Session, username: str) -> models.Admin:
@@ -76,7 +76,12 @@ def create_admin(
     taken = _conflict(username)
     if _find(db, username) is not None:
         raise taken
-    admin = models.Admin(username=username, password_hash=hash_password(password), role=role)
+    admin = models.Admin(
+        username=username,
+        username_key=name_key(username),
+        password_hash=hash_password(password),
+        role=role,
+    )
     db.add(admin)
     try:
         db.flush()
@@ -109,7 +114,7 @@ def sign_out(*, db: Session, admin: models.Admin) -> None:
     """Revoke every token of ``admin`` (commits, audited): sign-out ends the session on
     every device."""
     revoke_tokens(admin)
-    audit.record(db=db, admin=admin, action="admin.logout", target=f"admin:{admin.id}")
+    audit.record(db=db, admin=admin, action="login.signed_out", target=f"admin:{admin.id}")
     db.commit()
 
 

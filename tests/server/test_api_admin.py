@@ -297,6 +297,9 @@ SAMPLES: dict[tuple[str, str], Sample] = {
             "start": "neutral",
         },
     ),
+    # every admin refreshes its token and signs out
+    ("POST", "/api/v1/admin/refresh"): Sample("/api/v1/admin/refresh"),
+    ("POST", "/api/v1/admin/logout"): Sample("/api/v1/admin/logout"),
     # owners and labellers read the workers' skips and problem reports
     ("GET", "/api/v1/admin/reports"): Sample("/api/v1/admin/reports?kind=problem&limit=10"),
     # The learning loop (rows from ``learning_rows``): v1 retired, v2 serving, job 1, key 1.

@@ -32,7 +32,7 @@ router = APIRouter(prefix="/admin", tags=["admin"])
 #: The device cookie of a browser that signed in (HttpOnly, Secure, SameSite=Strict).
 DEVICE_COOKIE = "__Host-robobarista-admin-device"
 #: Audit actions of sign-ins.
-LOGIN, LOGIN_FAILED = "admin.login", "admin.login_failed"
+LOGIN, LOGIN_FAILED = "login.succeeded", "login.failed"
 #: Scopes of the failure counters (``server.ratelimit``).
 _PAIR, _ACCOUNT, _DEVICE = (
     "admin login failures (address, account)",
