@@ -1,5 +1,5 @@
 import { describe, expect, it } from "vitest";
-import { AdminClient, type Uploader } from "../src/api/admin";
+import { AdminClient, type Timers, type Uploader } from "../src/api/admin";
 import { BearerSession } from "../src/admin/session";
 
 const json = (status: number, value: unknown): Response => new Response(JSON.stringify(value), { status, headers: { "Content-Type": "application/json" } });
@@ -22,13 +22,52 @@ describe("AdminClient", () => {
     const session = new BearerSession();
     let ended = 0;
     session.onEnd(() => ended++);
-    const { fetch, calls } = fake([json(200, { access_token: "t0k", token_type: "bearer" }), json(200, me), json(401, { detail: "expired" })]);
+    const { fetch, calls } = fake([json(200, { access_token: "t0k", token_type: "bearer", expires_in: 1800 }), json(200, me), json(401, { detail: "expired" })]);
     const api = new AdminClient({ session, fetch, retries: 0 });
     expect((await api.login("admin", "pw")).role).toBe("owner");
     expect(calls[1]?.headers.Authorization).toBe("Bearer t0k");
     await expect(api.objects()).rejects.toThrow("expired");
     expect(session.signedIn).toBe(false);
     expect(ended).toBe(1);
+  });
+
+  it("refreshes the token before it expires and stops when the session ends", async () => {
+    const session = new BearerSession();
+    const pending: { run: () => void; delayMs: number }[] = [];
+    const timers: Timers = { set: (run, delayMs) => pending.push({ run, delayMs }), clear: () => pending.splice(0) };
+    const { fetch, calls } = fake([
+      json(200, { access_token: "first", token_type: "bearer", expires_in: 1800 }),
+      json(200, me),
+      json(200, { access_token: "second", token_type: "bearer", expires_in: 1800 }),
+      json(403, { detail: "admins only: this token was revoked (signed out, or a new password); sign in again" }),
+    ]);
+    const api = new AdminClient({ session, fetch, retries: 0, timers });
+    await api.login("admin", "pw");
+    expect(pending.map((t) => t.delayMs)).toEqual([1800 * 0.6 * 1000]);
+    pending.shift()?.run();
+    await new Promise((r) => setTimeout(r, 0));
+    expect(calls[2]).toMatchObject({ method: "POST", headers: { Authorization: "Bearer first" } });
+    expect(calls[2]?.url).toContain("/admin/refresh");
+    expect(session.headers().Authorization).toBe("Bearer second");
+    pending.shift()?.run(); // the next refresh finds the token revoked: signed out
+    await new Promise((r) => setTimeout(r, 0));
+    expect(session.signedIn).toBe(false);
+    expect(pending).toEqual([]);
+  });
+
+  it("signs out on the server, then here (also when the server is away)", async () => {
+    const session = new BearerSession();
+    session.begin("tok");
+    const { fetch, calls } = fake([new Response(null, { status: 204 })]);
+    const api = new AdminClient({ session, fetch, retries: 0 });
+    await api.logout();
+    expect(calls[0]).toMatchObject({ method: "POST", headers: { Authorization: "Bearer tok" } });
+    expect(calls[0]?.url).toContain("/admin/logout");
+    expect(session.signedIn).toBe(false);
+    session.begin("tok2");
+    const away = new AdminClient({ session, fetch: (async () => { throw new TypeError("offline"); }) as typeof fetch, retries: 0 });
+    await away.logout();
+    expect(session.signedIn).toBe(false);
   });
 
   it("retries reads but never writes", async () => {

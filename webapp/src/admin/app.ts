@@ -180,7 +180,7 @@ export class AdminApp {
     this.user.replaceChildren(
       h("span", { "data-testid": "whoami" }, me.username),
       h("span", { class: `role role-${me.role}` }, me.role),
-      h("button", { type: "button", class: "link", "data-testid": "sign-out", onclick: () => this.api.logout() }, "Sign out"),
+      h("button", { type: "button", class: "link", "data-testid": "sign-out", onclick: () => void this.api.logout() }, "Sign out"),
     );
   }
 }

@@ -3,8 +3,9 @@
  * the headers of each request and tells it when the server no longer knows the caller.
  *
  * Today the bearer token of ``POST /admin/login``, kept in memory only (a reload signs
- * out; nothing lies in storage for a script to read). A cookie session with a CSRF header
- * replaces this class without touching the pages.
+ * out; nothing lies in storage for a script to read); short-lived, replaced by the admin
+ * client's refreshes (``begin`` again) and revoked on the server at sign-out. A cookie
+ * session with a CSRF header replaces this class without touching the pages.
  */
 export interface AdminSession {
   readonly signedIn: boolean;

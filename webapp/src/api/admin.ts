@@ -2,7 +2,9 @@
  * The dashboard's API client: every admin route, typed with the generated schema
  * (src/api/schema.d.ts), on the shared HTTP core. Reads are retried like the worker's
  * calls; writes are sent once (a retry could do them twice). A 401, or a 403 that says
- * the caller is no admin, ends the session (the dashboard shows the login again).
+ * the caller is no admin, ends the session (the dashboard shows the login again). The
+ * token is short-lived: the client refreshes it before it expires, and sign-out asks the
+ * server to revoke it.
  */
 import type { AdminSession } from "../admin/session";
 import { ApiError, HttpClient, detailOf, type HttpOptions } from "./http";
@@ -76,10 +78,26 @@ export interface Uploader {
   onerror: (() => void) | null;
 }
 
+/** Timers of the token refresh (tests pass fakes). */
+export interface Timers {
+  set(run: () => void, delayMs: number): unknown;
+  clear(id: unknown): void;
+}
+
 export interface AdminClientOptions extends HttpOptions {
   session: AdminSession;
   uploader?: () => Uploader;
+  timers?: Timers;
 }
+
+/** The token is refreshed when this share of its lifetime has passed. */
+const REFRESH_AT = 0.6;
+/** After a refresh that found no server, the next try comes this much later. */
+const REFRESH_RETRY_MS = 30_000;
+const browserTimers: Timers = {
+  set: (run, delayMs) => setTimeout(run, delayMs),
+  clear: (id) => clearTimeout(id as ReturnType<typeof setTimeout>),
+};
 
 function query(params: Record<string, string | number | boolean | null | undefined>): string {
   const q = new URLSearchParams();
@@ -92,22 +110,64 @@ export class AdminClient {
   readonly session: AdminSession;
   private readonly http: HttpClient;
   private readonly uploader: () => Uploader;
+  private readonly timers: Timers;
+  private refreshTimer: unknown = null;
 
   constructor(options: AdminClientOptions) {
     this.session = options.session;
     this.http = new HttpClient(options);
     this.uploader = options.uploader ?? (() => new XMLHttpRequest() as unknown as Uploader);
+    this.timers = options.timers ?? browserTimers;
+    this.session.onEnd(() => this.stopRefresh());
   }
 
   // -- account ------------------------------------------------------------------------------
   async login(username: string, password: string): Promise<AdminPublic> {
     const token = await this.http.json<S["Token"]>("POST", "/admin/login", { username, password }, { retry: false });
-    this.session.begin(token.access_token);
+    this.startToken(token);
     return this.me();
   }
 
-  logout(): void {
+  /** Sign out: the server revokes every token of the account, then the session ends here
+   * (also when the server cannot be reached: the token then lapses by itself). */
+  async logout(): Promise<void> {
+    if (this.session.signedIn) {
+      try {
+        await this.http.request("POST", "/admin/logout", { headers: this.session.headers(), retry: false });
+      } catch {
+        // signed out here all the same
+      }
+    }
     this.session.end();
+  }
+
+  /** A fresh token for the same sign-in (``POST /admin/refresh``), before this one expires. */
+  async refresh(): Promise<void> {
+    const token = await this.write<S["Token"]>("POST", "/admin/refresh");
+    this.startToken(token);
+  }
+
+  private startToken(token: S["Token"]): void {
+    this.session.begin(token.access_token);
+    this.scheduleRefresh(token.expires_in * REFRESH_AT * 1000);
+  }
+
+  private scheduleRefresh(delayMs: number): void {
+    this.stopRefresh();
+    this.refreshTimer = this.timers.set(() => {
+      this.refreshTimer = null;
+      this.refresh().catch((error: unknown) => {
+        // signed out (401/403 ended the session), or the server is away: try again soon
+        if (this.session.signedIn && !(error instanceof ApiError && (error.status === 401 || error.status === 403))) {
+          this.scheduleRefresh(REFRESH_RETRY_MS);
+        }
+      });
+    }, Math.max(delayMs, 1000));
+  }
+
+  private stopRefresh(): void {
+    if (this.refreshTimer !== null) this.timers.clear(this.refreshTimer);
+    this.refreshTimer = null;
   }
 
   me(): Promise<AdminPublic> {

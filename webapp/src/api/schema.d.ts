@@ -351,10 +351,32 @@ export interface paths {
         put?: never;
         /**
          * Login
-         * @description An admin token. Attempts are limited per client address, and failed ones per
-         *     account name (existing or not) in growing windows: 429 with Retry-After.
+         * @description An admin token (valid ``expires_in`` seconds; refresh it with ``/admin/refresh``)
+         *     and the browser's device cookie. Attempts are limited (429 with Retry-After) as
+         *     ``server/README.md`` says: a browser that signed in as this account before is not
+         *     held back by others' failures.
          */
         post: operations["login_api_v1_admin_login_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/admin/logout": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Logout
+         * @description Sign out: every token of this account stops working at once, on every device.
+         */
+        post: operations["logout_api_v1_admin_logout_post"];
         delete?: never;
         options?: never;
         head?: never;
@@ -736,6 +758,27 @@ export interface paths {
         get: operations["read_workers_quality_api_v1_admin_quality_workers_get"];
         put?: never;
         post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/admin/refresh": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Refresh
+         * @description A fresh token for the same sign-in (the dashboard calls it before its token
+         *     expires); 401 once ``admin_session_max_age_s`` has passed since the sign-in.
+         */
+        post: operations["refresh_api_v1_admin_refresh_post"];
         delete?: never;
         options?: never;
         head?: never;
@@ -1355,7 +1398,10 @@ export interface components {
              * @enum {string}
              */
             role: "owner" | "labeller";
-            /** Username */
+            /**
+             * Username
+             * @description letters, digits, '_', '.', '@', '-'; unique regardless of case; not a reserved name (server.services.names)
+             */
             username: string;
         };
         /** AdminCreated */
@@ -1409,7 +1455,10 @@ export interface components {
         };
         /** ApiKeyCreate */
         ApiKeyCreate: {
-            /** Name */
+            /**
+             * Name
+             * @description letters, digits, spaces, '_', '.', ':', '@', '-'; a visible character first and last; not a reserved name (server.services.names)
+             */
             name: string;
         };
         /** ApiKeyCreated */
@@ -3471,6 +3520,11 @@ export interface components {
             /** Access Token */
             access_token: string;
             /**
+             * Expires In
+             * @description seconds until the token expires (refresh before)
+             */
+            expires_in: number;
+            /**
              * Token Type
              * @default bearer
              * @constant
@@ -4206,6 +4260,24 @@ export interface operations {
             };
         };
     };
+    logout_api_v1_admin_logout_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            204: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+        };
+    };
     save_manual_api_v1_admin_manuals__manual_id__put: {
         parameters: {
             query?: never;
@@ -4810,6 +4882,26 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["WorkersQualityPublic"];
+                };
+            };
+        };
+    };
+    refresh_api_v1_admin_refresh_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Token"];
                 };
             };
         };
