@@ -37,6 +37,7 @@ def main(argv: list[str] | None = None) -> int:
             environment="development",
             data_dir=Path(tmp),
             login_limits_per_address="100000/minute",
+            login_limits_per_address_account="100000/minute",
             login_limits_per_account="100000/minute",
         )
         _alembic_upgrade(settings)

@@ -99,6 +99,7 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory(prefix="robobarista-quality-") as tmp:
         settings = Settings(
             data_dir=Path(tmp),
+            first_admin_username="admin",
             first_admin_password=SecretStr(PASSWORD),
             rate_limit_per_minute=0,
         )

@@ -78,6 +78,8 @@ class LocalPlatform:
             "ROBOBARISTA_DATA_DIR": str(self.data_dir),
             "ROBOBARISTA_ENVIRONMENT": "development",
             "ROBOBARISTA_DATABASE_URL": self.database_url,
+            # the drivers sign in by this name (an install's default is owner-<random>)
+            "ROBOBARISTA_FIRST_ADMIN_USERNAME": "admin",
             **(settings or {}),
         }
         self.worker_names = workers
