@@ -49,7 +49,7 @@ MTURK_WORKER_SITES = (
 )
 
 
-#: How much of a text zxcvbn rates at once (its own limit; longer texts go by pieces).
+#: How much of a text zxcvbn rates (its own limit).
 _ZXCVBN_MAX_CHARS = 72
 #: zxcvbn keeps the user inputs of a call in a module global: one call at a time.
 _zxcvbn_lock = threading.Lock()
@@ -82,11 +82,10 @@ def estimated_entropy_bits(text: str, user_inputs: Sequence[str] = ()) -> float:
     """log2 of the guesses zxcvbn (Dropbox's estimator, maintained on PyPI) needs for
     ``text``: it knows dictionaries of common passwords, names and words, keyboard
     patterns, sequences ("abcdef", "0123"), repeats ("changethis" × 3), dates, l33t
-    substitutions and ``user_inputs`` (e.g. the user name). A text longer than zxcvbn's
-    72 characters counts each distinct piece of 72 once."""
-    pieces = {text[i : i + _ZXCVBN_MAX_CHARS] for i in range(0, len(text), _ZXCVBN_MAX_CHARS)}
-    guesses_log10 = sum(_zxcvbn(piece, user_inputs).guesses_log10 for piece in pieces)
-    return guesses_log10 * math.log2(10)
+    substitutions and ``user_inputs`` (e.g. the user name). Only the first 72 characters
+    (zxcvbn's limit) are judged: a random key has about 400 bits in them, and a key whose
+    start is guessable is refused however it goes on."""
+    return _zxcvbn(text[:_ZXCVBN_MAX_CHARS], user_inputs).guesses_log10 * math.log2(10)
 
 
 def secret_problem(secret: str) -> str | None:
