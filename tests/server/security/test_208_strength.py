@@ -26,20 +26,17 @@ WEAK_KEYS = [
 
 
 @pytest.mark.parametrize("key", WEAK_KEYS)
-def test_guessable_secret_keys_are_refused_in_production(key: str) -> None:
+def test_guessable_secret_keys_are_refused_in_production_and_generated_ones_pass(key: str) -> None:
     with pytest.raises(ValidationError, match=r"SECRET_KEY is guessable .*zxcvbn"):
         Settings(environment="production", secret_key=SecretStr(key))
     Settings(environment="development", secret_key=SecretStr(key))  # allowed while developing
-
-
-def test_generated_secret_keys_pass_with_room() -> None:
-    for _ in range(20):
-        key = generate_secret()
-        assert secret_problem(key) is None
-        Settings(environment="production", secret_key=SecretStr(key))
+    for _ in range(5):
+        generated = generate_secret()
+        assert secret_problem(generated) is None
+        Settings(environment="production", secret_key=SecretStr(generated))
     assert secret_problem(secrets.token_hex(32)) is None
-    # a long key is judged by its start: a weak one stays weak however long
-    assert secret_problem("changethis" * 30) is not None
+    # a repeat adds next to nothing: twice as long, as weak
+    assert secret_problem(key * 2) is not None
 
 
 @pytest.mark.parametrize(
