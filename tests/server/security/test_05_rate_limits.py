@@ -53,8 +53,10 @@ def test_admin_logins_are_limited_per_address(settings: Settings) -> None:
 def test_failed_logins_of_an_account_wait_longer_and_longer(
     settings: Settings, db: Session
 ) -> None:
-    """Per account, from any address: 2 failures per 2 s, 3 a minute (the test's
-    windows; the defaults are 5 a minute, 20 an hour, 50 a day)."""
+    """Per account, from any address without the account's device cookie (this client
+    keeps no Secure cookie: every attempt is an untrusted device's): 2 failures per 2 s,
+    3 a minute (the test's windows). The browser that signed in before is not held back
+    so: tests/server/security/test_202_lockout.py."""
     ensure_first_admin(db=db, settings=settings)
     assert settings.first_admin_password is not None
     right = settings.first_admin_password.get_secret_value()
@@ -65,7 +67,7 @@ def test_failed_logins_of_an_account_wait_longer_and_longer(
     with app_client(settings, **changes) as client:
         assert [_guess(client, "admin", f"198.51.100.{i}") for i in range(3)] == [401, 401, 429]
         locked = client.post("/api/v1/admin/login", json={"username": "admin", "password": right})
-        assert locked.status_code == 429  # not even the right password, while locked
+        assert locked.status_code == 429  # not even the right password, from a new device
         assert int(locked.headers["retry-after"]) <= 2
         time.sleep(2.1)  # the short window passes; the minute's has one failure left
         assert _guess(client, "admin", "198.51.100.20") == 401
