@@ -203,6 +203,10 @@ class Worker(Timestamped, Base):
     flag_reason: Mapped[str | None] = mapped_column(Text)
 
 
+def _lower_username(context: Any) -> str:
+    return str(context.get_current_parameters()["username"]).lower()
+
+
 class Admin(Timestamped, Base):
     """An admin account. ``role``: "owner" (everything) or "labeller" (scenes, parts,
     manuals, expert demonstrations; no studies, exports, accounts or reviews)."""
@@ -210,9 +214,15 @@ class Admin(Timestamped, Base):
     __tablename__ = "admins"
     id: Mapped[int] = mapped_column(primary_key=True)
     username: Mapped[str] = mapped_column(String(100), unique=True)
+    #: The name in lower case (``server.services.names.name_key``), unique: names are
+    #: unique regardless of case, even when two requests create them at once.
+    username_key: Mapped[str] = mapped_column(String(100), unique=True, default=_lower_username)
     password_hash: Mapped[str] = mapped_column(String(200))
     active: Mapped[bool] = mapped_column(Boolean, default=True)
     role: Mapped[str] = mapped_column(String(20), default="owner", server_default="owner")
+    #: In every admin token; bumped by sign-out, a new password, disabling or enabling
+    #: the account: every token issued before stops working (``server.security``).
+    token_version: Mapped[int] = mapped_column(Integer, default=0, server_default="0")
 
 
 class AuditEntry(Base):

@@ -19,11 +19,11 @@ as soon as there are enough tasks to show it.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from robobarista_core.errors import RobobaristaError
 
@@ -92,8 +92,8 @@ class PairedComparison:
 
 
 def paired_comparison(
-    candidate: Sequence[float],
-    serving: Sequence[float],
+    candidate: ArrayLike,
+    serving: ArrayLike,
     *,
     threshold: float,
     accuracy_margin: float = 1.0,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import AsyncIterator
+from dataclasses import dataclass
 from typing import Annotated
 
 from fastapi import Depends, HTTPException, Path, Request, status
@@ -13,7 +14,7 @@ from server import models
 from server.api.cookies import WORKER_COOKIE, require_csrf
 from server.blobstore import BlobStore
 from server.config import Settings
-from server.security import read_admin_token, read_worker_token
+from server.security import AdminCredential, read_admin_token, read_worker_token
 from server.services.quality import QualityCache
 
 bearer = HTTPBearer(auto_error=False, description="a worker or admin token")
@@ -85,23 +86,50 @@ def get_current_worker(
     return worker
 
 
+@dataclass(frozen=True)
+class SignedIn:
+    """An active admin and the credential of the token the request carried."""
+
+    admin: models.Admin
+    credential: AdminCredential
+
+
+#: Why a token that reads as an admin's is refused: its version is not the account's.
+REVOKED = "admins only: this token was revoked (signed out, or a new password); sign in again"
+
+
+def signed_in_of_token(*, db: Session, settings: Settings, token: str) -> SignedIn | str:
+    """The active admin of a genuine, unexpired, unrevoked bearer token (its version is
+    the account's ``token_version``), else why not. The one check of an admin token: the
+    routes' (``get_signed_in``) and the body limit's, which decides before the body is
+    read (``server.api.bodies``)."""
+    credential = read_admin_token(settings=settings, token=token)
+    admin = None if credential is None else db.get(models.Admin, credential.admin_id)
+    if admin is None or credential is None or not admin.active:
+        return "admins only"
+    if credential.version != admin.token_version:
+        return REVOKED
+    return SignedIn(admin, credential)
+
+
 def admin_of_token(*, db: Session, settings: Settings, token: str) -> models.Admin | None:
-    """The active admin a bearer token names; None for a junk, forged or expired token or
-    an account that is gone or disabled. The one check of an admin token: the routes'
-    (``get_admin``) and the body limit's, which decides before the body is read
-    (``server.api.bodies``)."""
-    admin_id = read_admin_token(settings=settings, token=token)
-    admin = None if admin_id is None else db.get(models.Admin, admin_id)
-    return admin if admin is not None and admin.active else None
+    """The admin of a token that :func:`signed_in_of_token` accepts, else None."""
+    signed_in = signed_in_of_token(db=db, settings=settings, token=token)
+    return signed_in.admin if isinstance(signed_in, SignedIn) else None
 
 
-def get_admin(db: SessionDep, settings: SettingsDep, creds: Credentials) -> models.Admin:
+def get_signed_in(db: SessionDep, settings: SettingsDep, creds: Credentials) -> SignedIn:
+    """The signed-in admin of the request's bearer token, else 401 (none) or 403."""
     if creds is None:
         raise _unauthorized("missing admin token (Authorization: Bearer <token>)")
-    admin = admin_of_token(db=db, settings=settings, token=creds.credentials)
-    if admin is None:
-        raise HTTPException(status_code=status.HTTP_403_FORBIDDEN, detail="admins only")
-    return admin
+    signed_in = signed_in_of_token(db=db, settings=settings, token=creds.credentials)
+    if isinstance(signed_in, str):
+        raise HTTPException(status_code=status.HTTP_403_FORBIDDEN, detail=signed_in)
+    return signed_in
+
+
+def get_admin(signed_in: Annotated[SignedIn, Depends(get_signed_in)]) -> models.Admin:
+    return signed_in.admin
 
 
 def get_owner(admin: Annotated[models.Admin, Depends(get_admin)]) -> models.Admin:
@@ -111,6 +139,8 @@ def get_owner(admin: Annotated[models.Admin, Depends(get_admin)]) -> models.Admi
 
 
 CurrentWorker = Annotated[models.Worker, Depends(get_current_worker)]
+#: The signed-in admin and its token's credential (refresh, sign-out).
+SignedInAdmin = Annotated[SignedIn, Depends(get_signed_in)]
 #: Any active admin (owner or labeller).
 AdminUser = Annotated[models.Admin, Depends(get_admin)]
 #: An active admin with the owner role (studies, exports, accounts, reviews, models).

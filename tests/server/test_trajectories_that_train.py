@@ -58,7 +58,8 @@ def editor_waypoints(draw: st.DrawFn) -> list[dict[str, Any]]:
     waypoints: list[dict[str, Any]] = []
     for _ in range(draw(st.integers(min_value=2, max_value=12))):
         gripper = draw(st.sampled_from(GRIPPER_NAMES))
-        if waypoints and draw(st.booleans()):
+        repeat: bool = draw(st.booleans())
+        if waypoints and repeat:
             previous = waypoints[-1]
             sign = draw(st.sampled_from([1.0, -1.0]))
             translation = list(previous["translation"])

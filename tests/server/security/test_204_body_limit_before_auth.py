@@ -60,13 +60,14 @@ def not_genuine_tokens(tmp_path: Path) -> dict[str, str]:
     settings = _signing(tmp_path)
     thirteen_hours_ago = time.time() - 13 * 3600  # admin tokens live 12 h
     with mock.patch("time.time", return_value=thirteen_hours_ago):
-        expired = make_admin_token(settings=settings, admin_id=1)
+        expired = make_admin_token(settings=settings, admin_id=1, version=0)
     forged = URLSafeTimedSerializer("another-key-0123456789abcdefghij", salt="admin")
     return {
         "junk": "junk",
         "forged": str(forged.dumps({"a": 1})),
         "expired": expired,
-        "no such admin": make_admin_token(settings=settings, admin_id=999_999),
+        "no such admin": make_admin_token(settings=settings, admin_id=999_999, version=0),
+        "revoked": make_admin_token(settings=settings, admin_id=1, version=1_000_000),
     }
 
 
