@@ -87,8 +87,11 @@ def test_admin_api_never_answers_5xx(settings: Settings) -> None:
             },
         ).json()["access_token"]
     headers = {"Authorization": f"Bearer {token}"}
+    # not sign-in nor sign-out: signing out would revoke the token for every later case
     failures, statuses, operations = run_operations(
-        app, headers, lambda path: path.startswith("/api/v1/admin") and not path.endswith("/login")
+        app,
+        headers,
+        lambda path: path.startswith("/api/v1/admin") and not path.endswith(("/login", "/logout")),
     )
     app.state.engine.dispose()
     assert operations >= 30

@@ -135,13 +135,14 @@ def test_api_me_and_audit_log(client: TestClient, db: Session, settings: Setting
     me = client.get("/api/v1/admin/me", headers=headers).json()
     assert (me["username"], me["role"], me["active"]) == ("ada", "owner", True)
     log = client.get("/api/v1/admin/audit", headers=headers).json()
-    assert log["count"] == 3
+    assert log["count"] == 4
     assert [e["action"] for e in log["data"]] == [
+        "login.succeeded",
         "admin.set_password",
         "admin.create",
         "admin.create",
     ]
-    assert log["data"][0]["actor"] == "ada" and log["data"][0]["admin_id"] == owner.id
+    assert log["data"][1]["actor"] == "ada" and log["data"][1]["admin_id"] == owner.id
     created = client.get("/api/v1/admin/audit?action=admin.create", headers=headers).json()
     assert created["count"] == 2
     prefix = client.get("/api/v1/admin/audit?action=admin.", headers=headers).json()

@@ -14,6 +14,7 @@ his failures never lock out the owner's browser that has it.
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 
 from fastapi import APIRouter, Depends, HTTPException, Request, Response, status
 
@@ -48,18 +49,25 @@ def _token(settings: Settings, admin: models.Admin, signed_in_at: int | None) ->
     return schemas.Token(access_token=token, expires_in=settings.admin_token_max_age_s)
 
 
-def _admit_untrusted(request: Request, settings: Settings, limiter: Limiter, account: str) -> None:
-    """429 unless an untrusted device may try ``account`` now (the attempt counts per
-    address)."""
-    address = client_address(request)
-    enforce(request, scope="admin logins", key=address, limit=settings.login_limits_per_address)
-    for scope, key, limit, what in (
-        (_PAIR, f"{address} {account}", settings.login_limits_per_address_account, "address"),
-        (_ACCOUNT, account, settings.login_limits_per_account, "account from new devices"),
-    ):
-        wait = limiter.check(scope, key, parse_limit(limit))
+@dataclass(frozen=True)
+class _Failures:
+    """One counter of failed sign-ins: its scope, key and limit, and what it counts."""
+
+    scope: str
+    key: str
+    limit: str
+    what: str
+
+    def admit(self, limiter: Limiter) -> None:
+        wait = limiter.check(self.scope, self.key, parse_limit(self.limit))
         if wait is not None:
-            raise refusal(f"failed logins of this {what}", limit, wait)
+            raise refusal(f"failed logins of this {self.what}", self.limit, wait)
+
+    def hit(self, limiter: Limiter) -> None:
+        limiter.hit(self.scope, self.key, parse_limit(self.limit))
+
+    def clear(self, limiter: Limiter) -> None:
+        limiter.clear(self.scope, self.key, parse_limit(self.limit))
 
 
 @router.post("/login", dependencies=[Depends(no_store)])
@@ -74,25 +82,33 @@ def login(
     and the browser's device cookie. Attempts are limited (429 with Retry-After) as
     ``server/README.md`` says: a browser that signed in as this account before is not
     held back by others' failures."""
-    account = name_key(body.username)
+    account, address = name_key(body.username), client_address(request)
     limiter = limiter_of(request)
-    device = read_device_cookie(
+    nonce = read_device_cookie(
         settings=settings, cookie=request.cookies.get(DEVICE_COOKIE), username_key=account
     )
-    per_device = parse_limit(settings.login_limits_per_device)
-    trusted = device is not None and limiter.check(_DEVICE, device, per_device) is None
-    if not trusted:
-        _admit_untrusted(request, settings, limiter, account)
-    address = client_address(request)
+    device = (
+        None
+        if nonce is None
+        else _Failures(_DEVICE, nonce, settings.login_limits_per_device, "device")
+    )
+    untrusted = [
+        _Failures(
+            _PAIR, f"{address} {account}", settings.login_limits_per_address_account, "address"
+        ),
+        _Failures(_ACCOUNT, account, settings.login_limits_per_account, "account from new devices"),
+    ]
+    if device is not None and limiter.check(device.scope, device.key, parse_limit(device.limit)):
+        device = None  # over its own failures: an untrusted device again
+    if device is None:
+        enforce(request, scope="admin logins", key=address, limit=settings.login_limits_per_address)
+        for counter in untrusted:
+            counter.admit(limiter)
     admin = admins.authenticate(db=db, username=body.username, password=body.password)
-    seen = {"username": body.username[:100], "address": address, "known_device": trusted}
-    pair = (_PAIR, f"{address} {account}", parse_limit(settings.login_limits_per_address_account))
+    seen = {"username": body.username, "address": address, "known_device": device is not None}
     if admin is None:
-        if trusted and device is not None:
-            limiter.hit(_DEVICE, device, per_device)
-        else:
-            limiter.hit(*pair)
-            limiter.hit(_ACCOUNT, account, parse_limit(settings.login_limits_per_account))
+        for counter in [device] if device is not None else untrusted:
+            counter.hit(limiter)
         audit.record_now(
             db=db,
             admin=None,
@@ -102,14 +118,9 @@ def login(
             after=seen,
         )
         raise HTTPException(
-            status_code=status.HTTP_401_UNAUTHORIZED,
-            detail="wrong credentials",
-            headers=NO_STORE,
+            status_code=status.HTTP_401_UNAUTHORIZED, detail="wrong credentials", headers=NO_STORE
         )
-    if trusted and device is not None:
-        limiter.clear(_DEVICE, device, per_device)
-    else:
-        limiter.clear(*pair)
+    (device or untrusted[0]).clear(limiter)  # the account's count of others' failures stays
     set_session_cookie(
         response,
         name=DEVICE_COOKIE,
