@@ -45,7 +45,13 @@ from typing import Any
 
 import httpx2 as httpx
 import sqlalchemy as sa
-from crowd_load import Recorder, percentiles_ms, probe_trivial, simulated_worker
+from crowd_load import (
+    STARTUP_TIMEOUT_S,
+    Recorder,
+    percentiles_ms,
+    probe_trivial,
+    simulated_worker,
+)
 
 from server.harness import FORWARDED_HEADER, LocalPlatform, simulated_address
 
@@ -224,7 +230,9 @@ def main(argv: list[str] | None = None) -> int:
         **({"ROBOBARISTA_RATE_LIMIT_STORAGE": args.rate_limit_storage}
            if args.rate_limit_storage else {}),
     }  # fmt: skip
-    platform = LocalPlatform(demo=True, settings=settings, log_path=args.server_log)
+    platform = LocalPlatform(
+        demo=True, settings=settings, log_path=args.server_log, startup_timeout_s=STARTUP_TIMEOUT_S
+    )
     with platform:
         invites = platform.personal_invites("load", [f"load-{i}" for i in range(args.workers)])
         recorder, wall, kill = asyncio.run(run_load(platform, invites, args))

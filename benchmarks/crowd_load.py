@@ -22,6 +22,9 @@ import httpx2 as httpx
 import numpy as np
 
 API = "/api/v1"
+#: How long the benchmarks wait for ``serve --demo`` to be healthy: importing the demo set
+#: takes minutes on a loaded shared machine (the harness' default is 3).
+STARTUP_TIMEOUT_S = 900
 
 
 @dataclass

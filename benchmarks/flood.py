@@ -35,6 +35,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import httpx2 as httpx
+from crowd_load import STARTUP_TIMEOUT_S
 
 from server.harness import FORWARDED_HEADER, LocalPlatform, simulated_address
 
@@ -183,7 +184,9 @@ def main(argv: list[str] | None = None) -> int:
         "ROBOBARISTA_WEBAPP_DIR": "/nonexistent",
         "ROBOBARISTA_FORWARDED_HEADER": FORWARDED_HEADER,
     }
-    with LocalPlatform(demo=True, settings=settings) as platform:
+    with LocalPlatform(
+        demo=True, settings=settings, startup_timeout_s=STARTUP_TIMEOUT_S
+    ) as platform:
         start = time.perf_counter()
         tally = asyncio.run(run(platform, args))
         wall = time.perf_counter() - start

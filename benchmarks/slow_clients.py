@@ -39,7 +39,13 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import httpx2 as httpx
-from crowd_load import Recorder, percentiles_ms, probe_trivial, simulated_worker
+from crowd_load import (
+    STARTUP_TIMEOUT_S,
+    Recorder,
+    percentiles_ms,
+    probe_trivial,
+    simulated_worker,
+)
 
 from server.harness import LocalPlatform
 
@@ -217,7 +223,9 @@ def main(argv: list[str] | None = None) -> int:
         # the demo set already holds ~5 crowd demonstrations per task: room for all
         "ROBOBARISTA_TARGET_DEMONSTRATIONS_PER_TASK": "30",
     }
-    with LocalPlatform(demo=True, settings=settings, startup_timeout_s=900) as platform:
+    with LocalPlatform(
+        demo=True, settings=settings, startup_timeout_s=STARTUP_TIMEOUT_S
+    ) as platform:
         invites = platform.personal_invites("slow", [f"slow-{i}" for i in range(args.workers)])
         recorder, tally, wall = asyncio.run(run(platform, invites, args))
         if recorder.errors or recorder.transport_errors:
