@@ -267,6 +267,8 @@ def main(argv: list[str] | None = None) -> int:
         # the per-address limit of the whole API would count every robot on 127.0.0.1 as
         # one caller; each robot's own key is limited by PREDICT_LIMITS_PER_KEY
         "ROBOBARISTA_RATE_LIMIT_PER_MINUTE": "0",
+        # and so would the bound on connections per address (a connection per robot)
+        "ROBOBARISTA_MAX_CONNECTIONS_PER_ADDRESS": "0",
         "ROBOBARISTA_MODEL_POLL_S": "2",
     }
     queries = _queries(args.clients, args.seed)
