@@ -544,6 +544,9 @@ class ApiKey(Base):
     )
     created_by: Mapped[int | None] = mapped_column(ForeignKey("admins.id"))
     revoked_at: Mapped[dt.datetime | None] = mapped_column(DateTime(timezone=True))
+    #: When a robot last authenticated with the key (to the minute: written at most once
+    #: a minute, so that predictions do not all write).
+    last_used_at: Mapped[dt.datetime | None] = mapped_column(DateTime(timezone=True))
 
 
 class RateLimitCounter(Base):

@@ -1151,6 +1151,15 @@ class JobProgress(BaseModel):
     message: str | None = None
 
 
+class SkippedRow(BaseModel):
+    """A demonstration a job could not use, and why; ``step_id``: its task (the review
+    page ``#/quality/tasks/<step_id>``), None when the demonstration is gone."""
+
+    demonstration: int
+    reason: str
+    step_id: int | None
+
+
 class JobPublic(BaseModel):
     id: int
     kind: str
@@ -1167,6 +1176,11 @@ class JobPublic(BaseModel):
     lease_until: dt.datetime | None
     finished_at: dt.datetime | None
     created_at: dt.datetime
+    skipped: list[SkippedRow] = Field(
+        default_factory=list,
+        description="the demonstrations it skipped (``result.skipped``, while it runs "
+        "``progress.skipped``), with their tasks",
+    )
 
 
 class JobsPublic(BaseModel):
@@ -1193,6 +1207,12 @@ class EvaluateJobCreate(Strict):
 JobCreate = Annotated[RetrainJobCreate | EvaluateJobCreate, Field(discriminator="kind")]
 
 
+class ModelChange(Strict):
+    """Why an owner promotes or rolls back by hand (kept in the audit log)."""
+
+    reason: str | None = Field(default=None, min_length=1, max_length=500)
+
+
 class ApiKeyCreate(Strict):
     name: str = Field(min_length=1, max_length=100, pattern=r"^[\w .:@\-]+$")
 
@@ -1205,6 +1225,9 @@ class ApiKeyPublic(BaseModel):
     prefix: str
     created_at: dt.datetime
     revoked_at: dt.datetime | None
+    last_used_at: dt.datetime | None = Field(
+        description="when a robot last authenticated with it (to the minute); null: never"
+    )
 
 
 class ApiKeyCreated(ApiKeyPublic):

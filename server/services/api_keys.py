@@ -7,21 +7,25 @@ slow one (Argon2) would cost every prediction tens of milliseconds.
 
 from __future__ import annotations
 
+import datetime as dt
 import hashlib
 import secrets
 
-from sqlalchemy import select
+from sqlalchemy import or_, select, update
+from sqlalchemy.exc import OperationalError
 from sqlalchemy.orm import Session
 
 from server import models
 from server.errors import ConflictError
 from server.services import audit
 from server.services.rows import get_row
-from server.services.sessions import utcnow
+from server.services.sessions import as_utc, utcnow
 
 KEY_PREFIX = "rbk_"
 #: Characters of a key kept in the clear, to tell keys apart in lists.
 SHOWN = 10
+#: ``last_used_at`` is written at most this often per key (predictions do not all write).
+LAST_USED_EVERY = dt.timedelta(minutes=1)
 
 
 def key_hash(key: str) -> str:
@@ -79,4 +83,29 @@ def authenticate(*, db: Session, key: str) -> models.ApiKey | None:
     if not key.startswith(KEY_PREFIX) or len(key) > 200:
         return None
     row = db.scalar(select(models.ApiKey).where(models.ApiKey.key_hash == key_hash(key)))
-    return row if row is not None and row.revoked_at is None else None
+    if row is None or row.revoked_at is not None:
+        return None
+    _mark_used(db, row)
+    return row
+
+
+def _mark_used(db: Session, row: models.ApiKey) -> None:
+    """Set the key's ``last_used_at`` to now if it is older than :data:`LAST_USED_EVERY`
+    (commits when it writes). Best effort: a busy database leaves it as it was rather
+    than refuse the robot's request."""
+    now = utcnow()
+    if row.last_used_at is not None and now - as_utc(row.last_used_at) < LAST_USED_EVERY:
+        return
+    stale = or_(
+        models.ApiKey.last_used_at.is_(None), models.ApiKey.last_used_at < now - LAST_USED_EVERY
+    )
+    try:
+        db.execute(
+            update(models.ApiKey)
+            .where(models.ApiKey.id == row.id, stale)
+            .values(last_used_at=now)
+            .execution_options(synchronize_session=False)
+        )
+        db.commit()
+    except OperationalError:
+        db.rollback()

@@ -303,3 +303,74 @@ def cancel_job(*, db: Session, job_id: int, admin: models.Admin | None) -> model
     )
     db.commit()
     return job
+
+
+#: The states a job may be retried from.
+RETRYABLE = ("failed", "cancelled")
+
+
+def retry_job(*, db: Session, job_id: int, admin: models.Admin | None) -> models.Job:
+    """Run a failed or cancelled job again: a new queued job of the same kind with the
+    same payload (plus ``retry_of``: the job retried) and attempts (commits; audited).
+
+    A copy, not a reset: the failed job keeps its error, progress and skipped rows for
+    the record, and the new one starts with none. It has no ``dedupe_key`` (the first
+    job keeps its own). :class:`ConflictError` for a queued, running or succeeded job.
+    """
+    job = get_job(db=db, job_id=job_id)
+    if job.status not in RETRYABLE:
+        raise ConflictError(
+            f"job {job_id} is {job.status}: only a failed or cancelled job can be retried"
+        )
+    copy = models.Job(
+        kind=job.kind,
+        status="queued",
+        payload={**job.payload, "retry_of": job.id},
+        max_attempts=job.max_attempts,
+    )
+    db.add(copy)
+    db.flush()
+    audit.record(
+        db=db,
+        admin=admin,
+        action="job.retry",
+        target=f"job:{job_id}",
+        before={"status": job.status},
+        after={"job": copy.id, "kind": copy.kind},
+    )
+    db.commit()
+    return copy
+
+
+def skipped_rows(*, db: Session, jobs: list[models.Job]) -> dict[int, list[dict[str, Any]]]:
+    """For each job, the demonstrations it skipped with why and their task's step id
+    (one query for all): ``{"demonstration": id, "reason": text}`` entries of its
+    ``result["skipped"]``, or while it runs of ``progress["skipped"]``; entries of
+    another shape are left out."""
+    found: dict[int, list[tuple[int, str]]] = {}
+    for job in jobs:
+        source = (job.result or {}).get("skipped")
+        if source is None:
+            source = (job.progress or {}).get("skipped")
+        found[job.id] = [
+            (entry["demonstration"], str(entry.get("reason", "")))
+            for entry in (source if isinstance(source, list) else [])
+            if isinstance(entry, dict)
+            and isinstance(entry.get("demonstration"), int)
+            and not isinstance(entry.get("demonstration"), bool)
+        ]
+    ids = {demo for rows in found.values() for demo, _ in rows}
+    steps: dict[int, int | None] = {}
+    if ids:
+        query = select(models.CrowdDemonstration.id, models.CrowdDemonstration.step_id)
+        steps = {
+            row.id: row.step_id
+            for row in db.execute(query.where(models.CrowdDemonstration.id.in_(ids)))
+        }
+    return {
+        job_id: [
+            {"demonstration": demo, "reason": reason, "step_id": steps.get(demo)}
+            for demo, reason in rows
+        ]
+        for job_id, rows in found.items()
+    }

@@ -135,13 +135,15 @@ def promote(
     expected_serving: int | None = _UNSET,
     action: str = "model.promote",
     keep_previous: bool = False,
+    reason: str | None = None,
 ) -> models.ModelVersion:
     """Make ``version_id`` the serving version and retire the one serving (commits).
 
     ``expected_serving``: refuse (:class:`ConflictError`) unless that version (or none)
     is serving now: a guard's decision holds only against the model it compared with.
     ``claim``: refuse unless the job still holds it. An admin's promotion is recorded in
-    the audit log. ``keep_previous`` (a rollback) keeps the version's own predecessor.
+    the audit log, with its ``reason`` if given. ``keep_previous`` (a rollback) keeps
+    the version's own predecessor.
     """
     version = get_row(db, models.ModelVersion, version_id, "model version", with_for_update=True)
     if version.status == "serving":
@@ -178,7 +180,7 @@ def promote(
             action=action,
             target=f"model:{version_id}",
             before={"serving": current_id},
-            after={"serving": version_id},
+            after={"serving": version_id} | ({} if reason is None else {"reason": reason}),
         )
     try:
         db.commit()
@@ -188,8 +190,11 @@ def promote(
     return version
 
 
-def rollback(*, db: Session, admin: models.Admin | None) -> models.ModelVersion:
-    """Serve again the version that served before the serving one (commits, audited)."""
+def rollback(
+    *, db: Session, admin: models.Admin | None, reason: str | None = None
+) -> models.ModelVersion:
+    """Serve again the version that served before the serving one (commits, audited with
+    its ``reason``)."""
     current = serving_version(db=db)
     if current is None:
         raise ConflictError("no model is serving: nothing to roll back")
@@ -202,4 +207,5 @@ def rollback(*, db: Session, admin: models.Admin | None) -> models.ModelVersion:
         expected_serving=current.id,
         action="model.rollback",
         keep_previous=True,
+        reason=reason,
     )

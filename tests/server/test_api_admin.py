@@ -36,7 +36,7 @@ from server.security import make_worker_token
 from server.services import admins, manuals, parts, registry, scenes, studies
 from server.services.admins import create_admin, ensure_first_admin
 from server.services.api_keys import create_api_key
-from server.services.jobs import enqueue_job
+from server.services.jobs import cancel_job, enqueue_job
 from tests.server.helpers import (
     demonstration_body,
     enter,
@@ -299,7 +299,8 @@ SAMPLES: dict[tuple[str, str], Sample] = {
     ),
     # owners and labellers read the workers' skips and problem reports
     ("GET", "/api/v1/admin/reports"): Sample("/api/v1/admin/reports?kind=problem&limit=10"),
-    # The learning loop (rows from ``learning_rows``): v1 retired, v2 serving, job 1, key 1.
+    # The learning loop (rows from ``learning_rows``): v1 retired, v2 serving, job 1
+    # (queued), job 2 (cancelled), key 1.
     ("GET", f"{API_PREFIX}/admin/models/{{version_id}}"): Sample(f"{API_PREFIX}/admin/models/1"),
     ("GET", f"{API_PREFIX}/admin/models/{{version_id}}/artifact.zip"): Sample(
         f"{API_PREFIX}/admin/models/1/artifact.zip"
@@ -317,6 +318,9 @@ SAMPLES: dict[tuple[str, str], Sample] = {
     ),
     ("POST", f"{API_PREFIX}/admin/jobs/{{job_id}}/cancel"): Sample(
         f"{API_PREFIX}/admin/jobs/1/cancel"
+    ),
+    ("POST", f"{API_PREFIX}/admin/jobs/{{job_id}}/retry"): Sample(
+        f"{API_PREFIX}/admin/jobs/2/retry"
     ),
     ("POST", f"{API_PREFIX}/admin/api-keys"): Sample(
         f"{API_PREFIX}/admin/api-keys", json={"name": "arm-1"}
@@ -344,7 +348,8 @@ def _sample(method: str, path: str) -> Sample:
 def learning_rows(
     db: Session, blobs: BlobStore, served: tuple[models.ModelVersion, TransferModel]
 ) -> None:
-    """Model version 1 (retired, with a plot), 2 (serving, after 1), job 1, API key 1."""
+    """Model version 1 (retired, with a plot), 2 (serving, after 1), job 1 (queued), job 2
+    (cancelled), API key 1."""
     first, model = served
     first.report = {"markdown": "", "plots": {"accuracy_curves.png": blobs.put(b"\x89PNG")}}
     db.commit()
@@ -353,6 +358,8 @@ def learning_rows(
     )
     registry.promote(db=db, version_id=second.id)
     enqueue_job(db=db, kind="evaluate", payload={"version": 1})
+    spare = enqueue_job(db=db, kind="evaluate", payload={"version": 1})
+    cancel_job(db=db, job_id=spare.id, admin=None)
     create_api_key(db=db, name="arm-0", admin=None)
 
 
@@ -411,6 +418,7 @@ def test_admin_routes_are_listed() -> None:
     learning_owner = [
         ("POST", f"{a}/jobs"),
         ("POST", f"{a}/jobs/{{job_id}}/cancel"),
+        ("POST", f"{a}/jobs/{{job_id}}/retry"),
         ("POST", f"{a}/models/{{version_id}}/promote"),
         ("POST", f"{a}/models/rollback"),
         ("GET", f"{a}/api-keys"),

@@ -1,6 +1,7 @@
 from typing import Annotated
 
 from fastapi import APIRouter, Query, status
+from sqlalchemy.orm import Session
 
 from server import models, schemas
 from server.api.deps import AdminUser, OwnerUser, RowId, SessionDep, SettingsDep
@@ -9,8 +10,21 @@ from server.services import jobs, retraining
 router = APIRouter(prefix="/admin/jobs", tags=["jobs"])
 
 
-def _public(job: models.Job) -> schemas.JobPublic:
-    return schemas.JobPublic.model_validate(job, from_attributes=True)
+def _publics(db: Session, rows: list[models.Job]) -> list[schemas.JobPublic]:
+    skipped = jobs.skipped_rows(db=db, jobs=rows)
+    return [
+        schemas.JobPublic.model_validate(
+            {
+                **{c: getattr(job, c) for c in schemas.JobPublic.model_fields if c != "skipped"},
+                "skipped": skipped[job.id],
+            }
+        )
+        for job in rows
+    ]
+
+
+def _public(db: Session, job: models.Job) -> schemas.JobPublic:
+    return _publics(db, [job])[0]
 
 
 @router.get("")
@@ -24,12 +38,12 @@ def read_jobs(
 ) -> schemas.JobsPublic:
     """Background jobs, newest first, with their progress (phase, fold, epoch, %)."""
     rows, count = jobs.list_jobs(db=db, status=status, kind=kind, skip=skip, limit=limit)
-    return schemas.JobsPublic(data=[_public(j) for j in rows], count=count)
+    return schemas.JobsPublic(data=_publics(db, rows), count=count)
 
 
 @router.get("/{job_id}")
 def read_job(job_id: RowId, db: SessionDep, _admin: AdminUser) -> schemas.JobPublic:
-    return _public(jobs.get_job(db=db, job_id=job_id))
+    return _public(db, jobs.get_job(db=db, job_id=job_id))
 
 
 @router.post("", status_code=status.HTTP_201_CREATED)
@@ -52,10 +66,18 @@ def create_job(
         job = retraining.enqueue_evaluation(
             db=db, settings=settings, version_id=body.version, admin=owner
         )
-    return _public(job)
+    return _public(db, job)
 
 
 @router.post("/{job_id}/cancel")
 def cancel(job_id: RowId, db: SessionDep, owner: OwnerUser) -> schemas.JobPublic:
     """Stop a job: a queued one now, a running one at its worker's next heartbeat."""
-    return _public(jobs.cancel_job(db=db, job_id=job_id, admin=owner))
+    return _public(db, jobs.cancel_job(db=db, job_id=job_id, admin=owner))
+
+
+@router.post("/{job_id}/retry", status_code=status.HTTP_201_CREATED)
+def retry(job_id: RowId, db: SessionDep, owner: OwnerUser) -> schemas.JobPublic:
+    """Run a failed or cancelled job again: the answer is a new queued job with the same
+    kind and payload (``retry_of`` names this one), which keeps its error (audited;
+    409 for a queued, running or succeeded job)."""
+    return _public(db, jobs.retry_job(db=db, job_id=job_id, admin=owner))

@@ -95,13 +95,24 @@ def read_plot(
     return Response(content=blobs.get(digest), media_type="image/png")
 
 
+def _reason(body: schemas.ModelChange | None) -> str | None:
+    return None if body is None else body.reason
+
+
 @router.post("/{version_id}/promote")
-def promote(version_id: RowId, db: SessionDep, owner: OwnerUser) -> schemas.ModelVersionPublic:
-    """Serve this version now (the guard is not asked); recorded in the audit log."""
-    return _public(registry.promote(db=db, version_id=version_id, admin=owner))
+def promote(
+    version_id: RowId, db: SessionDep, owner: OwnerUser, body: schemas.ModelChange | None = None
+) -> schemas.ModelVersionPublic:
+    """Serve this version now (the guard is not asked); recorded in the audit log with
+    the optional ``reason``."""
+    version = registry.promote(db=db, version_id=version_id, admin=owner, reason=_reason(body))
+    return _public(version)
 
 
 @router.post("/rollback")
-def rollback(db: SessionDep, owner: OwnerUser) -> schemas.ModelVersionPublic:
-    """Serve again the version that served before the serving one (audited)."""
-    return _public(registry.rollback(db=db, admin=owner))
+def rollback(
+    db: SessionDep, owner: OwnerUser, body: schemas.ModelChange | None = None
+) -> schemas.ModelVersionPublic:
+    """Serve again the version that served before the serving one (audited, with the
+    optional ``reason``)."""
+    return _public(registry.rollback(db=db, admin=owner, reason=_reason(body)))

@@ -340,6 +340,28 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/v1/admin/jobs/{job_id}/retry": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Retry
+         * @description Run a failed or cancelled job again: the answer is a new queued job with the same
+         *     kind and payload (``retry_of`` names this one), which keeps its error (audited;
+         *     409 for a queued, running or succeeded job).
+         */
+        post: operations["retry_api_v1_admin_jobs__job_id__retry_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/v1/admin/login": {
         parameters: {
             query?: never;
@@ -437,7 +459,8 @@ export interface paths {
         put?: never;
         /**
          * Rollback
-         * @description Serve again the version that served before the serving one (audited).
+         * @description Serve again the version that served before the serving one (audited, with the
+         *     optional ``reason``).
          */
         post: operations["rollback_api_v1_admin_models_rollback_post"];
         delete?: never;
@@ -514,7 +537,8 @@ export interface paths {
         put?: never;
         /**
          * Promote
-         * @description Serve this version now (the guard is not asked); recorded in the audit log.
+         * @description Serve this version now (the guard is not asked); recorded in the audit log with
+         *     the optional ``reason``.
          */
         post: operations["promote_api_v1_admin_models__version_id__promote_post"];
         delete?: never;
@@ -1426,6 +1450,11 @@ export interface components {
              * @description the key itself: shown this once, stored hashed
              */
             key: string;
+            /**
+             * Last Used At
+             * @description when a robot last authenticated with it (to the minute); null: never
+             */
+            last_used_at: string | null;
             /** Name */
             name: string;
             /** Prefix */
@@ -1445,6 +1474,11 @@ export interface components {
             created_at: string;
             /** Id */
             id: number;
+            /**
+             * Last Used At
+             * @description when a robot last authenticated with it (to the minute); null: never
+             */
+            last_used_at: string | null;
             /** Name */
             name: string;
             /** Prefix */
@@ -2089,6 +2123,11 @@ export interface components {
                 [key: string]: unknown;
             } | null;
             /**
+             * Skipped
+             * @description the demonstrations it skipped (``result.skipped``, while it runs ``progress.skipped``), with their tasks
+             */
+            skipped?: components["schemas"]["SkippedRow"][];
+            /**
              * Status
              * @enum {string}
              */
@@ -2253,6 +2292,14 @@ export interface components {
         Message: {
             /** Message */
             message: string;
+        };
+        /**
+         * ModelChange
+         * @description Why an owner promotes or rolls back by hand (kept in the audit log).
+         */
+        ModelChange: {
+            /** Reason */
+            reason?: string | null;
         };
         /**
          * ModelVersionDetail
@@ -2972,6 +3019,19 @@ export interface components {
              * @enum {string}
              */
             status: "open" | "completed";
+        };
+        /**
+         * SkippedRow
+         * @description A demonstration a job could not use, and why; ``step_id``: its task (the review
+         *     page ``#/quality/tasks/<step_id>``), None when the demonstration is gone.
+         */
+        SkippedRow: {
+            /** Demonstration */
+            demonstration: number;
+            /** Reason */
+            reason: string;
+            /** Step Id */
+            step_id: number | null;
         };
         /** StudiesPublic */
         StudiesPublic: {
@@ -4173,6 +4233,37 @@ export interface operations {
             };
         };
     };
+    retry_api_v1_admin_jobs__job_id__retry_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                job_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            201: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["JobPublic"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
     login_api_v1_admin_login_post: {
         parameters: {
             query?: never;
@@ -4332,7 +4423,11 @@ export interface operations {
             path?: never;
             cookie?: never;
         };
-        requestBody?: never;
+        requestBody?: {
+            content: {
+                "application/json": components["schemas"]["ModelChange"] | null;
+            };
+        };
         responses: {
             /** @description Successful Response */
             200: {
@@ -4341,6 +4436,15 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["ModelVersionPublic"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
                 };
             };
         };
@@ -4448,7 +4552,11 @@ export interface operations {
             };
             cookie?: never;
         };
-        requestBody?: never;
+        requestBody?: {
+            content: {
+                "application/json": components["schemas"]["ModelChange"] | null;
+            };
+        };
         responses: {
             /** @description Successful Response */
             200: {
