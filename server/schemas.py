@@ -1177,7 +1177,6 @@ class JobPublic(BaseModel):
     finished_at: dt.datetime | None
     created_at: dt.datetime
     skipped: list[SkippedRow] = Field(
-        default_factory=list,
         description="the demonstrations it skipped (``result.skipped``, while it runs "
         "``progress.skipped``), with their tasks",
     )

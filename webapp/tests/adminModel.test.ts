@@ -3,7 +3,7 @@ import { ManualDraft } from "../src/model/manualDraft";
 import { mayOpen, navFor } from "../src/model/roles";
 import { SupervoxelSelection, adjacencyOf } from "../src/model/selection";
 import { histogram, nextObjectName, sortRows } from "../src/model/tables";
-import { hrefOf, parseRoute, sectionOf } from "../src/admin/router";
+import { hrefOf, parseRoute, routeOf, sectionOf } from "../src/admin/router";
 import { absoluteUrl, externalQuestion } from "../src/admin/pages/study";
 
 describe("SupervoxelSelection", () => {
@@ -111,7 +111,10 @@ describe("tables", () => {
 
 describe("roles and routes", () => {
   it("shows a labeller no owner pages", () => {
-    expect(navFor("labeller").map((n) => n.route)).toEqual(["objects", "quality", "workers", "folds"]);
+    expect(navFor("labeller").map((n) => n.route)).toEqual(["objects", "quality", "workers", "folds", "jobs", "models"]);
+    expect(navFor("owner").map((n) => n.route)).toContain("api-keys");
+    expect(mayOpen("labeller", "api-keys")).toBe(false);
+    expect(mayOpen("labeller", "jobs")).toBe(true);
     expect(navFor("owner").map((n) => n.route)).toContain("accounts");
     expect(mayOpen("labeller", "export")).toBe(false);
     expect(mayOpen("labeller", "objects")).toBe(true);
@@ -134,6 +137,28 @@ describe("roles and routes", () => {
     expect(sectionOf({ page: "study", id: 3 })).toBe("studies");
     expect(mayOpen("labeller", "studies")).toBe(false);
     expect(mayOpen("labeller", sectionOf({ page: "expert", id: 9 }))).toBe(true);
+  });
+
+  it("routes jobs, models and API keys, and sends unknown addresses to not found", () => {
+    expect(parseRoute("#/jobs")).toEqual({ page: "jobs" });
+    expect(parseRoute("#/jobs/4")).toEqual({ page: "job", id: 4 });
+    expect(parseRoute("#/models")).toEqual({ page: "models" });
+    expect(parseRoute("#/models/2")).toEqual({ page: "model", id: 2 });
+    expect(parseRoute("#/api-keys")).toEqual({ page: "api-keys" });
+    expect(parseRoute("#/jobs/0")).toBeNull();
+    expect(parseRoute("#/models/2/x")).toBeNull();
+    expect(hrefOf({ page: "job", id: 4 })).toBe("#/jobs/4");
+    expect(hrefOf({ page: "model", id: 2 })).toBe("#/models/2");
+    expect(sectionOf({ page: "job", id: 4 })).toBe("jobs");
+    expect(sectionOf({ page: "model", id: 2 })).toBe("models");
+    expect(routeOf("#/jobs/7")).toEqual({ page: "job", id: 7 });
+    expect(routeOf("")).toEqual({ page: "objects" });
+    for (const hash of ["#/nowhere", "#/jobs/abc", "#/api-keys/3", "#/objects/1/2"]) {
+      const route = routeOf(hash);
+      expect(route).toEqual({ page: "not-found", hash });
+      expect(hrefOf(route)).toBe(hash);
+      expect(mayOpen("labeller", sectionOf(route))).toBe(true); // no page: nothing to refuse
+    }
   });
 });
 

@@ -12,7 +12,7 @@ import { ErrorBanner, Toast } from "../ui/banners";
 import { h, icon } from "../ui/dom";
 import { exposeAdminHooks, markReady, resetPageHooks } from "./hooks";
 import { describe, type Page, type PageContext } from "./page";
-import { hrefOf, parseRoute, sectionOf, type Route } from "./router";
+import { hrefOf, routeOf, sectionOf, type Route } from "./router";
 import { BearerSession, type AdminSession } from "./session";
 import { loginPage } from "./pages/login";
 import { objectsPage } from "./pages/objects";
@@ -27,6 +27,10 @@ import { expertPage } from "./pages/expert";
 import { exportPage } from "./pages/export";
 import { accountsPage } from "./pages/accounts";
 import { auditPage } from "./pages/audit";
+import { jobPage, jobsPage } from "./pages/jobs";
+import { modelPage, modelsPage } from "./pages/models";
+import { apiKeysPage } from "./pages/apiKeys";
+import { notFoundPage } from "./pages/notFound";
 
 export class AdminApp {
   private readonly session: AdminSession = new BearerSession();
@@ -49,8 +53,8 @@ export class AdminApp {
     });
     this.session.onEnd(() => {
       this.me = null;
-      if (parseRoute(window.location.hash)?.page !== "login") {
-        this.afterLogin = parseRoute(window.location.hash);
+      if (routeOf(window.location.hash).page !== "login") {
+        this.afterLogin = routeOf(window.location.hash);
         this.go({ page: "login" });
       }
     });
@@ -85,7 +89,7 @@ export class AdminApp {
   }
 
   private route(): void {
-    const route = parseRoute(window.location.hash) ?? { page: "objects" };
+    const route = routeOf(window.location.hash);
     if (!this.session.signedIn || !this.me) {
       if (route.page !== "login") {
         this.afterLogin = route;
@@ -147,6 +151,12 @@ export class AdminApp {
       export: () => exportPage(ctx),
       accounts: () => accountsPage(ctx),
       audit: () => auditPage(ctx),
+      jobs: () => jobsPage(ctx),
+      job: () => jobPage(ctx, (route as { id: number }).id),
+      models: () => modelsPage(ctx),
+      model: () => modelPage(ctx, (route as { id: number }).id),
+      "api-keys": () => apiKeysPage(ctx),
+      "not-found": () => notFoundPage((route as { hash: string }).hash),
     };
     this.mount(pages[route.page]());
   }

@@ -298,3 +298,59 @@ export function plotPanel(title: string, testId: string, draw: (canvas: HTMLCanv
   requestAnimationFrame(() => draw(canvas));
   return el;
 }
+
+/** Calls ``tick`` every ``ms`` while ``wanted()`` says so (checked after each tick), until
+ * ``stop``: a page polls while a job runs and stops when it is left. Ticks never overlap. */
+export class Poller {
+  private timer: ReturnType<typeof setTimeout> | null = null;
+  private stopped = false;
+
+  constructor(
+    private readonly tick: () => Promise<void>,
+    private readonly wanted: () => boolean,
+    private readonly ms: number,
+  ) {}
+
+  /** Schedule the next tick if one is wanted and none is scheduled. */
+  poke(): void {
+    if (this.stopped || this.timer !== null || !this.wanted()) return;
+    this.timer = setTimeout(() => {
+      this.timer = null;
+      if (this.stopped) return;
+      this.tick().then(
+        () => this.poke(),
+        () => this.poke(),
+      );
+    }, this.ms);
+  }
+
+  get scheduled(): boolean {
+    return this.timer !== null;
+  }
+
+  stop(): void {
+    this.stopped = true;
+    if (this.timer !== null) clearTimeout(this.timer);
+    this.timer = null;
+  }
+}
+
+/** A button that copies ``text()`` to the clipboard and says so. */
+export function copyButton(text: () => string, attrs: Record<string, string> = {}): HTMLButtonElement {
+  const button = h("button", { type: "button", class: "secondary small-button", ...attrs }, "Copy");
+  button.addEventListener("click", () => {
+    const done = (label: string): void => {
+      button.textContent = label;
+      window.setTimeout(() => (button.textContent = "Copy"), 2000);
+    };
+    if (!navigator.clipboard) {
+      done("Select and copy");
+      return;
+    }
+    navigator.clipboard.writeText(text()).then(
+      () => done("Copied"),
+      () => done("Select and copy"),
+    );
+  });
+  return button;
+}

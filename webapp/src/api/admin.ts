@@ -52,6 +52,13 @@ export type ExpertTask = S["ExpertTaskPayload"];
 export type ExpertStart = ExpertTask["start"];
 export type ExpertCreate = S["ExpertDemonstrationCreate"];
 export type ExpertPublic = S["ExpertPublic"];
+export type JobPublic = S["JobPublic"];
+export type JobStatus = JobPublic["status"];
+export type SkippedRow = S["SkippedRow"];
+export type ModelVersion = S["ModelVersionPublic"];
+export type ModelVersionDetail = S["ModelVersionDetail"];
+export type ApiKeyPublic = S["ApiKeyPublic"];
+export type ApiKeyCreated = S["ApiKeyCreated"];
 /** Where up roughly is in an uploaded scan: one depth frame (camera), about z up, or a guess. */
 export type UpHint = NonNullable<S["Body_upload_scene_api_v1_admin_scenes_post"]["up"]>;
 
@@ -321,6 +328,64 @@ export class AdminClient {
 
   audit(q: { action?: string; skip?: number; limit?: number }): Promise<AuditPublic> {
     return this.get(`/admin/audit${query(q)}`);
+  }
+
+  // -- the learning loop: jobs, models, robots' API keys -------------------------------------------
+  jobs(q: { status?: JobStatus; kind?: string; limit?: number } = {}): Promise<S["JobsPublic"]> {
+    return this.get(`/admin/jobs${query({ limit: 100, ...q })}`);
+  }
+
+  job(id: number): Promise<JobPublic> {
+    return this.get(`/admin/jobs/${id}`);
+  }
+
+  /** Retrain now, with the settings' recipe. */
+  retrainNow(): Promise<JobPublic> {
+    return this.write("POST", "/admin/jobs", { kind: "retrain" });
+  }
+
+  cancelJob(id: number): Promise<JobPublic> {
+    return this.write("POST", `/admin/jobs/${id}/cancel`);
+  }
+
+  /** A failed or cancelled job again: the answer is the new job. */
+  retryJob(id: number): Promise<JobPublic> {
+    return this.write("POST", `/admin/jobs/${id}/retry`);
+  }
+
+  models(): Promise<S["ModelVersionsPublic"]> {
+    return this.get("/admin/models?limit=200");
+  }
+
+  model(id: number): Promise<ModelVersionDetail> {
+    return this.get(`/admin/models/${id}`);
+  }
+
+  promote(id: number, reason: string | null): Promise<ModelVersion> {
+    return this.write("POST", `/admin/models/${id}/promote`, { reason } satisfies S["ModelChange"]);
+  }
+
+  rollback(reason: string | null): Promise<ModelVersion> {
+    return this.write("POST", "/admin/models/rollback", { reason } satisfies S["ModelChange"]);
+  }
+
+  /** A plot of a version's evaluation (``ModelVersionDetail.plots``: a URL under the API). */
+  async plot(url: string): Promise<Blob> {
+    const path = url.startsWith(this.http.baseUrl) ? url.slice(this.http.baseUrl.length) : url;
+    const response = await this.guard(() => this.http.request("GET", path, { accept: "image/png", headers: this.session.headers() }));
+    return response.blob();
+  }
+
+  apiKeys(): Promise<S["ApiKeysPublic"]> {
+    return this.get("/admin/api-keys");
+  }
+
+  createApiKey(name: string): Promise<ApiKeyCreated> {
+    return this.write("POST", "/admin/api-keys", { name } satisfies S["ApiKeyCreate"]);
+  }
+
+  revokeApiKey(id: number): Promise<ApiKeyPublic> {
+    return this.write("POST", `/admin/api-keys/${id}/revoke`);
   }
 
   // -- internals ------------------------------------------------------------------------------------

@@ -2126,7 +2126,7 @@ export interface components {
              * Skipped
              * @description the demonstrations it skipped (``result.skipped``, while it runs ``progress.skipped``), with their tasks
              */
-            skipped?: components["schemas"]["SkippedRow"][];
+            skipped: components["schemas"]["SkippedRow"][];
             /**
              * Status
              * @enum {string}
