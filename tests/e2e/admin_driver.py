@@ -4,6 +4,8 @@ manual, and read what the platform stored."""
 
 from __future__ import annotations
 
+import datetime as dt
+import io
 import json
 from pathlib import Path
 from typing import Any
@@ -185,5 +187,132 @@ def audit_actions(platform: LocalPlatform, actor: str = "admin") -> list[str]:
                     .order_by(models.AuditEntry.id)
                 ).scalars()
             )
+    finally:
+        engine.dispose()
+
+
+def _png() -> bytes:
+    """A small plot, as the evaluation report's are (PNG)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figure, axes = plt.subplots(figsize=(5, 3), dpi=80)
+    axes.plot([0, 1, 2, 3, 4], [30, 48, 57, 62, 64], label="candidate")
+    axes.plot([0, 1, 2, 3, 4], [31, 50, 60, 65, 67], label="serving")
+    axes.set_xlabel("rank k")
+    axes.set_ylabel("accuracy (%)")
+    axes.legend()
+    buffer = io.BytesIO()
+    figure.savefig(buffer, format="png")
+    plt.close(figure)
+    return buffer.getvalue()
+
+
+def _figures(accuracy: tuple[float, float], dtw: tuple[float, float]) -> dict[str, Any]:
+    return {
+        "accuracy": {"mean": accuracy[0], "std": accuracy[1]},
+        "per_instruction_dtw": {"mean": dtw[0], "std": dtw[1]},
+        "per_manual_dtw": {"mean": dtw[0] + 2, "std": dtw[1]},
+        "folds": [{"fold": k} for k in range(5)],
+    }
+
+
+#: The guard's refusal that issue 28 saw (its words, its numbers).
+REFUSAL = (
+    "not promoted: accuracy 64.2 % is 3.0 points below the serving model's 67.2 % (tolerance 1)"
+)
+SKIP_REASON = "waypoint 5: the gripper changes from open to holding while the pose moves"
+
+
+def seed_learning_rows(platform: LocalPlatform) -> dict[str, int]:
+    """What a few days of the learning loop leave, written straight into the platform's
+    database: version 1 serving (similarity + weights fitted on today's data, so that
+    the server can load it), version 2 a candidate the guard refused (figures of both,
+    a plot, the table), a retrain job that failed having skipped two demonstrations, one
+    running with progress, and a cancelled segmentation of a scene that does not exist
+    (to retry: it fails at once). The jobs are inserted in their final states, so that
+    the platform's worker claims none of them. Returns their ids."""
+    from robobarista_core.learning import create, model_class
+    from server.services import registry
+    from server.services.sessions import utcnow
+    from server.services.training_data import current_training_set
+
+    engine, blobs = database(platform)
+    try:
+        with Session(engine, expire_on_commit=False) as db:
+            name = "similarity-weights"
+            training = current_training_set(db=db, blobs=blobs, model_name=name)
+            model = create(name, model_class(name).config_class.quick()).fit(training.dataset)
+            record = {**training.record, "model": name}
+            first = registry.add_candidate(
+                db=db, blobs=blobs, model=model, training=record, job_id=None, parent_id=None
+            )
+            first.metrics = _figures((67.2, 7.6), (14.1, 1.9))
+            first.decision, first.decision_reason = "promoted", "nothing to compare with"
+            db.commit()
+            registry.promote(db=db, version_id=first.id)
+            demos = db.scalars(
+                sa.select(models.CrowdDemonstration).order_by(models.CrowdDemonstration.id).limit(2)
+            ).all()
+            now = utcnow()
+            failed = models.Job(
+                kind="retrain",
+                status="failed",
+                payload={"trigger": "20 new accepted demonstrations"},
+                attempts=1,
+                claimed_by="e2e-host:4242",
+                claimed_at=now,
+                finished_at=now,
+                progress={"phase": "data", "percent": 5.0},
+                error="the training data as a whole cannot train: 2 of 2 new rows skipped",
+                result={"skipped": [{"demonstration": d.id, "reason": SKIP_REASON} for d in demos]},
+            )
+            running = models.Job(
+                kind="retrain",
+                status="running",
+                payload={"trigger": "asked by admin"},
+                attempts=1,
+                claimed_by="e2e-host:4243",
+                claimed_at=now,
+                heartbeat_at=now,
+                lease_until=now + dt.timedelta(hours=1),
+                progress={"phase": "train", "percent": 42.0, "fold": 2, "message": "fitting"},
+            )
+            cancelled = models.Job(
+                kind="scene.segment", status="cancelled", payload={"scene_id": 999999}
+            )
+            db.add_all([failed, running, cancelled])
+            db.commit()
+            second = registry.add_candidate(
+                db=db,
+                blobs=blobs,
+                model=model,
+                training=record,
+                job_id=running.id,
+                parent_id=first.id,
+            )
+            second.metrics = _figures((64.2, 7.9), (14.6, 2.1))
+            second.evaluation = {
+                "candidate": {"version": second.id, **second.metrics},
+                "serving": {"version": first.id, **first.metrics},
+            }
+            second.decision, second.decision_reason = "refused", REFUSAL
+            second.report = {
+                "markdown": "| model | accuracy | DTW-MT |\n|---|---|---|\n"
+                "| candidate | 64.2 ± 7.9 | 14.6 |\n| serving | 67.2 ± 7.6 | 14.1 |",
+                "plots": {"accuracy_curves.png": blobs.put(_png())},
+            }
+            db.commit()
+            return {
+                "serving": first.id,
+                "refused": second.id,
+                "failed": failed.id,
+                "running": running.id,
+                "cancelled": cancelled.id,
+                "demo": demos[0].id,
+                "demo_step": int(demos[0].step_id or 0),
+            }
     finally:
         engine.dispose()

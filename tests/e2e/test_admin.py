@@ -42,6 +42,8 @@ from tests.e2e.admin_driver import (
     BUTTON,
     LEVER,
     PASSWORD,
+    REFUSAL,
+    SKIP_REASON,
     TIMEOUT_MS,
     audit_actions,
     create_part,
@@ -49,6 +51,7 @@ from tests.e2e.admin_driver import (
     open_route,
     part_points,
     scene_labels,
+    seed_learning_rows,
     sign_in,
     upload_frame,
     wait_page,
@@ -138,7 +141,14 @@ def test_every_page_renders_and_a_labeller_sees_no_owner_page(
         page.locator("[data-testid^='nav-']").nth(i).get_attribute("data-testid")
         for i in range(page.locator("[data-testid^='nav-']").count())
     ]
-    assert nav == ["nav-objects", "nav-quality", "nav-workers", "nav-folds"]
+    assert nav == [
+        "nav-objects",
+        "nav-quality",
+        "nav-workers",
+        "nav-folds",
+        "nav-jobs",
+        "nav-models",
+    ]
     page.evaluate("location.hash = '#/export'")
     wait_page(page, "objects")  # sent back: exports are the owner's
     open_route(page, "objects/1", "object")
@@ -431,3 +441,139 @@ def test_a_new_appliance_from_scan_to_export(
         assert logged >= count, f"{count} × {action} made, {logged} in the audit log"
     assert actions["study.pause"] == 1 and actions["study.resume"] == 1
     assert actions["expert.create"] == 1 and actions["part.create"] >= 2
+
+
+# -- issue 28: the jobs, models and API keys pages ----------------------------------------------
+def _audit_after(platform: LocalPlatform, action: str) -> list[Any]:
+    rows = platform.query("SELECT after FROM audit_log WHERE action = :a ORDER BY id", a=action)
+    return [_json(row[0]) for row in rows]
+
+
+def _confirm(page: Any, test_id: str) -> None:
+    """A button that asks once more (``confirmButton``): click, then click again."""
+    button = page.get_by_test_id(test_id)
+    button.click()
+    button.click()
+
+
+def test_jobs_models_and_api_keys_pages(page: Any, admin_platform: LocalPlatform) -> None:
+    ids = seed_learning_rows(admin_platform)
+    sign_in(page, admin_platform)
+    # Jobs: every job with its state, progress, holder; the failed one's skipped rows
+    open_route(page, "jobs", "jobs")
+    for key in ("failed", "running", "cancelled"):
+        page.get_by_test_id(f"jobs-row-{ids[key]}").wait_for(timeout=TIMEOUT_MS)
+    running = ids["running"]
+    assert page.get_by_test_id(f"job-status-{running}").inner_text() == "running"
+    label = page.get_by_test_id(f"job-progress-{running}-label").inner_text()
+    assert "42 %" in label and "train" in label and "fold 2" in label, label
+    assert page.get_by_test_id(f"job-progress-{running}").get_attribute("aria-valuenow") == "42"
+    row = page.get_by_test_id(f"jobs-row-{running}").inner_text()
+    assert "e2e-host:4243, lease until" in row, row
+    assert page.get_by_test_id(f"job-skipped-count-{ids['failed']}").inner_text() == "2 skipped"
+    assert page.get_by_test_id("retrain-now").is_enabled()
+    shot(page, "admin-20-jobs")
+    open_route(page, f"jobs/{ids['failed']}", "job")
+    assert "cannot train" in page.get_by_test_id("job-error").inner_text()
+    assert page.locator("[data-testid^='skipped-row-']").count() == 2
+    assert SKIP_REASON in page.get_by_test_id(f"skipped-row-{ids['demo']}").inner_text()
+    link = page.get_by_test_id(f"skipped-link-{ids['demo']}")
+    assert link.get_attribute("href") == f"#/quality/tasks/{ids['demo_step']}"
+    shot(page, "admin-21-job")
+    link.click()
+    wait_page(page, "task")  # the skipped demonstration's review
+    # retry the cancelled segmentation: a new queued job that names it
+    open_route(page, "jobs", "jobs")
+    page.get_by_test_id(f"job-retry-{ids['cancelled']}").click()
+    page.get_by_text(f"(a retry of job {ids['cancelled']})").wait_for(timeout=TIMEOUT_MS)
+    (retry,) = admin_platform.query(
+        "SELECT id, payload FROM jobs WHERE kind = 'scene.segment' AND id > :i",
+        i=ids["cancelled"],
+    )
+    assert _json(retry[1]) == {"scene_id": 999999, "retry_of": ids["cancelled"]}
+    page.get_by_test_id(f"jobs-row-{retry[0]}").wait_for(timeout=TIMEOUT_MS)
+    # Models: which serves, the metrics' spread, the guard's refusal and its reason
+    open_route(page, "models", "models")
+    refused, serving = ids["refused"], ids["serving"]
+    assert page.get_by_test_id("serving-version").inner_text() == f"v{serving}"
+    assert page.get_by_test_id(f"model-status-{serving}").inner_text() == "serving"
+    assert REFUSAL in page.get_by_test_id(f"model-reason-{refused}").inner_text()
+    assert "64.2 ± 7.9 %" in page.get_by_test_id(f"models-row-{refused}").inner_text()
+    shot(page, "admin-22-models")
+    open_route(page, f"models/{refused}", "model")
+    assert page.get_by_test_id("model-decision-reason").inner_text() == REFUSAL
+    figures = page.get_by_test_id("model-figures").inner_text()
+    assert "64.2 ± 7.9 %" in figures and "67.2 ± 7.6 %" in figures, figures
+    plot = page.get_by_test_id("model-plot-accuracy_curves.png")
+    assert plot.evaluate("img => img.complete && img.naturalWidth") > 0
+    shot(page, "admin-23-model")
+    # promote it by hand with a reason, then roll back with another: both audited
+    page.get_by_test_id("promote").click()  # no reason yet: refused by the page
+    page.get_by_text("Give a reason first").wait_for(timeout=TIMEOUT_MS)
+    page.get_by_test_id("promote-reason").fill("the refusal is within the fold spread")
+    page.get_by_test_id("promote").click()
+    page.get_by_test_id(f"model-status-{refused}").filter(has_text="serving").wait_for()
+    assert _audit_after(admin_platform, "model.promote") == [
+        {"serving": refused, "reason": "the refusal is within the fold spread"}
+    ]
+    page.get_by_test_id("rollback-reason").fill("robots drop cups with it")
+    page.get_by_test_id("rollback").click()
+    wait_until(page, f"location.hash === '#/models/{serving}'", timeout_ms=TIMEOUT_MS)
+    wait_page(page, "model")
+    assert _audit_after(admin_platform, "model.rollback") == [
+        {"serving": serving, "reason": "robots drop cups with it"}
+    ]
+    # API keys: created and shown once, used by a robot, revoked
+    open_route(page, "api-keys", "api-keys")
+    page.get_by_test_id("api-key-name").fill("arm-1 kitchen")
+    page.get_by_test_id("api-key-create").click()
+    key = page.get_by_test_id("api-key-shown").inner_text(timeout=TIMEOUT_MS)
+    assert key.startswith("rbk_") and len(key) > 40
+    assert "will not be shown again" in page.get_by_test_id("api-key-warning").inner_text()
+    assert page.get_by_test_id("api-key-copy").is_visible()
+    (key_id,) = admin_platform.query("SELECT id FROM api_keys WHERE name = 'arm-1 kitchen'")[0]
+    assert page.get_by_test_id(f"api-key-used-{key_id}").inner_text() == "never"
+    shot(page, "admin-24-api-keys")
+    body = {"points": [[0.0, 0.0, 0.01]] * 5, "instruction": "push the button"}
+    answer = page.request.post(
+        f"{admin_platform.base_url}/api/v1/predict", data=body, headers={"X-API-Key": key}
+    )
+    assert answer.status in (200, 503), answer.text()  # 503: the model is still loading
+    open_route(page, "models", "models")
+    open_route(page, "api-keys", "api-keys")
+    assert page.get_by_test_id("api-key-shown").count() == 0  # shown once only
+    assert key[:10] in page.get_by_test_id(f"api-keys-row-{key_id}").inner_text()
+    assert page.get_by_test_id(f"api-key-used-{key_id}").inner_text() != "never"
+    _confirm(page, f"api-key-revoke-{key_id}")
+    page.get_by_test_id(f"api-key-state-{key_id}").filter(has_text="revoked").wait_for()
+    refused_call = page.request.post(
+        f"{admin_platform.base_url}/api/v1/predict", data=body, headers={"X-API-Key": key}
+    )
+    assert refused_call.status == 401
+    # an unknown address is not another page
+    open_route(page, "nowhere/at/all", "not-found")
+    assert page.get_by_test_id("not-found-hash").inner_text() == "#/nowhere/at/all"
+    shot(page, "admin-25-not-found")
+    page.get_by_test_id("not-found-back").click()
+    wait_page(page, "objects")
+    # a labeller reads jobs and models; owners' actions are disabled, API keys not shown
+    from server.services.admins import create_admin
+
+    engine, _ = database(admin_platform)
+    with Session(engine) as db:
+        create_admin(db=db, username="reader", password="reader-password-1", role="labeller")
+    engine.dispose()
+    page.get_by_test_id("sign-out").click()
+    page.get_by_test_id("login").wait_for()
+    sign_in(page, admin_platform, "reader", "reader-password-1")
+    assert (
+        page.get_by_test_id("nav-jobs").is_visible()
+        and page.get_by_test_id("nav-api-keys").count() == 0
+    )
+    open_route(page, "jobs", "jobs")
+    assert page.get_by_test_id("retrain-now").is_disabled()
+    assert page.get_by_test_id(f"job-retry-{ids['failed']}").is_disabled()
+    open_route(page, f"models/{refused}", "model")
+    assert page.get_by_test_id("promote").is_disabled()
+    page.evaluate("location.hash = '#/api-keys'")
+    wait_page(page, "objects")  # sent back: the keys are the owner's
