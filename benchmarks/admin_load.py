@@ -42,11 +42,14 @@ PAGES = [
     ("quality/tasks/{task}", "task"),
     ("workers", "workers"),
     ("folds", "folds"),
+    ("jobs", "jobs"),
+    ("models", "models"),
     ("studies", "studies"),
     ("studies/{study}", "study"),
     ("expert/{task}", "expert"),
     ("export", "export"),
     ("accounts", "accounts"),
+    ("api-keys", "api-keys"),
     ("audit", "audit"),
 ]
 
