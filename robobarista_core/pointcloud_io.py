@@ -104,6 +104,9 @@ class ScannedCloud:
     ``format``: what was read. ``viewpoint``: a PCD file's VIEWPOINT, else None.
     ``properties``: a PLY file's other scalar vertex properties, name → (N,) array of the
     declared type (native byte order, read-only), in header order; empty for other formats.
+    ``downsampled_from``: when the file held more valid points than the reader was asked to
+    keep (``keep_points``), how many it held (the points are a uniform random subset of
+    them, in file order); else None.
     """
 
     points: FloatArray
@@ -116,6 +119,7 @@ class ScannedCloud:
     properties: Mapping[str, NDArray[np.generic]] = dataclasses.field(
         default_factory=lambda: MappingProxyType({})
     )
+    downsampled_from: int | None = None
 
     def __len__(self) -> int:
         return int(self.points.shape[0])
@@ -130,6 +134,7 @@ def read_cloud(
     max_points: int = DEFAULT_MAX_POINTS,
     max_bytes: int = DEFAULT_MAX_BYTES,
     invalid_points: InvalidPoints = "drop",
+    keep_points: int | None = None,
 ) -> ScannedCloud:
     """Read a scene point cloud from its bytes, or from a file path (``str`` or ``Path``).
 
@@ -139,12 +144,16 @@ def read_cloud(
     data; both are checked before anything large is allocated. ``invalid_points``:
     ``"drop"`` (the default) drops and counts the points with a NaN or infinite
     coordinate; ``"refuse"`` raises for the first of them (``BAD_VALUE``, naming its line
-    or its index), for files that must hold exactly their points.
+    or its index), for files that must hold exactly their points. ``keep_points``: at
+    most this many valid points are kept, a uniform random subset in file order
+    (deterministic: the same file gives the same points; see :func:`sample_sizes`), and
+    ``downsampled_from`` says how many there were. (This reader holds the whole file;
+    :mod:`robobarista_core.pointcloud_sampling` reads a large binary PLY in chunks.)
 
     Raises :class:`PointCloudFormatError` for every malformed input or exceeded limit;
     ``FileNotFoundError``/``OSError`` only for a path that cannot be read.
     """
-    limits = _Limits(max_points, max_bytes, invalid_points)
+    limits = _Limits(max_points, max_bytes, invalid_points, keep_points)
     if isinstance(source, bytes | bytearray | memoryview):
         return _read_bytes(bytes(source), limits)
     path = Path(source)
@@ -182,6 +191,33 @@ class _Limits:
     max_points: int
     max_bytes: int
     invalid_points: InvalidPoints
+    keep_points: int | None = None
+
+
+#: The seed of the random subset of a downsampled file (the same file, the same points).
+SAMPLE_SEED = 0
+
+
+def sample_sizes(valid_counts: Sequence[int], keep: int) -> NDArray[np.int64]:
+    """How many of each chunk's valid points a uniform subset of ``keep`` of them all takes
+    (proportional to each chunk's count, summing to ``min(keep, total)``)."""
+    counts = np.asarray(valid_counts, dtype=np.int64)
+    total = int(counts.sum())
+    if total <= keep:
+        return counts
+    ends = np.cumsum(counts)
+    quota = (ends * keep) // total  # exact integers: floor(keep * end / total)
+    return np.diff(quota, prepend=0).astype(np.int64)
+
+
+def sample_rows(valid: NDArray[np.bool_], size: int, rng: np.random.Generator) -> NDArray[np.bool_]:
+    """``valid`` with only ``size`` of its True rows left True, chosen uniformly."""
+    rows = np.flatnonzero(valid)
+    if size >= len(rows):
+        return valid
+    chosen = np.zeros_like(valid)
+    chosen[rows[rng.choice(len(rows), size, replace=False)]] = True
+    return chosen
 
 
 def _read_bytes(data: bytes, limits: _Limits) -> ScannedCloud:
@@ -228,6 +264,11 @@ def _finish(
     if kept == 0:
         what = "no point" if len(xyz) == 0 else f"all {len(xyz)} points are NaN or infinite"
         raise PointCloudFormatError(CloudProblem.NO_VALID_POINT, f"no valid point: {what}")
+    downsampled_from = None
+    if limits.keep_points is not None and kept > limits.keep_points:
+        rng = np.random.default_rng(SAMPLE_SEED)
+        valid = sample_rows(valid, limits.keep_points, rng)
+        downsampled_from, kept = kept, limits.keep_points
     all_valid = kept == len(xyz)
     points = np.ascontiguousarray(xyz if all_valid else xyz[valid], dtype=np.float64)
     colours = None
@@ -247,12 +288,13 @@ def _finish(
     return ScannedCloud(
         points=points,
         colours=colours,
-        dropped=len(xyz) - kept,
+        dropped=len(xyz) - (kept if downsampled_from is None else downsampled_from),
         organized_shape=organized_shape,
         format=fmt,
         viewpoint=viewpoint,
         pixel_indices=pixels,
         properties=MappingProxyType(kept_properties),
+        downsampled_from=downsampled_from,
     )
 
 

@@ -54,5 +54,13 @@ class BlobStore:
         except FileNotFoundError:
             raise BlobNotFoundError(f"no blob {digest}") from None
 
+    def delete(self, digest: str) -> bool:
+        """Remove a blob; whether it was there. The caller makes sure no row refers to it."""
+        try:
+            self._path(digest).unlink()
+        except FileNotFoundError:
+            return False
+        return True
+
     def __contains__(self, digest: object) -> bool:
         return isinstance(digest, str) and bool(_HASH.match(digest)) and self._path(digest).exists()

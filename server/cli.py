@@ -116,7 +116,8 @@ def cmd_scene_add(
     from server.blobstore import BlobStore
     from server.services import scenes
 
-    data = path.read_bytes()
+    if not path.is_file():
+        raise FileNotFoundError(f"no such file: {path}")
     _alembic_upgrade(settings)
     engine, scope = _session(settings)
     blobs = BlobStore(settings.blob_path)
@@ -126,7 +127,7 @@ def cmd_scene_add(
                 db=db,
                 blobs=blobs,
                 settings=settings,
-                data=data,
+                data=path,
                 filename=path.name,
                 object_name=object_name,
                 admin=None,

@@ -211,9 +211,29 @@ class Settings(BaseSettings):
     #: The largest scene file an admin may upload (the one request allowed over
     #: ``max_request_bytes``); an ascii PLY of a 640×480 frame is about 15 MB.
     max_scene_upload_bytes: int = Field(default=256 * 1024 * 1024, ge=1_000)
-    #: The most points a scene file may declare (a 640×480 Kinect frame is 307 200);
-    #: None: the reader's own limit (``robobarista_core.pointcloud_io.DEFAULT_MAX_POINTS``).
-    max_scene_points: int | None = Field(default=None, ge=1)
+    #: The most points a scene keeps: a file with more valid points is downsampled to
+    #: this many as it is read (a uniform random subset; a binary PLY is read in chunks,
+    #: never whole), and the scene records how many the file had. A 640×480 Kinect frame
+    #: is 307 200 points; 2 M points keep the upload near 0.5 GB of memory at most.
+    max_scene_points: int = Field(
+        default=2_000_000, ge=1, description="points a scene keeps; more are downsampled"
+    )
+    #: The most points a scene file may declare (413 beyond; the bytes are bounded by
+    #: ``max_scene_upload_bytes`` too); None: the reader's own limit
+    #: (``robobarista_core.pointcloud_io.DEFAULT_MAX_POINTS``, 10 M).
+    max_scene_file_points: int | None = Field(
+        default=None, ge=1, description="points a scene file may declare"
+    )
+    #: Scene uploads that one server process reads at once; another meanwhile is 429
+    #: (with Retry-After) rather than a second reader holding a request slot.
+    scene_uploads_at_once: int = Field(default=1, ge=1, le=8)
+    #: Per admin: the scenes an admin may have uploaded (still stored), and the bytes of
+    #: their blobs; an upload over either is refused (403 naming the quota). 0: no limit.
+    #: The command line (``robobarista scene add``) has no quota.
+    scene_quota_count: int = Field(default=100, ge=0, description="scenes per admin; 0: any")
+    scene_quota_bytes: int = Field(
+        default=10 * 1024**3, ge=0, description="blob bytes of an admin's scenes; 0: any"
+    )
 
     # -- rate limits ---------------------------------------------------------------------------
     #: Requests per minute per client address (see ``forwarded_header``); 0: no limit.

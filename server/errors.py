@@ -6,6 +6,7 @@ stay short and no domain error becomes a 500::
     ServiceError              400  the request cannot be carried out as asked
     ├── NotFoundError         404  no such scene, assignment, session...
     ├── ForbiddenError        403  the caller may not touch this resource
+    │   └── QuotaExceededError 403  an admin's stored scenes are at their quota
     ├── ConflictError         409  the resource is not in a state that allows this
     ├── RateLimitedError      429  too many requests of one kind; ``retry_after_s``
     ├── InvalidInputError      422  the body is well-formed JSON but its values are wrong;
@@ -33,6 +34,10 @@ class NotFoundError(ServiceError):
 
 class ForbiddenError(ServiceError):
     status_code = 403
+
+
+class QuotaExceededError(ForbiddenError):
+    """An upload past the uploader's quota (the message names it and the way out)."""
 
 
 class ConflictError(ServiceError):

@@ -71,7 +71,10 @@ class Scene(Timestamped, Base):
     makes the world frame z up; ``points_hash`` is the scan in the world frame. Imported
     scenes are in the world frame already (no sensor points, no plane). Supervoxels:
     ``supervoxels_hash`` (N,) int64 the supervoxel of each point, ``supervoxel_edges_hash``
-    (E, 2) int64 the adjacent pairs, written by the segmentation job.
+    (E, 2) int64 the adjacent pairs, written by the segmentation job. An upload records
+    who made it (``uploaded_by``, for the per-admin quota), the bytes its blobs took
+    (``stored_bytes``) and, when the file held more points than ``max_scene_points``,
+    how many (``downsampled_from``: the scene is a uniform subset of them).
     """
 
     __tablename__ = "scenes"
@@ -93,14 +96,30 @@ class Scene(Timestamped, Base):
     supervoxel_edges_hash: Mapped[str | None] = mapped_column(Hash)
     n_supervoxels: Mapped[int | None]
     segmentation_job_id: Mapped[int | None] = mapped_column(ForeignKey("jobs.id"))
+    uploaded_by: Mapped[int | None] = mapped_column(ForeignKey("admins.id"), index=True)
+    stored_bytes: Mapped[int] = mapped_column(default=0, server_default="0")
+    downsampled_from: Mapped[int | None]
+
+
+def name_key(name: str) -> str:
+    """What two names that must not both exist share: uniqueness ignores case (see
+    :mod:`server.services.names`)."""
+    return name.lower()
+
+
+def _name_key(context: Any) -> str:
+    return name_key(str(context.get_current_parameters()["name"]))
 
 
 class Object(Timestamped, Base):
-    """An appliance (``obj001``). ``info`` keeps info.yaml's other keys verbatim."""
+    """An appliance (``obj001``). ``info`` keeps info.yaml's other keys verbatim. Names
+    are unique regardless of case (each is a folder of the export)."""
 
     __tablename__ = "objects"
     id: Mapped[int] = mapped_column(primary_key=True)
     name: Mapped[str] = mapped_column(String(100), unique=True)
+    #: ``name`` in lower case, unique: no two objects' names differ only in case.
+    name_key: Mapped[str] = mapped_column(String(100), unique=True, default=_name_key)
     position: Mapped[int] = mapped_column(default=0)
     fold_id: Mapped[int | None] = mapped_column(ForeignKey("folds.id"), index=True)
     #: Where the object stood in folds.json, so that an export writes it back in order.

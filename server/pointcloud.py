@@ -10,6 +10,28 @@ from numpy.typing import NDArray
 
 from robobarista_core.pointcloud_io import CloudFormat, encode_cloud
 
+#: The bound on every coordinate of a point cloud that comes in (scene uploads, the
+#: ``scene add`` command, predictions in JSON and PLY), in metres: a world 20 km wide.
+#: Beyond it a value is a unit mistake or an attack, and the geometry (squares in the
+#: plane fit and the part frame's PCA) would overflow; such a cloud is refused (422).
+MAX_COORDINATE_M = 1e4
+
+
+def coordinate_problem(xyz: NDArray[np.floating]) -> tuple[int, str] | None:
+    """The first point of ``xyz`` (N, 3) that is not finite or lies beyond
+    ``MAX_COORDINATE_M`` on an axis, and why; None when every point is in range."""
+    with np.errstate(invalid="ignore"):
+        bad = ~(np.abs(xyz) <= MAX_COORDINATE_M).all(axis=1)  # NaN compares False
+    if not bad.any():
+        return None
+    index = int(np.argmax(bad))
+    values = ", ".join(f"{v:g}" for v in np.asarray(xyz[index], dtype=np.float64))
+    count = int(np.count_nonzero(bad))
+    return index, (
+        f"point {index} ({values}) is not a finite coordinate within ±{MAX_COORDINATE_M:g} m "
+        f"({count} point{'s' if count != 1 else ''} out of range); coordinates are metres"
+    )
+
 
 def encode_array(array: NDArray[np.generic]) -> bytes:
     """Exact, deterministic bytes of an array (the ``.npy`` format, no pickle)."""

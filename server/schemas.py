@@ -516,6 +516,11 @@ class SceneDetail(BaseModel):
     source_name: str | None = Field(description="the uploaded file's name (None: imported)")
     source_format: str | None
     dropped_points: int = Field(description="invalid points (NaN, infinite) the file held")
+    downsampled_from: int | None = Field(
+        default=None,
+        description="the valid points of a file over max_scene_points (the scene keeps a "
+        "uniform subset of n_points of them); None: the scene holds every valid point",
+    )
     organized_shape: list[int] | None = Field(description="(width, height) of an organized frame")
     plane: PlanePublic | None
     segmentation: SegmentationPublic

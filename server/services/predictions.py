@@ -34,6 +34,7 @@ from server import models, schemas
 from server.blobstore import BlobStore
 from server.config import Settings
 from server.errors import FieldError, InvalidInputError
+from server.pointcloud import MAX_COORDINATE_M, coordinate_problem
 from server.services import registry
 from server.services.payloads import waypoints_public
 from server.services.trajectories import trajectory_rows
@@ -181,14 +182,15 @@ def make_query(
             FieldError((*where, "points"), f"{n} points; at most {settings.predict_max_points}")
         )
     else:
-        bad = np.flatnonzero(~np.isfinite(xyz).all(axis=1))
-        if len(bad):
-            errors.append(
-                FieldError(
-                    (*where, "points", int(bad[0])),
-                    f"coordinates must be finite numbers ({len(bad)} points are not)",
-                )
+        problem = coordinate_problem(xyz)
+        if problem is not None:
+            errors.append(FieldError((*where, "points", problem[0]), problem[1]))
+    if viewpoint is not None and coordinate_problem(np.asarray([viewpoint], np.float64)):
+        errors.append(
+            FieldError(
+                (*where, "viewpoint"), f"the viewpoint must lie within ±{MAX_COORDINATE_M:g} m"
             )
+        )
     text = instruction.strip()
     if not text:
         errors.append(FieldError((*where, "instruction"), "the instruction is empty"))

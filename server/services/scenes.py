@@ -17,16 +17,19 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
 from sqlalchemy import func, select
+from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
-from robobarista_core.dataset.format import SAFE_NAME, scene_entry
+from robobarista_core.dataset.format import scene_entry
 from robobarista_core.errors import CloudProblem, PointCloudFormatError, SegmentationError
-from robobarista_core.pointcloud_io import DEFAULT_MAX_POINTS, read_cloud
+from robobarista_core.pointcloud_io import DEFAULT_MAX_POINTS, ScannedCloud
+from robobarista_core.pointcloud_sampling import read_scene_file
 from robobarista_core.segmentation import (
     SENSOR_FRAME_UP,
     SupervoxelConfig,
@@ -41,11 +44,13 @@ from server.errors import (
     ConflictError,
     FieldError,
     InvalidInputError,
+    QuotaExceededError,
     TooLargeError,
 )
-from server.pointcloud import decode_array, downsample_indices, encode_array
+from server.pointcloud import coordinate_problem, decode_array, downsample_indices, encode_array
 from server.services import audit, jobs
 from server.services.datasets import SCENE_KEY
+from server.services.names import check_name, name_key
 from server.services.rows import get_row, next_position
 from server.worker import JobContext, job_handler
 
@@ -57,40 +62,66 @@ UP_HINTS: dict[str, tuple[float, float, float]] = {
 }
 #: The kind of the background job that over-segments a scene into supervoxels.
 SEGMENT_JOB = "scene.segment"
-MAX_OBJECT_NAME = 100
 #: ``progress(stage, fraction)`` as the core's segmentation reports it.
 Progress = Callable[[str, float], None]
 
 
 # -- reading and storing --------------------------------------------------------------------------
 def check_object_name(*, db: Session, name: str) -> None:
-    """A new object's name: a plain folder name (it is its folder in the export), free."""
-    if len(name) > MAX_OBJECT_NAME or not SAFE_NAME.match(name) or ".." in name:
-        raise InvalidInputError(
-            [
-                FieldError(
-                    ("body", "object"),
-                    f"{name!r} is not a plain folder name: 1-{MAX_OBJECT_NAME} letters, digits, "
-                    "'_', '.' or '-', starting with a letter or digit (e.g. obj200)",
-                )
-            ]
+    """A new object's name: a plain folder name (it is its folder in the export, see
+    :mod:`server.services.names`), not taken in any case."""
+    check_name("object", name)
+    taken = db.scalar(select(models.Object.name).where(models.Object.name_key == name_key(name)))
+    if taken is not None:
+        raise ConflictError(_name_taken(name, taken))
+
+
+def _name_taken(name: str, taken: str | None = None) -> str:
+    same = "" if taken is None or taken == name else f" ({taken!r}: names ignore case)"
+    return f"an object named {name!r} exists already{same}; choose another name"
+
+
+def check_quota(*, db: Session, settings: Settings, admin: models.Admin | None) -> None:
+    """Refuse (:class:`QuotaExceededError`) an upload by an admin whose stored scenes are at
+    ``scene_quota_count`` or whose blobs take ``scene_quota_bytes``; the command line
+    (``admin`` None) has no quota."""
+    if admin is None:
+        return
+    count, stored = db.execute(
+        select(func.count(), func.coalesce(func.sum(models.Scene.stored_bytes), 0)).where(
+            models.Scene.uploaded_by == admin.id
         )
-    if db.scalar(select(models.Object.id).where(models.Object.name == name)) is not None:
-        raise ConflictError(f"an object named {name!r} exists already; choose another name")
+    ).one()
+    limit_count, limit_bytes = settings.scene_quota_count, settings.scene_quota_bytes
+    if limit_count and count >= limit_count:
+        raise QuotaExceededError(
+            f"{admin.username} has {count} stored scenes, the quota of {limit_count} "
+            "(ROBOBARISTA_SCENE_QUOTA_COUNT); delete scenes no longer needed first"
+        )
+    if limit_bytes and stored >= limit_bytes:
+        raise QuotaExceededError(
+            f"{admin.username}'s scenes take {stored} bytes, at the quota of {limit_bytes} "
+            "(ROBOBARISTA_SCENE_QUOTA_BYTES); delete scenes no longer needed first"
+        )
 
 
-def _read(settings: Settings, data: bytes, filename: str) -> Any:
+def _read(settings: Settings, source: bytes | Path, filename: str) -> ScannedCloud:
     try:
-        return read_cloud(
-            data,
-            max_points=settings.max_scene_points or DEFAULT_MAX_POINTS,
+        cloud = read_scene_file(
+            source,
+            keep_points=settings.max_scene_points,
+            max_points=settings.max_scene_file_points or DEFAULT_MAX_POINTS,
             max_bytes=settings.max_scene_upload_bytes,
         )
     except PointCloudFormatError as error:
-        message = f"{filename}: {error}"
+        message = str(error.with_source(filename))  # the file as the admin named it
         if error.problem is CloudProblem.TOO_LARGE:
             raise TooLargeError(message) from None
         raise InvalidInputError([FieldError(("body", "file"), message)]) from None
+    problem = coordinate_problem(cloud.points)
+    if problem is not None:
+        raise InvalidInputError([FieldError(("body", "file"), f"{filename}: {problem[1]}")])
+    return cloud
 
 
 def _plane_json(plane: SupportPlane | None, n_points: int) -> dict[str, Any] | None:
@@ -127,7 +158,7 @@ def add_scene(
     db: Session,
     blobs: BlobStore,
     settings: Settings,
-    data: bytes,
+    data: bytes | Path,
     filename: str,
     object_name: str,
     admin: models.Admin | None,
@@ -136,15 +167,21 @@ def add_scene(
 ) -> models.Object:
     """Read a scan, find its support plane, store it as the scene of a new object (commits).
 
+    ``data``: the file's bytes, or its path (a large binary PLY is then read in chunks,
+    never whole). A file with more than ``max_scene_points`` valid points is downsampled
+    to that many as it is read; the scene records how many it had (``downsampled_from``).
     ``up`` says where up roughly is: ``camera`` — one depth frame in the camera's optical
     frame (y down: up is −y; the wall behind a counter is often the larger plane, so the
     hint decides); ``z`` — a scan already about z up; ``auto`` — ``camera`` for an
     organized frame, else the largest plane, its up the side holding the appliance.
     ``segment``: queue the ``scene.segment`` job. Raises :class:`InvalidInputError` (the
-    file's fault, named), :class:`TooLargeError` or :class:`ConflictError` (the name is
-    taken) before anything is stored.
+    name or the file's fault, named; a coordinate beyond ``MAX_COORDINATE_M``),
+    :class:`TooLargeError`, :class:`QuotaExceededError` (``admin``'s quota) or
+    :class:`ConflictError` (the name is taken, also by a concurrent upload) before
+    anything is stored in the database.
     """
     check_object_name(db=db, name=object_name)
+    check_quota(db=db, settings=settings, admin=admin)
     cloud = _read(settings, data, filename)
     sensor = cloud.viewpoint.origin if cloud.viewpoint is not None else (0.0, 0.0, 0.0)
     hint = (
@@ -154,43 +191,64 @@ def add_scene(
     )
     plane = _estimate(cloud.points, hint, sensor)
     world = _world(cloud.points, plane)
+    stored = _Stored(blobs)
     scene = models.Scene(
-        points_hash=blobs.put(encode_array(world)),
-        colours_hash=None if cloud.colours is None else blobs.put(encode_array(cloud.colours)),
+        points_hash=stored.put(encode_array(world)),
+        colours_hash=None if cloud.colours is None else stored.put(encode_array(cloud.colours)),
         n_points=len(cloud),
         source_name=filename[:300],
         source_format=str(cloud.format),
         dropped_points=cloud.dropped,
         organized_shape=None if cloud.organized_shape is None else list(cloud.organized_shape),
-        sensor_points_hash=blobs.put(encode_array(cloud.points)),
+        sensor_points_hash=stored.put(encode_array(cloud.points)),
         world_from_sensor=(np.eye(4) if plane is None else plane.transform).tolist(),
         plane=_plane_json(plane, len(cloud)),
+        uploaded_by=None if admin is None else admin.id,
+        downsampled_from=cloud.downsampled_from,
     )
+    scene.stored_bytes = stored.bytes
     # The scan is the object's scene in the dataset format (its scene extension): the
     # export writes it whole, with each part's points marked in it.
     info = {SCENE_KEY: scene_entry(object_name)}
     position = next_position(db, models.Object.position)
     obj = models.Object(name=object_name, position=position, scene=scene, info=info)
     db.add(obj)
-    db.flush()
-    audit.record(
-        db=db,
-        admin=admin,
-        action="scene.upload",
-        target=f"scene:{scene.id}",
-        after={
-            "object": object_name,
-            "object_id": obj.id,
-            "file": scene.source_name,
-            "format": scene.source_format,
-            "points": scene.n_points,
-            "dropped": scene.dropped_points,
-        },
-    )
-    db.commit()
+    try:
+        db.flush()
+        audit.record(
+            db=db,
+            admin=admin,
+            action="scene.upload",
+            target=f"scene:{scene.id}",
+            after={
+                "object": object_name,
+                "object_id": obj.id,
+                "file": scene.source_name,
+                "format": scene.source_format,
+                "points": scene.n_points,
+                "dropped": scene.dropped_points,
+                "downsampled_from": scene.downsampled_from,
+                "stored_bytes": scene.stored_bytes,
+            },
+        )
+        db.commit()
+    except IntegrityError:  # a concurrent upload took the name first
+        db.rollback()
+        raise ConflictError(_name_taken(object_name)) from None
     if segment:
         queue_segmentation(db=db, scene_id=scene.id, admin=admin)
     return obj
+
+
+class _Stored:
+    """Blob puts that count the bytes they store."""
+
+    def __init__(self, blobs: BlobStore) -> None:
+        self.blobs, self.bytes = blobs, 0
+
+    def put(self, data: bytes) -> str:
+        self.bytes += len(data)
+        return self.blobs.put(data)
 
 
 # -- the support plane ----------------------------------------------------------------------------
@@ -387,6 +445,7 @@ def scene_detail(
         source_name=scene.source_name,
         source_format=scene.source_format,
         dropped_points=scene.dropped_points,
+        downsampled_from=scene.downsampled_from,
         organized_shape=scene.organized_shape,
         plane=plane_of(scene),
         segmentation=segmentation_of(db=db, scene=scene),

@@ -4,7 +4,7 @@ from fastapi import APIRouter, Query, status
 
 from server import schemas
 from server.api.deps import AdminUser, BlobsDep, OwnerUser, RowId, SessionDep
-from server.services import catalog, folds, manuals, parts
+from server.services import catalog, deletions, folds, manuals, parts
 
 router = APIRouter(prefix="/admin", tags=["admin"])
 
@@ -40,6 +40,13 @@ def read_objects(
 def read_object(object_id: RowId, db: SessionDep, _admin: AdminUser) -> schemas.ObjectDetail:
     """An object with its parts (labels, part frames, joints) and manuals."""
     return catalog.object_detail(db=db, object_id=object_id)
+
+
+@router.delete("/objects/{object_id}", status_code=status.HTTP_204_NO_CONTENT)
+def delete_object(object_id: RowId, db: SessionDep, blobs: BlobsDep, owner: OwnerUser) -> None:
+    """Delete an object with no demonstrations, and its scene unless another object shares
+    it (owners; audited); 409 naming why otherwise."""
+    deletions.delete_object(db=db, blobs=blobs, object_id=object_id, admin=owner)
 
 
 @router.put("/objects/{object_id}/fold")
