@@ -144,6 +144,9 @@ class World:
         )
         labelled = add(filename="a.ply", object_name="matrix-a", segment=False)
         plain = add(filename="b.ply", object_name="matrix-b", segment=False)
+        # to delete (the same file: their blobs stay, the other scenes hold them)
+        spare_object = add(filename="c.ply", object_name="matrix-c", segment=False)
+        spare_scene = add(filename="d.ply", object_name="matrix-d", segment=False)
         scenes.segment_scene(db=db, blobs=blobs, scene_id=labelled.scene_id)
         made = [
             parts.create_part(
@@ -187,6 +190,8 @@ class World:
             "labelled_object": labelled.id,
             "labelled_scene": labelled.scene_id,
             "plain_scene": plain.scene_id,
+            "spare_object": spare_object.id,
+            "spare_scene": spare_scene.scene_id,
             "part": made[0].id,
             "spare_part_1": made[1].id,
             "spare_part_2": made[2].id,
@@ -215,6 +220,8 @@ SAMPLES: dict[tuple[str, str], Sample] = {
     ("PUT", "/api/v1/admin/scenes/{scene_id}/plane"): Sample(
         "/api/v1/admin/scenes/{plain_scene}/plane", json={"mode": "flip"}
     ),
+    ("DELETE", "/api/v1/admin/scenes/{scene_id}"): Sample("/api/v1/admin/scenes/{spare_scene}"),
+    ("DELETE", "/api/v1/admin/objects/{object_id}"): Sample("/api/v1/admin/objects/{spare_object}"),
     ("POST", "/api/v1/admin/scenes/{scene_id}/segmentation"): Sample(
         "/api/v1/admin/scenes/{plain_scene}/segmentation"
     ),
