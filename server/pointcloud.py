@@ -18,8 +18,9 @@ MAX_COORDINATE_M = 1e4
 
 
 def coordinate_problem(xyz: NDArray[np.floating]) -> tuple[int, str] | None:
-    """The first point of ``xyz`` (N, 3) that is not finite or lies beyond
-    ``MAX_COORDINATE_M`` on an axis, and why; None when every point is in range."""
+    """The index of the first point of ``xyz`` (N, 3) that is not finite or lies beyond
+    ``MAX_COORDINATE_M`` on an axis, and why (naming it by its values); None when every
+    point is in range."""
     with np.errstate(invalid="ignore"):
         bad = ~(np.abs(xyz) <= MAX_COORDINATE_M).all(axis=1)  # NaN compares False
     if not bad.any():
@@ -28,8 +29,8 @@ def coordinate_problem(xyz: NDArray[np.floating]) -> tuple[int, str] | None:
     values = ", ".join(f"{v:g}" for v in np.asarray(xyz[index], dtype=np.float64))
     count = int(np.count_nonzero(bad))
     return index, (
-        f"point {index} ({values}) is not a finite coordinate within ±{MAX_COORDINATE_M:g} m "
-        f"({count} point{'s' if count != 1 else ''} out of range); coordinates are metres"
+        f"a point at ({values}) is not within ±{MAX_COORDINATE_M:g} m "
+        f"({count} point{'s' if count != 1 else ''} out of range; coordinates are metres)"
     )
 
 
