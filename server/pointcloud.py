@@ -29,7 +29,7 @@ def coordinate_problem(xyz: NDArray[np.floating]) -> tuple[int, str] | None:
     values = ", ".join(f"{v:g}" for v in np.asarray(xyz[index], dtype=np.float64))
     count = int(np.count_nonzero(bad))
     return index, (
-        f"a point at ({values}) is not within ±{MAX_COORDINATE_M:g} m "
+        f"a point at ({values}) is not finite and within ±{MAX_COORDINATE_M:g} m "
         f"({count} point{'s' if count != 1 else ''} out of range; coordinates are metres)"
     )
 
