@@ -554,7 +554,12 @@ export interface paths {
         get: operations["read_object_api_v1_admin_objects__object_id__get"];
         put?: never;
         post?: never;
-        delete?: never;
+        /**
+         * Delete Object
+         * @description Delete an object with no demonstrations, and its scene unless another object shares
+         *     it (owners; audited); 409 naming why otherwise.
+         */
+        delete: operations["delete_object_api_v1_admin_objects__object_id__delete"];
         options?: never;
         head?: never;
         patch?: never;
@@ -773,9 +778,13 @@ export interface paths {
         put?: never;
         /**
          * Upload Scene
-         * @description A scan of a new appliance: read (invalid points dropped and counted), its support
-         *     plane found (the world frame z up), stored as a new object's scene; its supervoxels
-         *     are queued as a ``scene.segment`` job. A bad file is a 4xx naming the problem.
+         * @description A scan of a new appliance: read (invalid points dropped and counted; more than
+         *     ``max_scene_points`` downsampled to that many, the scene says from how many), its
+         *     support plane found (the world frame z up), stored as a new object's scene; its
+         *     supervoxels are queued as a ``scene.segment`` job. A bad file is a 4xx naming the
+         *     problem; an upload over the admin's quota 403; one while another is read 429.
+         *
+         *     Runs in the server's thread pool (a sync route), never on the event loop.
          */
         post: operations["upload_scene_api_v1_admin_scenes_post"];
         delete?: never;
@@ -798,7 +807,12 @@ export interface paths {
         get: operations["read_scene_api_v1_admin_scenes__scene_id__get"];
         put?: never;
         post?: never;
-        delete?: never;
+        /**
+         * Delete Scene
+         * @description Delete a scene and its objects (owners; audited); 409 naming why when one of them
+         *     has demonstrations or tasks. Blobs no other row holds leave the blob store.
+         */
+        delete: operations["delete_scene_api_v1_admin_scenes__scene_id__delete"];
         options?: never;
         head?: never;
         patch?: never;
@@ -2798,6 +2812,11 @@ export interface components {
             /** Bounds */
             bounds: number[][];
             /**
+             * Downsampled From
+             * @description the valid points of a file over max_scene_points (the scene keeps a uniform subset of n_points of them); None: the scene holds every valid point
+             */
+            downsampled_from?: number | null;
+            /**
              * Dropped Points
              * @description invalid points (NaN, infinite) the file held
              */
@@ -4534,6 +4553,35 @@ export interface operations {
             };
         };
     };
+    delete_object_api_v1_admin_objects__object_id__delete: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                object_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            204: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
     change_fold_api_v1_admin_objects__object_id__fold_put: {
         parameters: {
             query?: never;
@@ -4899,6 +4947,35 @@ export interface operations {
                 content: {
                     "application/json": components["schemas"]["SceneDetail"];
                 };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    delete_scene_api_v1_admin_scenes__scene_id__delete: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                scene_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            204: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
             };
             /** @description Validation Error */
             422: {
