@@ -117,7 +117,7 @@ def cmd_scene_add(
     from server.services import scenes
 
     if not path.is_file():
-        raise FileNotFoundError(f"no such file: {path}")
+        raise FileNotFoundError(f"No such file: {path}")
     _alembic_upgrade(settings)
     engine, scope = _session(settings)
     blobs = BlobStore(settings.blob_path)

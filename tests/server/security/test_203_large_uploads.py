@@ -125,6 +125,7 @@ def test_a_large_file_is_downsampled_and_the_scene_says_from_how_many(
         sensor_hash = connection.execute(
             sa.select(models.Scene.sensor_points_hash).where(models.Scene.id == scene["id"])
         ).scalar_one()
+    assert sensor_hash is not None
     kept = np.asarray(decode_array(BlobStore(own_settings.blob_path).get(sensor_hash)))
     file_points = {tuple(p) for p in points.astype(np.float32).astype(np.float64)}
     assert len(kept) == KEEP and all(tuple(p) in file_points for p in kept)
@@ -159,6 +160,7 @@ def test_a_binary_ply_read_in_chunks_is_a_uniform_subset_of_its_valid_points(
     index = {tuple(p): k for k, p in enumerate(whole.points)}
     rows = np.array([index[tuple(p)] for p in cloud.points])
     assert np.all(np.diff(rows) > 0)  # in file order, no repeats
+    assert cloud.colours is not None and whole.colours is not None
     assert np.array_equal(cloud.colours, whole.colours[rows])
     per_chunk = np.bincount(rows * 14 // len(whole), minlength=14)
     assert per_chunk.min() > 0.7 * per_chunk.mean()  # spread over the whole file
@@ -209,7 +211,7 @@ def test_an_admin_past_the_scene_quota_gets_403_and_nothing_is_stored(
 ) -> None:
     ensure_first_admin(db=db, settings=own_settings)
     create_admin(db=db, username="lab203", password=PASSWORD, role="labeller")
-    with app_client(own_settings, **quota) as client:
+    with app_client(own_settings.model_copy(update=quota)) as client:
         labeller = login(client, "lab203", PASSWORD)
         owner = login(client, "admin", "admin-password-for-tests")
         assert _upload(client, labeller, "first", _scan()).status_code == 201

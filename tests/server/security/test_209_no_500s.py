@@ -88,8 +88,10 @@ def test_scene_with_huge_coordinates_is_422_and_stores_nothing(
 ) -> None:
     client, headers = owner_client
     xyz, rgb = _scan_points()
-    precision = "float32" if scale < 1e39 else "float64"
-    data = encode_cloud(xyz * scale, rgb, format=fmt, precision=precision)
+    if scale < 1e39:
+        data = encode_cloud(xyz * scale, rgb, format=fmt, precision="float32")
+    else:
+        data = encode_cloud(xyz * scale, rgb, format=fmt, precision="float64")
     before = _rows(engine, own_settings.blob_path)
     response = client.post(
         SCENES,
