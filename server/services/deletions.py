@@ -60,6 +60,7 @@ def delete_object(
     removed: dict[str, Any] = {"object": obj.name, "object_id": object_id, "scene_id": scene.id}
     hashes = _remove_object(db, obj)
     if not shared:
+        _check_not_segmenting(db, scene)
         hashes |= _scene_hashes(scene)
         db.delete(scene)
     removed["scene_deleted"] = not shared
@@ -81,6 +82,7 @@ def delete_scene(
     ).all()
     for obj in objects:
         _check_unused(db, obj)
+    _check_not_segmenting(db, scene)
     removed: dict[str, Any] = {
         "scene_id": scene_id,
         "objects": [obj.name for obj in objects],
@@ -122,6 +124,17 @@ def _check_unused(db: Session, obj: models.Object) -> None:
         raise ConflictError(
             f"object {obj.name!r} cannot be deleted: it has {', '.join(reasons)}; "
             "only an object nothing depends on yet can be deleted"
+        )
+
+
+def _check_not_segmenting(db: Session, scene: models.Scene) -> None:
+    """Refuse (409) while the scene's segmentation job runs (it would store its result on
+    a deleted scene); a queued one fails, naming the missing scene, when it starts."""
+    job_id = scene.segmentation_job_id
+    job = None if job_id is None else db.get(models.Job, job_id)
+    if job is not None and job.status == "running":
+        raise ConflictError(
+            f"scene {scene.id} is being segmented (job {job.id}); delete it when the job ends"
         )
 
 

@@ -314,3 +314,18 @@ def test_an_object_with_demonstrations_is_not_deleted_409_says_why(
     assert response.status_code == 409 and "demonstration" in response.json()["detail"]
     assert _state(engine, Path("/nonexistent")) == before
     assert _audit(engine, "object.delete") == [] and _audit(engine, "scene.delete") == []
+
+
+def test_a_scene_being_segmented_is_not_deleted(
+    app: TestClient, owner: dict[str, str], engine: sa.Engine
+) -> None:
+    made = _upload(app, owner, "busy", _scan()).json()
+    scene_id, job_id = made["scene"]["id"], made["scene"]["segmentation"]["job_id"]
+    with engine.begin() as connection:
+        connection.execute(
+            sa.update(models.Job).where(models.Job.id == job_id).values(status="running")
+        )
+    response = app.delete(f"{SCENES}/{scene_id}", headers=owner)
+    assert response.status_code == 409 and "being segmented" in response.json()["detail"]
+    assert app.get(f"{SCENES}/{scene_id}", headers=owner).status_code == 200
+    assert _audit(engine, "scene.delete") == []
