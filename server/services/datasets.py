@@ -119,10 +119,15 @@ def import_dataset(*, db: Session, blobs: BlobStore, dataset: Dataset) -> Import
     Raises :class:`ImportRejectedError` naming the object; nothing is added then (the
     caller rolls back; blobs already written are content-addressed and harmless).
     """
-    names = list(dataset.objects)
-    existing = db.scalars(select(models.Object.name).where(models.Object.name.in_(names))).all()
+    keys = [models.name_key(name) for name in dataset.objects]
+    twins = sorted(name for name in dataset.objects if keys.count(models.name_key(name)) > 1)
+    if twins:
+        raise ImportRejectedError(f"object names that differ only in case: {', '.join(twins)}")
+    existing = db.scalars(select(models.Object.name).where(models.Object.name_key.in_(keys))).all()
     if existing:
-        raise ImportRejectedError(f"objects already in the database: {', '.join(sorted(existing))}")
+        raise ImportRejectedError(
+            f"objects already in the database: {', '.join(sorted(existing))} (names ignore case)"
+        )
     for fold in sorted(set(dataset.folds.values())):
         if db.get(models.Fold, fold) is None:
             db.add(models.Fold(id=fold))
