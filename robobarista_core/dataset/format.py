@@ -69,8 +69,9 @@ from robobarista_core.errors import DatasetFormatError, RobobaristaError
 from robobarista_core.part_frame import PartFrame
 from robobarista_core.trajectory_format import format_trajectory, read_trajectory
 
-#: A plain folder or file name: object ids, part ids, manual ids, uuids.
-SAFE_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.\-]*$")
+#: A plain folder or file name: object ids, part ids, manual ids, uuids (always
+#: ``fullmatch``: "obj\n" is not one).
+SAFE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.\-]*")
 _ENTRY_KEYS = {"part", "uuid", "worker", "manual", "step"}
 _DEMO_DIRS: dict[DemonstrationSource, str] = {"crowd": "user_input", "expert": "expert"}
 #: Keys of info.yaml that the model holds elsewhere than ``ObjectRecord.info``.
@@ -168,7 +169,7 @@ def _require_mapping(path: Path, data: Any, key: str) -> Any:
 
 
 def _check_name(path: Path, name: object, what: str, line: int | None) -> str:
-    if not isinstance(name, str) or not SAFE_NAME.match(name) or ".." in name:
+    if not isinstance(name, str) or not SAFE_NAME.fullmatch(name) or ".." in name:
         raise DatasetFormatError(
             path,
             f"{what} {name!r} must be a plain name (letters, digits, '_', '-', '.')",
@@ -644,7 +645,7 @@ def write_dataset(
     root = Path(root)
     check_writable(root, overwrite=overwrite)
     for oid, obj in dataset.objects.items():
-        if oid != obj.id or not SAFE_NAME.match(oid):
+        if oid != obj.id or not SAFE_NAME.fullmatch(oid):
             raise RobobaristaError(f"object id {oid!r} is not a plain folder name")
     root.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=f".{root.name}.", dir=root.parent))

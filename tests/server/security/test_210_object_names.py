@@ -5,6 +5,7 @@ PostgreSQL)."""
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -14,6 +15,9 @@ import sqlalchemy as sa
 from fastapi.testclient import TestClient
 from sqlalchemy.orm import Session
 
+from robobarista_core.dataset.format import write_dataset
+from robobarista_core.dataset.model import Dataset
+from robobarista_core.errors import RobobaristaError
 from robobarista_core.pointcloud_io import CloudFormat
 from server import models
 from server.services.admins import ensure_first_admin
@@ -103,3 +107,14 @@ def test_the_database_refuses_names_that_differ_only_in_case(db: Session) -> Non
     with pytest.raises(sa.exc.IntegrityError):
         db.commit()
     db.rollback()
+
+
+def test_the_export_writer_refuses_an_object_id_with_a_trailing_newline(
+    synth_dataset: Dataset, tmp_path: Path
+) -> None:
+    """The dataset format's own check of folder names matches whole: ``obj\\n`` would be a
+    folder of the export zip."""
+    first = next(iter(synth_dataset.objects.values()))
+    bad = dataclasses.replace(first, id=first.id + "\n")
+    with pytest.raises(RobobaristaError, match="not a plain folder name"):
+        write_dataset(Dataset(objects={bad.id: bad}), tmp_path / "out")
