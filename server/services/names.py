@@ -14,9 +14,9 @@ them, so two names would share one folder); the Windows device names CON, PRN, A
 NUL, COM1-COM9, LPT1-LPT9 in any case, alone or before an extension (``con.txt``).
 Objects, whose names become folders of the export, also may not hold '..'.
 
-Admin names are unique regardless of case (``ADMIN`` beside ``admin`` is refused):
-:func:`name_key` is the form the uniqueness is decided on (the database's unique
-index is on ``lower(username)``).
+Admin and object names are unique regardless of case (``ADMIN`` beside ``admin`` is refused):
+:func:`name_key` (``server.models``, where the unique columns ``admins.username_key``
+and ``objects.name_key`` are filled with it) is the form uniqueness is decided on.
 """
 
 from __future__ import annotations
@@ -26,6 +26,9 @@ from dataclasses import dataclass
 from typing import Literal
 
 from server.errors import FieldError, InvalidInputError
+from server.models import name_key
+
+__all__ = ["RULES", "NameKind", "check_name", "name_key", "name_problem", "reserved_problem"]
 
 NameKind = Literal["admin", "api_key", "object"]
 MAX_NAME_LENGTH = 100
@@ -45,6 +48,8 @@ class NameRule:
     pattern: re.Pattern[str]
     says: str
     example: str
+    #: What a name of this kind is, in the refusal: "a valid name", "a plain folder name".
+    noun: str = "a valid name"
 
 
 RULES: dict[NameKind, NameRule] = {
@@ -63,6 +68,7 @@ RULES: dict[NameKind, NameRule] = {
         re.compile(r"[A-Za-z0-9][A-Za-z0-9_.\-]{0,99}"),
         "1-100 letters, digits, '_', '.' or '-', starting with a letter or digit",
         "obj200",
+        "a plain folder name",
     ),
 }
 
@@ -72,10 +78,10 @@ def reserved_problem(value: str) -> str | None:
     if value in (".", ".."):
         return f"{value!r} is reserved"
     if value.endswith((".", " ")):
-        return f"{value!r} ends in {value[-1]!r}, which Windows drops from file names"
+        return f"{value!r} ends with {value[-1]!r}, which Windows drops from file names"
     device = value.split(".", 1)[0].rstrip(" ").upper()
     if device in WINDOWS_DEVICE_NAMES:
-        return f"{value!r} is the Windows device name {device}, which no file may have"
+        return f"{value!r} is {device}, a device name reserved on Windows: no file may have it"
     return None
 
 
@@ -83,7 +89,7 @@ def name_problem(kind: NameKind, value: str) -> str | None:
     """Why ``value`` cannot be a name of ``kind``, or None (see the module's docstring)."""
     rule = RULES[kind]
     if not rule.pattern.fullmatch(value):
-        return f"{value!r} is not a valid name: {rule.says} (e.g. {rule.example})"
+        return f"{value!r} is not {rule.noun}: {rule.says} (e.g. {rule.example})"
     if kind == "object" and ".." in value:
         return f"{value!r} holds '..'; a folder name may not"
     return reserved_problem(value)
@@ -97,7 +103,3 @@ def check_name(kind: NameKind, value: str, *, loc: tuple[str | int, ...] = ("nam
         raise InvalidInputError([FieldError(loc, problem)])
 
 
-def name_key(value: str) -> str:
-    """The form of a name that uniqueness regardless of case compares (names are ASCII
-    where that applies, so this is the database's ``lower()``)."""
-    return value.lower()
