@@ -258,7 +258,9 @@ def _first_start_learning(settings: Settings) -> LearningStart:
                 .order_by(models.Job.id.desc())
             )
             if serving is None and job is None:
-                job = retraining.enqueue_retrain(db=db, settings=settings, trigger="first start")
+                job = retraining.enqueue_retrain(
+                    db=db, settings=settings, trigger="first start"
+                ).job
             key = None
             if not db.scalar(select(func.count()).select_from(models.ApiKey)):
                 key = api_keys.create_api_key(db=db, name="demo-robot", admin=None)[1]

@@ -244,6 +244,8 @@ class Study(Timestamped, Base):
     open no new session; sessions already open go on). ``None`` sizes and targets
     mean the settings' defaults. ``completion_code``: the code Prolific expects back
     (None: derived from the secret key, see ``security.prolific_completion_code``).
+    ``min_demonstrated_share``: the share of a session's tasks that must have a stored
+    demonstration before the session completes (None: the settings' default).
     """
 
     __tablename__ = "studies"
@@ -255,6 +257,7 @@ class Study(Timestamped, Base):
     target_per_task: Mapped[int | None]
     tutorial_step_id: Mapped[int | None] = mapped_column(ForeignKey("manual_steps.id"))
     completion_code: Mapped[str | None] = mapped_column(String(64))
+    min_demonstrated_share: Mapped[float | None] = mapped_column(Float)
     created_by: Mapped[int | None] = mapped_column(ForeignKey("admins.id"))
 
     tasks: Mapped[list[StudyTask]] = relationship(
@@ -498,6 +501,10 @@ class ModelVersion(Timestamped, Base):
     retired_at: Mapped[dt.datetime | None] = mapped_column(DateTime(timezone=True))
 
 
+#: The jobs of which one of a kind may be queued and one running (the index's condition).
+ONE_AT_A_TIME = "one_at_a_time AND status IN ('queued', 'running')"
+
+
 class Job(Timestamped, Base):
     """A background job: queued → running → succeeded | failed | cancelled.
 
@@ -506,9 +513,22 @@ class Job(Timestamped, Base):
     lease has expired (its worker was killed) is claimed again, up to ``max_attempts``,
     then fails with the reason. ``progress``: phase, fold, epoch, percent, message.
     ``dedupe_key`` (unique) keeps automatic jobs from being enqueued twice.
+    ``priority``: the claim order (lower first, ``services.jobs.JobPriority``).
+    ``one_at_a_time`` jobs (retraining) run one of their kind at a time and at most one
+    of them waits (a partial unique index): a new request joins the queued one.
     """
 
     __tablename__ = "jobs"
+    __table_args__ = (
+        Index(
+            "uq_jobs_one_at_a_time",
+            "kind",
+            "status",
+            unique=True,
+            sqlite_where=text(ONE_AT_A_TIME),
+            postgresql_where=text(ONE_AT_A_TIME),
+        ),
+    )
     id: Mapped[int] = mapped_column(primary_key=True)
     kind: Mapped[str] = mapped_column(String(40))
     status: Mapped[str] = mapped_column(String(20), default="queued", index=True)
@@ -528,6 +548,8 @@ class Job(Timestamped, Base):
     )
     progress: Mapped[dict[str, Any]] = mapped_column(default=dict, server_default="{}")
     dedupe_key: Mapped[str | None] = mapped_column(String(100), unique=True)
+    priority: Mapped[int] = mapped_column(default=1, server_default="1")
+    one_at_a_time: Mapped[bool] = mapped_column(Boolean, default=False, server_default=sa_false())
 
 
 class ApiKey(Base):

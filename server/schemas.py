@@ -1162,6 +1162,9 @@ class JobPublic(BaseModel):
     attempts: int
     max_attempts: int
     cancel_requested: bool
+    priority: int = Field(
+        description="claim order, lower first: 0 a segmentation, 1 an evaluation, 2 a retrain"
+    )
     claimed_by: str | None
     claimed_at: dt.datetime | None
     lease_until: dt.datetime | None

@@ -12,16 +12,26 @@ lease (paused, cut off) cannot overwrite what the next one does.
 A job whose lease expires ``max_attempts`` times fails with the reason; a job asked to
 stop is cancelled (at once when queued; at the worker's next heartbeat when running).
 Hosts' clocks are compared (leases are UTC instants), so keep them synchronised (NTP).
+
+Claim order: by ``priority`` (:class:`JobPriority`: what someone waits for on a page
+first, the learning loop's own work last), then oldest first, so a pile of background
+jobs never holds up a segmentation by more than the one job a worker is running.
+Jobs enqueued ``one_at_a_time`` (retraining) run one of their kind at a time, and at
+most one of them waits: a request while one is queued *joins* it
+(:func:`enqueue_or_join`). A partial unique index on (kind, status) of such jobs,
+queued or running, holds both on SQLite and on PostgreSQL, whatever the races.
 """
 
 from __future__ import annotations
 
 import datetime as dt
 import uuid
+from collections.abc import Callable
 from dataclasses import dataclass
+from enum import IntEnum
 from typing import Any, Literal
 
-from sqlalchemy import and_, func, or_, select, update
+from sqlalchemy import and_, exists, func, or_, select, update
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
@@ -32,6 +42,17 @@ from server.services.rows import get_row
 from server.services.sessions import utcnow
 
 FINISHED = ("succeeded", "failed", "cancelled")
+
+
+class JobPriority(IntEnum):
+    """The claim order of jobs (lower first; oldest first within one)."""
+
+    #: Someone waits for it on a page: a scene's segmentation.
+    INTERACTIVE = 0
+    #: Asked for by hand: an evaluation of a stored version.
+    ON_REQUEST = 1
+    #: The learning loop's own work: a retrain (each takes a minute or more).
+    BACKGROUND = 2
 
 
 @dataclass(frozen=True)
@@ -61,6 +82,7 @@ def enqueue_job(
     dedupe_key: str | None = None,
     admin: models.Admin | None = None,
     commit: bool = True,
+    priority: JobPriority = JobPriority.ON_REQUEST,
 ) -> models.Job:
     """A queued job. ``commit=False`` adds it to the caller's transaction.
 
@@ -73,6 +95,7 @@ def enqueue_job(
         payload=payload or {},
         max_attempts=max_attempts,
         dedupe_key=dedupe_key,
+        priority=int(priority),
     )
     if dedupe_key is None:
         db.add(job)
@@ -90,6 +113,90 @@ def enqueue_job(
     if commit:
         db.commit()
     return job
+
+
+#: How a queued job takes a request that joins it: the new payload from the queued
+#: job's and the request's (may raise :class:`ConflictError`: they cannot be one job).
+JoinPayload = Callable[[dict[str, Any], dict[str, Any]], dict[str, Any]]
+
+
+@dataclass(frozen=True)
+class Enqueued:
+    job: models.Job
+    #: True: the request joined a job that was queued already (nothing new was added).
+    joined: bool
+
+
+def _queued_one_at_a_time(kind: str) -> Any:
+    return and_(
+        models.Job.kind == kind, models.Job.one_at_a_time, models.Job.status == "queued"
+    )
+
+
+def enqueue_or_join(
+    *,
+    db: Session,
+    kind: str,
+    payload: dict[str, Any],
+    join: JoinPayload,
+    max_attempts: int = 3,
+    priority: JobPriority = JobPriority.ON_REQUEST,
+    admin: models.Admin | None = None,
+    commit: bool = True,
+) -> Enqueued:
+    """The queued job of ``kind`` with this request joined into it (its payload becomes
+    ``join(queued, payload)``), else a new queued job that runs one of its kind at a time.
+
+    Safe under concurrent requests: the queued job is updated under its row lock
+    (PostgreSQL) and only while it is still queued (a worker may claim it meanwhile:
+    then a new one is queued); a new job is added in a savepoint, and the partial unique
+    index refuses a second queued one, whose request then joins the first.
+    ``commit=False`` leaves it in the caller's transaction.
+    """
+    for _ in range(5):
+        queued = db.execute(
+            select(models.Job.id, models.Job.payload)
+            .where(_queued_one_at_a_time(kind))
+            .with_for_update()
+        ).first()
+        if queued is not None:
+            merged = join(dict(queued.payload), payload)
+            joined = db.execute(
+                _update()
+                .where(models.Job.id == queued.id, models.Job.status == "queued")
+                .values(payload=merged)
+            )
+            if joined.rowcount != 1:  # type: ignore[attr-defined]
+                continue  # claimed meanwhile: this request queues the next one
+            job = db.get(models.Job, queued.id, populate_existing=True)
+            assert job is not None
+            if admin is not None:
+                audit.record(db=db, admin=admin, action="job.join", target=f"job:{job.id}")
+            if commit:
+                db.commit()
+            return Enqueued(job, joined=True)
+        job = models.Job(
+            kind=kind,
+            status="queued",
+            payload=payload,
+            max_attempts=max_attempts,
+            priority=int(priority),
+            one_at_a_time=True,
+        )
+        try:
+            with db.begin_nested():
+                db.add(job)
+        except IntegrityError:
+            continue  # a concurrent request queued one first: join it
+        if admin is not None:
+            audit.record(
+                db=db, admin=admin, action="job.create", target=f"job:{job.id}",
+                after={"kind": kind},
+            )  # fmt: skip
+        if commit:
+            db.commit()
+        return Enqueued(job, joined=False)
+    raise ConflictError(f"the {kind} queue changed under five attempts to join it; try again")
 
 
 def _expire_leases(db: Session, now: dt.datetime) -> None:
@@ -124,46 +231,68 @@ def _expire_leases(db: Session, now: dt.datetime) -> None:
         db.commit()
 
 
+def _claimable(now: dt.datetime) -> Any:
+    """Queued jobs, and running ones whose lease expired; but not a queued
+    one-at-a-time job while one of its kind is running (its lease not expired: a
+    running one whose worker died is claimed again first, being older)."""
+    running = models.Job.__table__.alias("running")
+    busy = exists().where(
+        running.c.kind == models.Job.kind,
+        running.c.one_at_a_time,
+        running.c.status == "running",
+    )
+    return or_(
+        and_(models.Job.status == "queued", ~and_(models.Job.one_at_a_time, busy)),
+        and_(models.Job.status == "running", models.Job.lease_until < now),
+    )
+
+
 def claim_next_job(
     *, db: Session, worker_name: str, lease_s: float, kinds: set[str] | None = None
 ) -> Claim | None:
-    """The oldest claimable job, now ``running`` under a new lease for ``worker_name``
-    (commits), or None when there is none."""
+    """The first claimable job by priority, then age, now ``running`` under a new lease
+    for ``worker_name`` (commits), or None when there is none."""
     now = utcnow()
     _expire_leases(db, now)
     while True:
-        claimable = or_(
-            models.Job.status == "queued",
-            and_(models.Job.status == "running", models.Job.lease_until < now),
+        query = select(models.Job.id, models.Job.status, models.Job.attempts).where(
+            _claimable(now)
         )
-        query = select(models.Job.id, models.Job.status, models.Job.attempts).where(claimable)
         if kinds:
             query = query.where(models.Job.kind.in_(kinds))
         row = db.execute(
-            query.order_by(models.Job.id).limit(1).with_for_update(skip_locked=True)
+            query.order_by(models.Job.priority, models.Job.id)
+            .limit(1)
+            .with_for_update(skip_locked=True, of=models.Job)
         ).first()
         if row is None:
             db.rollback()
             return None
         token = uuid.uuid4().hex
-        claimed = db.execute(
-            _update()
-            .where(
-                models.Job.id == row.id,
-                models.Job.status == row.status,
-                models.Job.attempts == row.attempts,
+        try:
+            claimed = db.execute(
+                _update()
+                .where(
+                    models.Job.id == row.id,
+                    models.Job.status == row.status,
+                    models.Job.attempts == row.attempts,
+                )
+                .values(
+                    status="running",
+                    claimed_by=worker_name,
+                    claimed_at=now,
+                    heartbeat_at=now,
+                    lease_until=now + dt.timedelta(seconds=lease_s),
+                    claim_token=token,
+                    attempts=models.Job.attempts + 1,
+                )
             )
-            .values(
-                status="running",
-                claimed_by=worker_name,
-                claimed_at=now,
-                heartbeat_at=now,
-                lease_until=now + dt.timedelta(seconds=lease_s),
-                claim_token=token,
-                attempts=models.Job.attempts + 1,
-            )
-        )
-        db.commit()
+            db.commit()
+        except IntegrityError:
+            # Another worker started one of this one-at-a-time kind meanwhile: the
+            # next look sees it running and passes this job by.
+            db.rollback()
+            continue
         if claimed.rowcount == 1:  # type: ignore[attr-defined]
             job = db.get(models.Job, row.id, populate_existing=True)
             assert job is not None
@@ -241,19 +370,39 @@ def finish_job(
 
 def release_job(*, db: Session, claim: Claim, reason: str) -> bool:
     """Give a claimed job back to the queue, the attempt not counted (a worker stopping
-    on SIGTERM). False when the claim no longer held."""
-    released = db.execute(
-        _update()
-        .where(_held(claim))
-        .values(
-            status="queued",
-            claim_token=None,
-            lease_until=None,
-            attempts=models.Job.attempts - 1,
-            progress={"message": reason},
+    on SIGTERM). False when the claim no longer held.
+
+    A one-at-a-time job released while another of its kind is queued is cancelled
+    instead: the queued one (asked for later, reading the newest data) takes its place.
+    """
+    try:
+        released = db.execute(
+            _update()
+            .where(_held(claim))
+            .values(
+                status="queued",
+                claim_token=None,
+                lease_until=None,
+                attempts=models.Job.attempts - 1,
+                progress={"message": reason},
+            )
         )
-    )
-    db.commit()
+        db.commit()
+    except IntegrityError:
+        db.rollback()
+        follower = db.scalar(select(models.Job.id).where(_queued_one_at_a_time(claim.kind)))
+        released = db.execute(
+            _update()
+            .where(_held(claim))
+            .values(
+                status="cancelled",
+                claim_token=None,
+                lease_until=None,
+                finished_at=utcnow(),
+                progress={"message": f"{reason}; job {follower}, queued, takes its place"},
+            )
+        )
+        db.commit()
     return bool(released.rowcount == 1)  # type: ignore[attr-defined]
 
 

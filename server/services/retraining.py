@@ -4,8 +4,14 @@ A ``retrain`` job is enqueued in the same transaction as the submission that bri
 the accepted crowd demonstrations that no retrain job has seen yet (those after the
 newest retrain job's ``through_crowd_id``) to ``retrain_every``: the submissions' counts
 are ordered (an advisory lock on PostgreSQL, the one writer on SQLite), so exactly one
-reaches it, and a unique ``dedupe_key`` ("retrain-after-<that id>") keeps a second job
-out whatever happens. An admin enqueues one by hand (``POST /admin/jobs``).
+reaches it. An admin enqueues one by hand (``POST /admin/jobs``).
+
+One retrain at a time: retrain jobs are ``one_at_a_time`` (:mod:`server.services.jobs`),
+so one runs and at most one waits. A request while one waits *joins* it
+(:func:`join_retrain`): its ``through_crowd_id`` moves to the newest demonstration (it
+reads the newest data when it starts anyway), and a recipe the request names replaces
+the default one; two different recipes asked for by name are a 409. Retrains are
+claimed after every other kind (``JobPriority.BACKGROUND``).
 
 The ``retrain`` job: read today's training data; train the recipe (payload ``model``,
 ``preset``, ``config``, else the settings'); store the candidate (artefact, what it was
@@ -74,6 +80,34 @@ def _newest_crowd_id(db: Session) -> int:
     return int(db.scalar(select(func.max(models.CrowdDemonstration.id))) or 0)
 
 
+#: The payload keys that name what a retrain job trains.
+RECIPE_KEYS = ("model", "preset", "config")
+
+
+def join_retrain(queued: dict[str, Any], request: dict[str, Any]) -> dict[str, Any]:
+    """The payload of a queued retrain job that ``request`` joins: the newest
+    ``through_crowd_id``, the request's recipe if it names one (the queued job's named
+    none), the requests counted; :class:`ConflictError` for two different recipes."""
+    asked = {k: request[k] for k in RECIPE_KEYS if k in request}
+    held = {k: queued[k] for k in RECIPE_KEYS if k in queued}
+    if asked and held and asked != held:
+        raise ConflictError(
+            f"a retrain job is queued already with another recipe ({_recipe_words(held)}); "
+            f"one retrain runs at a time: cancel it to train {_recipe_words(asked)} instead, "
+            "or ask again once it has started"
+        )
+    joined = {k: v for k, v in queued.items() if k not in RECIPE_KEYS}
+    return joined | (asked or held) | {
+        "through_crowd_id": max(queued.get("through_crowd_id", 0), request["through_crowd_id"]),
+        "joined": int(queued.get("joined", 0)) + 1,
+        "last_trigger": request["trigger"],
+    }
+
+
+def _recipe_words(recipe: dict[str, Any]) -> str:
+    return ", ".join(f"{k} {recipe[k]}" for k in RECIPE_KEYS if k in recipe)
+
+
 def enqueue_retrain(
     *,
     db: Session,
@@ -83,10 +117,10 @@ def enqueue_retrain(
     preset: str | None = None,
     config: dict[str, Any] | None = None,
     admin: models.Admin | None = None,
-    dedupe_key: str | None = None,
     commit: bool = True,
-) -> models.Job:
-    """A queued retrain job, its recipe checked first (:class:`InvalidInputError`)."""
+) -> jobs.Enqueued:
+    """A queued retrain job, or the queued one this request joined (see the module);
+    its recipe checked first (:class:`InvalidInputError`)."""
     payload: dict[str, Any] = {"trigger": trigger, "through_crowd_id": _newest_crowd_id(db)}
     payload |= {k: v for k, v in (("model", model), ("preset", preset), ("config", config)) if v}
     try:
@@ -94,12 +128,13 @@ def enqueue_retrain(
     except (RobobaristaError, TypeError, ValueError) as error:
         where = "model" if model and "unknown model" in str(error) else "config"
         raise InvalidInputError([FieldError(("body", where), str(error))]) from None
-    return jobs.enqueue_job(
+    return jobs.enqueue_or_join(
         db=db,
         kind=RETRAIN,
         payload=payload,
+        join=join_retrain,
         max_attempts=settings.job_max_attempts,
-        dedupe_key=dedupe_key,
+        priority=jobs.JobPriority.BACKGROUND,
         admin=admin,
         commit=commit,
     )
@@ -133,9 +168,9 @@ _ACCEPTED_AFTER = (
 )
 
 
-def enqueue_retrain_if_due(*, db: Session, settings: Settings) -> models.Job | None:
-    """In the caller's transaction (a submission, flushed): a retrain job when the new
-    accepted demonstrations reach ``retrain_every``; else None.
+def enqueue_retrain_if_due(*, db: Session, settings: Settings) -> jobs.Enqueued | None:
+    """In the caller's transaction (a submission, flushed): a retrain job (or the queued
+    one, joined) when the new accepted demonstrations reach ``retrain_every``; else None.
 
     The count must see every submission committed before it, or concurrent submissions
     could each count fewer than ``retrain_every`` and none enqueue: on PostgreSQL the
@@ -144,19 +179,12 @@ def enqueue_retrain_if_due(*, db: Session, settings: Settings) -> models.Job | N
     """
     if db.get_bind().dialect.name == "postgresql":
         db.execute(text("SELECT pg_advisory_xact_lock(:key)"), {"key": RETRAIN_COUNT_LOCK})
-    count, through = new_demonstrations(db=db)
+    count, _ = new_demonstrations(db=db)
     if count < settings.retrain_every:
         return None
-    try:
-        return enqueue_retrain(
-            db=db,
-            settings=settings,
-            trigger=f"{count} new accepted demonstrations",
-            dedupe_key=f"retrain-after-{through}",
-            commit=False,
-        )
-    except ConflictError:
-        return None
+    return enqueue_retrain(
+        db=db, settings=settings, trigger=f"{count} new accepted demonstrations", commit=False
+    )
 
 
 def enqueue_evaluation(
@@ -169,6 +197,7 @@ def enqueue_evaluation(
         payload={"version": version_id},
         max_attempts=settings.job_max_attempts,
         admin=admin,
+        priority=jobs.JobPriority.ON_REQUEST,
     )
 
 

@@ -292,7 +292,12 @@ def queue_segmentation(*, db: Session, scene_id: int, admin: models.Admin | None
     if job is not None and job.status in ("queued", "running"):
         return job  # asked twice: the job under way
     audit.record(db=db, admin=admin, action="scene.segment", target=f"scene:{scene_id}")
-    job = jobs.enqueue_job(db=db, kind=SEGMENT_JOB, payload={"scene_id": scene_id})
+    job = jobs.enqueue_job(
+        db=db,
+        kind=SEGMENT_JOB,
+        payload={"scene_id": scene_id},
+        priority=jobs.JobPriority.INTERACTIVE,
+    )
     scene.segmentation_job_id = job.id
     db.commit()
     return job

@@ -50,7 +50,7 @@ def env(settings: Settings, monkeypatch: pytest.MonkeyPatch) -> Settings:
 def test_worker_once_runs_the_waiting_jobs_then_exits(
     env: Settings, db: Session, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    job = enqueue_retrain(db=db, settings=env, trigger="test")
+    job = enqueue_retrain(db=db, settings=env, trigger="test").job
     threads = torch.get_num_threads()
     try:
         assert robobarista(["worker", "--once", "--name", "cli-worker"]) == 0

@@ -25,7 +25,7 @@ from server.schemas import DemonstrationStats, WaypointIn
 from server.services import promotion, registry, retraining
 from server.services.admins import create_admin
 from server.services.demonstrations import submit_demonstration
-from server.services.jobs import get_job
+from server.services.jobs import claim_next_job, get_job
 from server.services.sessions import Entry, start_session
 from server.services.training_data import current_training_set, ids_digest
 from server.worker import Worker
@@ -62,7 +62,7 @@ def _worker(settings: Settings, engine: sa.Engine) -> Worker:
 
 def _retrain(db: Session, settings: Settings, engine: sa.Engine, **payload: Any) -> models.Job:
     """Enqueue a retrain job and run it to its end."""
-    job = retraining.enqueue_retrain(db=db, settings=settings, trigger="test", **payload)
+    job = retraining.enqueue_retrain(db=db, settings=settings, trigger="test", **payload).job
     _worker(settings, engine).run(once=True)
     return get_job(db=db, job_id=job.id)
 
@@ -99,9 +99,11 @@ def test_the_submission_that_reaches_retrain_every_enqueues_one_job(
     # Nothing was ever retrained: the imported demonstrations are all new.
     _submit(db, loop_settings, worker, tasks[0])
     first = _retrain_jobs(db)
-    assert len(first) == 1 and first[0].dedupe_key == "retrain-after-0"
+    assert len(first) == 1 and first[0].one_at_a_time and first[0].priority == 2
     newest = db.scalar(sa.select(sa.func.max(models.CrowdDemonstration.id)))
     assert first[0].payload["through_crowd_id"] == newest
+    # It starts: the next retrain due is queued behind it.
+    assert claim_next_job(db=db, worker_name="w", lease_s=60) is not None
     _submit(db, loop_settings, worker, tasks[1])
     _submit(db, loop_settings, worker, tasks[2])
     assert len(_retrain_jobs(db)) == 1  # 2 new
@@ -117,7 +119,7 @@ def test_the_submission_that_reaches_retrain_every_enqueues_one_job(
     _submit(db, loop_settings, worker, tasks[4])
     jobs = _retrain_jobs(db)
     assert len(jobs) == 2 and jobs[1].payload["trigger"] == "3 new accepted demonstrations"
-    assert jobs[1].dedupe_key == f"retrain-after-{newest}"
+    assert jobs[1].status == "queued"
     _submit(db, loop_settings, worker, tasks[5])
     assert len(_retrain_jobs(db)) == 2
 
@@ -125,10 +127,12 @@ def test_the_submission_that_reaches_retrain_every_enqueues_one_job(
 def test_concurrent_submissions_enqueue_one_retrain(
     db: Session, engine: sa.Engine, tmp_path: Path, db_url: str, blob_dir: Path
 ) -> None:
-    """Six submissions at once reach RETRAIN_EVERY = 6 together: exactly one of them sees
-    all six (none would if their counts were not ordered) and enqueues the job."""
+    """Six submissions at once reach RETRAIN_EVERY = 6 together while a retrain runs:
+    exactly one of them sees all six (none would if their counts were not ordered) and
+    queues the next job."""
     settings = make_settings(tmp_path, db_url, blob_dir, retrain_every=6)
     retraining.enqueue_retrain(db=db, settings=settings, trigger="first model")
+    assert claim_next_job(db=db, worker_name="w", lease_s=60) is not None
     sessions = [_task_assignments(db, settings, f"w:{k}") for k in range(6)]
 
     def submit(session: tuple[int, list[int]]) -> None:
@@ -139,6 +143,7 @@ def test_concurrent_submissions_enqueue_one_retrain(
         list(pool.map(submit, sessions))
     jobs = _retrain_jobs(db)
     assert len(jobs) == 2, [j.payload for j in jobs]
+    assert jobs[1].payload["trigger"] == "6 new accepted demonstrations"
 
 
 def test_enqueue_refuses_an_unknown_model_or_a_bad_config(
@@ -292,7 +297,7 @@ def test_a_retried_job_reuses_the_candidate_its_first_attempt_stored(
     loop_settings: Settings,
     serving: models.ModelVersion,
 ) -> None:
-    job = retraining.enqueue_retrain(db=db, settings=loop_settings, trigger="retried")
+    job = retraining.enqueue_retrain(db=db, settings=loop_settings, trigger="retried").job
     stored = registry.add_candidate(
         db=db,
         blobs=blobs,

@@ -1,6 +1,6 @@
 from typing import Annotated
 
-from fastapi import APIRouter, Query, status
+from fastapi import APIRouter, Query, Response, status
 
 from server import models, schemas
 from server.api.deps import AdminUser, OwnerUser, RowId, SessionDep, SettingsDep
@@ -32,14 +32,24 @@ def read_job(job_id: RowId, db: SessionDep, _admin: AdminUser) -> schemas.JobPub
     return _public(jobs.get_job(db=db, job_id=job_id))
 
 
-@router.post("", status_code=status.HTTP_201_CREATED)
+@router.post(
+    "",
+    status_code=status.HTTP_201_CREATED,
+    responses={200: {"model": schemas.JobPublic, "description": "joined the queued retrain"}},
+)
 def create_job(
-    body: schemas.JobCreate, db: SessionDep, settings: SettingsDep, owner: OwnerUser
+    body: schemas.JobCreate,
+    db: SessionDep,
+    settings: SettingsDep,
+    owner: OwnerUser,
+    response: Response,
 ) -> schemas.JobPublic:
     """Enqueue a retrain job (a recipe other than the settings' if given) or an
-    evaluation of a stored version; a worker runs it (audited)."""
+    evaluation of a stored version; a worker runs it (audited). One retrain runs at a
+    time: while one is queued, a retrain request joins it (200, that job; 409 if both
+    name different recipes)."""
     if isinstance(body, schemas.RetrainJobCreate):
-        job = retraining.enqueue_retrain(
+        enqueued = retraining.enqueue_retrain(
             db=db,
             settings=settings,
             trigger=f"asked by {owner.username}",
@@ -48,6 +58,9 @@ def create_job(
             config=body.config,
             admin=owner,
         )
+        if enqueued.joined:
+            response.status_code = status.HTTP_200_OK
+        job = enqueued.job
     else:
         job = retraining.enqueue_evaluation(
             db=db, settings=settings, version_id=body.version, admin=owner
