@@ -31,7 +31,7 @@ from dataclasses import dataclass
 from enum import IntEnum
 from typing import Any, Literal
 
-from sqlalchemy import and_, exists, func, or_, select, update
+from sqlalchemy import Text, and_, cast, exists, func, or_, select, update
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
@@ -118,6 +118,9 @@ def enqueue_job(
 #: How a queued job takes a request that joins it: the new payload from the queued
 #: job's and the request's (may raise :class:`ConflictError`: they cannot be one job).
 JoinPayload = Callable[[dict[str, Any], dict[str, Any]], dict[str, Any]]
+#: Reads of the queued job before a request gives up joining it (each failed one means
+#: that another request joined or a worker claimed it meanwhile).
+JOIN_ATTEMPTS = 50
 
 
 @dataclass(frozen=True)
@@ -148,14 +151,16 @@ def enqueue_or_join(
     ``join(queued, payload)``), else a new queued job that runs one of its kind at a time.
 
     Safe under concurrent requests: the queued job is updated under its row lock
-    (PostgreSQL) and only while it is still queued (a worker may claim it meanwhile:
-    then a new one is queued); a new job is added in a savepoint, and the partial unique
-    index refuses a second queued one, whose request then joins the first.
-    ``commit=False`` leaves it in the caller's transaction.
+    (PostgreSQL) and only while it is still queued with the payload read (a
+    compare-and-set on its stored text: SQLite has no row locks; a worker may claim it
+    meanwhile, then a new one is queued); a new job is added in a savepoint, and the
+    partial unique index refuses a second queued one, whose request then joins the
+    first. ``commit=False`` leaves it in the caller's transaction.
     """
-    for _ in range(5):
+    stored = cast(models.Job.payload, Text)
+    for _ in range(JOIN_ATTEMPTS):
         queued = db.execute(
-            select(models.Job.id, models.Job.payload)
+            select(models.Job.id, models.Job.payload, stored.label("stored"))
             .where(_queued_one_at_a_time(kind))
             .with_for_update()
         ).first()
@@ -163,11 +168,15 @@ def enqueue_or_join(
             merged = join(dict(queued.payload), payload)
             joined = db.execute(
                 _update()
-                .where(models.Job.id == queued.id, models.Job.status == "queued")
+                .where(
+                    models.Job.id == queued.id,
+                    models.Job.status == "queued",
+                    stored == queued.stored,
+                )
                 .values(payload=merged)
             )
             if joined.rowcount != 1:  # type: ignore[attr-defined]
-                continue  # claimed meanwhile: this request queues the next one
+                continue  # joined or claimed meanwhile: read it again
             job = db.get(models.Job, queued.id, populate_existing=True)
             assert job is not None
             if admin is not None:
@@ -196,7 +205,9 @@ def enqueue_or_join(
         if commit:
             db.commit()
         return Enqueued(job, joined=False)
-    raise ConflictError(f"the {kind} queue changed under five attempts to join it; try again")
+    raise ConflictError(
+        f"the {kind} queue changed under {JOIN_ATTEMPTS} attempts to join it; try again"
+    )
 
 
 def _expire_leases(db: Session, now: dt.datetime) -> None:
