@@ -188,6 +188,15 @@ class Settings(BaseSettings):
     #: New sessions one client address may open per hour (resuming does not count);
     #: 0: no limit.
     new_sessions_per_address_per_hour: int = Field(default=60, ge=0)
+    #: A session completes (gives its code) only when this share of its tasks has a
+    #: stored demonstration: skips count up to the rest (0.8 of 10: 8 needed, 2 skips).
+    #: A study may set its own; a session keeps the terms it was opened with.
+    completion_min_demonstrated_share: float = Field(
+        default=0.8,
+        ge=0,
+        le=1,
+        description="share of a session's tasks that need a stored demonstration to complete",
+    )
 
     # -- payloads --------------------------------------------------------------------------
     #: Point budget of the scene PLY at each level of detail, coarse to fine. The editor

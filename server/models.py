@@ -315,6 +315,8 @@ class WorkSession(Timestamped, Base):
     ``study`` is the name the entry gave (an invite's study, the MTurk hitId, the
     Prolific STUDY_ID); ``study_id`` the :class:`Study` row it counts for (and
     ``link_id`` the link it came through), None for entries that name no study row.
+    ``min_demonstrations``: how many of its tasks need a stored demonstration before it
+    completes (the rest may be skipped).
     """
 
     __tablename__ = "sessions"
@@ -331,6 +333,9 @@ class WorkSession(Timestamped, Base):
     status: Mapped[str] = mapped_column(String(20), default="open")
     completion_code: Mapped[str] = mapped_column(String(64))
     completed_at: Mapped[dt.datetime | None] = mapped_column(DateTime(timezone=True))
+    #: Task demonstrations the session needs to complete, fixed when it opens (its
+    #: study's share of its tasks); None: a session from before the rule (none needed).
+    min_demonstrations: Mapped[int | None]
 
     worker: Mapped[Worker] = relationship()
     study_row: Mapped[Study | None] = relationship()

@@ -104,6 +104,10 @@ class SessionPublic(BaseModel):
     status: Literal["open", "completed"]
     assignments: list[AssignmentSummary]
     remaining: int = Field(description="assignments still open")
+    demonstrations_needed: int = Field(
+        description="task demonstrations this session needs before it completes"
+    )
+    skips_left: int = Field(description="tasks the worker may still skip in this session")
 
 
 class EntryPublic(BaseModel):
@@ -813,6 +817,9 @@ StudyStatus = Literal["active", "paused"]
 LinkKind = Literal["invite", "mturk", "prolific"]
 StepId = Annotated[int, Field(ge=1, le=2_147_483_647)]
 Target = Annotated[int, Field(ge=1, le=100_000)]
+#: The share of a session's tasks that must have a stored demonstration before it
+#: completes (0.8: 8 of 10; up to 2 may be skipped).
+DemonstratedShare = Annotated[float, Field(ge=0, le=1, allow_inf_nan=False)]
 
 
 class StudyTaskIn(Strict):
@@ -843,6 +850,12 @@ class StudyCreate(Strict):
         pattern=r"^[A-Za-z0-9]{4,64}$",
         description="the code Prolific gave the study; default: one derived for it",
     )
+    min_demonstrated_share: DemonstratedShare | None = Field(
+        default=None,
+        description="share of a session's tasks that need a stored demonstration before it "
+        "completes (skips count up to the rest); default: the settings' "
+        "completion_min_demonstrated_share",
+    )
 
 
 class StudyUpdate(Strict):
@@ -854,6 +867,7 @@ class StudyUpdate(Strict):
     session_size: int | None = Field(default=None, ge=1, le=100)
     tutorial_step_id: StepId | None = None
     completion_code: str | None = Field(default=None, pattern=r"^[A-Za-z0-9]{4,64}$")
+    min_demonstrated_share: DemonstratedShare | None = None
 
 
 class StudyStatusChange(Strict):
@@ -923,6 +937,13 @@ class StudyPublic(BaseModel):
     tutorial_step_id: int | None
     tutorial: str | None = Field(description="the tutorial's instruction (None: the default)")
     completion_code: str = Field(description="what a Prolific study expects back")
+    min_demonstrated_share: float = Field(
+        description="share of a session's tasks that need a stored demonstration before it "
+        "completes (the study's, else the settings' default)"
+    )
+    min_demonstrations: int = Field(
+        description="demonstrations a full session needs to complete (the rest may be skipped)"
+    )
     demonstrations: int
     target: int = Field(description="demonstrations wanted in all (its tasks' targets)")
     sessions_started: int

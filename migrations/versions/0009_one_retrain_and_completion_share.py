@@ -1,5 +1,6 @@
 """jobs: a claim priority and one-at-a-time kinds (one retrain queued, one running);
-studies: the share of a session's tasks that needs a demonstration
+studies: the share of a session's tasks that needs a demonstration; sessions: how many
+demonstrations they need to complete (fixed when they open; NULL for those before).
 
 The retrain jobs already queued are coalesced: the newest waits, the older ones are
 cancelled with the reason (it reads the newest data when it runs, so they would train
@@ -53,11 +54,14 @@ def upgrade() -> None:
             postgresql_where=ONE_AT_A_TIME,
         )
     op.add_column("studies", sa.Column("min_demonstrated_share", sa.Float(), nullable=True))
+    # Sessions opened before keep their terms: no demonstration needed (NULL).
+    op.add_column("sessions", sa.Column("min_demonstrations", sa.Integer(), nullable=True))
 
 
 def downgrade() -> None:
     # Plain ALTER TABLE ... DROP COLUMN (SQLite 3.35+): a batch copy of ``studies`` would
     # drop the table that sessions point at, which SQLite's foreign keys refuse.
+    op.drop_column("sessions", "min_demonstrations")
     op.drop_column("studies", "min_demonstrated_share")
     op.drop_index("uq_jobs_one_at_a_time", table_name="jobs")
     op.drop_column("jobs", "one_at_a_time")

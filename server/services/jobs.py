@@ -131,9 +131,7 @@ class Enqueued:
 
 
 def _queued_one_at_a_time(kind: str) -> Any:
-    return and_(
-        models.Job.kind == kind, models.Job.one_at_a_time, models.Job.status == "queued"
-    )
+    return and_(models.Job.kind == kind, models.Job.one_at_a_time, models.Job.status == "queued")
 
 
 def enqueue_or_join(
@@ -266,9 +264,7 @@ def claim_next_job(
     now = utcnow()
     _expire_leases(db, now)
     while True:
-        query = select(models.Job.id, models.Job.status, models.Job.attempts).where(
-            _claimable(now)
-        )
+        query = select(models.Job.id, models.Job.status, models.Job.attempts).where(_claimable(now))
         if kinds:
             query = query.where(models.Job.kind.in_(kinds))
         row = db.execute(

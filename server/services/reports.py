@@ -3,9 +3,10 @@
 Skipping moves the worker on: the assignment becomes "skipped", frees its task's
 reservation and is never served to that worker again; no demonstration is stored, so
 coverage (which counts stored demonstrations) is unchanged. The tutorial cannot be
-skipped. A problem report leaves the assignment open. Both keep a reason
-(``schemas.ReportReason``) and an optional comment for the admins; sending the same
-report again (a retried request) stores nothing new.
+skipped, and only as many tasks as the session may leave without a demonstration
+(:func:`server.services.sessions.skip_assignment`). A problem report leaves the
+assignment open. Both keep a reason (``schemas.ReportReason``) and an optional comment
+for the admins; sending the same report again (a retried request) stores nothing new.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from sqlalchemy.orm import Session, selectinload
 from server import models, schemas
 from server.errors import ConflictError
 from server.services.payloads import get_assignment
+from server.services.sessions import skip_assignment
 
 
 @dataclass(frozen=True)
@@ -68,7 +70,7 @@ def report_task(
             raise ConflictError("the tutorial cannot be skipped: it shows how the editor works")
         if assignment.status != "open":
             raise ConflictError(f"assignment {assignment.id} is already {assignment.status}")
-        assignment.status = "skipped"
+        skip_assignment(db=db, assignment=assignment)
     report = models.TaskReport(
         assignment_id=assignment.id,
         worker_id=worker_id,

@@ -97,11 +97,15 @@ def join_retrain(queued: dict[str, Any], request: dict[str, Any]) -> dict[str, A
             "or ask again once it has started"
         )
     joined = {k: v for k, v in queued.items() if k not in RECIPE_KEYS}
-    return joined | (asked or held) | {
-        "through_crowd_id": max(queued.get("through_crowd_id", 0), request["through_crowd_id"]),
-        "joined": int(queued.get("joined", 0)) + 1,
-        "last_trigger": request["trigger"],
-    }
+    return (
+        joined
+        | (asked or held)
+        | {
+            "through_crowd_id": max(queued.get("through_crowd_id", 0), request["through_crowd_id"]),
+            "joined": int(queued.get("joined", 0)) + 1,
+            "last_trigger": request["trigger"],
+        }
+    )
 
 
 def _recipe_words(recipe: dict[str, Any]) -> str:

@@ -38,7 +38,7 @@ from server.errors import (
     NotFoundError,
 )
 from server.security import prolific_completion_code, read_invite
-from server.services import studies
+from server.services import studies, study_progress
 from server.services.seeding import seed_candidates, seed_trajectory_for, seed_waypoints
 
 MTURK_PREVIEW = "ASSIGNMENT_ID_NOT_AVAILABLE"
@@ -229,7 +229,7 @@ def select_steps(
     refuse a worker.
     """
     if targets is not None and study_id is not None:
-        demos: dict[int, int] = dict(studies.accepted_counts(db=db, study_id=study_id))
+        demos: dict[int, int] = dict(study_progress.accepted_counts(db=db, study_id=study_id))
     else:
         demos = dict(
             db.execute(  # type: ignore[arg-type]
@@ -409,6 +409,7 @@ def start_session(
         link_id=None if link is None else link.id,
         submit_to=entry.submit_to,
         status="open",
+        min_demonstrations=rules.min_demonstrations(len(steps)),
         completion_code=(
             (
                 studies.completion_code_of(settings=settings, study=study)
@@ -463,18 +464,103 @@ class Completion:
     submit_fields: dict[str, str]
 
 
+@dataclass(frozen=True)
+class Terms:
+    """How far a session is from its completion: of its ``tasks`` (the tutorial is not
+    one), ``submitted`` have a stored demonstration, ``skipped`` were skipped; it needs
+    ``needed`` demonstrations, so at most ``tasks - needed`` skips count."""
+
+    tasks: int
+    needed: int
+    submitted: int
+    skipped: int
+
+    @property
+    def more_needed(self) -> int:
+        return max(0, self.needed - self.submitted)
+
+    @property
+    def skips_left(self) -> int:
+        return max(0, self.tasks - self.needed - self.skipped)
+
+    def words(self) -> str:
+        """The rule and where the session stands, as the worker reads it."""
+        return (
+            f"this study asks for a demonstration of at least {self.needed} of the "
+            f"{self.tasks} tasks ({self.submitted} submitted, {self.skipped} skipped)"
+        )
+
+
+def session_terms(session: models.WorkSession) -> Terms:
+    tasks = [a for a in session.assignments if a.kind == "task"]
+    return Terms(
+        tasks=len(tasks),
+        needed=min(len(tasks), session.min_demonstrations or 0),
+        submitted=sum(1 for a in tasks if a.status == "submitted"),
+        skipped=sum(1 for a in tasks if a.status == "skipped"),
+    )
+
+
+def skip_assignment(*, db: Session, assignment: models.Assignment) -> None:
+    """Mark a task skipped (flushed, not committed), or refuse (409, rolled back) a skip
+    that would leave its session short of the demonstrations it needs.
+
+    Counted after the change, in the database, under the session's row lock
+    (PostgreSQL; SQLite has one writer): two skips at once cannot both pass.
+    """
+    session_id = assignment.session_id
+    db.execute(
+        select(models.WorkSession.id).where(models.WorkSession.id == session_id).with_for_update()
+    )
+    assignment.status = "skipped"
+    db.flush()
+    counts = dict(
+        db.execute(
+            select(models.Assignment.status, func.count())
+            .where(models.Assignment.session_id == session_id, models.Assignment.kind == "task")
+            .group_by(models.Assignment.status)
+        ).all()
+    )
+    tasks = sum(counts.values())
+    terms = Terms(
+        tasks=tasks,
+        needed=min(tasks, assignment.session.min_demonstrations or 0),
+        submitted=counts.get("submitted", 0),
+        skipped=counts.get("skipped", 0) - 1,
+    )
+    if terms.skips_left == 0:
+        db.rollback()
+        raise ConflictError(
+            f"this task cannot be skipped: {terms.words()}, so at most "
+            f"{terms.tasks - terms.needed} may be skipped. Give it your best try and submit "
+            "it; if something is wrong with the task, report the problem as well"
+        )
+
+
 def complete_session(
     *, db: Session, settings: Settings, worker_id: int, session_id: int
 ) -> Completion:
-    """Close a session whose assignments are all submitted or skipped; its code
-    (idempotent)."""
+    """Close a session whose assignments are all submitted or skipped and whose tasks
+    have the demonstrations it needs; its code (idempotent). Else 409 saying how many
+    more tasks need a demonstration."""
     session = get_session(db=db, worker_id=worker_id, session_id=session_id)
     left = [a for a in session.assignments if a.status == "open"]
-    if left:
-        raise ConflictError(
-            f"{len(left)} assignment(s) of session {session_id} are not submitted yet "
-            f"(first: {left[0].id})"
+    terms = session_terms(session)
+    if session.status != "completed" and (left or terms.more_needed):
+        more = terms.more_needed
+        need = (
+            f"{more} more task{'s' if more != 1 else ''} need{'' if more != 1 else 's'} "
+            f"a demonstration: {terms.words()}"
+            if more
+            else ""
         )
+        if left:
+            still = (
+                f"{len(left)} assignment(s) of session {session_id} are not submitted yet "
+                f"(first: {left[0].id})"
+            )
+            raise ConflictError(f"{still}; {need}" if need else still)
+        raise ConflictError(f"{need[0].upper()}{need[1:]}")
     if session.status != "completed":
         session.status = "completed"
         session.completed_at = utcnow()

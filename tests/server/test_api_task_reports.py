@@ -103,7 +103,7 @@ def test_a_session_with_skipped_tasks_completes(
     headers, session = enter(client, prolific_entry(session="S-SKIP"))
     _tutorial_done(client, headers, session)
     for i, item in enumerate(session["assignments"][1:]):
-        if i % 2:
+        if i in (1, 3):  # two of ten: as many as the default share (0.8) leaves
             response = client.post(
                 f"/api/v1/assignments/{item['id']}/skip",
                 json={"reason": "cannot_do"},

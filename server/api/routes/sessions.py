@@ -23,6 +23,7 @@ def _public(session: models.WorkSession) -> schemas.SessionPublic:
         schemas.AssignmentSummary.model_validate(a, from_attributes=True)
         for a in session.assignments
     ]
+    terms = service.session_terms(session)
     return schemas.SessionPublic.model_validate(
         {
             "id": session.id,
@@ -30,6 +31,8 @@ def _public(session: models.WorkSession) -> schemas.SessionPublic:
             "status": session.status,
             "assignments": items,
             "remaining": sum(1 for a in items if a.status == "open"),
+            "demonstrations_needed": terms.needed,
+            "skips_left": terms.skips_left,
         }
     )
 

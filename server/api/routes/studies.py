@@ -2,7 +2,7 @@ from fastapi import APIRouter, status
 
 from server import schemas
 from server.api.deps import OwnerUser, RowId, SessionDep, SettingsDep
-from server.services import studies
+from server.services import studies, study_progress
 
 router = APIRouter(prefix="/admin/studies", tags=["studies"])
 
@@ -10,7 +10,7 @@ router = APIRouter(prefix="/admin/studies", tags=["studies"])
 @router.get("")
 def read_studies(db: SessionDep, settings: SettingsDep, _owner: OwnerUser) -> schemas.StudiesPublic:
     """Every study, newest first: status, tasks, demonstrations against target, sessions."""
-    data = studies.list_studies(db=db, settings=settings)
+    data = study_progress.list_studies(db=db, settings=settings)
     return schemas.StudiesPublic(data=data, count=len(data))
 
 
@@ -20,7 +20,7 @@ def create_study(
 ) -> schemas.StudyDetail:
     """A study: its tasks (manual steps) and targets, session size, tutorial task."""
     study = studies.create_study(db=db, body=body, admin=owner)
-    return studies.study_detail(db=db, settings=settings, study_id=study.id)
+    return study_progress.study_detail(db=db, settings=settings, study_id=study.id)
 
 
 @router.get("/{study_id}")
@@ -28,7 +28,7 @@ def read_study(
     study_id: RowId, db: SessionDep, settings: SettingsDep, _owner: OwnerUser
 ) -> schemas.StudyDetail:
     """A study with its tasks' progress and its entry links."""
-    return studies.study_detail(db=db, settings=settings, study_id=study_id)
+    return study_progress.study_detail(db=db, settings=settings, study_id=study_id)
 
 
 @router.patch("/{study_id}")
@@ -41,7 +41,7 @@ def update_study(
 ) -> schemas.StudyDetail:
     """Change the fields given: title, tasks and targets, session size, tutorial, code."""
     studies.update_study(db=db, study_id=study_id, body=body, admin=owner)
-    return studies.study_detail(db=db, settings=settings, study_id=study_id)
+    return study_progress.study_detail(db=db, settings=settings, study_id=study_id)
 
 
 @router.put("/{study_id}/status")
@@ -54,7 +54,7 @@ def set_study_status(
 ) -> schemas.StudyDetail:
     """Pause (its links open no new session; open sessions go on) or resume a study."""
     studies.set_status(db=db, study_id=study_id, status=body.status, admin=owner)
-    return studies.study_detail(db=db, settings=settings, study_id=study_id)
+    return study_progress.study_detail(db=db, settings=settings, study_id=study_id)
 
 
 @router.get("/{study_id}/progress")
@@ -63,7 +63,7 @@ def read_study_progress(
 ) -> schemas.StudyProgress:
     """Demonstrations per task against target, per fold and per day; sessions started and
     completed; the median time per assignment."""
-    return studies.study_progress(db=db, settings=settings, study_id=study_id)
+    return study_progress.study_progress(db=db, settings=settings, study_id=study_id)
 
 
 @router.post("/{study_id}/links", status_code=status.HTTP_201_CREATED)
@@ -76,7 +76,7 @@ def create_study_link(
 ) -> schemas.StudyLinkPublic:
     """An entry link: plain invite, MTurk ExternalQuestion URL or Prolific URL."""
     link = studies.create_link(db=db, settings=settings, study_id=study_id, body=body, admin=owner)
-    return studies.link_public(db=db, settings=settings, link=link)
+    return study_progress.link_public(db=db, settings=settings, link=link)
 
 
 @router.delete("/{study_id}/links/{link_id}")
@@ -85,4 +85,4 @@ def revoke_study_link(
 ) -> schemas.StudyLinkPublic:
     """Revoke a link: it opens no new session (it stays listed, revoked)."""
     link = studies.revoke_link(db=db, study_id=study_id, link_id=link_id, admin=owner)
-    return studies.link_public(db=db, settings=settings, link=link)
+    return study_progress.link_public(db=db, settings=settings, link=link)
