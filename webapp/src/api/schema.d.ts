@@ -294,7 +294,9 @@ export interface paths {
         /**
          * Create Job
          * @description Enqueue a retrain job (a recipe other than the settings' if given) or an
-         *     evaluation of a stored version; a worker runs it (audited).
+         *     evaluation of a stored version; a worker runs it (audited). One retrain runs at a
+         *     time: while one is queued, a retrain request joins it (200, that job; 409 if both
+         *     name different recipes).
          */
         post: operations["create_job_api_v1_admin_jobs_post"];
         delete?: never;
@@ -2083,6 +2085,11 @@ export interface components {
             payload: {
                 [key: string]: unknown;
             };
+            /**
+             * Priority
+             * @description claim order, lower first: 0 a segmentation, 1 an evaluation, 2 a retrain
+             */
+            priority: number;
             progress: components["schemas"]["JobProgress"];
             /** Result */
             result: {
@@ -2958,6 +2965,11 @@ export interface components {
         SessionPublic: {
             /** Assignments */
             assignments: components["schemas"]["AssignmentSummary"][];
+            /**
+             * Demonstrations Needed
+             * @description task demonstrations this session needs before it completes
+             */
+            demonstrations_needed: number;
             /** Id */
             id: number;
             /** Marketplace */
@@ -2967,6 +2979,11 @@ export interface components {
              * @description assignments still open
              */
             remaining: number;
+            /**
+             * Skips Left
+             * @description tasks the worker may still skip in this session
+             */
+            skips_left: number;
             /**
              * Status
              * @enum {string}
@@ -2990,6 +3007,11 @@ export interface components {
              * @description the code Prolific gave the study; default: one derived for it
              */
             completion_code?: string | null;
+            /**
+             * Min Demonstrated Share
+             * @description share of a session's tasks that need a stored demonstration before it completes (skips count up to the rest); default: the settings' completion_min_demonstrated_share
+             */
+            min_demonstrated_share?: number | null;
             /** Name */
             name: string;
             /**
@@ -3035,6 +3057,16 @@ export interface components {
             id: number;
             /** Links */
             links: components["schemas"]["StudyLinkPublic"][];
+            /**
+             * Min Demonstrated Share
+             * @description share of a session's tasks that need a stored demonstration before it completes (the study's, else the settings' default)
+             */
+            min_demonstrated_share: number;
+            /**
+             * Min Demonstrations
+             * @description demonstrations a full session needs to complete (the rest may be skipped)
+             */
+            min_demonstrations: number;
             /** Name */
             name: string;
             /** Session Size */
@@ -3178,6 +3210,16 @@ export interface components {
             every_task: boolean;
             /** Id */
             id: number;
+            /**
+             * Min Demonstrated Share
+             * @description share of a session's tasks that need a stored demonstration before it completes (the study's, else the settings' default)
+             */
+            min_demonstrated_share: number;
+            /**
+             * Min Demonstrations
+             * @description demonstrations a full session needs to complete (the rest may be skipped)
+             */
+            min_demonstrations: number;
             /** Name */
             name: string;
             /** Session Size */
@@ -3271,6 +3313,8 @@ export interface components {
         StudyUpdate: {
             /** Completion Code */
             completion_code?: string | null;
+            /** Min Demonstrated Share */
+            min_demonstrated_share?: number | null;
             /** Session Size */
             session_size?: number | null;
             /** Target Per Task */
@@ -4091,6 +4135,15 @@ export interface operations {
             };
         };
         responses: {
+            /** @description joined the queued retrain */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["JobPublic"];
+                };
+            };
             /** @description Successful Response */
             201: {
                 headers: {

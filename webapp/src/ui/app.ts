@@ -134,13 +134,17 @@ export class App {
     const flushed = await flushOutbox(this.outbox, this.api);
     if (flushed.delivered.length > 0) session = await this.persist("Loading your session", () => this.api.session(session!.id));
     for (;;) {
-      const next = session.assignments.find((a) => a.status === "open");
-      if (!next || session.status === "completed") break;
-      const outcome = await this.runAssignment(session, next.id);
+      for (;;) {
+        const next = session.assignments.find((a) => a.status === "open");
+        if (!next || session.status === "completed") break;
+        const outcome = await this.runAssignment(session, next.id);
+        session = await this.persist("Loading your session", () => this.api.session(session!.id));
+        this.confirm(session, next.id, outcome);
+      }
+      if (await this.finish(session)) return;
+      // Completion was refused (too few demonstrations): back to the tasks still open.
       session = await this.persist("Loading your session", () => this.api.session(session!.id));
-      this.confirm(session, next.id, outcome);
     }
-    await this.finish(session.id);
   }
 
   // -- session ----------------------------------------------------------------------------
@@ -190,17 +194,51 @@ export class App {
     }
   }
 
-  private async finish(sessionId: number): Promise<void> {
+  /**
+   * Complete the session and show its code; false when the server refuses (409: more
+   * tasks need a demonstration), after telling the worker how many and why.
+   */
+  private async finish(session: SessionPublic): Promise<boolean> {
     this.shell.setLoading("Finishing…");
-    const done = await this.persist("Finishing the session", () => this.api.complete(sessionId));
+    let done: Awaited<ReturnType<ApiClient["complete"]>>;
+    try {
+      done = await this.persist("Finishing the session", () => this.api.complete(session.id), true, [409]);
+    } catch (error) {
+      if (!(error instanceof ApiError)) throw error;
+      this.shell.setLoading(null);
+      const open = session.assignments.some((a) => a.status === "open");
+      await ask<null>(this.root, {
+        testid: "completion-refused",
+        title: "Not finished yet",
+        body: [
+          h("p", {}, `${capital(error.message)}.`),
+          h("p", { class: "muted small" }, open ? "Your work so far is saved. The tasks still open come next." : "Your work so far is saved. Try again in a moment; if this stays, write to the study's organisers."),
+        ],
+        answers: [{ value: null, label: open ? "Back to the tasks" : "Try again", testid: "completion-refused-ok", primary: true }],
+        cancel: null,
+      });
+      return false;
+    }
     this.disposeEditor();
     this.viewer?.dispose();
     this.viewer = null;
     hooks.ready = false;
     this.root.replaceChildren(completionPage(done));
+    return true;
   }
 
   // -- one assignment ---------------------------------------------------------------------
+  /** The skip was refused: say why; the worker goes back to the task. */
+  private async cannotSkip(text: string): Promise<void> {
+    await ask<null>(this.root, {
+      testid: "skip-refused",
+      title: "This task cannot be skipped",
+      body: [h("p", {}, text), h("p", { class: "muted small" }, "Do what you can and submit it. If something is wrong with the task, use “Report a problem” as well: the organisers read every report.")],
+      answers: [{ value: null, label: "Back to the task", testid: "skip-refused-ok", primary: true }],
+      cancel: null,
+    });
+  }
+
   private async runAssignment(session: SessionPublic, id: number): Promise<Outcome> {
     hooks.ready = false;
     this.disposeEditor();
@@ -215,14 +253,14 @@ export class App {
       this.api.heartbeat(id).catch(() => undefined); // a missed beat only shortens the hold
     }, lease.intervalMs);
     try {
-      return await this.editAssignment(id, payload);
+      return await this.editAssignment(id, payload, session.skips_left, session.demonstrations_needed);
     } finally {
       window.clearInterval(heartbeat);
       if (this.lease === lease) this.lease = null;
     }
   }
 
-  private async editAssignment(id: number, payload: AssignmentPayload): Promise<Outcome> {
+  private async editAssignment(id: number, payload: AssignmentPayload, skipsLeft: number, demonstrationsNeeded: number): Promise<Outcome> {
     this.shell.setLoading("Loading the scene…");
     // The coarsest level first: the appliance is on the screen at once; the finer one follows.
     const [coarse = 0, finer] = loadPlan(payload.scene, maxSceneBytes(window.location.search));
@@ -275,16 +313,26 @@ export class App {
         }
       };
       const skip = async (): Promise<void> => {
+        if (skipsLeft === 0) {
+          await this.cannotSkip(`This session needs a demonstration of at least ${demonstrationsNeeded} of its tasks, so you cannot skip more of them.`);
+          return;
+        }
         const why = await askReason(this.root, {
           testid: "skip-dialog",
           title: "Skip this task?",
-          intro: "You will go on to the next task; this one will not come back. Why do you skip it?",
+          intro: `You will go on to the next task; this one will not come back. You may skip ${skipsLeft} more task${skipsLeft === 1 ? "" : "s"} of this session. Why do you skip it?`,
           reasons: SKIP_REASONS,
           send: "Skip the task",
           maxComment: MAX_COMMENT,
         });
         if (!why) return;
-        await this.persist("Skipping the task", () => this.api.skip(id, why));
+        try {
+          await this.persist("Skipping the task", () => this.api.skip(id, why), true, [409]);
+        } catch (error) {
+          if (!(error instanceof ApiError)) throw error;
+          await this.cannotSkip(`${capital(error.message)}.`);
+          return;
+        }
         finished("skipped");
       };
       const report = async (): Promise<void> => {
@@ -594,14 +642,18 @@ export class App {
   }
 
   // -- errors -----------------------------------------------------------------------------
-  /** Run `fn` until it succeeds, showing the error with a retry button in between. */
-  private async persist<T>(what: string, fn: () => Promise<T>, autoRetry = true): Promise<T> {
+  /**
+   * Run `fn` until it succeeds, showing the error with a retry button in between; an
+   * answer with one of the `statuses` given (the caller's to handle) is thrown at once.
+   */
+  private async persist<T>(what: string, fn: () => Promise<T>, autoRetry = true, statuses: number[] = []): Promise<T> {
     for (;;) {
       try {
         const value = await fn();
         this.shell.error.hide();
         return value;
       } catch (error) {
+        if (error instanceof ApiError && statuses.includes(error.status)) throw error;
         if (error instanceof ApiError && !error.retryable) {
           await this.waitForRetry(`${what} failed: ${describe(error)}`, false);
         } else {

@@ -2,7 +2,8 @@
  * Studies (owners): every study with its status, demonstrations against target and
  * sessions; a form for a new one — its name, the tasks it collects (picked from every
  * served (part, instruction), filtered by object, part or words), the target per task,
- * the session size and the tutorial task.
+ * the session size, the tutorial task and the share of a session's tasks that need a
+ * demonstration before it completes.
  */
 import type { StudyPublic, TaskQuality } from "../../api/admin";
 import { h } from "../../ui/dom";
@@ -19,6 +20,7 @@ export function studiesPage(ctx: PageContext): Page {
       { key: "status", label: "Status", value: (s) => s.status, render: (s) => badge(s.status, s.status === "active" ? "ok" : "warn", `study-status-${s.id}`) },
       { key: "tasks", label: "Tasks", value: (s) => (s.every_task ? null : s.tasks), numeric: true, render: (s) => (s.every_task ? "every task" : String(s.tasks)) },
       { key: "demonstrations", label: "Demonstrations", value: (s) => s.demonstrations, numeric: true, render: (s) => (s.every_task ? String(s.demonstrations) : `${s.demonstrations} / ${s.target}`) },
+      { key: "needs", label: "Completes with", value: (s) => s.min_demonstrated_share, numeric: true, render: (s) => h("span", { "data-testid": `study-needs-${s.id}` }, `${s.min_demonstrations} of ${s.session_size} tasks`) },
       { key: "sessions", label: "Sessions (completed)", value: (s) => s.sessions_started, numeric: true, render: (s) => `${s.sessions_started} (${s.sessions_completed})` },
       { key: "created", label: "Created", value: (s) => s.created_at, render: (s) => when(s.created_at) },
     ],
@@ -32,6 +34,7 @@ export function studiesPage(ctx: PageContext): Page {
   const title = h("input", { type: "text", "data-testid": "study-title", placeholder: "Espresso machines, first wave", maxlength: 200 });
   const target = h("input", { type: "number", "data-testid": "study-target", min: 1, max: 100000, value: 5 });
   const size = h("input", { type: "number", "data-testid": "study-session-size", min: 1, max: 100, value: 10 });
+  const share = h("input", { type: "number", "data-testid": "study-share", min: 0, max: 100, step: 5, placeholder: "80", "aria-label": "Tasks that need a demonstration (%)" });
   const tutorial = h("select", { "data-testid": "study-tutorial", "aria-label": "Tutorial task" }, h("option", { value: "" }, "the platform's tutorial"));
   const filter = h("input", { type: "search", "data-testid": "study-task-filter", placeholder: "Filter: object, part, words…", "aria-label": "Filter the tasks" });
   const list = h("div", { class: "task-picker", "data-testid": "study-task-list" });
@@ -83,6 +86,8 @@ export function studiesPage(ctx: PageContext): Page {
     if (chosen.size === 0) problems.push("choose at least one task");
     const tutorialId = tutorial.value ? Number(tutorial.value) : null;
     if (tutorialId !== null && chosen.has(tutorialId)) problems.push("the tutorial is practice: it cannot also be one of the tasks");
+    const percent = share.value === "" ? null : Number(share.value);
+    if (percent !== null && !(percent >= 0 && percent <= 100)) problems.push("the share of tasks that need a demonstration is a percentage from 0 to 100");
     if (problems.length) {
       error.textContent = `Cannot create the study: ${problems.join("; ")}.`;
       return;
@@ -97,6 +102,7 @@ export function studiesPage(ctx: PageContext): Page {
         target_per_task: Number(target.value) || null,
         session_size: Number(size.value) || null,
         tutorial_step_id: tutorialId,
+        min_demonstrated_share: percent === null ? null : percent / 100,
       });
       ctx.toast.show(`Study ${study.name} created: make its entry links next.`);
       ctx.navigate({ page: "study", id: study.id });
@@ -126,7 +132,7 @@ export function studiesPage(ctx: PageContext): Page {
       "section",
       { class: "panel study-form", "data-testid": "study-form" },
       h("h2", {}, "New study"),
-      h("div", { class: "form-grid" }, field("Name (in links and exports)", name), field("Title", title), field("Target per task", target, "demonstrations wanted of each task"), field("Session size", size, "assignments after the tutorial"), field("Tutorial task", tutorial)),
+      h("div", { class: "form-grid" }, field("Name (in links and exports)", name), field("Title", title), field("Target per task", target, "demonstrations wanted of each task"), field("Session size", size, "assignments after the tutorial"), field("Tutorial task", tutorial), field("Tasks that need a demonstration (%)", share, "before a session completes; the rest may be skipped (empty: the platform's default)")),
       h("div", { class: "picker-head" }, h("h3", {}, "Tasks"), filter, all, none, count),
       list,
       error,

@@ -38,6 +38,15 @@ async function copy(text: string, ctx: PageContext, what: string): Promise<void>
   }
 }
 
+/** The completion rule of a study's sessions, as the owner and the workers read it. */
+export function completionRule(s: Pick<StudyDetail, "min_demonstrations" | "session_size">): string {
+  const skips = s.session_size - s.min_demonstrations;
+  return (
+    `A session completes (and gives its completion code) once at least ${s.min_demonstrations} of its ${s.session_size} tasks have a demonstration: ` +
+    `a worker may skip ${skips === 0 ? "none" : `up to ${skips}`}. An open session keeps the rule it started with.`
+  );
+}
+
 export function studyPage(ctx: PageContext, studyId: number): Page {
   const { api } = ctx;
   let study: StudyDetail;
@@ -135,10 +144,16 @@ export function studyPage(ctx: PageContext, studyId: number): Page {
   const renderSettings = (s: StudyDetail): void => {
     const size = h("input", { type: "number", min: 1, max: 100, value: s.session_size, "data-testid": "study-edit-size" });
     const target = h("input", { type: "number", min: 1, max: 100000, value: s.target_per_task, "data-testid": "study-edit-target" });
+    const share = h("input", { type: "number", min: 0, max: 100, step: 5, value: Math.round(s.min_demonstrated_share * 100), "data-testid": "study-edit-share" });
     const save = h("button", { type: "button", class: "secondary", "data-testid": "study-save" }, "Save");
     save.addEventListener("click", async () => {
+      const percent = Number(share.value);
+      if (share.value === "" || !Number.isFinite(percent) || percent < 0 || percent > 100) {
+        ctx.toast.show("The share of tasks that need a demonstration is a percentage from 0 to 100.", 6000);
+        return;
+      }
       try {
-        await api.updateStudy(studyId, { session_size: Number(size.value) || null, target_per_task: Number(target.value) || null });
+        await api.updateStudy(studyId, { session_size: Number(size.value) || null, target_per_task: Number(target.value) || null, min_demonstrated_share: percent / 100 });
         ctx.toast.show("Saved.");
         await load();
       } catch (error) {
@@ -148,7 +163,14 @@ export function studyPage(ctx: PageContext, studyId: number): Page {
     settings.replaceChildren(
       h("h2", {}, "Settings"),
       h("p", { class: "small" }, s.every_task ? "Every task of the platform (a study named by sessions before studies were set up)." : `${s.tasks} task(s); tutorial: ${s.tutorial ?? "the platform's"}.`),
-      h("div", { class: "form-grid" }, field("Session size", size), field("Target per task", target)),
+      h(
+        "div",
+        { class: "form-grid" },
+        field("Session size", size),
+        field("Target per task", target),
+        field("Tasks that need a demonstration (%)", share, "before a session gives its completion code; the rest may be skipped"),
+      ),
+      h("p", { class: "small", "data-testid": "study-completion-rule" }, completionRule(s)),
       h("div", { class: "button-row" }, save),
     );
   };
