@@ -136,7 +136,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app = FastAPI(
         title="Robobarista",
         summary="Crowd-sourced manipulation demonstrations for household object parts",
-        openapi_url=f"{API_PREFIX}/openapi.json",
+        # The schema is served where the docs are (not in production unless asked for);
+        # ``robobarista openapi`` writes it from the code either way (the editor's types).
+        openapi_url=f"{API_PREFIX}/openapi.json" if settings.docs_served else None,
         docs_url=None,  # server.api.docs: from the app's own files
         redoc_url=None,
         lifespan=_lifespan,

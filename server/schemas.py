@@ -188,6 +188,12 @@ class ChecksPublic(BaseModel):
     near_part_m: float = Field(
         description="the gripper should come this close (metres) to the target part's points"
     )
+    unchanged_seed_m: float = Field(
+        description="a waypoint moved less than this (metres) from the seed's is not moved"
+    )
+    unchanged_seed_deg: float = Field(
+        description="a waypoint turned less than this (degrees) from the seed's is not turned"
+    )
 
 
 class ManualStepPublic(BaseModel):

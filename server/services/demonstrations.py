@@ -14,7 +14,8 @@ a retrain job in its own transaction (:mod:`server.services.retraining`).
 
 Each stored submission keeps the checks the editor makes before submitting, made
 again here so that reviewers can trust them (``CrowdDemonstration.checks``): the
-seeded trajectory unchanged, the gripper never within ``near_part_m`` of the target
+seeded trajectory unchanged (to ``trajectories.UNCHANGED_SEED_M`` and ``_DEG``), the
+gripper never within ``near_part_m`` of the target
 part; and which warnings the worker saw and overrode.
 """
 
@@ -49,7 +50,7 @@ from server.schemas import DemonstrationStats, SubmitWarning, WaypointIn
 from server.services.datasets import SUBMITTED_POSITION
 from server.services.payloads import part_points_tree
 from server.services.retraining import enqueue_retrain_if_due
-from server.services.trajectories import trajectory_rows
+from server.services.trajectories import trajectory_rows, unchanged_seed
 
 GRIPPER = {"open": "open", "closed": "close", "holding": "hold"}
 
@@ -106,11 +107,6 @@ def validate_waypoints(*, settings: Settings, waypoints: Sequence[WaypointIn]) -
         raise InvalidInputError([FieldError(where, str(error))]) from None
 
 
-#: Two trajectories whose rows agree to this are the same (JSON keeps floats exactly;
-#: this only absorbs a quaternion renormalised in the browser).
-SAME_ROWS_TOLERANCE = 1e-9
-
-
 def closest_approach(trajectory: Trajectory, points: cKDTree) -> float:
     """The smallest distance (metres) from the smooth trajectory's waypoints (the point
     between the fingertips, at most 1 cm apart) to the part's points (a k-d tree of
@@ -120,13 +116,6 @@ def closest_approach(trajectory: Trajectory, points: cKDTree) -> float:
         return math.inf
     distances, _ = points.query(smooth(trajectory).translations, k=1)
     return float(np.min(distances))
-
-
-def same_rows(a: Sequence[Sequence[float]], b: Sequence[Sequence[float]]) -> bool:
-    """Whether two trajectories' rows are the same, to :data:`SAME_ROWS_TOLERANCE`."""
-    if len(a) != len(b) or any(len(x) != len(y) for x, y in zip(a, b, strict=True)):
-        return False
-    return bool(np.all(np.abs(np.asarray(a, float) - np.asarray(b, float)) <= SAME_ROWS_TOLERANCE))
 
 
 def submission_checks(
@@ -141,7 +130,7 @@ def submission_checks(
     """The checks stored with a submission: the server's ``warnings``, the worker's
     ``overridden`` ones, and ``min_distance_to_part_m`` (None without part points)."""
     warnings: list[SubmitWarning] = []
-    if same_rows(rows, seed_rows):
+    if unchanged_seed(rows, seed_rows):
         warnings.append("unchanged_seed")
     distance = closest_approach(trajectory, part_points)
     if distance > settings.near_part_m:

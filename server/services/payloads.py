@@ -14,6 +14,7 @@ from server.blobstore import BlobStore
 from server.config import Settings
 from server.errors import FieldError, InvalidInputError, NotFoundError
 from server.pointcloud import decode_array, downsample_indices, gzip_bytes, ply_bytes
+from server.services.trajectories import UNCHANGED_SEED_DEG, UNCHANGED_SEED_M
 
 GRIPPER_NAMES: list[schemas.GripperName] = ["open", "closed", "holding"]
 
@@ -62,7 +63,11 @@ def assignment_payload(
         ),
         limits=limits_public(settings),
         lease_s=settings.assignment_lease_s,
-        checks=schemas.ChecksPublic(near_part_m=settings.near_part_m),
+        checks=schemas.ChecksPublic(
+            near_part_m=settings.near_part_m,
+            unchanged_seed_m=UNCHANGED_SEED_M,
+            unchanged_seed_deg=UNCHANGED_SEED_DEG,
+        ),
     )
 
 

@@ -37,10 +37,7 @@ from server.services.folds import not_practice
 from server.services.payloads import part_payload, waypoints_public
 from server.services.rows import get_row
 from server.services.sessions import utcnow
-from server.services.trajectories import poses_from_rows
-
-#: Two waypoint values closer than this count as the same (an untouched seed).
-SAME_VALUE = 1e-9
+from server.services.trajectories import poses_from_rows, unchanged_seed
 
 
 @dataclass(frozen=True)
@@ -104,15 +101,6 @@ def _expert_ids(db: Session) -> dict[int, list[int]]:
     ):
         experts[int(step_id or 0)].append(int(demo_id))
     return experts
-
-
-def _same_rows(a: Sequence[Sequence[float]], b: Sequence[Sequence[float]]) -> bool:
-    if len(a) != len(b):
-        return False
-    return all(
-        len(x) == len(y) and all(abs(u - v) <= SAME_VALUE for u, v in zip(x, y, strict=True))
-        for x, y in zip(a, b, strict=True)
-    )
 
 
 def _compute(
@@ -183,7 +171,7 @@ def _compute(
         for e in experts.get(step, [])[:1]:
             to_expert = {d.id: between(slot["expert", e], slot["crowd", d.id]) for d in demos}
         unchanged = {
-            d.id: None if crowd[d.id][1] is None else _same_rows(crowd[d.id][0], crowd[d.id][1])
+            d.id: None if crowd[d.id][1] is None else unchanged_seed(crowd[d.id][0], crowd[d.id][1])
             for d in demos
         }
         cache.tasks[step] = TaskDistances(

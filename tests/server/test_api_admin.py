@@ -413,6 +413,7 @@ def test_admin_routes_are_listed() -> None:
         ("POST", f"{a}/jobs/{{job_id}}/cancel"),
         ("POST", f"{a}/models/{{version_id}}/promote"),
         ("POST", f"{a}/models/rollback"),
+        ("GET", f"{a}/models/{{version_id}}/artifact.zip"),  # the crowd's trajectories
         ("GET", f"{a}/api-keys"),
         ("POST", f"{a}/api-keys"),
         ("POST", f"{a}/api-keys/{{key_id}}/revoke"),

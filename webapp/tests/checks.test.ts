@@ -1,5 +1,5 @@
 import { describe, expect, it } from "vitest";
-import { closestApproach, distinctWaypoints, submitChecks, type CheckInput } from "../src/model/checks";
+import { closestApproach, distinctWaypoints, submitChecks, unchangedSeed, type CheckInput } from "../src/model/checks";
 import type { Gripper, Waypoint } from "../src/model/trajectory";
 
 const wp = (gripper: Gripper, x: number, y = 0, z = 0): Waypoint => ({ gripper, translation: [x, y, z], rotation: [0, 0, 0, 1] });
@@ -13,7 +13,22 @@ const input = (waypoints: Waypoint[], seed: Waypoint[] = [wp("open", 9), wp("ope
   seed,
   partPoints: PART,
   nearPartM: 0.03,
+  unchangedSeedM: 0.001,
+  unchangedSeedDeg: 0.5,
   partName: "knob",
+});
+
+describe("unchangedSeed", () => {
+  const seed = [wp("open", 0.1), wp("closed", 0.2)];
+  it("absorbs moves below the tolerance and sees any move beyond it", () => {
+    expect(unchangedSeed([wp("open", 0.100001), wp("closed", 0.2)], seed, 0.001, 0.5)).toBe(true);
+    expect(unchangedSeed([wp("open", 0.1025), wp("closed", 0.2)], seed, 0.001, 0.5)).toBe(false);
+    const turned = (deg: number): Waypoint => ({ ...wp("closed", 0.2), rotation: [0, 0, Math.sin((deg * Math.PI) / 360), Math.cos((deg * Math.PI) / 360)] });
+    expect(unchangedSeed([wp("open", 0.1), turned(0.3)], seed, 0.001, 0.5)).toBe(true);
+    expect(unchangedSeed([wp("open", 0.1), turned(1)], seed, 0.001, 0.5)).toBe(false);
+    expect(unchangedSeed([wp("open", 0.1), wp("open", 0.2)], seed, 0.001, 0.5)).toBe(false);
+    expect(unchangedSeed([wp("open", 0.1)], seed, 0.001, 0.5)).toBe(false);
+  });
 });
 
 describe("closestApproach", () => {

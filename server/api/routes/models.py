@@ -63,9 +63,10 @@ def read_version(
     responses={200: {"content": {"application/zip": {}}, "description": "the saved model"}},
 )
 def read_artifact(
-    version_id: RowId, db: SessionDep, blobs: BlobsDep, _admin: AdminUser
+    version_id: RowId, db: SessionDep, blobs: BlobsDep, _owner: OwnerUser
 ) -> Response:
-    """The model as ``robobarista_core`` saves it (unzip, then ``learning.load(folder)``)."""
+    """The model as ``robobarista_core`` saves it (unzip, then ``learning.load(folder)``).
+    Owners only: it holds the crowd's training trajectories, which exports keep owners'."""
     version = registry.get_version(db=db, version_id=version_id)
     if version.artifact_hash is None:
         raise NotFoundError(f"model version {version_id} has no artefact")

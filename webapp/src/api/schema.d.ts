@@ -478,6 +478,7 @@ export interface paths {
         /**
          * Read Artifact
          * @description The model as ``robobarista_core`` saves it (unzip, then ``learning.load(folder)``).
+         *     Owners only: it holds the crowd's training trajectories, which exports keep owners'.
          */
         get: operations["read_artifact_api_v1_admin_models__version_id__artifact_zip_get"];
         put?: never;
@@ -1603,6 +1604,16 @@ export interface components {
              * @description the gripper should come this close (metres) to the target part's points
              */
             near_part_m: number;
+            /**
+             * Unchanged Seed Deg
+             * @description a waypoint turned less than this (degrees) from the seed's is not turned
+             */
+            unchanged_seed_deg: number;
+            /**
+             * Unchanged Seed M
+             * @description a waypoint moved less than this (metres) from the seed's is not moved
+             */
+            unchanged_seed_m: number;
         };
         /** CompletionPublic */
         CompletionPublic: {

@@ -6,6 +6,7 @@
 import { smooth } from "./interpolation";
 import type { SubmitWarning } from "./editbar";
 import { MIN_WAYPOINTS } from "./editbar";
+import { angleBetween } from "./rotations";
 import { sameWaypoints, type Waypoint } from "./trajectory";
 
 export interface SubmitCheck {
@@ -22,6 +23,9 @@ export interface CheckInput {
   partPoints: readonly (readonly number[])[];
   /** the payload's ``checks.near_part_m`` */
   nearPartM: number;
+  /** the payload's ``checks.unchanged_seed_m`` and ``unchanged_seed_deg``: closer is unchanged */
+  unchangedSeedM: number;
+  unchangedSeedDeg: number;
   /** how the worker calls the part ("knob") */
   partName: string;
 }
@@ -46,6 +50,21 @@ export function closestApproach(waypoints: readonly Waypoint[], points: readonly
   return Math.sqrt(best);
 }
 
+/**
+ * Whether ``waypoints`` are the ``seed`` unchanged: the same gripper states, each waypoint
+ * within ``metres`` and ``degrees`` of the seed's pose (the server's ``unchanged_seed``).
+ */
+export function unchangedSeed(waypoints: readonly Waypoint[], seed: readonly Waypoint[], metres: number, degrees: number): boolean {
+  return (
+    waypoints.length === seed.length &&
+    waypoints.every((w, i) => {
+      const s = seed[i]!;
+      const moved = Math.hypot(w.translation[0] - s.translation[0], w.translation[1] - s.translation[1], w.translation[2] - s.translation[2]);
+      return w.gripper === s.gripper && moved <= metres && angleBetween(w.rotation, s.rotation) <= (degrees * Math.PI) / 180;
+    })
+  );
+}
+
 /** Distinct waypoints (state and pose), as the server counts them. */
 export function distinctWaypoints(w: readonly Waypoint[]): number {
   const seen: Waypoint[] = [];
@@ -64,7 +83,7 @@ export function submitChecks(input: CheckInput): SubmitCheck[] {
       message: `A demonstration needs at least ${MIN_WAYPOINTS} different waypoints (this one has ${distinct}): add one with “+” and move it.`,
     });
   }
-  if (sameWaypoints(input.waypoints, input.seed)) {
+  if (unchangedSeed(input.waypoints, input.seed, input.unchangedSeedM, input.unchangedSeedDeg)) {
     out.push({
       code: "unchanged_seed",
       blocking: false,

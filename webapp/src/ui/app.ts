@@ -413,6 +413,8 @@ export class App {
       seed: model.seeded,
       partPoints: payload.part.points,
       nearPartM: payload.checks.near_part_m,
+      unchangedSeedM: payload.checks.unchanged_seed_m,
+      unchangedSeedDeg: payload.checks.unchanged_seed_deg,
       partName: partName(payload),
     }).filter((c) => c.blocking || !practice);
     if (checks.length === 0) return [];

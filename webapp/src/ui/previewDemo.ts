@@ -97,7 +97,7 @@ export function previewAssignment(): { payload: AssignmentPayload; ply: ArrayBuf
     },
     limits: { max_waypoints: 200, workspace_half_extent_m: 1.5 },
     lease_s: 900, // a preview reserves nothing: the editor never renews it
-    checks: { near_part_m: 0.03 },
+    checks: { near_part_m: 0.03, unchanged_seed_m: 0.001, unchanged_seed_deg: 0.5 }, // read-only: never checked
   };
   return { payload, ply: ply(xyz, rgb) };
 }
