@@ -156,6 +156,7 @@ WRITE_ACTIONS = [
     (r"POST /admin/studies/\d+/links$", "study.link.create"),
     (r"DELETE /admin/studies/\d+/links/\d+$", "study.link.revoke"),
     (r"PUT /admin/studies/\d+/status$", "study.pause|study.resume"),
+    (r"PATCH /admin/studies/\d+$", "study.update"),
     (r"POST /admin/demonstrations/\d+/review$", "demonstration.review"),
     (r"POST /admin/expert/tasks/\d+/demonstrations$", "expert.create"),
 ]
@@ -328,6 +329,16 @@ def test_a_new_appliance_from_scan_to_export(
     assert "4 of 6 demonstrations" in done and "3 session(s) started, 2 completed" in done
     page.evaluate("document.querySelector('.admin-main').scrollTo(0, 0)")
     shot(page, "admin-17-study")
+    # the completion rule (issue 24.5): shown, and edited as a percentage
+    rule = page.get_by_test_id("study-completion-rule")
+    assert "at least 2 of its 2 tasks" in rule.inner_text()
+    page.get_by_test_id("study-edit-share").fill("50")
+    page.get_by_test_id("study-save").click()
+    rule.filter(has_text="at least 1 of its 2 tasks").wait_for(timeout=TIMEOUT_MS)
+    ((share,),) = platform.query(
+        "SELECT min_demonstrated_share FROM studies WHERE id = :i", i=study_id
+    )
+    assert share == 0.5
 
     # -- quality: the DTW-MT of each demonstration; reject one ----------------------------------
     lever_step = steps[lever_text]

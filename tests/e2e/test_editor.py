@@ -166,6 +166,29 @@ def test_the_session_ends_with_the_completion_code(
     assert code == stored_code and status == "completed"
 
 
+def test_a_task_the_session_needs_cannot_be_skipped_and_the_editor_says_why(
+    page: Any, short_platform: LocalPlatform
+) -> None:
+    """A session of one task needs its demonstration (issue 24.5): the skip is refused
+    with the reason, the worker goes back to the task, submits it and gets the code."""
+    open_link(page, short_platform, "e2e-no-skip")
+    pass_intro(page)
+    tutorial = wait_ready(page)
+    do_the_tutorial(page)
+    submit_and_wait(page, tutorial)
+    task = wait_ready(page)
+    page.get_by_test_id("skip-task").click()
+    refused = page.get_by_test_id("skip-refused")
+    refused.wait_for(timeout=TIMEOUT_MS)
+    assert "cannot skip more" in refused.inner_text() and "at least 1" in refused.inner_text()
+    shot(page, "09b-skip-refused")
+    page.get_by_test_id("skip-refused-ok").click()
+    assert wait_ready(page) == task
+    set_gripper(page, 0)
+    submit_and_wait(page, task)
+    page.get_by_test_id("completion").wait_for(timeout=TIMEOUT_MS)
+
+
 def test_the_edit_bar_works_from_the_keyboard(page: Any, platform: LocalPlatform) -> None:
     open_link(page, platform, "e2e-keyboard")
     pass_intro(page)
