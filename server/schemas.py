@@ -104,6 +104,10 @@ class SessionPublic(BaseModel):
     status: Literal["open", "completed"]
     assignments: list[AssignmentSummary]
     remaining: int = Field(description="assignments still open")
+    demonstrations_needed: int = Field(
+        description="task demonstrations this session needs before it completes"
+    )
+    skips_left: int = Field(description="tasks the worker may still skip in this session")
 
 
 class EntryPublic(BaseModel):
@@ -183,6 +187,12 @@ class ChecksPublic(BaseModel):
 
     near_part_m: float = Field(
         description="the gripper should come this close (metres) to the target part's points"
+    )
+    unchanged_seed_m: float = Field(
+        description="a waypoint moved less than this (metres) from the seed's is not moved"
+    )
+    unchanged_seed_deg: float = Field(
+        description="a waypoint turned less than this (degrees) from the seed's is not turned"
     )
 
 
@@ -828,6 +838,9 @@ StudyStatus = Literal["active", "paused"]
 LinkKind = Literal["invite", "mturk", "prolific"]
 StepId = Annotated[int, Field(ge=1, le=2_147_483_647)]
 Target = Annotated[int, Field(ge=1, le=100_000)]
+#: The share of a session's tasks that must have a stored demonstration before it
+#: completes (0.8: 8 of 10; up to 2 may be skipped).
+DemonstratedShare = Annotated[float, Field(ge=0, le=1, allow_inf_nan=False)]
 
 
 class StudyTaskIn(Strict):
@@ -858,6 +871,12 @@ class StudyCreate(Strict):
         pattern=r"^[A-Za-z0-9]{4,64}$",
         description="the code Prolific gave the study; default: one derived for it",
     )
+    min_demonstrated_share: DemonstratedShare | None = Field(
+        default=None,
+        description="share of a session's tasks that need a stored demonstration before it "
+        "completes (skips count up to the rest); default: the settings' "
+        "completion_min_demonstrated_share",
+    )
 
 
 class StudyUpdate(Strict):
@@ -869,6 +888,7 @@ class StudyUpdate(Strict):
     session_size: int | None = Field(default=None, ge=1, le=100)
     tutorial_step_id: StepId | None = None
     completion_code: str | None = Field(default=None, pattern=r"^[A-Za-z0-9]{4,64}$")
+    min_demonstrated_share: DemonstratedShare | None = None
 
 
 class StudyStatusChange(Strict):
@@ -938,6 +958,13 @@ class StudyPublic(BaseModel):
     tutorial_step_id: int | None
     tutorial: str | None = Field(description="the tutorial's instruction (None: the default)")
     completion_code: str = Field(description="what a Prolific study expects back")
+    min_demonstrated_share: float = Field(
+        description="share of a session's tasks that need a stored demonstration before it "
+        "completes (the study's, else the settings' default)"
+    )
+    min_demonstrations: int = Field(
+        description="demonstrations a full session needs to complete (the rest may be skipped)"
+    )
     demonstrations: int
     target: int = Field(description="demonstrations wanted in all (its tasks' targets)")
     sessions_started: int
@@ -1198,6 +1225,9 @@ class JobPublic(BaseModel):
     attempts: int
     max_attempts: int
     cancel_requested: bool
+    priority: int = Field(
+        description="claim order, lower first: 0 a segmentation, 1 an evaluation, 2 a retrain"
+    )
     claimed_by: str | None
     claimed_at: dt.datetime | None
     lease_until: dt.datetime | None

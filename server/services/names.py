@@ -101,5 +101,3 @@ def check_name(kind: NameKind, value: str, *, loc: tuple[str | int, ...] = ("nam
     problem = name_problem(kind, value)
     if problem is not None:
         raise InvalidInputError([FieldError(loc, problem)])
-
-

@@ -35,8 +35,7 @@ from server import models, schemas
 from server.blobstore import BlobStore
 from server.config import Settings
 from server.errors import FieldError, InvalidInputError
-from server.pointcloud import decode_array, downsample_indices
-from server.pointcloud import MAX_COORDINATE_M, coordinate_problem
+from server.pointcloud import MAX_COORDINATE_M, coordinate_problem, decode_array, downsample_indices
 from server.services import registry
 from server.services.payloads import waypoints_public
 from server.services.trajectories import trajectory_rows

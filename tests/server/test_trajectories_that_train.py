@@ -150,7 +150,7 @@ def test_a_retrain_skips_the_row_and_succeeds(
         tmp_path, db_url, blob_dir, retrain_model="similarity-weights", retrain_preset="quick"
     )
     broken = _break(db)
-    job = retraining.enqueue_retrain(db=db, settings=settings, trigger="test")
+    job = retraining.enqueue_retrain(db=db, settings=settings, trigger="test").job
     lines: list[str] = []
     Worker(settings, "w", sessions=make_session_factory(engine), log=lines.append).run(once=True)
     job = get_job(db=db, job_id=job.id)
