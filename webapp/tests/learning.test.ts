@@ -25,6 +25,7 @@ function job(over: Partial<JobPublic> = {}): JobPublic {
     finished_at: null,
     created_at: "2026-12-25T08:59:00Z",
     skipped: [],
+    priority: 2,
     ...over,
   };
 }
