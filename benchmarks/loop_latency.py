@@ -92,7 +92,9 @@ def main() -> None:
         "ROBOBARISTA_PREDICT_LIMITS_PER_KEY": "",
     }
     started = time.monotonic()
-    with LocalPlatform(demo=True, settings=settings, workers=("w1",)) as platform:
+    with LocalPlatform(
+        demo=True, settings=settings, workers=("w1",), startup_timeout_s=900
+    ) as platform:
         _wait(lambda: _status(platform).get("version") == 1, args.timeout_s, "a first model")
         first_s = time.monotonic() - started
         print(f"first model serving after {first_s:.0f} s", file=sys.stderr)
