@@ -270,15 +270,21 @@ def _crowd_submits(platform: LocalPlatform, owner: Owner, count: int) -> None:
         _submit_session(crowd, platform, owner, count)
 
 
-def _submit_session(crowd: httpx.Client, platform: LocalPlatform, owner: Owner, count: int) -> None:
-    entry = crowd.post(  # a client without cookies: the bearer token, as the API's scripts
+def _enter(crowd: httpx.Client, platform: LocalPlatform) -> list[dict[str, Any]]:
+    """A new crowd worker's session, as a client without cookies (the bearer token, as
+    the API's scripts do): its assignments, the tutorial first."""
+    entry = crowd.post(
         "/sessions",
         params={"bearer": "true"},
         json={"marketplace": "invite", "invite": platform.invite("s")},
     )
     assert entry.status_code == 200, entry.text
     crowd.headers["Authorization"] = f"Bearer {entry.json()['token']}"
-    tutorial, *tasks = entry.json()["session"]["assignments"]
+    return list(entry.json()["session"]["assignments"])
+
+
+def _submit_session(crowd: httpx.Client, platform: LocalPlatform, owner: Owner, count: int) -> None:
+    tutorial, *tasks = _enter(crowd, platform)
     before = len(owner.jobs())
     for k, assignment in enumerate([tutorial, *tasks[:count]]):
         body = {
@@ -552,14 +558,7 @@ def test_the_loop_closes_on_its_own(
         task = _held_out_task()
         body = {"points": task.part.points.xyz.tolist(), "instruction": task.instruction}
         with httpx.Client(base_url=platform.base_url + API, timeout=30) as crowd:
-            entry = crowd.post(
-                "/sessions",
-                params={"bearer": "true"},
-                json={"marketplace": "invite", "invite": platform.invite("s")},
-            )
-            assert entry.status_code == 200, entry.text
-            crowd.headers["Authorization"] = f"Bearer {entry.json()['token']}"
-            tutorial, *tasks = entry.json()["session"]["assignments"]
+            tutorial, *tasks = _enter(crowd, platform)
             submitted = []
             for k, assignment in enumerate([tutorial, *tasks[:RETRAIN_EVERY]]):
                 waypoints = HELD_TWICE_WRITTEN if k in (1, 2) else good_waypoints()

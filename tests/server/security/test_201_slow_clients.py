@@ -20,6 +20,7 @@ from collections.abc import Iterator
 import pytest
 
 from server.harness import LocalPlatform
+from tests.server.security.raw_http import read_until_closed
 
 IDLE_S = 3.0  # ROBOBARISTA_READ_IDLE_TIMEOUT_S
 HEADER_S = 8.0
@@ -54,19 +55,6 @@ def connect(platform: LocalPlatform, source: str) -> socket.socket:
     sock.bind((source, 0))
     sock.connect(("127.0.0.1", platform.port))
     return sock
-
-
-def read_until_closed(sock: socket.socket, timeout_s: float = 30.0) -> bytes:
-    """Everything the server sends until it closes the connection (a reset counts as
-    closed); fails if it is still open after ``timeout_s``."""
-    sock.settimeout(timeout_s)
-    data = b""
-    try:
-        while chunk := sock.recv(65536):
-            data += chunk
-    except ConnectionResetError:
-        pass
-    return data
 
 
 def is_open(sock: socket.socket) -> bool:

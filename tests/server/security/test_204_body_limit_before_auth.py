@@ -28,6 +28,7 @@ from server.harness import LocalPlatform
 from server.security import make_admin_token
 from tests.server.conftest import SECRET, EmptyDatabases
 from tests.server.scans import scan_bytes
+from tests.server.security.raw_http import read_until_closed
 
 LIMIT = 200_000  # ROBOBARISTA_MAX_REQUEST_BYTES; the scene file below is ~4 times as big
 PASSWORD = "admin-password-for-tests"
@@ -98,17 +99,6 @@ def head(token: str, framing: str) -> bytes:
     ).encode()
 
 
-def read_answer(sock: socket.socket, timeout_s: float = 30.0) -> bytes:
-    sock.settimeout(timeout_s)
-    data = b""
-    try:
-        while chunk := sock.recv(65536):
-            data += chunk
-    except ConnectionResetError:
-        pass
-    return data
-
-
 def test_the_upload_limit_is_a_genuine_admins_and_decided_before_the_body(
     platform: LocalPlatform, tmp_path: Path
 ) -> None:
@@ -118,7 +108,7 @@ def test_the_upload_limit_is_a_genuine_admins_and_decided_before_the_body(
         # a declared length over the ordinary limit: answered before any body is sent
         with socket.create_connection(("127.0.0.1", platform.port)) as sock:
             sock.sendall(head(token, "Content-Length: 50000000"))
-            answer = read_answer(sock)
+            answer = read_until_closed(sock)
         assert answer.startswith(b"HTTP/1.1 413"), (reason, answer[:300])
         assert f"over {LIMIT} bytes".encode() in answer, reason
         refused = upload(platform, token, scene)
@@ -148,6 +138,6 @@ def test_a_chunked_body_with_a_junk_token_is_read_no_further_than_the_ordinary_l
                 sock.sendall(b"0\r\n\r\n")  # the body's end
         except (BrokenPipeError, ConnectionResetError):
             pass  # the server answered and closed while the client was still sending
-        answer = read_answer(sock)
+        answer = read_until_closed(sock)
     assert answer.startswith(b"HTTP/1.1 413"), answer[:300]
     assert sent < total, "the server read the whole body"
