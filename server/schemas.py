@@ -1210,6 +1210,7 @@ class SkippedRow(BaseModel):
     page ``#/quality/tasks/<step_id>``), None when the demonstration is gone."""
 
     demonstration: int
+    source: Literal["crowd", "expert"] = "crowd"
     reason: str
     step_id: int | None
 

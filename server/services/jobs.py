@@ -500,33 +500,45 @@ def retry_job(*, db: Session, job_id: int, admin: models.Admin | None) -> models
 
 def skipped_rows(*, db: Session, jobs: list[models.Job]) -> dict[int, list[dict[str, Any]]]:
     """For each job, the demonstrations it skipped with why and their task's step id
-    (one query for all): ``{"demonstration": id, "reason": text}`` entries of its
+    (one query per source): ``{"demonstration": id, "source": "crowd" | "expert",
+    "reason": text}`` entries (source "crowd" when absent) of its
     ``result["skipped"]``, or while it runs of ``progress["skipped"]``; entries of
     another shape are left out."""
-    found: dict[int, list[tuple[int, str]]] = {}
+    found: dict[int, list[tuple[str, int, str]]] = {}
     for job in jobs:
         source = (job.result or {}).get("skipped")
         if source is None:
             source = (job.progress or {}).get("skipped")
         found[job.id] = [
-            (entry["demonstration"], str(entry.get("reason", "")))
+            (
+                str(entry.get("source", "crowd")),
+                entry["demonstration"],
+                str(entry.get("reason", "")),
+            )
             for entry in (source if isinstance(source, list) else [])
             if isinstance(entry, dict)
+            and entry.get("source", "crowd") in ("crowd", "expert")
             and isinstance(entry.get("demonstration"), int)
             and not isinstance(entry.get("demonstration"), bool)
         ]
-    ids = {demo for rows in found.values() for demo, _ in rows}
-    steps: dict[int, int | None] = {}
-    if ids:
-        query = select(models.CrowdDemonstration.id, models.CrowdDemonstration.step_id)
-        steps = {
-            row.id: row.step_id
-            for row in db.execute(query.where(models.CrowdDemonstration.id.in_(ids)))
-        }
+    steps: dict[tuple[str, int], int | None] = {}
+    for kind, table in (
+        ("crowd", models.CrowdDemonstration),
+        ("expert", models.ExpertDemonstration),
+    ):
+        ids = {demo for rows in found.values() for k, demo, _ in rows if k == kind}
+        if ids:
+            query = select(table.id, table.step_id).where(table.id.in_(ids))
+            steps |= {(kind, row.id): row.step_id for row in db.execute(query)}
     return {
         job_id: [
-            {"demonstration": demo, "reason": reason, "step_id": steps.get(demo)}
-            for demo, reason in rows
+            {
+                "demonstration": demo,
+                "source": kind,
+                "reason": reason,
+                "step_id": steps.get((kind, demo)),
+            }
+            for kind, demo, reason in rows
         ]
         for job_id, rows in found.items()
     }

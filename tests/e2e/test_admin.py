@@ -69,7 +69,9 @@ STUDY = "e2e-espresso"
 def admin_platform(
     tmp_path_factory: pytest.TempPathFactory, dataset: Path
 ) -> Iterator[LocalPlatform]:
-    settings = {"ROBOBARISTA_FIRST_ADMIN_PASSWORD": PASSWORD}
+    # The worker here segments scans; an automatic retrain of the imported data (a
+    # minute or more of one worker's time) is the learning loop's tests' business.
+    settings = {"ROBOBARISTA_FIRST_ADMIN_PASSWORD": PASSWORD, "ROBOBARISTA_RETRAIN_EVERY": "100000"}
     data = tmp_path_factory.mktemp("data-admin")
     with LocalPlatform(
         dataset=dataset, data_dir=data, settings=settings, workers=("segmenter",)

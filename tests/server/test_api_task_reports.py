@@ -12,6 +12,7 @@ from fastapi.testclient import TestClient
 from server import models
 from server.config import Settings
 from server.services.payloads import object_ref
+from server.services.trajectories import UNCHANGED_SEED_DEG, UNCHANGED_SEED_M
 from tests.server.helpers import (
     checks_of,
     demonstration_body,
@@ -237,7 +238,11 @@ def test_the_payload_names_the_appliance_and_the_check_distance(
     payload = client.get(
         f"/api/v1/assignments/{session['assignments'][1]['id']}", headers=headers
     ).json()
-    assert payload["checks"] == {"near_part_m": settings.near_part_m}
+    assert payload["checks"] == {
+        "near_part_m": settings.near_part_m,
+        "unchanged_seed_m": UNCHANGED_SEED_M,
+        "unchanged_seed_deg": UNCHANGED_SEED_DEG,
+    }
     appliance = payload["object"]
     assert appliance["name"].startswith("obj") and appliance["kind"]
     assert appliance["display_name"] == appliance["kind"][0].upper() + appliance["kind"][1:]

@@ -454,7 +454,8 @@ def test_the_guard_refuses_a_model_trained_on_random_trajectories(
     candidate = owner.version(2)
     assert candidate["status"] == "candidate" and candidate["decision"] == "refused"
     reason = candidate["decision_reason"]
-    assert reason.startswith("not promoted: accuracy") and "(tolerance 1)" in reason
+    assert reason.startswith("not promoted: worse beyond noise on the same")
+    assert candidate["evaluation"]["verdict"]["paired"]["worse"] is True
     ours, theirs = candidate["evaluation"]["candidate"], candidate["evaluation"]["serving"]
     assert ours["accuracy"]["mean"] < theirs["accuracy"]["mean"] - 1
     assert candidate["training"]["crowd_demonstrations"] == 83  # the random ones

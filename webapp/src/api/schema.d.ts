@@ -3144,6 +3144,12 @@ export interface components {
             demonstration: number;
             /** Reason */
             reason: string;
+            /**
+             * Source
+             * @default crowd
+             * @enum {string}
+             */
+            source: "crowd" | "expert";
             /** Step Id */
             step_id: number | null;
         };
