@@ -321,12 +321,28 @@ def test_a_job_names_the_demonstrations_it_skipped_with_their_tasks(
     jobs.heartbeat(db=db, claim=claim, lease_s=60, progress={"phase": "data", "skipped": skipped})
     shown = client.get(f"{API}/jobs/{running.id}", headers=admin_headers).json()
     assert shown["skipped"] == [
-        {"demonstration": demo.id, "reason": why, "step_id": demo.step_id},
-        {"demonstration": 999999, "reason": "x", "step_id": None},
+        {"demonstration": demo.id, "source": "crowd", "reason": why, "step_id": demo.step_id},
+        {"demonstration": 999999, "source": "crowd", "reason": "x", "step_id": None},
     ]
-    odd = [{"demonstration": "7"}, "8", {"demonstration": True}, {"demonstration": demo.id}]
+    expert = db.scalars(sa.select(models.ExpertDemonstration).limit(1)).one()
+    odd = [
+        {"demonstration": "7"},
+        "8",
+        {"demonstration": True},
+        {"demonstration": 3, "source": "robot"},
+        {"demonstration": demo.id},
+        {"demonstration": expert.id, "source": "expert", "reason": "y"},
+    ]
     jobs.finish_job(db=db, claim=claim, result={"skipped": odd})
     listed = client.get(f"{API}/jobs", headers=admin_headers).json()["data"]
     assert [j["skipped"] for j in listed] == [
-        [{"demonstration": demo.id, "reason": "", "step_id": demo.step_id}]
+        [
+            {"demonstration": demo.id, "source": "crowd", "reason": "", "step_id": demo.step_id},
+            {
+                "demonstration": expert.id,
+                "source": "expert",
+                "reason": "y",
+                "step_id": expert.step_id,
+            },
+        ]
     ]
