@@ -104,17 +104,20 @@ def _shapes(db: Session, blobs: BlobStore, part_ids: set[int]) -> dict[int, cKDT
     ).all()
     shapes = {}
     for part_id, digest in rows:
-        xyz = np.asarray(decode_array(blobs.get(digest)), dtype=np.float64)
-        shapes[part_id] = cKDTree(xyz[downsample_indices(len(xyz), PART_SHAPE_POINTS)])
+        shapes[part_id] = part_shape(np.asarray(decode_array(blobs.get(digest)), dtype=np.float64))
     return shapes
 
 
-def part_distance(query: NDArray[np.float64], source: cKDTree) -> float:
+def part_shape(xyz: NDArray[np.float64]) -> cKDTree:
+    """A k-d tree of at most :data:`PART_SHAPE_POINTS` of a part's points."""
+    return cKDTree(xyz[downsample_indices(len(xyz), PART_SHAPE_POINTS)])
+
+
+def part_distance(query: cKDTree, source: cKDTree) -> float:
     """How far apart two parts' shapes are, in metres: the symmetric mean distance from
     each one's points to the other's nearest (part frame; 0 for the same cloud)."""
-    ours = query[downsample_indices(len(query), PART_SHAPE_POINTS)]
-    there, _ = source.query(ours, k=1)
-    back, _ = cKDTree(ours).query(source.data, k=1)
+    there, _ = source.query(query.data, k=1)
+    back, _ = query.query(source.data, k=1)
     return float((there.mean() + back.mean()) / 2)
 
 
@@ -325,6 +328,7 @@ def predict(loaded: LoadedModel, query: Query) -> schemas.PredictionPublic:
     ranked = loaded.model.rank(cloud, query.instruction, k=max(query.k, AGREEMENT_OF))
     known = [loaded.sources.get(c.source) for c in ranked]
     votes = [s.task for s in known[:AGREEMENT_OF] if s is not None]
+    asked = part_shape(cloud.xyz) if loaded.shapes else None
     trajectories = []
     for rank, (candidate, source) in enumerate(zip(ranked[: query.k], known, strict=False), 1):
         trajectory = candidate.trajectory
@@ -338,7 +342,9 @@ def predict(loaded: LoadedModel, query: Query) -> schemas.PredictionPublic:
                 agreement=None
                 if source is None or len(votes) < 2
                 else (votes.count(source.task) - 1) / (len(votes) - 1),
-                source_part_distance_m=None if shape is None else part_distance(cloud.xyz, shape),
+                source_part_distance_m=None
+                if shape is None or asked is None
+                else part_distance(asked, shape),
                 source=schemas.TrajectorySource(
                     uuid=candidate.source,
                     demonstration_id=None if source is None else source.demonstration_id,
