@@ -10,6 +10,12 @@
     DATASET/objNNN/user_input/FILE     a trajectory (robobarista_core.trajectory_format)
     DATASET/objNNN/expert/...          the same layout, for expert demonstrations
 
+The optional *grid* extension holds a part as an occupancy grid (the public crowd
+arrays' representation; see :mod:`robobarista_core.dataset.part_files`)::
+
+    DATASET/objNNN/grid_objNNN_part_K.npy  float64 (n, n, n), cells centred on the origin
+    DATASET/objNNN/info.yaml           grid_cell_m: 0.025  (the side of a cell, metres)
+
 The optional *scene* extension adds the object's whole scan::
 
     DATASET/objNNN/info.yaml           scene: {file: scene_objNNN.ply, frame: world_z_up}
@@ -35,7 +41,6 @@ folder that is renamed into place at the end, so a failure leaves nothing behind
 
 from __future__ import annotations
 
-import io
 import json
 import os
 import re
@@ -60,9 +65,18 @@ from robobarista_core.dataset.model import (
     Manual,
     ManualStep,
     ObjectRecord,
+    OccupancyGrid,
     Part,
     PointCloud,
     Scene,
+)
+from robobarista_core.dataset.part_files import (
+    GRID_CELL_KEY,
+    format_point_cloud,
+    grid_bytes,
+    grid_file_name,
+    read_grid,
+    read_point_cloud,
 )
 from robobarista_core.dataset.ply import SCENE_COMMENT, ply_bytes, read_ply
 from robobarista_core.errors import DatasetFormatError, RobobaristaError
@@ -75,7 +89,7 @@ SAFE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.\-]*")
 _ENTRY_KEYS = {"part", "uuid", "worker", "manual", "step"}
 _DEMO_DIRS: dict[DemonstrationSource, str] = {"crowd": "user_input", "expert": "expert"}
 #: Keys of info.yaml that the model holds elsewhere than ``ObjectRecord.info``.
-_RESERVED_INFO = ("parts", "part_labels", "scene")
+_RESERVED_INFO = ("parts", "part_labels", "scene", GRID_CELL_KEY)
 #: The scene's coordinate frame: metres, z up (against gravity), the first sensor at 0.
 SCENE_FRAME = "world_z_up"
 #: Largest distance (m) between a part's points mapped by its pose and its scene points.
@@ -176,91 +190,6 @@ def _check_name(path: Path, name: object, what: str, line: int | None) -> str:
             line=line,
         )
     return name
-
-
-# -- point clouds -----------------------------------------------------------------------
-def read_point_cloud(path: Path) -> PointCloud:
-    """A part point cloud: ``x,y,z`` or ``x,y,z,r,g,b`` a line, colours 0..255."""
-    try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError:
-        raise DatasetFormatError(path, "not a UTF-8 text file") from None
-    lines = text.splitlines()
-    rows = [n for n, raw in enumerate(lines, start=1) if raw.strip()]
-    if not rows:
-        raise DatasetFormatError(path, "empty point cloud: a part needs at least one point")
-    try:
-        data = np.loadtxt(
-            io.StringIO(text), delimiter=",", dtype=np.float64, ndmin=2, comments=None
-        )
-    except ValueError:
-        raise _point_cloud_error(path, lines) from None
-    if data.shape[1] not in (3, 6):
-        raise DatasetFormatError(
-            path,
-            f"each line holds x,y,z or x,y,z,r,g,b; found {data.shape[1]} values",
-            line=rows[0],
-        )
-    bad_rows = np.flatnonzero(~np.all(np.isfinite(data), axis=1))
-    if bad_rows.size:
-        raise DatasetFormatError(path, "non-finite value", line=rows[int(bad_rows[0])])
-    rgb = None
-    if data.shape[1] == 6:
-        colours = data[:, 3:]
-        bad = np.flatnonzero(np.any((colours < 0) | (colours > 255) | (colours % 1 != 0), axis=1))
-        if bad.size:
-            raise DatasetFormatError(
-                path, "colours r,g,b must be whole numbers 0..255", line=rows[int(bad[0])]
-            )
-        rgb = colours.astype(np.uint8)
-    return PointCloud.make(data[:, :3], rgb)
-
-
-def _point_cloud_error(path: Path, lines: list[str]) -> DatasetFormatError:
-    """The first line numpy could not read, found by a slow second pass."""
-    width: int | None = None
-    for number, raw in enumerate(lines, start=1):
-        line = raw.strip()
-        if not line:
-            continue
-        fields = line.split(",")
-        try:
-            [float(f) for f in fields]
-        except ValueError:
-            return DatasetFormatError(
-                path, f"expected comma-separated numbers, got {line[:80]!r}", line=number
-            )
-        if width is None:
-            width = len(fields)
-        elif len(fields) != width:
-            return DatasetFormatError(
-                path, f"{len(fields)} values where earlier lines have {width}", line=number
-            )
-    return DatasetFormatError(path, "unreadable point cloud")
-
-
-def format_point_cloud(cloud: PointCloud) -> str:
-    """Five decimals (as the dataset's files) where exact, else full precision."""
-    columns = [cloud.xyz] if cloud.rgb is None else [cloud.xyz, cloud.rgb.astype(np.float64)]
-    data = np.concatenate(columns, axis=1)
-    fmt_xyz = "%.5f"
-    buffer = io.StringIO()
-    np.savetxt(buffer, cloud.xyz, fmt=fmt_xyz, delimiter=",")
-    exact = np.array_equal(
-        np.loadtxt(io.StringIO(buffer.getvalue()), delimiter=",", ndmin=2), cloud.xyz
-    )
-    if not exact:
-        fmt_xyz = "%r"
-    fmt = [fmt_xyz] * 3 + ["%d"] * (data.shape[1] - 3)
-    buffer = io.StringIO()
-    if fmt_xyz == "%r":
-        rows = [
-            ",".join([repr(float(v)) for v in row[:3]] + [str(int(v)) for v in row[3:]])
-            for row in data.tolist()
-        ]
-        return "\n".join(rows) + "\n"
-    np.savetxt(buffer, data, fmt=fmt, delimiter=",")
-    return buffer.getvalue()
 
 
 # -- reading ------------------------------------------------------------------------------
@@ -369,9 +298,12 @@ def read_object(folder: Path) -> ObjectRecord:
                 line=_line(part_ids),
             )
         label = labels.get(name)
-        parts[name] = Part(
-            name, read_point_cloud(cloud_path), None if label is None else str(label)
-        )
+        cloud = read_point_cloud(cloud_path)
+        grid_path = folder / grid_file_name(folder.name, name)
+        if grid_path.is_file():
+            cell_m = _grid_cell_m(info_path, info, grid_path.name)
+            cloud = PointCloud(cloud.xyz, cloud.rgb, read_grid(grid_path, cell_m))
+        parts[name] = Part(name, cloud, None if label is None else str(label))
     for labelled in labels:
         if labelled not in parts:
             raise DatasetFormatError(
@@ -411,6 +343,39 @@ def read_object(folder: Path) -> ObjectRecord:
     if has_appliance_model(obj.info):
         object_appliance_model(obj, path=info_path)
     return obj
+
+
+def _grid_cell_m(info_path: Path, info: dict[str, Any], grid_name: str) -> float:
+    """The ``grid_cell_m`` of an object that has a grid file, checked."""
+    value = info.get(GRID_CELL_KEY)
+    if value is None:
+        raise DatasetFormatError(
+            info_path,
+            f"{grid_name} exists but there is no '{GRID_CELL_KEY}' (the side of the grid's "
+            "cells in metres, e.g. 0.025)",
+            line=_line(info),
+        )
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
+        raise DatasetFormatError(
+            info_path,
+            f"'{GRID_CELL_KEY}' must be a positive length in metres, got {value!r}",
+            line=_line(info, GRID_CELL_KEY),
+        )
+    return float(value)
+
+
+def _object_grid_cell(obj: ObjectRecord) -> float | None:
+    """The one cell side of an object's part grids (None: no part has a grid)."""
+    grids: dict[str, OccupancyGrid] = {
+        pid: p.points.grid for pid, p in obj.parts.items() if p.points.grid is not None
+    }
+    sizes = sorted({g.cell_m for g in grids.values()})
+    if len(sizes) > 1:
+        raise RobobaristaError(
+            f"{obj.id}: its parts' grids have cells of {', '.join(map(str, sizes))} m; the "
+            f"grids of one object share one cell size ('{GRID_CELL_KEY}' of info.yaml)"
+        )
+    return sizes[0] if sizes else None
 
 
 # -- the scene extension ------------------------------------------------------------------
@@ -583,6 +548,7 @@ def _write_object(folder: Path, obj: ObjectRecord) -> None:
         )
     if obj.scene is not None:
         check_scene(obj, obj.scene)
+    grid_cell = _object_grid_cell(obj)
     folder.mkdir()
     info: dict[str, Any] = {"parts": list(obj.parts)}
     labels = {pid: p.label for pid, p in obj.parts.items() if p.label is not None}
@@ -599,6 +565,8 @@ def _write_object(folder: Path, obj: ObjectRecord) -> None:
                 comment=SCENE_COMMENT,
             )
         )
+    if grid_cell is not None:
+        info[GRID_CELL_KEY] = grid_cell
     info.update(obj.info)
     (folder / "info.yaml").write_text(_dump_yaml(info), encoding="utf-8")
     for manual in obj.manuals:
@@ -610,6 +578,8 @@ def _write_object(folder: Path, obj: ObjectRecord) -> None:
         (folder / f"pointcloud_{obj.id}_{part_id}").write_text(
             format_point_cloud(part.points), encoding="utf-8"
         )
+        if part.points.grid is not None:
+            (folder / grid_file_name(obj.id, part_id)).write_bytes(grid_bytes(part.points.grid))
     for source, demos in (("crowd", obj.crowd), ("expert", obj.expert)):
         if not demos:
             continue

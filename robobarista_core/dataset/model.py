@@ -40,14 +40,76 @@ PART_CLASSES: tuple[str, ...] = (
 
 
 @dataclass(frozen=True, eq=False)
+class OccupancyGrid:
+    """A part's cloud as a cube of cells centred on the part-frame origin, as the public
+    crowd data holds it: ``values`` (n, n, n) float64, read-only, finite, non-negative
+    (any scale: counts, densities); ``cell_m`` the side of a cell in metres.
+
+    Cell ``[i, j, k]`` covers x ∈ [(i − n/2)·cell_m, (i − n/2 + 1)·cell_m), and the same
+    along y (j) and z (k): a point p lies in cell floor(p / cell_m + n/2), as
+    :func:`robobarista_core.learning.features.occupancy_grid` bins points.
+    """
+
+    values: NDArray[np.float64]
+    cell_m: float
+
+    @classmethod
+    def make(cls, values: ArrayLike, cell_m: float) -> OccupancyGrid:
+        grid = np.array(values, dtype=np.float64, copy=True)
+        if grid.ndim != 3 or len(set(grid.shape)) != 1 or grid.shape[0] < 1:
+            raise RobobaristaError(f"an occupancy grid is a cube (n, n, n), got shape {grid.shape}")
+        if not np.all(np.isfinite(grid)):
+            raise RobobaristaError("occupancy grid contains NaN or infinite values")
+        if np.any(grid < 0):
+            raise RobobaristaError("occupancy grid values must be non-negative")
+        cell = float(cell_m)
+        if not (np.isfinite(cell) and cell > 0):
+            raise RobobaristaError(f"grid cell size must be a positive length, got {cell_m!r}")
+        grid.setflags(write=False)
+        return cls(grid, cell)
+
+    @property
+    def cells(self) -> int:
+        """n, the cells along each axis."""
+        return int(self.values.shape[0])
+
+    def resample(self, cells: int, cell_m: float) -> NDArray[np.float64]:
+        """(cells³,) C-order values of a cube of ``cells`` cells of ``cell_m`` metres
+        centred on the origin: each cell takes the value of the cell of this grid that
+        holds its centre (0 outside this grid), divided by this grid's largest value
+        (so at most 1; all zeros stay zeros)."""
+        centres = (np.arange(cells) - cells / 2.0 + 0.5) * cell_m
+        index = np.floor(centres / self.cell_m + self.cells / 2.0).astype(np.int64)
+        inside = (index >= 0) & (index < self.cells)
+        picked = np.where(inside, index, 0)
+        out = self.values[np.ix_(picked, picked, picked)]
+        mask = inside[:, None, None] & inside[None, :, None] & inside[None, None, :]
+        out = np.where(mask, out, 0.0)
+        top = float(self.values.max())
+        return np.asarray((out / top if top > 0 else out).ravel())
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, OccupancyGrid):
+            return NotImplemented
+        return self.cell_m == other.cell_m and np.array_equal(self.values, other.values)
+
+    __hash__ = None  # type: ignore[assignment]
+
+
+@dataclass(frozen=True, eq=False)
 class PointCloud:
-    """``xyz`` (N, 3) float64 metres; ``rgb`` (N, 3) uint8 or None when colours are absent."""
+    """``xyz`` (N, 3) float64 metres; ``rgb`` (N, 3) uint8 or None when colours are absent;
+    ``grid`` the part as an :class:`OccupancyGrid` where the data holds one (the public
+    crowd arrays), which features then read instead of binning the points."""
 
     xyz: NDArray[np.float64]
     rgb: NDArray[np.uint8] | None = None
+    grid: OccupancyGrid | None = None
 
     @classmethod
-    def make(cls, xyz: ArrayLike, rgb: ArrayLike | None = None) -> PointCloud:
+    def make(
+        cls, xyz: ArrayLike, rgb: ArrayLike | None = None, grid: OccupancyGrid | None = None
+    ) -> PointCloud:
         points = np.array(xyz, dtype=np.float64, copy=True).reshape(-1, 3)
         colours = None if rgb is None else np.array(rgb, dtype=np.uint8, copy=True).reshape(-1, 3)
         if colours is not None and len(colours) != len(points):
@@ -57,7 +119,7 @@ class PointCloud:
         points.setflags(write=False)
         if colours is not None:
             colours.setflags(write=False)
-        return cls(points, colours)
+        return cls(points, colours, grid)
 
     def __len__(self) -> int:
         return int(self.xyz.shape[0])
@@ -65,7 +127,7 @@ class PointCloud:
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, PointCloud):
             return NotImplemented
-        if (self.rgb is None) != (other.rgb is None):
+        if (self.rgb is None) != (other.rgb is None) or self.grid != other.grid:
             return False
         if not np.array_equal(self.xyz, other.xyz):
             return False

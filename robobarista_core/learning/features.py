@@ -1,7 +1,9 @@
 """Features of the three modalities, as in the seed paper.
 
 - point cloud → two 10×10×10 occupancy grids centred on the part-frame origin,
-  with cells of 1 cm and of 2.5 cm (10 cm and 25 cm cubes);
+  with cells of 1 cm and of 2.5 cm (10 cm and 25 cm cubes): binary occupancy of the
+  points, or, for a part that carries its own grid (the public crowd arrays), that
+  grid resampled (:func:`part_grid`);
 - language → bag of words, stop words removed, vocabulary from training only;
   unknown words are ignored (an instruction of only unknown words is all zeros).
   A word is a run of Unicode letters and digits, case-folded after NFKC
@@ -97,12 +99,22 @@ def occupancy_grid(xyz: FloatArray, cells: int, cell_m: float) -> FloatArray:
     return grid.ravel()
 
 
+def part_grid(points: PointCloud, cells: int, cell_m: float) -> FloatArray:
+    """The (cells³,) grid of a part-frame cloud at ``cell_m`` metres a cell: its own
+    :class:`~robobarista_core.dataset.model.OccupancyGrid` resampled (values scaled to
+    at most 1) when it has one, else the binary :func:`occupancy_grid` of its points.
+    The one place a model or a statistic gets a part's grid from."""
+    if points.grid is not None:
+        return points.grid.resample(cells, cell_m)
+    return occupancy_grid(points.xyz, cells, cell_m)
+
+
 def point_cloud_features(points: PointCloud, config: FeatureConfig) -> FloatArray:
-    """The fine and coarse occupancy grids, concatenated: (2·cells³,)."""
+    """The fine and coarse grids (:func:`part_grid`), concatenated: (2·cells³,)."""
     return np.concatenate(
         [
-            occupancy_grid(points.xyz, config.grid_cells, config.fine_cell_m),
-            occupancy_grid(points.xyz, config.grid_cells, config.coarse_cell_m),
+            part_grid(points, config.grid_cells, config.fine_cell_m),
+            part_grid(points, config.grid_cells, config.coarse_cell_m),
         ]
     )
 

@@ -23,7 +23,7 @@ from robobarista_core.learning.features import (
     FeatureConfig,
     Vocabulary,
     l2_rows,
-    occupancy_grid,
+    part_grid,
     tokenize,
 )
 from robobarista_core.trajectory import Trajectory
@@ -183,7 +183,7 @@ def transfer_statistics(
     grids = l2_rows(
         np.stack(
             [
-                occupancy_grid(t.part.points.xyz, features.grid_cells, features.coarse_cell_m)
+                part_grid(t.part.points, features.grid_cells, features.coarse_cell_m)
                 for t in tasks
             ]
         )

@@ -9,7 +9,7 @@ from numpy.typing import NDArray
 
 from robobarista_core.dataset.model import Dataset, PointCloud
 from robobarista_core.learning.base import ModelConfig, ModelFileError, PoolModel
-from robobarista_core.learning.features import FeatureConfig, Vocabulary, l2_rows, occupancy_grid
+from robobarista_core.learning.features import FeatureConfig, Vocabulary, l2_rows, part_grid
 from robobarista_core.learning.models.common.task_transfer import (
     members_best_first,
     task_rank_scores,
@@ -22,8 +22,8 @@ FloatArray = NDArray[np.float64]
 
 
 def coarse_grid(points: PointCloud, config: FeatureConfig) -> FloatArray:
-    """The 2.5 cm occupancy grid of a part-frame cloud (grid_cells³,)."""
-    return occupancy_grid(points.xyz, config.grid_cells, config.coarse_cell_m)
+    """The 2.5 cm grid of a part-frame cloud (grid_cells³,): :func:`part_grid`."""
+    return part_grid(points, config.grid_cells, config.coarse_cell_m)
 
 
 def task_similarity(
