@@ -1,6 +1,7 @@
 """The ``robobarista`` command line.
 
-Each sub-command is a small function from parsed arguments to an exit code.
+Each sub-command is a small function from parsed arguments to an exit code; the
+commands that make and describe datasets live in :mod:`robobarista_core.cli_dataset`.
 Results go to stdout; progress bars and errors go to stderr. A domain error
 (bad file, bad value) prints ``robobarista: error: ...`` and exits with 2.
 """
@@ -8,7 +9,6 @@ Results go to stdout; progress bars and errors go to stderr. A domain error
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import os
 import shutil
@@ -18,6 +18,7 @@ from importlib.metadata import entry_points
 from pathlib import Path
 from typing import Any, NoReturn
 
+from robobarista_core.cli_dataset import register as register_dataset_commands
 from robobarista_core.config import GROUND_TRUTH_CHOICES, DTWConfig
 from robobarista_core.errors import ConfigError, RobobaristaError
 
@@ -46,39 +47,6 @@ def _cmd_compare_trajectories(args: argparse.Namespace) -> int:
     config = DTWConfig(**{field: getattr(args, field) for _flag, field, _help in DTW_OPTIONS})
     value = dtw_mt(read_trajectory(args.a), read_trajectory(args.b), config)
     print(f"{value:.6f}")
-    return 0
-
-
-def _cmd_dataset_info(args: argparse.Namespace) -> int:
-    from robobarista_core.dataset import read_dataset
-
-    dataset = read_dataset(args.dataset)
-    print(json.dumps(dataset.summary()))
-    return 0
-
-
-def _cmd_synth(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
-
-    from robobarista_core.dataset import write_dataset
-    from robobarista_core.dataset.format import check_writable
-    from robobarista_core.synth import SynthConfig, generate
-
-    sizes = {
-        f.name: getattr(args, f.name)
-        for f in dataclasses.fields(SynthConfig)
-        if getattr(args, f.name, None) is not None
-    }
-    config = SynthConfig(**sizes)
-    check_writable(args.out_dir, overwrite=args.overwrite)
-    dataset = generate(config, progress=True)
-    with tqdm(total=len(dataset.objects), desc="writing", unit="object", file=sys.stderr) as bar:
-
-        def advance(_object_id: str) -> None:
-            bar.update()
-
-        write_dataset(dataset, args.out_dir, overwrite=args.overwrite, progress=advance)
-    print(json.dumps(dataset.summary()))
     return 0
 
 
@@ -394,29 +362,6 @@ def _cmd_view(args: argparse.Namespace) -> int:
     return 0
 
 
-def _add_synth_options(parser: argparse.ArgumentParser) -> None:
-    """One option per field of :class:`SynthConfig`, so sizes are never listed twice."""
-    from robobarista_core.synth import SynthConfig
-
-    defaults = SynthConfig()
-    for f in dataclasses.fields(SynthConfig):
-        if not f.init:
-            continue
-        value: Any = getattr(defaults, f.name)
-        flag = "--" + f.name.replace("_", "-")
-        help_text = f.metadata.get("help", "") + f" (default: {value})"
-        if isinstance(value, bool):
-            parser.add_argument(
-                flag,
-                dest=f.name,
-                action=argparse.BooleanOptionalAction,
-                default=None,
-                help=help_text,
-            )
-        elif isinstance(value, (int, float)):
-            parser.add_argument(flag, dest=f.name, type=type(value), default=None, help=help_text)
-
-
 class _Parser(argparse.ArgumentParser):
     """An argument parser whose errors repeat the epilog (which says what commands a
     missing extra would add), so that ``robobarista serve`` without the platform says
@@ -450,15 +395,7 @@ def build_parser() -> argparse.ArgumentParser:
         )
     compare.set_defaults(handler=_cmd_compare_trajectories)
 
-    info = sub.add_parser("dataset-info", help="print the counts of a dataset as one JSON object")
-    info.add_argument("dataset", type=Path, help="a Robobarista-format dataset folder")
-    info.set_defaults(handler=_cmd_dataset_info)
-
-    synth = sub.add_parser("synth", help="generate a synthetic Robobarista-format dataset")
-    synth.add_argument("out_dir", type=Path, help="folder to create (must not exist or be empty)")
-    synth.add_argument("--overwrite", action="store_true", help="replace the folder if it exists")
-    _add_synth_options(synth)
-    synth.set_defaults(handler=_cmd_synth)
+    register_dataset_commands(sub)
 
     train = sub.add_parser("train", help="fit a transfer model on a dataset and save it")
     train.add_argument("dataset", type=Path, help="a Robobarista-format dataset folder")
