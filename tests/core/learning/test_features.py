@@ -1,12 +1,13 @@
 import numpy as np
 import pytest
 
-from robobarista_core.dataset import PointCloud
+from robobarista_core.dataset import OccupancyGrid, PointCloud
 from robobarista_core.errors import ConfigError
 from robobarista_core.learning.features import (
     FeatureConfig,
     Vocabulary,
     occupancy_grid,
+    part_grid,
     point_cloud_features,
     tokenize,
     trajectory_features,
@@ -64,6 +65,38 @@ def test_point_cloud_features_has_fine_and_coarse_grids():
     fine, coarse = features[:1000], features[1000:]
     assert fine.sum() == 1  # 10 cm is outside the 10 cm cube
     assert coarse.sum() == 2  # but inside the 25 cm one
+
+
+def _graded_grid() -> OccupancyGrid:
+    values = np.zeros((10, 10, 10))
+    values[5, 5, 5], values[4, 5, 5], values[9, 0, 3] = 2.0, 0.5, 1.0
+    return OccupancyGrid.make(values, 0.025)
+
+
+def test_point_cloud_features_of_a_cloud_with_a_grid_are_the_grid_resampled():
+    config = FeatureConfig()
+    grid = _graded_grid()
+    points = [[0.001, 0.001, 0.001], [-0.001, 0.001, 0.001], [0.11, -0.12, -0.04]]
+    with_grid = point_cloud_features(PointCloud.make(points, grid=grid), config)
+    expected = np.concatenate([grid.resample(10, 0.01), grid.resample(10, 0.025)])
+    np.testing.assert_array_equal(with_grid, expected)
+    coarse = with_grid[1000:].reshape(10, 10, 10)
+    assert (coarse[5, 5, 5], coarse[4, 5, 5], coarse[9, 0, 3]) == (1.0, 0.25, 0.5)
+    # the same points without the grid: their binary occupancy, not the grid's values
+    without = point_cloud_features(PointCloud.make(points), config)
+    assert without[1000:].reshape(10, 10, 10)[4, 5, 5] == 1.0
+    assert not np.array_equal(with_grid, without)
+
+
+def test_part_grid_reads_the_grid_else_bins_the_points():
+    points = np.array([[0.001, 0.001, 0.001]])
+    np.testing.assert_array_equal(
+        part_grid(PointCloud.make(points), 10, 0.025), occupancy_grid(points, 10, 0.025)
+    )
+    np.testing.assert_array_equal(
+        part_grid(PointCloud.make(points, grid=_graded_grid()), 10, 0.025),
+        _graded_grid().values.ravel() / 2.0,
+    )
 
 
 def test_trajectory_features_layout():
