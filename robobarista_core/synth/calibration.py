@@ -182,10 +182,7 @@ def transfer_statistics(
     folds = np.array([dataset.folds.get(t.key.object_id, 0) for t in tasks])
     grids = l2_rows(
         np.stack(
-            [
-                part_grid(t.part.points, features.grid_cells, features.coarse_cell_m)
-                for t in tasks
-            ]
+            [part_grid(t.part.points, features.grid_cells, features.coarse_cell_m) for t in tasks]
         )
     )
     packed = pack(consensus, config)
