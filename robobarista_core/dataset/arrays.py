@@ -46,8 +46,8 @@ The choices of the conversion:
   tools that read points: a cell of value v > 0 in a grid whose largest value is
   v_max holds a regular m×m×m sub-lattice of points at the centres of its sub-cells,
   m = ⌈4·(v / v_max)^(1/3)⌉ (from 1 point to 64; the count ∝ v, to the cube's
-  rounding). No colours. Every point lies in its cell, so the binary occupancy of the
-  points at 2.5 cm is the grid's support.
+  rounding), at five decimals (10 µm, as the dataset's files). No colours. Every point
+  lies in its cell, so the binary occupancy of the points at 2.5 cm is the grid's support.
 - **Trajectories**: a gripper change between waypoints k and k+1 of the arrays is no
   held pose (the poses differ): each trajectory is built from file entries (a state
   before the pose where the state changes, :meth:`Trajectory.from_entries`), which hold
@@ -281,7 +281,7 @@ def grid_points(grid: OccupancyGrid) -> FloatArray:
         offsets = (np.arange(m) + 0.5) / m
         lattice = np.stack(np.meshgrid(offsets, offsets, offsets, indexing="ij"), -1)
         out.append(((cell - n / 2.0) + lattice.reshape(-1, 3)) * grid.cell_m)
-    return np.concatenate(out) if out else np.zeros((0, 3))
+    return np.round(np.concatenate(out), 5) if out else np.zeros((0, 3))
 
 
 def row_trajectory(row: FloatArray, index: int) -> Trajectory:
