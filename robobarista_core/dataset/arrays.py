@@ -281,7 +281,9 @@ def grid_points(grid: OccupancyGrid) -> FloatArray:
         offsets = (np.arange(m) + 0.5) / m
         lattice = np.stack(np.meshgrid(offsets, offsets, offsets, indexing="ij"), -1)
         out.append(((cell - n / 2.0) + lattice.reshape(-1, 3)) * grid.cell_m)
-    return np.round(np.concatenate(out), 5) if out else np.zeros((0, 3))
+    if not out:
+        return np.zeros((0, 3))
+    return np.asarray(np.round(np.concatenate(out), 5), dtype=np.float64)
 
 
 def row_trajectory(row: FloatArray, index: int) -> Trajectory:
