@@ -63,7 +63,10 @@ def _cmd_dataset_from_arrays(args: argparse.Namespace) -> int:
 
     check_writable(args.out_dir)
     conversion = dataset_from_arrays(
-        read_arrays(args.arrays_dir), pairs_per_object=args.pairs_per_object, folds=args.folds
+        read_arrays(args.arrays_dir),
+        pairs_per_object=args.pairs_per_object,
+        folds=args.folds,
+        shuffle_seed=args.shuffle_folds,
     )
     _write_with_progress(conversion.dataset, args.out_dir)
     print(json.dumps(conversion.summary()))
@@ -137,5 +140,13 @@ def register(sub: Any) -> None:
         type=int,
         default=5,
         help="folds of contiguous pseudo-objects, in folds.json (default: %(default)s)",
+    )
+    arrays.add_argument(
+        "--shuffle-folds",
+        type=int,
+        default=None,
+        metavar="SEED",
+        help="deal the pseudo-objects to the folds in a random order of this seed instead "
+        "of contiguous blocks (families of appliances then span folds)",
     )
     arrays.set_defaults(handler=_cmd_dataset_from_arrays)

@@ -40,7 +40,12 @@ The choices of the conversion:
   indices (``array_pairs``). A real object (two parts or so) is then rarely split
   across pseudo-objects of different folds.
 - **Folds**: contiguous blocks of pseudo-objects, object j (0-based) of n in fold
-  ⌊j·K/n⌋ + 1 of K: near-equal sizes, object-disjoint but at the blocks' edges.
+  ⌊j·K/n⌋ + 1 of K: near-equal sizes, object-disjoint but at the blocks' edges. The
+  objects were numbered as they were collected, and neighbouring numbers are often
+  appliances of a kind, so such folds hold whole families out: a hard split. With
+  ``shuffle_seed``, the pseudo-objects are instead dealt to the folds in a seeded
+  random order (same sizes): families then span folds, as in a split of objects drawn
+  at random, but a real object cut between two pseudo-objects may span two folds.
 - **Parts**: the grid is carried exactly (:attr:`PointCloud.grid`, 2.5 cm cells),
   which the features read; the points are resampled from it deterministically for
   tools that read points: a cell of value v > 0 in a grid whose largest value is
@@ -388,6 +393,7 @@ def dataset_from_arrays(
     *,
     pairs_per_object: int = 2,
     folds: int = 5,
+    shuffle_seed: int | None = None,
     config: DTWConfig | None = None,
 ) -> ArraysConversion:
     """The dataset of the arrays, with the choices of the module docstring."""
@@ -402,6 +408,12 @@ def dataset_from_arrays(
         )
     trajectories = [row_trajectory(row, i) for i, row in enumerate(arrays.demo_rows)]
     owner, runs = assign_rows(arrays, trajectories, config)
+    # The position of each object in the order dealt to the folds.
+    dealt = (
+        np.arange(n_objects)
+        if shuffle_seed is None
+        else np.argsort(np.random.default_rng(shuffle_seed).permutation(n_objects))
+    )
     uuid_width = max(4, len(str(len(owner))))
     object_width = max(3, len(str(n_objects)))
     objects: dict[str, ObjectRecord] = {}
@@ -425,7 +437,7 @@ def dataset_from_arrays(
                 for r in np.flatnonzero(owner == pair).tolist()
             )
         objects[oid] = obj
-        fold_of[oid] = j * folds // n_objects + 1
+        fold_of[oid] = int(dealt[j]) * folds // n_objects + 1
     counts = np.bincount(owner, minlength=n_pairs)
     return ArraysConversion(
         dataset=Dataset(objects=objects, folds=fold_of),

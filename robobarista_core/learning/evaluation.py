@@ -241,10 +241,14 @@ def _score_fold(
         chosen: dict[str, Any] | None = None
         try:
             if len(candidates) > 1:
-                index, errors = select_config(
+                index, scores = select_config(
                     contender.model, candidates, train, config, truth, after_fit=after_fit
                 )
-                chosen = {"index": index, "inner_dtw": errors}
+                chosen = {
+                    "index": index,
+                    "inner_accuracy": [score.accuracy for score in scores],
+                    "inner_dtw": [score.dtw for score in scores],
+                }
             model = create(contender.model, candidates[chosen["index"] if chosen else 0])
             if isinstance(model, EnsembleModel) and data is None:
                 model.reuse(fitted)
@@ -293,6 +297,15 @@ def _score_fold(
 INNER_FOLDS = 3
 
 
+@dataclass(frozen=True)
+class InnerScore:
+    """A candidate configuration's score in nested cross-validation, over the tasks of
+    every inner fold: accuracy (share below the threshold) and mean DTW-MT."""
+
+    accuracy: float
+    dtw: float
+
+
 def _inner_folds(training_objects: int, folds: int = INNER_FOLDS) -> int:
     """How many inner folds :func:`select_config` makes of this many training objects
     (0: too few to choose on)."""
@@ -307,15 +320,18 @@ def select_config(
     truth: GroundTruthChoice = "auto",
     folds: int = INNER_FOLDS,
     after_fit: Callable[[str], None] | None = None,
-) -> tuple[int, list[float]]:
+) -> tuple[int, list[InnerScore]]:
     """Nested cross-validation: which of ``candidates`` (configurations of ``model``)
     transfers best within ``train`` alone.
 
     Each candidate is fitted on ``folds`` folds by object of ``train``'s objects and
     scored on the held-out ones as the outer evaluation scores (``truth``, DTW-MT
-    ``config``). Returns the index of the least mean DTW-MT (the first on a tie) and
-    every candidate's mean; a candidate that cannot be fitted on some inner fold gets
-    infinity. ``after_fit("candidate K")`` is called after each inner fit, for progress.
+    ``config``). The choice is the figure models are judged by: the most accurate
+    candidate (share of held-out tasks below ``config.accuracy_threshold``), on a tie
+    the least mean DTW-MT, then the first. Returns its index and every candidate's
+    :class:`InnerScore`; a candidate that cannot be fitted on some inner fold scores
+    accuracy 0 and DTW-MT infinity. ``after_fit("candidate K")`` is called after each
+    inner fit, for progress.
     """
     made = _inner_folds(len(train.objects), folds)
     if made == 0:
@@ -334,14 +350,21 @@ def select_config(
         failed.update(skipped)
         for result in results:
             distances[result.model].extend(t.dtw for t in result.tasks)
-    errors = [
-        math.inf if c.label in failed else float(np.mean(distances[c.label])) for c in contenders
+    scores = [
+        InnerScore(0.0, math.inf)
+        if c.label in failed
+        else InnerScore(
+            float(np.mean(np.asarray(distances[c.label]) < config.accuracy_threshold)),
+            float(np.mean(distances[c.label])),
+        )
+        for c in contenders
     ]
-    if all(math.isinf(e) for e in errors):
+    if all(math.isinf(score.dtw) for score in scores):
         raise InsufficientDataError(
             f"{model}: no candidate configuration could be fitted on every inner fold"
         )
-    return int(np.argmin(errors)), errors
+    best = min(range(len(scores)), key=lambda k: (-scores[k].accuracy, scores[k].dtw, k))
+    return best, scores
 
 
 def evaluate_fold(

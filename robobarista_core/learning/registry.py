@@ -35,6 +35,7 @@ MODELS: dict[str, str] = {
     "ours": f"{_MODELS}.deep.modeling:Ours",
     "dme": f"{_MODELS}.dme.modeling:DMEModel",
     "nearest-neighbour": f"{_MODELS}.nearest_neighbour.modeling:NearestNeighbourModel",
+    "neighbour-vote": f"{_MODELS}.neighbour_vote.modeling:NeighbourVoteModel",
     "ensemble": f"{_MODELS}.ensemble.modeling:EnsembleModel",
 }
 

@@ -156,7 +156,7 @@ def test_evaluate_trains_a_model_with_the_configuration_given(dataset_dir, tmp_p
 def test_evaluate_chooses_among_a_grid_on_each_fold(dataset_dir, tmp_path):
     """--grid NAME=FILE: each fold is fitted with the configuration that nested
     cross-validation on its training objects chooses; results.json shows the grid and
-    each fold's choice with the candidates' inner DTW-MT."""
+    each fold's choice with the candidates' inner accuracy and DTW-MT."""
     grid = tmp_path / "grid.json"
     grid.write_text('[{"seed": 1}, {"seed": 2}]')
     out = tmp_path / "nested"
@@ -166,8 +166,9 @@ def test_evaluate_chooses_among_a_grid_on_each_fold(dataset_dir, tmp_path):
     assert [c["seed"] for c in results["params"]["models"]["chance"]["grid"]] == [1, 2]
     for fold in results["models"]["chance"]["folds"]:
         chosen = fold["chosen"]
-        assert len(chosen["inner_dtw"]) == 2
-        assert chosen["index"] == int(np.argmin(chosen["inner_dtw"]))
+        assert len(chosen["inner_dtw"]) == len(chosen["inner_accuracy"]) == 2
+        best = max(range(2), key=lambda k: (chosen["inner_accuracy"][k], -chosen["inner_dtw"][k]))
+        assert chosen["index"] == best
 
 
 def test_report_redraws_an_evaluation_folder_without_training(dataset_dir, tmp_path, capsys):

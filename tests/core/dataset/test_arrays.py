@@ -146,6 +146,24 @@ def test_arrays_folds_are_contiguous_near_equal_and_object_disjoint():
         assert not set(train.objects) & set(test.objects)
 
 
+def test_arrays_shuffled_folds_deal_the_objects_in_a_seeded_order():
+    """--shuffle-folds: the same fold sizes, objects dealt in a random order of the seed
+    (the same order for the same seed), the objects themselves unchanged."""
+    contiguous = dataset_from_arrays(small_arrays(), pairs_per_object=1, folds=3).dataset
+    dealt = [
+        dataset_from_arrays(
+            small_arrays(), pairs_per_object=1, folds=3, shuffle_seed=seed
+        ).dataset.folds
+        for seed in (0, 0, 1)
+    ]
+    assert dealt[0] == dealt[1]
+    orders = {tuple(d[oid] for oid in contiguous.objects) for d in dealt}
+    contiguous_order = tuple(contiguous.folds[oid] for oid in contiguous.objects)
+    assert any(order != contiguous_order for order in orders)  # not the contiguous blocks
+    for folds in dealt:
+        assert sorted(folds.values()) == sorted(contiguous.folds.values())  # same sizes
+
+
 def test_arrays_every_demonstration_belongs_to_its_pair(conversion):
     expected = np.repeat(np.arange(6), ROWS_PER_PAIR)
     np.testing.assert_array_equal(conversion.pair_of_row, expected)

@@ -497,8 +497,10 @@ NN_GRID = tuple(
 
 
 def test_select_config_cross_validates_each_candidate_on_the_training_objects(small_split):
+    """Each candidate is scored on inner folds of the training objects; the choice is the
+    most accurate, then the least mean DTW-MT (the figure models are judged by first)."""
     train, _ = small_split
-    index, errors = select_config("nearest-neighbour", NN_GRID, train, DTWConfig(), "consensus")
+    index, scores = select_config("nearest-neighbour", NN_GRID, train, DTWConfig(), "consensus")
     expected = []
     for config in NN_GRID:
         inner = cross_validate(
@@ -510,10 +512,44 @@ def test_select_config_cross_validates_each_candidate_on_the_training_objects(sm
             model_configs={"nearest-neighbour": config},
         )
         assert len(inner.params["folds"]) == INNER_FOLDS
-        expected.append(np.mean([t.dtw for t in inner.tasks["nearest-neighbour"]]))
-    assert errors == pytest.approx(expected)
-    assert len({round(e, 9) for e in errors}) == 3  # the candidates differ: a real choice
-    assert index == int(np.argmin(expected))
+        dtws = np.array([t.dtw for t in inner.tasks["nearest-neighbour"]])
+        expected.append((float(np.mean(dtws < 10.0)), float(np.mean(dtws))))
+    assert [s.accuracy for s in scores] == pytest.approx([e[0] for e in expected])
+    assert [s.dtw for s in scores] == pytest.approx([e[1] for e in expected])
+    assert len({round(s.dtw, 9) for s in scores}) == 3  # the candidates differ: a real choice
+    assert index == min(range(3), key=lambda k: (-expected[k][0], expected[k][1], k))
+
+
+def test_select_config_prefers_accuracy_to_mean_dtw(small_split, monkeypatch):
+    """A candidate more often below the threshold wins over one with a lower mean."""
+    from robobarista_core.learning import evaluation
+
+    train, _ = small_split
+    # candidate 0: every task at 9 (accurate, mean 9); candidate 1: half at 0, half at 12
+    # (half accurate, mean 6). Accuracy chooses 0; the mean alone would choose 1.
+    fake = {"candidate 0": [9.0, 9.0, 9.0, 9.0], "candidate 1": [0.0, 0.0, 12.0, 12.0]}
+
+    def score_fold(dataset, contenders, fold, config, **kwargs):
+        results = [
+            evaluation.FoldResult(
+                model=c.label,
+                fold=fold,
+                tasks=[
+                    evaluation.TaskResult(f"t{k}", "m", d, "consensus", fold, None)
+                    for k, d in enumerate(fake[c.label])
+                ],
+                train_seconds=0.0,
+                predict_seconds=0.0,
+            )
+            for c in contenders
+        ]
+        return results, {}
+
+    monkeypatch.setattr(evaluation, "_score_fold", score_fold)
+    index, scores = select_config("nearest-neighbour", NN_GRID[:2], train, DTWConfig())
+    assert index == 0
+    assert (scores[0].accuracy, scores[1].accuracy) == (1.0, 0.5)
+    assert scores[1].dtw < scores[0].dtw
 
 
 def test_a_grid_fits_each_fold_with_what_its_training_objects_choose(small_dataset):
@@ -527,8 +563,12 @@ def test_a_grid_fits_each_fold_with_what_its_training_objects_choose(small_datas
     assert result.params["models"]["nearest-neighbour"] == {"grid": [c.to_json() for c in NN_GRID]}
     for fold in result.to_json()["models"]["nearest-neighbour"]["folds"]:
         train, _ = small_dataset.split(fold["fold"])
-        index, errors = select_config("nearest-neighbour", NN_GRID, train, DTWConfig(), "consensus")
-        assert fold["chosen"] == {"index": index, "inner_dtw": errors}
+        index, scores = select_config("nearest-neighbour", NN_GRID, train, DTWConfig(), "consensus")
+        assert fold["chosen"] == {
+            "index": index,
+            "inner_accuracy": [s.accuracy for s in scores],
+            "inner_dtw": [s.dtw for s in scores],
+        }
         (alone,), _ = evaluate_fold(
             small_dataset,
             ["nearest-neighbour"],

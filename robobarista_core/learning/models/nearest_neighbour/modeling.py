@@ -64,10 +64,14 @@ class NearestNeighbourModel(PoolModel):
         self.members_ = members_best_first(data)
         self.set_pool(data.pool_trajectories, [e.uuid for e in data.pool])
 
-    def score_pool(self, points: PointCloud, instruction: str) -> FloatArray:
+    def similarity(self, points: PointCloud, instruction: str) -> FloatArray:
+        """(T,) similarity of the query to each training task."""
         bag = l2_rows(self.vocabulary_.encode(instruction)[None, :])[0]
         grid = l2_rows(coarse_grid(points, self.config.features)[None, :])[0]
-        similarity = task_similarity(bag, grid, self.bags_, self.grids_, self.cfg)
+        return task_similarity(bag, grid, self.bags_, self.grids_, self.cfg)
+
+    def score_pool(self, points: PointCloud, instruction: str) -> FloatArray:
+        similarity = self.similarity(points, instruction)
         order = np.argsort(-similarity, kind="stable").astype(np.int64)
         return task_rank_scores(order, self.members_, len(self.pool_))
 
