@@ -1,14 +1,16 @@
 """Reference results to hold the library's figures against.
 
-``REAL_CROWD_ACCURACY``: every model of this library as it stood before the second
-learning pass (issue 13), evaluated unchanged with ``robobarista evaluate`` on held-out
-real crowd data of the original study that this repository does not hold (122
-objects, 244 parts, 1225 crowd demonstrations, folds by object, no expert
-demonstrations and no part labels, so the ground truth is the crowd consensus).
-Accuracy: % of test instructions with DTW-MT < 10, mean over 5 folds. A synthetic
-set that models are chosen on should rank them as these figures do
-(:func:`ranking_agreement`), and :func:`ranking_bootstrap` says how far the test tasks'
-sampling alone moves that agreement.
+``REAL_CROWD_ACCURACY``: every model of this library at e4490fe (after the second
+learning pass), evaluated unchanged with ``robobarista evaluate --ground-truth
+consensus`` on held-out real crowd data of the original study, in a conversion and a
+split into folds that this repository does not hold (122 objects, 244 parts, 1225
+crowd demonstrations, 5 folds by object, no expert demonstrations and no part labels,
+so the ground truth is the crowd consensus), as issue 25 reports them. Accuracy: % of
+test instructions with DTW-MT < 10, mean over 5 folds. The public form of the same data
+(``robobarista dataset-from-arrays``) is now the benchmark that chooses models
+(``docs/evaluation-real/``); these figures remain what the synthetic set's ranking is
+held to (:func:`ranking_agreement`), and :func:`ranking_bootstrap` says how far the
+test tasks' sampling alone moves that agreement.
 
 ``PAPER_ACCURACY``: the seed paper's table (Robobarista dataset, 5-fold CV).
 """
@@ -23,17 +25,18 @@ from numpy.typing import NDArray
 from scipy.stats import rankdata, spearmanr
 
 REAL_CROWD_ACCURACY: dict[str, float] = {
-    "chance": 9.8,
-    "ssvm": 59.1,
-    "lssvm-kinematic": 59.9,
-    "similarity-random": 45.6,
+    "chance": 9.0,
+    "ssvm": 58.6,
+    "lssvm-kinematic": 58.6,
+    "similarity-random": 50.1,
     "similarity-weights": 53.3,
-    "ours-no-multimodal": 55.3,
-    "ours-no-noise": 30.4,
-    "ours": 56.5,
-    "dme": 58.2,
+    "ours-no-multimodal": 56.1,
+    "ours-no-noise": 55.3,
+    "ours": 56.9,
+    "dme": 56.6,
 }
-#: The plain nearest-neighbour transfer on the same real data (language + 2.5 cm grid).
+#: The plain nearest-neighbour transfer on the same real data, computed directly on the
+#: public arrays (cosine of the bag of words plus cosine of the 2.5 cm grid).
 REAL_CROWD_NEAREST_NEIGHBOUR = 60.0
 
 PAPER_ACCURACY: dict[str, float] = {

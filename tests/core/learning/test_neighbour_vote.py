@@ -18,7 +18,7 @@ from robobarista_core.errors import ConfigError
 from robobarista_core.learning import create, load
 from robobarista_core.learning.base import ModelFileError
 from robobarista_core.learning.models.neighbour_vote.configuration import NeighbourVoteConfig
-from robobarista_core.learning.models.neighbour_vote.modeling import vote_weights
+from robobarista_core.learning.models.neighbour_vote.modeling import agreement, vote_weights
 
 #: Task A, then B, C, D: A's words are the query's, B–D share one of its two words.
 BAGS = [{1: 1, 2: 1}, {1: 1, 3: 1}, {1: 1, 4: 1}, {1: 1, 5: 1}]
@@ -109,13 +109,39 @@ def test_the_agreement_threshold_decides_who_agrees(train, query):
     """With a threshold below the crowd's own spread no demonstration but a task's own
     consensus agrees with it; the scores are then each consensus' task weight."""
     model = create(
-        "neighbour-vote", NeighbourVoteConfig(temperature=10.0, agreement_below=1e-6)
+        "neighbour-vote", NeighbourVoteConfig(temperature=10.0, agreement_below=1e-6, softness=0.0)
     ).fit(train)
     agreeing = (model.distances_ < 1e-6).sum(axis=0)
     assert agreeing.tolist() == [1] * len(BAGS)
     ranked = model.rank(*query, k=len(BAGS))
     weights = vote_weights(model.similarity(*query), 10.0)
     assert sorted(round(c.score, 6) for c in ranked) == sorted(np.round(weights, 6).tolist())
+
+
+def test_a_soft_agreement_prefers_the_wider_margin(train, query):
+    """With a soft step, of the demonstrations that agree with the same tasks the one
+    nearest their consensuses wins; the hard step ties them (then the tie-break, which
+    is far smaller than any difference of agreement, decides)."""
+    soft = create("neighbour-vote", NeighbourVoteConfig(temperature=10.0, softness=2.0)).fit(train)
+    ranked = soft.rank(*query, k=len(soft.pool_))
+    y_pushes = [c for c in ranked if _pushes_along(c.trajectory, 1)]
+    assert len({round(c.score, 9) for c in y_pushes}) == len(y_pushes)  # all differ
+    margins = [float(soft.distances_[soft.pool_.index(c.trajectory), 1:].mean()) for c in y_pushes]
+    assert margins == sorted(margins)  # best first = nearest B–D's consensuses
+    hard = create("neighbour-vote", NeighbourVoteConfig(temperature=10.0, softness=0.0)).fit(train)
+    hard_y = [
+        c.score for c in hard.rank(*query, k=len(hard.pool_)) if _pushes_along(c.trajectory, 1)
+    ]
+    assert max(hard_y) - min(hard_y) < 1e-6
+
+
+def test_agreement_is_a_logistic_step_at_the_threshold():
+    d = np.array([0.0, 9.0, 10.0, 11.0, 30.0])
+    soft = agreement(d, 10.0, 1.0)
+    assert soft[2] == pytest.approx(0.5)
+    assert soft[1] == pytest.approx(1 / (1 + np.exp(-1.0)))
+    assert np.all(np.diff(soft) < 0)
+    assert agreement(d, 10.0, 0.0).tolist() == [1.0, 1.0, 0.0, 0.0, 0.0]
 
 
 def test_vote_weights_are_a_softmax_of_the_similarity():
@@ -140,6 +166,7 @@ def test_a_saved_vote_predicts_the_same_and_a_bad_state_is_refused(train, query,
     [
         ({"temperature": 0.0}, "temperature must lie in"),
         ({"agreement_below": 0.0}, "agreement_below must be > 0"),
+        ({"softness": -1.0}, "softness must lie in"),
         ({"language_weight": 0.0, "grid_weight": 0.0}, "cannot both be 0"),
     ],
 )

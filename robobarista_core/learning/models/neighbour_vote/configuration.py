@@ -13,15 +13,18 @@ from robobarista_core.learning.models.nearest_neighbour.configuration import (
 @dataclass(frozen=True)
 class NeighbourVoteConfig(NearestNeighbourConfig):
     """The similarity of :class:`NearestNeighbourConfig` (language and grid weights),
-    the ``temperature`` that turns it into vote weights, and ``agreement_below``, the
-    DTW-MT under which a demonstration agrees with a task's consensus (the accuracy
-    threshold by default)."""
+    the ``temperature`` that turns it into vote weights, and how a demonstration agrees
+    with a task's consensus at DTW-MT d: σ((``agreement_below`` − d) / ``softness``),
+    a logistic step at the accuracy threshold by default, 0.5 DTW-MT wide (``softness``
+    0: the hard step [d < agreement_below])."""
 
     temperature: float = 0.05
     agreement_below: float = 10.0
+    softness: float = 0.5
 
     def __post_init__(self) -> None:
         super().__post_init__()
         check_range("temperature", self.temperature, 1e-4, 1e3)
         check_range("agreement_below", self.agreement_below, 0.0, 1e6)
         require(self.agreement_below > 0, "agreement_below must be > 0")
+        check_range("softness", self.softness, 0.0, 1e3)

@@ -6,6 +6,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy import special
 
 from robobarista_core.dataset.model import Dataset, PointCloud
 from robobarista_core.learning.base import ModelFileError
@@ -28,12 +29,19 @@ def vote_weights(similarity: FloatArray, temperature: float) -> FloatArray:
     return np.asarray(weights / weights.sum())
 
 
-def vote_scores(distances: FloatArray, weights: FloatArray, agreement_below: float) -> FloatArray:
-    """(P,) votes of T weighted tasks for P trajectories, from their (P, T) DTW-MT to the
-    tasks' consensuses: the weight of the tasks each agrees with, less
-    :data:`TIE_BREAK` × its weighted mean DTW-MT to them all."""
-    votes = (distances < agreement_below).astype(np.float64) @ weights
-    return np.asarray(votes - TIE_BREAK * (distances @ weights))
+def agreement(distances: FloatArray, below: float, softness: float) -> FloatArray:
+    """How far trajectories at DTW-MT ``distances`` agree: σ((below − d) / softness),
+    or the hard step [d < below] when ``softness`` is 0."""
+    if softness == 0:
+        return (distances < below).astype(np.float64)
+    return np.asarray(special.expit((below - distances) / softness))
+
+
+def vote_scores(agreements: FloatArray, distances: FloatArray, weights: FloatArray) -> FloatArray:
+    """(P,) votes of T weighted tasks for P trajectories, from their (P, T) agreements
+    with and DTW-MT to the tasks' consensuses: the weighted agreement, less
+    :data:`TIE_BREAK` × the weighted mean DTW-MT."""
+    return np.asarray(agreements @ weights - TIE_BREAK * (distances @ weights))
 
 
 class NeighbourVoteModel(NearestNeighbourModel):
@@ -44,6 +52,7 @@ class NeighbourVoteModel(NearestNeighbourModel):
     def __init__(self, config: NeighbourVoteConfig | None = None) -> None:
         super().__init__(config)
         self.distances_ = np.zeros((0, 0))
+        self.agreements_ = np.zeros((0, 0))
 
     @property
     def vote_cfg(self) -> NeighbourVoteConfig:
@@ -55,12 +64,16 @@ class NeighbourVoteModel(NearestNeighbourModel):
         # (P, T) DTW-MT of each pool trajectory to each task's consensus (the training
         # data is cached: this reads what the nearest neighbour's fit prepared).
         self.distances_ = np.ascontiguousarray(self.training_data(train).consensus_to_pool.T)
+        self._agree()
+
+    def _agree(self) -> None:
+        cfg = self.vote_cfg
+        self.agreements_ = agreement(self.distances_, cfg.agreement_below, cfg.softness)
 
     def score_pool(self, points: PointCloud, instruction: str) -> FloatArray:
         self.check_fitted()
-        cfg = self.vote_cfg
-        weights = vote_weights(self.similarity(points, instruction), cfg.temperature)
-        return vote_scores(self.distances_, weights, cfg.agreement_below)
+        weights = vote_weights(self.similarity(points, instruction), self.vote_cfg.temperature)
+        return vote_scores(self.agreements_, self.distances_, weights)
 
     def get_state(self) -> tuple[dict[str, Any], dict[str, NDArray[Any]]]:
         state, arrays = super().get_state()
@@ -75,3 +88,4 @@ class NeighbourVoteModel(NearestNeighbourModel):
             raise ModelFileError(f"{self.name}: saved state is incomplete ({error})") from None
         if self.distances_.shape != (len(self.pool_), len(self.bags_)):
             raise ModelFileError(f"{self.name}: saved consensus distances do not match the pool")
+        self._agree()
