@@ -1,18 +1,22 @@
-"""Training time and predict latency of ``ours`` and ``dme`` on the default synthetic set.
+"""Training time and predict latency of ``ours``, ``dme`` and ``neighbour-vote``.
 
-For each fold of ``--folds``, both models are fitted on the other folds with one torch
-thread (as in cross-validation, where folds run side by side), timed in wall-clock and
-CPU seconds (the figure a shared machine changes least). On fold 2 (else the first
-fold given), the baseline: ``ours`` fitted with subnormal floats kept (as before
+On the default synthetic set, or on any Robobarista-format dataset given with
+``--dataset`` (e.g. the real crowd data converted by ``robobarista
+dataset-from-arrays``, which a researcher brings: it is never downloaded). For each fold of
+``--folds``, the models are fitted on the other folds with one torch thread (as in
+cross-validation, where folds run side by side), timed in wall-clock and CPU seconds
+(the figure a shared machine changes least). On fold 2 (else the first fold given), the
+baseline: ``ours`` fitted with subnormal floats kept (as before
 :func:`denormals_flushed`), in the same process, whose CPU time over the flushed fit's
-is the speed-up. On the first fold, also: ``ours`` fitted with torch's default number
-of threads, and ``predict`` of one (point cloud, instruction) against every training
+is the speed-up. On the first fold, also: ``ours`` fitted with torch's default number of
+threads, and ``predict`` of one (point cloud, instruction) against every training
 trajectory (the pool) on one torch thread, as the server predicts, timed over test
-queries after a warm-up. The table goes to stdout; the LAST line is one JSON
-object, which also gives the epochs early stopping chose for ``ours`` on each fold
-(its training time is about proportional to them).
+queries after a warm-up. The table goes to stdout; the LAST line is one JSON object,
+which also gives the epochs early stopping chose for ``ours`` on each fold (its training
+time is about proportional to them).
 
     python benchmarks/inference.py [--folds 1,2,3,4,5] [--calls 300] [--objects 116]
+                                   [--dataset DIR]
 """
 
 from __future__ import annotations
@@ -21,12 +25,14 @@ import argparse
 import contextlib
 import json
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
 from numpy.typing import NDArray
 
+from robobarista_core.dataset import read_dataset
 from robobarista_core.learning import create
 from robobarista_core.learning.base import PoolModel
 from robobarista_core.learning.models.common import neural
@@ -34,7 +40,7 @@ from robobarista_core.learning.models.common.neural import TorchPoolModel
 from robobarista_core.synth import SynthConfig, generate
 
 
-def _fit(name: str, train: Any, threads: int) -> tuple[TorchPoolModel, float, float]:
+def _fit(name: str, train: Any, threads: int) -> tuple[PoolModel, float, float]:
     """The fitted model, its wall-clock and its CPU seconds (this process's, all threads:
     on one thread the time a quiet machine would take, whatever else shares it)."""
     with neural.torch_threads(threads):
@@ -42,7 +48,7 @@ def _fit(name: str, train: Any, threads: int) -> tuple[TorchPoolModel, float, fl
         start, cpu = time.perf_counter(), time.process_time()
         model.fit(train)
         seconds, cpu_seconds = time.perf_counter() - start, time.process_time() - cpu
-    assert isinstance(model, TorchPoolModel)
+    assert isinstance(model, PoolModel)
     return model, seconds, cpu_seconds
 
 
@@ -82,11 +88,18 @@ def main() -> None:
     parser.add_argument("--folds", type=_folds, default=[1, 2, 3, 4, 5], help="held-out folds")
     parser.add_argument("--calls", type=int, default=300, help="timed predict calls (>= 200)")
     parser.add_argument("--objects", type=int, default=116, help="objects of the synthetic set")
+    parser.add_argument(
+        "--dataset", type=Path, default=None, help="a dataset folder instead of the synthetic set"
+    )
     args = parser.parse_args()
     default_threads = torch.get_num_threads()
-    dataset = generate(SynthConfig(objects=args.objects))
+    dataset = (
+        generate(SynthConfig(objects=args.objects))
+        if args.dataset is None
+        else read_dataset(args.dataset)
+    )
     calls = max(args.calls, 200)
-    fits: dict[str, list[dict[str, float]]] = {"ours": [], "dme": []}
+    fits: dict[str, list[dict[str, float]]] = {"ours": [], "dme": [], "neighbour-vote": []}
     latency: dict[str, dict[str, float]] = {}
     # The baseline on the fold that trains longest (17 epochs), where it matters most.
     baseline_fold = 2 if 2 in args.folds else args.folds[0]
@@ -98,7 +111,7 @@ def main() -> None:
         for name, rows in fits.items():
             model, seconds, cpu = _fit(name, train, 1)
             row = {"fold": fold, "seconds": seconds, "cpu_seconds": cpu}
-            if name == "ours":
+            if isinstance(model, TorchPoolModel) and name == "ours":
                 row["epochs"] = model.history_["epochs"][0]
             rows.append(row)
             print(f"fold {fold} {name:4s}: {seconds:6.1f} s, {cpu:6.1f} CPU s", flush=True)
@@ -112,15 +125,18 @@ def main() -> None:
                 "pool": len(model.pool_),
                 "train_default_threads": _fit(name, train, default_threads)[1],
             }
-    print(f"\n{'fold':>4s} {'ours s':>8s} {'ours CPU s':>11s} {'epochs':>7s} {'dme CPU s':>10s}")
-    for ours, dme in zip(fits["ours"], fits["dme"], strict=True):
+    print(
+        f"\n{'fold':>4s} {'ours s':>8s} {'ours CPU s':>11s} {'epochs':>7s} {'dme CPU s':>10s}"
+        f" {'vote CPU s':>11s}"
+    )
+    for ours, dme, vote in zip(fits["ours"], fits["dme"], fits["neighbour-vote"], strict=True):
         print(
             f"{ours['fold']:4d} {ours['seconds']:8.1f} {ours['cpu_seconds']:11.1f} "
-            f"{ours['epochs']:7d} {dme['cpu_seconds']:10.1f}"
+            f"{ours['epochs']:7d} {dme['cpu_seconds']:10.1f} {vote['cpu_seconds']:11.1f}"
         )
-    print(f"\n{'model':6s} {'predict ms p50':>15s} {'predict ms p99':>15s} {'pool':>6s}")
+    print(f"\n{'model':14s} {'predict ms p50':>15s} {'predict ms p99':>15s} {'pool':>6s}")
     for name, row in latency.items():
-        print(f"{name:6s} {row['median']:15.2f} {row['p99']:15.2f} {int(row['pool']):6d}")
+        print(f"{name:14s} {row['median']:15.2f} {row['p99']:15.2f} {int(row['pool']):6d}")
     kept = baseline[1]
     flushed = next(r["cpu_seconds"] for r in fits["ours"] if r["fold"] == baseline[0])
     print(
@@ -141,8 +157,11 @@ def main() -> None:
                         "train_cpu_seconds": round(ours["cpu_seconds"], 2),
                         "epochs": ours["epochs"],
                         "dme_train_cpu_seconds": round(dme["cpu_seconds"], 2),
+                        "vote_train_cpu_seconds": round(vote["cpu_seconds"], 2),
                     }
-                    for ours, dme in zip(fits["ours"], fits["dme"], strict=True)
+                    for ours, dme, vote in zip(
+                        fits["ours"], fits["dme"], fits["neighbour-vote"], strict=True
+                    )
                 ],
                 "baseline_fold": baseline[0],
                 "subnormals_kept_cpu_seconds": round(kept, 2),
@@ -153,6 +172,8 @@ def main() -> None:
                 ),
                 "dme_predict_ms_median": round(latency["dme"]["median"], 3),
                 "dme_predict_ms_p99": round(latency["dme"]["p99"], 3),
+                "vote_predict_ms_median": round(latency["neighbour-vote"]["median"], 3),
+                "vote_predict_ms_p99": round(latency["neighbour-vote"]["p99"], 3),
                 "pool_size": int(latency["ours"]["pool"]),
                 "torch_threads_default": default_threads,
                 "calls": calls,

@@ -27,6 +27,8 @@ from pydantic import Field, SecretStr, ValidationInfo, field_validator, model_va
 from pydantic_settings import BaseSettings, SettingsConfigDict
 from zxcvbn import zxcvbn
 
+from robobarista_core.learning.registry import RECOMMENDED_MODEL
+
 #: The placeholder secret of old versions and of many templates; refused everywhere.
 PLACEHOLDER_SECRET = "changethis"
 #: Where the generated secret key is kept, inside ``data_dir``.
@@ -426,8 +428,9 @@ class Settings(BaseSettings):
     worker_idle_s: float = Field(default=10.0, gt=0)
     #: What a retrain job trains (unless its payload says otherwise): a registry name,
     #: its configuration preset ("default", or "quick": the model's small budgets) and
-    #: options of that model over the preset (JSON), e.g. {"epochs": 10}.
-    retrain_model: str = "ours"
+    #: options of that model over the preset (JSON), e.g. {"epochs": 10}. The default is
+    #: the library's recommended model, the best on real crowd data.
+    retrain_model: str = RECOMMENDED_MODEL
     retrain_preset: Literal["default", "quick"] = "default"
     retrain_config: dict[str, Any] = Field(default_factory=dict)
     #: The promotion guard (server/services/promotion.py): a candidate is promoted

@@ -40,6 +40,12 @@ MODELS: dict[str, str] = {
 }
 
 
+#: The model the platform trains and serves unless told otherwise (``RETRAIN_MODEL``):
+#: the most accurate on real crowd data, in nested cross-validation
+#: (docs/evaluation-real/). It also trains in seconds, so the learning loop closes fast.
+RECOMMENDED_MODEL = "neighbour-vote"
+
+
 def model_names() -> list[str]:
     """Registered model names, in the order of the paper's table."""
     return list(MODELS)

@@ -373,3 +373,17 @@ def test_new_work_older_than_retrain_after_s_is_retrained_and_young_work_waits(
     # That job has seen them all: nothing is new, nothing more is enqueued.
     assert retraining.enqueue_retrain_if_stale(settings, factory) is None
     assert len(_retrain_jobs(db)) == 1
+
+
+def test_the_default_retrain_model_is_the_librarys_recommended_one(
+    tmp_path: Path, db_url: str, blob_dir: Path
+) -> None:
+    """Unless RETRAIN_MODEL says otherwise, the platform trains (and robots are served)
+    the model the real crowd data chooses (tests/core/learning/test_recommended_model.py)."""
+    from robobarista_core.learning.registry import RECOMMENDED_MODEL
+
+    settings = make_settings(tmp_path, db_url, blob_dir)
+    assert settings.retrain_model == RECOMMENDED_MODEL == "neighbour-vote"
+    name, config = retraining.recipe(settings, {})
+    assert name == RECOMMENDED_MODEL
+    assert type(config).__name__ == "NeighbourVoteConfig"
