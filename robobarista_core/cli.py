@@ -293,6 +293,16 @@ def _cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_analyse(args: argparse.Namespace) -> int:
+    from robobarista_core.learning.failures import analyse_folder
+
+    text, written = analyse_folder(args.evaluation, args.dataset, progress=True)
+    sys.stdout.write(text)
+    for path in written:
+        print(f"wrote {path}", file=sys.stderr)
+    return 0
+
+
 #: Exit status of ``simulate`` when the execution ran but its video could not be made.
 EXIT_NO_VIDEO = 3
 
@@ -510,6 +520,19 @@ def build_parser() -> argparse.ArgumentParser:
         "and spread, and each draw's ranking agreement and the mean's",
     )
     report.set_defaults(handler=_cmd_report)
+
+    analyse = sub.add_parser(
+        "analyse",
+        help="where the models of an evaluation fail, task by task: analysis.md and "
+        "analysis.png in the evaluation folder",
+    )
+    analyse.add_argument(
+        "evaluation",
+        type=Path,
+        help="an --out folder of `robobarista evaluate` (results.json, tasks.json)",
+    )
+    analyse.add_argument("dataset", type=Path, help="the dataset folder it evaluated")
+    analyse.set_defaults(handler=_cmd_analyse)
 
     simulate = sub.add_parser(
         "simulate",
