@@ -55,6 +55,10 @@ IDENTICAL_COSINE = 0.999
 SPREAD_FRACTIONS = (0.5, 1.0, 2.0)
 #: Largest coordinate difference at which two trajectories are the same demonstration.
 COPY_TOLERANCE = 1e-6
+#: How many of the nearest training tasks by language the shortlist oracle looks at.
+SHORTLIST = 5
+#: Training tasks within this of the largest cosine tie with the nearest one.
+TIE_COSINE = 1e-9
 #: The spread bucket of a task with a single demonstration (no spread to measure).
 SINGLE = "1 demonstration"
 ANALYSIS_MD = "analysis.md"
@@ -64,16 +68,21 @@ ANALYSIS_PNG = "analysis.png"
 @dataclass(frozen=True)
 class TaskAnalysis:
     """One test task: see the module docstring. ``spread`` is NaN with one demonstration;
-    ``dtw`` and ``accurate`` are per model."""
+    ``nearest_ties``: the training tasks as near by language as the nearest (itself
+    included; the first of them is the nearest); ``shortlist_dtw``: the least DTW-MT
+    of the consensuses of the :data:`SHORTLIST` nearest by language; ``dtw`` and
+    ``accurate`` are per model."""
 
     task: str
     fold: int
     nearest_cosine: float
     nearest_task: str
+    nearest_ties: int
     identical_bag: bool
     oracle_dtw: float
     oracle_task: str
     nearest_language_dtw: float
+    shortlist_dtw: float
     spread: float
     demonstrations: int
     consensus_copied: bool
@@ -255,6 +264,7 @@ def analyse(
         )
         for row, key in enumerate(test):
             nearest = int(np.argmax(cosines[row]))
+            shortlist = np.argsort(-cosines[row], kind="stable")[:SHORTLIST]
             best = int(np.argmin(distances[row]))
             results = by_task[key]
             out.append(
@@ -263,10 +273,12 @@ def analyse(
                     fold=fold,
                     nearest_cosine=float(cosines[row, nearest]),
                     nearest_task=str(train[nearest].key),
+                    nearest_ties=int(np.sum(cosines[row] >= cosines[row, nearest] - TIE_COSINE)),
                     identical_bag=bool(cosines[row, nearest] >= IDENTICAL_COSINE),
                     oracle_dtw=float(distances[row, best]),
                     oracle_task=str(train[best].key),
                     nearest_language_dtw=float(distances[row, nearest]),
+                    shortlist_dtw=float(distances[row, shortlist].min()),
                     spread=crowd.spread.get(key, math.nan),
                     demonstrations=len(tasks[key].crowd),
                     consensus_copied=crowd.copied.get(key, False),
@@ -300,6 +312,7 @@ def bucket_table(
                 "nearest_language": _share(
                     [t.nearest_language_dtw < analysis.threshold for t in members]
                 ),
+                "shortlist": _share([t.shortlist_dtw < analysis.threshold for t in members]),
                 "oracle": _share([t.oracle_dtw < analysis.threshold for t in members]),
             }
         )
@@ -310,15 +323,14 @@ def _bucket_markdown(title: str, rows: list[dict[str, Any]], models: Sequence[st
     lines = [
         f"| {title} | tasks | "
         + " | ".join(f"`{m}`" for m in models)
-        + " | copy nearest-language consensus | oracle |",
-        "| --- | ---: |" + " ---: |" * (len(models) + 2),
+        + f" | copy nearest-language consensus | best of {SHORTLIST} nearest-language | oracle |",
+        "| --- | ---: |" + " ---: |" * (len(models) + 3),
     ]
     for row in rows:
-        cells = [_pct(row["models"][m]) for m in models]
+        shares = [row["models"][m] for m in models]
+        shares += [row["nearest_language"], row["shortlist"], row["oracle"]]
         lines.append(
-            f"| {row['bucket']} | {row['tasks']} | "
-            + " | ".join(cells)
-            + f" | {_pct(row['nearest_language'])} | {_pct(row['oracle'])} |"
+            f"| {row['bucket']} | {row['tasks']} | " + " | ".join(map(_pct, shares)) + " |"
         )
     return lines
 
@@ -380,6 +392,13 @@ def analysis_markdown(analysis: FailureAnalysis, *, ensemble_members: Sequence[s
     n = len(tasks)
     reached = [t for t in tasks if t.oracle_dtw < threshold]
     unreached = [t for t in tasks if t.oracle_dtw >= threshold]
+
+    def rate(flag: Callable[[TaskAnalysis], bool]) -> str:
+        return _pct(_share([flag(t) for t in tasks]))
+
+    def language_right(t: TaskAnalysis) -> bool:
+        return t.nearest_language_dtw < threshold
+
     lines = [
         "# Where the models fail, task by task",
         "",
@@ -392,14 +411,16 @@ def analysis_markdown(analysis: FailureAnalysis, *, ensemble_members: Sequence[s
         "| | share (%) |",
         "| --- | ---: |",
         *(f"| `{m}` accurate | {_pct(analysis.accuracy(m))} |" for m in models),
-        f"| copy the nearest-language task's consensus, accurate | "
-        f"{_pct(_share([t.nearest_language_dtw < threshold for t in tasks]))} |",
-        f"| oracle below the threshold | {_pct(_share([t.oracle_dtw < threshold for t in tasks]))}"
-        " |",
+        f"| copy the nearest-language task's consensus, accurate | {rate(language_right)} |",
+        f"| best consensus of the {SHORTLIST} nearest by language, accurate | "
+        f"{rate(lambda t: t.shortlist_dtw < threshold)} |",
+        f"| oracle below the threshold | {rate(lambda t: t.oracle_dtw < threshold)} |",
         f"| a training task has identical words (cos ≥ {IDENTICAL_COSINE:g}) | "
-        f"{_pct(_share([t.identical_bag for t in tasks]))} |",
+        f"{rate(lambda t: t.identical_bag)} |",
+        f"| several training tasks tie as the nearest by language | "
+        f"{rate(lambda t: t.nearest_ties > 1)} |",
         f"| consensus is an exact copy of another task's demonstration | "
-        f"{_pct(_share([t.consensus_copied for t in tasks]))} |",
+        f"{rate(lambda t: t.consensus_copied)} |",
         f"| median oracle DTW-MT | {float(np.median([t.oracle_dtw for t in tasks])):.2f} |",
         f"| median crowd spread (DTW-MT to the own consensus) | "
         f"{float(np.nanmedian([t.spread for t in tasks] or [math.nan])):.2f} |",
@@ -478,7 +499,7 @@ def analysis_markdown(analysis: FailureAnalysis, *, ensemble_members: Sequence[s
 
 def plot_analysis(analysis: FailureAnalysis, path: Path) -> None:
     """Accuracy against the nearest-instruction cosine bucket, a line per model, with the
-    copy of the nearest-language consensus and the oracle dashed."""
+    copy of the nearest-language consensus, the shortlist and the oracle dashed."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -490,20 +511,19 @@ def plot_analysis(analysis: FailureAnalysis, path: Path) -> None:
     fig, ax = plt.subplots(figsize=(7, 4.5), dpi=120)
     for m in analysis.models:
         ax.plot(xs, [r["models"][m] for r in rows], marker="o", label=m)
-    ax.plot(
-        xs,
-        [r["nearest_language"] for r in rows],
-        "k--",
-        marker="x",
-        label="copy nearest-language consensus",
+    references = (
+        ("nearest_language", "k--", "x", "copy nearest-language consensus"),
+        ("shortlist", "k-.", "+", f"best of {SHORTLIST} nearest-language consensuses"),
+        ("oracle", "k:", "s", "oracle (best training consensus)"),
     )
-    ax.plot(xs, [r["oracle"] for r in rows], ":", color="grey", marker="s", label="oracle")
+    for key, style, marker, label in references:
+        ax.plot(xs, [r[key] for r in rows], style, marker=marker, alpha=0.6, label=label)
     ax.set_xticks(xs, [f"{r['bucket']}\n({r['tasks']} tasks)" for r in rows])
     ax.set_xlabel("nearest-instruction cosine (bag of words, to the training tasks)")
     ax.set_ylabel(f"accuracy (%, DTW-MT < {analysis.threshold:g})")
     ax.set_ylim(0, 100)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="lower right")
     ax.set_title("Accuracy by how near the nearest training instruction is")
     fig.tight_layout()
     fig.savefig(path)
