@@ -372,15 +372,44 @@ def _shares_line(analysis: FailureAnalysis, tasks: Sequence[TaskAnalysis]) -> li
         lines.append(row(f"nearest-instruction cosine {label}", _in_bucket(cosine_of, label)))
     for label in spread_buckets(threshold):
         lines.append(row(f"crowd spread {label}", _in_bucket(spread_of, label)))
-    lines.append(row("have a training task of identical words", lambda t: t.identical_bag))
-    lines.append(row(f"the oracle reaches (< {threshold:g})", lambda t: t.oracle_dtw < threshold))
-    lines.append(
-        row(
+    lines += [row(name, flag) for name, flag in task_flags(threshold)]
+    return lines
+
+
+def task_flags(threshold: float) -> list[tuple[str, Callable[[TaskAnalysis], bool]]]:
+    """The yes/no properties of a task that the report sets models' accuracy against."""
+    return [
+        ("have a training task of identical words", lambda t: t.identical_bag),
+        ("have several nearest training tasks by language (a tie)", lambda t: t.nearest_ties > 1),
+        (f"the oracle reaches (< {threshold:g})", lambda t: t.oracle_dtw < threshold),
+        (
+            f"the best of the {SHORTLIST} nearest by language reaches",
+            lambda t: t.shortlist_dtw < threshold,
+        ),
+        (
             "copying the nearest-language consensus gets right",
             lambda t: t.nearest_language_dtw < threshold,
-        )
-    )
-    lines.append(row("have a consensus copied from another task", lambda t: t.consensus_copied))
+        ),
+        ("have a consensus copied from another task", lambda t: t.consensus_copied),
+    ]
+
+
+def _flag_accuracy_lines(analysis: FailureAnalysis) -> list[str]:
+    """Each model's accuracy where each of :func:`task_flags` holds and where it does not."""
+    models = analysis.models
+    lines = [
+        "| tasks that … | tasks (yes / no) | "
+        + " | ".join(f"`{m}` yes / no" for m in models)
+        + " |",
+        "| --- | ---: |" + " ---: |" * len(models),
+    ]
+    for name, flag in task_flags(analysis.threshold):
+        yes = [t for t in analysis.tasks if flag(t)]
+        no = [t for t in analysis.tasks if not flag(t)]
+        cells = [
+            f"{_pct(analysis.accuracy(m, yes))} / {_pct(analysis.accuracy(m, no))}" for m in models
+        ]
+        lines.append(f"| {name} | {len(yes)} / {len(no)} | " + " | ".join(cells) + " |")
     return lines
 
 
@@ -391,7 +420,6 @@ def analysis_markdown(analysis: FailureAnalysis, *, ensemble_members: Sequence[s
     models, tasks, threshold = analysis.models, analysis.tasks, analysis.threshold
     n = len(tasks)
     reached = [t for t in tasks if t.oracle_dtw < threshold]
-    unreached = [t for t in tasks if t.oracle_dtw >= threshold]
 
     def rate(flag: Callable[[TaskAnalysis], bool]) -> str:
         return _pct(_share([flag(t) for t in tasks]))
@@ -450,13 +478,9 @@ def analysis_markdown(analysis: FailureAnalysis, *, ensemble_members: Sequence[s
         f"The best training consensus is below {threshold:g} for {len(reached)} of {n} tasks "
         f"({_pct(_share([t.oracle_dtw < threshold for t in tasks]))} %).",
         "",
-        "| model | accuracy where the oracle reaches | where it does not |",
-        "| --- | ---: | ---: |",
-        *(
-            f"| `{m}` | {_pct(analysis.accuracy(m, reached))} | "
-            f"{_pct(analysis.accuracy(m, unreached))} |"
-            for m in models
-        ),
+        "## Accuracy (%) where a property holds and where it does not",
+        "",
+        *_flag_accuracy_lines(analysis),
         "",
         "## Pairwise wins",
         "",

@@ -19,6 +19,7 @@ from robobarista_core.learning.evaluation import CURVE_THRESHOLDS, cross_validat
 from robobarista_core.learning.failures import (
     FailureAnalysis,
     analyse,
+    analysis_markdown,
     bucket_table,
     cosine_bucket,
     cosine_buckets,
@@ -27,6 +28,7 @@ from robobarista_core.learning.failures import (
     spread_buckets,
 )
 from robobarista_core.learning.features import Vocabulary
+from robobarista_core.learning.models.ensemble.configuration import EnsembleConfig
 from robobarista_core.learning.report import write_report
 from robobarista_core.learning.task_results import (
     read_task_results,
@@ -35,7 +37,8 @@ from robobarista_core.learning.task_results import (
 )
 from robobarista_core.synth import SynthConfig, generate
 
-MODELS = ["chance", "nearest-neighbour"]
+MODELS = ["chance", "nearest-neighbour", "ensemble"]
+MEMBERS = ("chance", "nearest-neighbour")
 
 
 def _consensus(task):
@@ -70,7 +73,13 @@ def evaluated(tmp_path_factory) -> tuple[Path, Path, str, str]:
     root = tmp_path_factory.mktemp("failures")
     dataset, repeated, copied = _planted()
     write_dataset(dataset, root / "dataset")
-    result = cross_validate(read_dataset(root / "dataset"), MODELS, jobs=1, truth="consensus")
+    result = cross_validate(
+        read_dataset(root / "dataset"),
+        MODELS,
+        jobs=1,
+        truth="consensus",
+        model_configs={"ensemble": EnsembleConfig(members=MEMBERS)},
+    )
     write_report(result, root / "evaluation")
     write_task_results(task_records(result), root / "evaluation")
     return root / "evaluation", root / "dataset", repeated, copied
@@ -161,9 +170,22 @@ def test_bucket_accuracies_average_to_the_overall_accuracy(evaluated, analysis):
 
 def test_pairwise_wins_differ_by_the_accuracy_difference(analysis):
     wins = pairwise_wins(analysis)
-    a, b = MODELS
-    difference = (analysis.accuracy(a) - analysis.accuracy(b)) * len(analysis.tasks) / 100
-    assert wins[a, b] - wins[b, a] == pytest.approx(difference)
+    assert len(wins) == len(MODELS) * (len(MODELS) - 1)
+    for (a, b), won in wins.items():
+        difference = (analysis.accuracy(a) - analysis.accuracy(b)) * len(analysis.tasks) / 100
+        assert won - wins[b, a] == pytest.approx(difference)
+
+
+def test_analysis_markdown_sets_the_ensemble_against_its_members(analysis):
+    wins = pairwise_wins(analysis)
+    text = analysis_markdown(analysis, ensemble_members=MEMBERS)
+    for member in MEMBERS:
+        assert f"- `{member}`: {wins['ensemble', member]} / {wins[member, 'ensemble']}" in text
+    alone = sum(
+        t.accurate["ensemble"] and not any(t.accurate[m] for m in MEMBERS) for t in analysis.tasks
+    )
+    assert f"every member wrong, the ensemble right: {alone} tasks" in text
+    assert "The ensemble against" not in analysis_markdown(analysis)
 
 
 def test_cli_analyse_writes_the_report_and_the_plot(evaluated, tmp_path, capsys):
@@ -172,6 +194,7 @@ def test_cli_analyse_writes_the_report_and_the_plot(evaluated, tmp_path, capsys)
     assert main(["analyse", str(folder), str(evaluated[1])]) == 0
     out = capsys.readouterr().out
     assert "## Accuracy (%) by nearest-instruction cosine" in out
+    assert "The ensemble against its members" in out  # read from results.json
     assert (folder / "analysis.md").read_text() == out
     assert (folder / "analysis.png").read_bytes().startswith(b"\x89PNG")
     assert sorted(p.name for p in folder.iterdir() if p.name.startswith(("analysis", "."))) == [
