@@ -70,8 +70,10 @@ class TaskAnalysis:
     """One test task: see the module docstring. ``spread`` is NaN with one demonstration;
     ``nearest_ties``: the training tasks as near by language as the nearest (itself
     included; the first of them is the nearest); ``shortlist_dtw``: the least DTW-MT
-    of the consensuses of the :data:`SHORTLIST` nearest by language; ``dtw`` and
-    ``accurate`` are per model."""
+    of the consensuses of the :data:`SHORTLIST` nearest by language;
+    ``copied_from_training``: a training task holds an exact copy of the consensus (the
+    ground truth is then in the training pool as it is); ``dtw`` and ``accurate`` are
+    per model."""
 
     task: str
     fold: int
@@ -86,6 +88,7 @@ class TaskAnalysis:
     spread: float
     demonstrations: int
     consensus_copied: bool
+    copied_from_training: bool
     dtw: Mapping[str, float]
     accurate: Mapping[str, bool]
 
@@ -151,14 +154,16 @@ def _flat(trajectory: Trajectory) -> FloatArray:
 
 @dataclass(frozen=True)
 class _Crowd:
-    """Every task's consensus (index into its crowd set), spread and copy flag."""
+    """Every task's consensus (index into its crowd set), spread, and the other tasks
+    that hold an exact copy of its consensus among their demonstrations."""
 
     consensus: dict[str, int]
     spread: dict[str, float]
-    copied: dict[str, bool]
+    copies: dict[str, frozenset[str]]
 
 
 def _crowd(tasks: Sequence[Task], config: DTWConfig, progress: bool) -> _Crowd:
+    """The :class:`_Crowd` of ``tasks`` (those with crowd demonstrations)."""
     consensus: dict[str, int] = {}
     spread: dict[str, float] = {}
     for task in tqdm(tasks, desc="consensus", unit="task", file=sys.stderr, disable=not progress):
@@ -182,7 +187,7 @@ def _crowd(tasks: Sequence[Task], config: DTWConfig, progress: bool) -> _Crowd:
         n: (np.array([k for k, _ in rows]), np.stack([v for _, v in rows]))
         for n, rows in by_length.items()
     }
-    copied: dict[str, bool] = {}
+    copies: dict[str, frozenset[str]] = {}
     for task in tasks:
         key = str(task.key)
         if key not in consensus:
@@ -190,8 +195,8 @@ def _crowd(tasks: Sequence[Task], config: DTWConfig, progress: bool) -> _Crowd:
         mine = task.crowd[consensus[key]].trajectory
         owners, values = stacked[len(mine.gripper)]
         same = np.max(np.abs(values - _flat(mine)), axis=1) <= COPY_TOLERANCE
-        copied[key] = bool(np.any(same & (owners != key)))
-    return _Crowd(consensus, spread, copied)
+        copies[key] = frozenset(str(o) for o in owners[same & (owners != key)])
+    return _Crowd(consensus, spread, copies)
 
 
 def _ground_truth(task: Task, kind: str, crowd: _Crowd) -> Trajectory:
@@ -211,18 +216,18 @@ def analyse(
     *,
     dtw_config: DTWConfig,
     n_folds: int,
-    features: FeatureConfig | None = None,
+    min_word_count: int = 1,
     progress: bool = False,
 ) -> FailureAnalysis:
     """The :class:`FailureAnalysis` of ``records`` (``tasks.json``) of an evaluation of
-    ``dataset`` in ``n_folds`` folds by object, scored with ``dtw_config``.
+    ``dataset`` in ``n_folds`` folds by object, scored with ``dtw_config``; each fold's
+    vocabulary keeps the training words seen ``min_word_count`` times or more.
 
     The folds are those the evaluation used (:func:`assign_folds`); each record's fold
     must hold its task's object. Training tasks of a fold are the tasks with crowd
     demonstrations of the other folds' objects, as the models train on; each record's
     ``ground_truth`` says which ground truth it was scored against.
     """
-    features = features or FeatureConfig()
     models = tuple(dict.fromkeys(r.model for r in records))
     if not models:
         raise RobobaristaError("the evaluation has no per-task results")
@@ -253,7 +258,7 @@ def analyse(
         test = [k for k, rs in by_task.items() if next(iter(rs.values())).fold == fold]
         if not train:
             raise RobobaristaError(f"fold {fold} has no training task with crowd demonstrations")
-        vocabulary = Vocabulary.fit((t.instruction for t in train), features.min_word_count)
+        vocabulary = Vocabulary.fit((t.instruction for t in train), min_word_count)
         bags = l2_rows(np.stack([vocabulary.encode(t.instruction) for t in train]))
         queries = l2_rows(np.stack([vocabulary.encode(tasks[k].instruction) for k in test]))
         cosines = queries @ bags.T  # (test, train)
@@ -281,7 +286,11 @@ def analyse(
                     shortlist_dtw=float(distances[row, shortlist].min()),
                     spread=crowd.spread.get(key, math.nan),
                     demonstrations=len(tasks[key].crowd),
-                    consensus_copied=crowd.copied.get(key, False),
+                    consensus_copied=bool(crowd.copies.get(key)),
+                    copied_from_training=any(
+                        folds[tasks[owner].key.object_id] != fold
+                        for owner in crowd.copies.get(key, ())
+                    ),
                     dtw={m: results[m].dtw for m in models},
                     accurate={m: results[m].dtw < threshold for m in models},
                 )
@@ -391,6 +400,7 @@ def task_flags(threshold: float) -> list[tuple[str, Callable[[TaskAnalysis], boo
             lambda t: t.nearest_language_dtw < threshold,
         ),
         ("have a consensus copied from another task", lambda t: t.consensus_copied),
+        ("… from a training task", lambda t: t.copied_from_training),
     ]
 
 
@@ -449,6 +459,7 @@ def analysis_markdown(analysis: FailureAnalysis, *, ensemble_members: Sequence[s
         f"{rate(lambda t: t.nearest_ties > 1)} |",
         f"| consensus is an exact copy of another task's demonstration | "
         f"{rate(lambda t: t.consensus_copied)} |",
+        f"| … of a training task's demonstration | {rate(lambda t: t.copied_from_training)} |",
         f"| median oracle DTW-MT | {float(np.median([t.oracle_dtw for t in tasks])):.2f} |",
         f"| median crowd spread (DTW-MT to the own consensus) | "
         f"{float(np.nanmedian([t.spread for t in tasks] or [math.nan])):.2f} |",
@@ -572,6 +583,16 @@ def _dtw_config(params: Mapping[str, Any], source: Path) -> DTWConfig:
         ) from None
 
 
+def _min_word_count(params: Mapping[str, Any]) -> int:
+    """The vocabulary's least word count of the first evaluated model that says it."""
+    for config in params.get("models", {}).values():
+        for options in (config.get("grid") or [config]) if isinstance(config, dict) else ():
+            features = options.get("features") if isinstance(options, dict) else None
+            if isinstance(features, dict) and "min_word_count" in features:
+                return int(features["min_word_count"])
+    return FeatureConfig().min_word_count
+
+
 def _ensemble_members(params: Mapping[str, Any]) -> list[str]:
     """The members of the evaluation's ``ensemble`` (its configuration, or its grid's first)."""
     config = params.get("models", {}).get("ensemble")
@@ -599,7 +620,14 @@ def analyse_folder(
     n_folds = len(params.get("folds", {})) or 5
     dataset = read_dataset(dataset_dir)
     try:
-        analysis = analyse(dataset, records, dtw_config=config, n_folds=n_folds, progress=progress)
+        analysis = analyse(
+            dataset,
+            records,
+            dtw_config=config,
+            n_folds=n_folds,
+            min_word_count=_min_word_count(params),
+            progress=progress,
+        )
     except RobobaristaError as error:
         raise RobobaristaError(
             f"{folder} does not match the dataset {dataset_dir}: {error}"

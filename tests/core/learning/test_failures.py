@@ -57,7 +57,11 @@ def _planted() -> tuple[Dataset, str, str]:
     manual.steps[0] = ManualStep(manual.steps[0].part_id, source.instruction)
     repeated = f"{test_object}/{manual.id}#0"
     copied = next(t for t in tasks if t.key.object_id not in (test_object, source.key.object_id))
-    host = next(t for t in tasks if t.key.object_id != copied.key.object_id and t.crowd)
+    host = next(
+        t
+        for t in tasks
+        if t.crowd and dataset.folds[t.key.object_id] != dataset.folds[copied.key.object_id]
+    )
     record = dataset.objects[host.key.object_id]
     record.crowd.append(
         dataclasses.replace(
@@ -129,7 +133,7 @@ def test_analyse_a_repeated_instruction_has_cosine_one(evaluated, analysis):
 
 def test_analyse_flags_a_consensus_copied_into_another_task(evaluated, analysis):
     row = next(t for t in analysis.tasks if t.task == evaluated[3])
-    assert row.consensus_copied
+    assert row.consensus_copied and row.copied_from_training
     assert sum(t.consensus_copied for t in analysis.tasks) < len(analysis.tasks)
 
 
