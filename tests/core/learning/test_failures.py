@@ -15,6 +15,7 @@ from robobarista_core.config import DTWConfig
 from robobarista_core.dataset import Dataset, read_dataset, write_dataset
 from robobarista_core.dataset.model import ManualStep
 from robobarista_core.dtw import consensus_index, dtw_mt_matrix
+from robobarista_core.errors import RobobaristaError
 from robobarista_core.learning.evaluation import CURVE_THRESHOLDS, cross_validate
 from robobarista_core.learning.failures import (
     FailureAnalysis,
@@ -224,3 +225,10 @@ def test_cli_analyse_refuses_a_dataset_without_a_tested_task(evaluated, tmp_path
     err = capsys.readouterr().err
     assert "does not match the dataset" in err and f"{gone}/" in err
     assert not (folder / "analysis.md").exists()
+
+
+def test_analyse_refuses_results_of_other_folds(evaluated):
+    records = read_task_results(evaluated[0])
+    moved = [dataclasses.replace(records[0], fold=records[0].fold % 5 + 1), *records[1:]]
+    with pytest.raises(RobobaristaError, match=f"task {records[0].task} was tested in fold"):
+        analyse(read_dataset(evaluated[1]), moved, dtw_config=DTWConfig(), n_folds=5)
