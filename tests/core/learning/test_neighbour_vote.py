@@ -13,12 +13,17 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from robobarista_core.dataset import PointCloud
 from robobarista_core.dataset.arrays import CrowdArrays, dataset_from_arrays, pseudo_instruction
 from robobarista_core.errors import ConfigError
 from robobarista_core.learning import create, load
 from robobarista_core.learning.base import ModelFileError
 from robobarista_core.learning.models.neighbour_vote.configuration import NeighbourVoteConfig
-from robobarista_core.learning.models.neighbour_vote.modeling import agreement, vote_weights
+from robobarista_core.learning.models.neighbour_vote.modeling import (
+    NeighbourVoteModel,
+    agreement,
+    vote_weights,
+)
 
 #: Task A, then B, C, D: A's words are the query's, B–D share one of its two words.
 BAGS = [{1: 1, 2: 1}, {1: 1, 3: 1}, {1: 1, 4: 1}, {1: 1, 5: 1}]
@@ -69,7 +74,7 @@ def train():
 
 
 @pytest.fixture(scope="module")
-def query(train):
+def query(train) -> tuple[PointCloud, str]:
     points = train.tasks()[0].part.points
     return points, pseudo_instruction(_bag(QUERY_BAG))
 
@@ -82,7 +87,7 @@ def _pushes_along(trajectory, axis: int) -> bool:
 def test_a_cold_vote_is_the_nearest_neighbour(train, query):
     """At a low temperature the most similar task alone votes: its consensus wins, as the
     nearest neighbour's."""
-    vote = create("neighbour-vote", NeighbourVoteConfig(temperature=0.01)).fit(train)
+    vote = NeighbourVoteModel(NeighbourVoteConfig(temperature=0.01)).fit(train)
     nearest = create("nearest-neighbour").fit(train)
     assert vote.predict(*query) == nearest.predict(*query)
     assert _pushes_along(vote.predict(*query), axis=0)
@@ -92,9 +97,9 @@ def test_a_warm_vote_follows_the_many_similar_tasks(train, query):
     """At a high temperature B, C and D (three tasks, half the words) outvote A (one
     task, all the words): the prediction pushes along y, which the nearest neighbour
     never transfers here."""
-    vote = create("neighbour-vote", NeighbourVoteConfig(temperature=10.0)).fit(train)
+    vote = NeighbourVoteModel(NeighbourVoteConfig(temperature=10.0)).fit(train)
     assert _pushes_along(vote.predict(*query), axis=1)
-    ranked = vote.rank(*query, k=len(vote.pool_))
+    ranked = vote.rank(query[0], query[1], k=len(vote.pool_))
     # Scores are the similarity-weighted share of tasks each demonstration agrees with:
     # a y push agrees with B, C and D; an x push with A alone.
     y_scores = {round(c.score, 6) for c in ranked if _pushes_along(c.trajectory, 1)}
@@ -108,12 +113,12 @@ def test_a_warm_vote_follows_the_many_similar_tasks(train, query):
 def test_the_agreement_threshold_decides_who_agrees(train, query):
     """With a threshold below the crowd's own spread no demonstration but a task's own
     consensus agrees with it; the scores are then each consensus' task weight."""
-    model = create(
-        "neighbour-vote", NeighbourVoteConfig(temperature=10.0, agreement_below=1e-6, softness=0.0)
+    model = NeighbourVoteModel(
+        NeighbourVoteConfig(temperature=10.0, agreement_below=1e-6, softness=0.0)
     ).fit(train)
     agreeing = (model.distances_ < 1e-6).sum(axis=0)
     assert agreeing.tolist() == [1] * len(BAGS)
-    ranked = model.rank(*query, k=len(BAGS))
+    ranked = model.rank(query[0], query[1], k=len(BAGS))
     weights = vote_weights(model.similarity(*query), 10.0)
     assert sorted(round(c.score, 6) for c in ranked) == sorted(np.round(weights, 6).tolist())
 
@@ -122,15 +127,17 @@ def test_a_soft_agreement_prefers_the_wider_margin(train, query):
     """With a soft step, of the demonstrations that agree with the same tasks the one
     nearest their consensuses wins; the hard step ties them (then the tie-break, which
     is far smaller than any difference of agreement, decides)."""
-    soft = create("neighbour-vote", NeighbourVoteConfig(temperature=10.0, softness=2.0)).fit(train)
-    ranked = soft.rank(*query, k=len(soft.pool_))
+    soft = NeighbourVoteModel(NeighbourVoteConfig(temperature=10.0, softness=2.0)).fit(train)
+    ranked = soft.rank(query[0], query[1], k=len(soft.pool_))
     y_pushes = [c for c in ranked if _pushes_along(c.trajectory, 1)]
     assert len({round(c.score, 9) for c in y_pushes}) == len(y_pushes)  # all differ
     margins = [float(soft.distances_[soft.pool_.index(c.trajectory), 1:].mean()) for c in y_pushes]
     assert margins == sorted(margins)  # best first = nearest B–D's consensuses
-    hard = create("neighbour-vote", NeighbourVoteConfig(temperature=10.0, softness=0.0)).fit(train)
+    hard = NeighbourVoteModel(NeighbourVoteConfig(temperature=10.0, softness=0.0)).fit(train)
     hard_y = [
-        c.score for c in hard.rank(*query, k=len(hard.pool_)) if _pushes_along(c.trajectory, 1)
+        c.score
+        for c in hard.rank(query[0], query[1], k=len(hard.pool_))
+        if _pushes_along(c.trajectory, 1)
     ]
     assert max(hard_y) - min(hard_y) < 1e-6
 
@@ -151,8 +158,9 @@ def test_vote_weights_are_a_softmax_of_the_similarity():
 
 
 def test_a_saved_vote_predicts_the_same_and_a_bad_state_is_refused(train, query, tmp_path):
-    model = create("neighbour-vote", NeighbourVoteConfig(temperature=10.0)).fit(train)
+    model = NeighbourVoteModel(NeighbourVoteConfig(temperature=10.0)).fit(train)
     restored = load(model.save(tmp_path / "vote"))
+    assert isinstance(restored, NeighbourVoteModel)
     assert restored.predict(*query) == model.predict(*query)
     assert np.array_equal(restored.distances_, model.distances_)
     state, arrays = model.get_state()
