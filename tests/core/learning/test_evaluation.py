@@ -314,9 +314,15 @@ def test_draws_table_sets_draws_side_by_side_with_their_mean_and_agreement(tmp_p
     lines = table.splitlines()
     assert lines[0] == "| model | real crowd data | a | b | c | mean ± std over draws |"
     ours = next(line for line in lines if line.startswith("| `ours` |"))
-    assert ours == "| `ours` | 56.5 | 56.5 | 43.5 | 70.0 | 56.7 ± 10.8 |"
+    r, draws = real["ours"], [real["ours"], 100 - real["ours"], 70.0]
+    mean, std = np.mean(draws), np.std(draws)  # over the draws that have the model
+    assert ours == f"| `ours` | {r:.1f} | {r:.1f} | {100 - r:.1f} | 70.0 | {mean:.1f} ± {std:.1f} |"
     ssvm = next(line for line in lines if line.startswith("| `ssvm` |"))
-    assert ssvm == "| `ssvm` | 59.1 | 59.1 | 40.9 | – | 50.0 ± 9.1 |"  # missing from c
+    r = real["ssvm"]
+    spread = np.std([r, 100 - r])
+    assert (
+        ssvm == f"| `ssvm` | {r:.1f} | {r:.1f} | {100 - r:.1f} | – | 50.0 ± {spread:.1f} |"
+    )  # not in c
     rho = next(line for line in lines if line.startswith("| ρ"))
     # Per draw: 1, -1, nan (two models); the means of the two complete models only.
     assert rho == "| ρ with the real crowd data | | 1.00 | -1.00 | – | nan (of the means) |"

@@ -16,9 +16,10 @@ class NeighbourVoteConfig(NearestNeighbourConfig):
     the ``temperature`` that turns it into vote weights, and how a demonstration agrees
     with a task's consensus at DTW-MT d: σ((``agreement_below`` − d) / ``softness``),
     a logistic step at the accuracy threshold by default, 0.5 DTW-MT wide (``softness``
-    0: the hard step [d < agreement_below])."""
+    0: the hard step [d < agreement_below]). The default temperature is the one nested
+    cross-validation chose on every fold of the real crowd data (docs/evaluation-real/)."""
 
-    temperature: float = 0.05
+    temperature: float = 0.1
     agreement_below: float = 10.0
     softness: float = 0.5
 
