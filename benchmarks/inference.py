@@ -11,7 +11,8 @@ baseline: ``ours`` fitted with subnormal floats kept (as before
 is the speed-up. On the first fold, also: ``ours`` fitted with torch's default number of
 threads, and ``predict`` of one (point cloud, instruction) against every training
 trajectory (the pool) on one torch thread, as the server predicts, timed over test
-queries after a warm-up. The table goes to stdout; the LAST line is one JSON object,
+queries after a warm-up. Every fit prepares its own training data (as a retrain of that
+model alone does). The table goes to stdout; the LAST line is one JSON object,
 which also gives the epochs early stopping chose for ``ours`` on each fold (its training
 time is about proportional to them).
 
@@ -32,7 +33,7 @@ import numpy as np
 import torch
 from numpy.typing import NDArray
 
-from robobarista_core.dataset import read_dataset
+from robobarista_core.dataset import Dataset, read_dataset
 from robobarista_core.learning import create
 from robobarista_core.learning.base import PoolModel
 from robobarista_core.learning.models.common import neural
@@ -109,7 +110,10 @@ def main() -> None:
         if fold == baseline_fold:
             baseline = (fold, _fit_keeping_subnormals("ours", train))
         for name, rows in fits.items():
-            model, seconds, cpu = _fit(name, train, 1)
+            # A dataset object of its own, so that the fit prepares its training data
+            # (the DTW-MT of every pool trajectory to every consensus) as a retrain of
+            # that model alone does, not from the cache the fold's other models filled.
+            model, seconds, cpu = _fit(name, Dataset(train.objects, train.folds), 1)
             row = {"fold": fold, "seconds": seconds, "cpu_seconds": cpu}
             if isinstance(model, TorchPoolModel) and name == "ours":
                 row["epochs"] = model.history_["epochs"][0]
