@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from robobarista_core.config import DTWConfig
 from robobarista_core.dataset import PointCloud
 from robobarista_core.dataset.arrays import CrowdArrays, dataset_from_arrays, pseudo_instruction
 from robobarista_core.errors import ConfigError
@@ -111,10 +112,11 @@ def test_a_warm_vote_follows_the_many_similar_tasks(train, query):
 
 
 def test_the_agreement_threshold_decides_who_agrees(train, query):
-    """With a threshold below the crowd's own spread no demonstration but a task's own
-    consensus agrees with it; the scores are then each consensus' task weight."""
+    """The vote agrees at the DTW-MT settings' accuracy threshold: below the crowd's own
+    spread no demonstration but a task's own consensus agrees with it, and the scores
+    are then each consensus' task weight."""
     model = NeighbourVoteModel(
-        NeighbourVoteConfig(temperature=10.0, agreement_below=1e-6, softness=0.0)
+        NeighbourVoteConfig(temperature=10.0, softness=0.0, dtw=DTWConfig(accuracy_threshold=1e-6))
     ).fit(train)
     agreeing = (model.distances_ < 1e-6).sum(axis=0)
     assert agreeing.tolist() == [1] * len(BAGS)
@@ -173,7 +175,6 @@ def test_a_saved_vote_predicts_the_same_and_a_bad_state_is_refused(train, query,
     ("options", "message"),
     [
         ({"temperature": 0.0}, "temperature must lie in"),
-        ({"agreement_below": 0.0}, "agreement_below must be > 0"),
         ({"softness": -1.0}, "softness must lie in"),
         ({"language_weight": 0.0, "grid_weight": 0.0}, "cannot both be 0"),
     ],

@@ -7,7 +7,7 @@ This model lets every training task vote, weighted by its similarity to the quer
 
     s(q, t) = w_l · cos(bag of words) + w_g · cos(2.5 cm occupancy grid)
     v(t)    = exp((s(q, t) − max_t' s(q, t')) / temperature)
-    a(d)     = σ((agreement_below − d) / softness)
+    a(d)     = σ((θ − d) / softness),   θ the accuracy threshold (10)
     score(τ) = Σ_t v(t) · a(DTW-MT(τ, consensus of t)) / Σ_t v(t)
 
 over every crowd demonstration τ of the training tasks (the pool), whose agreements
@@ -16,7 +16,7 @@ within the accuracy threshold of the largest similarity-weighted share of the
 training tasks near the query: a transfer that is right for the query's neighbourhood
 of tasks, not for one of them. A low temperature is the nearest neighbour's consensus
 (one task votes); a high one the demonstration that agrees with the most tasks of all.
-The soft step (``softness`` DTW-MT wide; 0 is the hard step [d < agreement_below])
+The soft step (``softness`` DTW-MT wide; 0 is the hard step [d < θ])
 prefers, among demonstrations that agree with the same tasks, the one that agrees by
 the wider margin: on real crowd data about two points of accuracy.
 Its options (temperature, grid weight, softness) are chosen by nested cross-validation

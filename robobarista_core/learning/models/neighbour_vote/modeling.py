@@ -68,7 +68,7 @@ class NeighbourVoteModel(NearestNeighbourModel):
 
     def _agree(self) -> None:
         cfg = self.vote_cfg
-        self.agreements_ = agreement(self.distances_, cfg.agreement_below, cfg.softness)
+        self.agreements_ = agreement(self.distances_, cfg.dtw.accuracy_threshold, cfg.softness)
 
     def score_pool(self, points: PointCloud, instruction: str) -> FloatArray:
         self.check_fitted()
